@@ -1,0 +1,31 @@
+"""The one error hierarchy of zsd-replay: every expected failure is a ``ZsdError``."""
+
+from __future__ import annotations
+
+__all__ = [
+    "CanError",
+    "ConfigError",
+    "RecordingError",
+    "SourceError",
+    "ZsdError",
+]
+
+
+class ZsdError(Exception):
+    """Base of every error that zsd-replay raises on bad input or a failed resource."""
+
+
+class ConfigError(ZsdError):
+    """A configuration value is missing, of the wrong type or out of range."""
+
+
+class RecordingError(ZsdError):
+    """An MCAP recording cannot be read or written as asked."""
+
+
+class CanError(ZsdError):
+    """A CAN interface, log or DBC file cannot be used."""
+
+
+class SourceError(ZsdError):
+    """A camera, video file or stream cannot be opened or read."""
