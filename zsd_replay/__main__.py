@@ -1,0 +1,5 @@
+"""``python -m zsd_replay``: the same as the ``zsd-replay`` command."""
+
+from zsd_replay.cli import main
+
+main()

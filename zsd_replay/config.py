@@ -1,0 +1,402 @@
+"""Detector configuration: TOML parsed once, at the edge, into frozen dataclasses.
+
+Every value is checked here, with an error that names the key, the value and what is
+allowed, so that nothing below this module ever sees a bad setting. The two shipped
+profiles live in ``configs/``: ``paper`` reproduces the paper as written, ``default`` is
+ours.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar, get_args, get_origin, get_type_hints
+
+from zsd_replay.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+__all__ = [
+    "PROFILES",
+    "DecisionConfig",
+    "DetectorConfig",
+    "EnhanceConfig",
+    "FeaturesConfig",
+    "MatchingConfig",
+    "RoiConfig",
+    "RoiProfile",
+    "RoiRule",
+    "TracksConfig",
+    "config_digest",
+    "config_to_toml",
+    "load_config",
+    "load_profile",
+    "parse_config",
+    "profile_path",
+]
+
+PROFILES = ("default", "paper")
+"""The profiles shipped in ``configs/``."""
+
+
+def _range(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False) -> Any:
+    """Field metadata: the allowed closed (or left-open) range of a number."""
+    return {"lo": lo, "hi": hi, "lo_open": lo_open}
+
+
+def _choices(*values: str) -> Any:
+    """Field metadata: the allowed values of a string."""
+    return {"choices": values}
+
+
+@dataclass(frozen=True, slots=True)
+class EnhanceConfig:
+    """Grayscale and self-adaptive CLAHE (paper section 3.1)."""
+
+    clahe_grid: tuple[int, int] = field(default=(8, 8), metadata=_range(1, 64))  # paper: 8 x 8
+    # The paper gives no clip limit: 2.0 is OpenCV's common choice.
+    clahe_clip: float = field(default=2.0, metadata=_range(0.0, 40.0, lo_open=True))
+    # Adaptive clip: scale the clip by target_std / frame std, inside [clip_min, clip_max].
+    adaptive: bool = True
+    target_std: float = field(default=48.0, metadata=_range(1.0, 128.0))
+    clip_min: float = field(default=1.0, metadata=_range(0.0, 40.0, lo_open=True))
+    clip_max: float = field(default=6.0, metadata=_range(0.0, 40.0, lo_open=True))
+    # Ours: shrink the ROI to at most this width (INTER_AREA) before CLAHE and SIFT, then map
+    # keypoints back to full-frame pixels. SIFT's cost grows with the pixel count; 0 is off.
+    work_width: int = field(default=0, metadata=_range(0, 100_000))
+
+
+@dataclass(frozen=True, slots=True)
+class RoiProfile:
+    """An ROI as fractions of the frame (paper section 3.1: 5 %, 90 %, 15 %, 86 %)."""
+
+    top: float = field(default=0.05, metadata=_range(0.0, 1.0))
+    bottom: float = field(default=0.90, metadata=_range(0.0, 1.0))
+    left: float = field(default=0.15, metadata=_range(0.0, 1.0))
+    right: float = field(default=0.86, metadata=_range(0.0, 1.0))
+
+
+@dataclass(frozen=True, slots=True)
+class RoiRule:
+    """Choose ``profile`` while every given condition on the vehicle signals holds."""
+
+    profile: str
+    speed_min_kmh: float | None = field(default=None, metadata=_range(0.0, 400.0))
+    speed_max_kmh: float | None = field(default=None, metadata=_range(0.0, 400.0))
+    gear: int | None = field(default=None, metadata=_range(-5, 30))
+    turn_signal: bool | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class RoiConfig:
+    """Static ROI profiles and the rules that pick one at run time (the dynamic ROI)."""
+
+    default_profile: str = "default"
+    profiles: dict[str, RoiProfile] = field(default_factory=lambda: {"default": RoiProfile()})
+    rules: tuple[RoiRule, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class FeaturesConfig:
+    """SIFT with self-adjusting thresholds (paper section 3.1)."""
+
+    max_features: int = field(default=1000, metadata=_range(10, 100_000))  # paper: 1000
+    contrast_threshold: float = field(default=0.04, metadata=_range(0.0, 1.0, lo_open=True))
+    edge_threshold: float = field(default=15.0, metadata=_range(1.0, 100.0))  # paper: 15.0
+    # The paper adjusts both thresholds under blur, noise or uneven light but gives no rule.
+    # Ours keeps the feature count inside [target_min, max_features]: each relax step scales
+    # contrast by relax_factor and edge by 1 / relax_factor, up to max_relax steps.
+    adaptive: bool = True
+    target_min: int = field(default=300, metadata=_range(0, 100_000))
+    relax_factor: float = field(default=0.7, metadata=_range(0.0, 1.0, lo_open=True))
+    max_relax: int = field(default=4, metadata=_range(0, 20))
+
+
+@dataclass(frozen=True, slots=True)
+class MatchingConfig:
+    """Brute-force KNN matching with Lowe's ratio test, then RANSAC (paper section 3.2)."""
+
+    knn_k: int = field(default=2, metadata=_range(2, 2))  # paper: k = 2
+    ratio: float = field(default=0.75, metadata=_range(0.0, 1.0, lo_open=True))
+    model: str = field(default="homography", metadata=_choices("homography", "affine"))
+    ransac_threshold_px: float = field(default=1.0, metadata=_range(0.0, 50.0, lo_open=True))
+    ransac_max_iters: int = field(default=2000, metadata=_range(1, 100_000))
+    ransac_confidence: float = field(default=0.995, metadata=_range(0.0, 1.0, lo_open=True))
+    seed: int = field(default=0, metadata=_range(0, 2**31 - 1))
+    min_matches: int = field(default=8, metadata=_range(4, 100_000))
+
+
+@dataclass(frozen=True, slots=True)
+class TracksConfig:
+    """Trajectory management (paper section 3.3)."""
+
+    window: int = field(default=5, metadata=_range(2, 100))  # kWindowSize = 5
+    max_missed: int = field(default=2, metadata=_range(1, 100))  # dropped after 2 misses
+    # The 1 px gate is read as a gate on association: the match's point in the previous
+    # frame must lie within gate_px of the track's end point. Read as a gate on motion, a
+    # moving truck could never extend a track.
+    gate_px: float = field(default=1.0, metadata=_range(0.0, 100.0, lo_open=True))
+    # Ours: a track missed in the last frame is re-associated at its end point carried
+    # forward by the last global motion, instead of where it was.
+    predict_missed: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class DecisionConfig:
+    """Displacement statistics and the dual-threshold decision matrix (paper section 3.4)."""
+
+    mean_threshold_px: float = field(default=2.05, metadata=_range(0.0))  # kCumulativeThresh
+    sigma_threshold_px: float = field(default=0.23, metadata=_range(0.0))  # kSdThresh
+    # The paper does not say how sigma_x and sigma_y combine; "max" makes either axis
+    # count, "norm" is sqrt(sx^2 + sy^2).
+    sigma_combine: str = field(default="max", metadata=_choices("max", "norm"))
+    # Ours: "robust" uses the median displacement and 1.4826 * MAD instead of mean and std.
+    statistics: str = field(default="paper", metadata=_choices("paper", "robust"))
+    min_tracks: int = field(default=10, metadata=_range(1, 100_000))
+    min_keypoints: int = field(default=30, metadata=_range(0, 100_000))
+    # Ours: rigid cab shake moves all features together, which the spread cannot see. The
+    # RMS of the frame-to-frame global motion about its mean over the window, in px, above
+    # shake_threshold_px is vibration. 0 disables it.
+    shake_threshold_px: float = field(default=0.0, metadata=_range(0.0))
+    # Ours: thresholds hold at reference_width px; scaled by frame width / reference_width.
+    # 0 disables scaling (thresholds in raw pixels, as the paper).
+    reference_width: int = field(default=0, metadata=_range(0, 100_000))
+    # Ours: a jump of the ROI's mean brightness larger than this (0..255) between frames
+    # makes the next window frames unknown. 0 disables it.
+    light_jump: float = field(default=0.0, metadata=_range(0.0, 255.0))
+
+
+@dataclass(frozen=True, slots=True)
+class DetectorConfig:
+    """Every parameter of the zero-speed detector."""
+
+    name: str = "default"
+    enhance: EnhanceConfig = EnhanceConfig()
+    roi: RoiConfig = RoiConfig()
+    features: FeaturesConfig = FeaturesConfig()
+    matching: MatchingConfig = MatchingConfig()
+    tracks: TracksConfig = TracksConfig()
+    decision: DecisionConfig = DecisionConfig()
+
+
+_T = TypeVar("_T")
+
+
+def _type_name(tp: Any) -> str:
+    names = {bool: "a boolean", int: "an integer", float: "a number", str: "a string"}
+    return names.get(tp, getattr(tp, "__name__", str(tp)))
+
+
+def _check_number(key: str, value: Any, tp: type, meta: Any) -> Any:
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} = {value!r}: must be true or false")
+        return value
+    ok = isinstance(value, int) if tp is int else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok:
+        raise ConfigError(f"{key} = {value!r}: must be {_type_name(tp)}")
+    number = tp(value)
+    if isinstance(number, float) and not math.isfinite(number):
+        raise ConfigError(f"{key} = {value!r}: must be a finite number")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    lo_open = meta.get("lo_open", False)
+    below = lo is not None and (number <= lo if lo_open else number < lo)
+    above = hi is not None and number > hi
+    if below or above:
+        left = "(" if lo_open else "["
+        lo_text = "-inf" if lo is None else f"{lo:g}"
+        hi_text = "inf" if hi is None else f"{hi:g}"
+        raise ConfigError(f"{key} = {value!r}: must be in {left}{lo_text}, {hi_text}]")
+    return number
+
+
+def _convert(key: str, value: Any, tp: Any, meta: Any) -> Any:
+    origin = get_origin(tp)
+    args = get_args(tp)
+    if origin is not None and type(None) in args:  # Optional[X]
+        inner = next(a for a in args if a is not type(None))
+        return _convert(key, value, inner, meta)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{key} = {value!r}: must be a table")
+        return _parse_table(tp, value, key)  # type: ignore[arg-type]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{key} = {value!r}: must be a table")
+        return {
+            name: _convert(f"{key}.{name}", item, args[1], meta) for name, item in value.items()
+        }
+    if origin is tuple:
+        if not isinstance(value, list):
+            raise ConfigError(f"{key} = {value!r}: must be an array")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(
+                _convert(f"{key}[{i}]", item, args[0], meta) for i, item in enumerate(value)
+            )
+        if len(value) != len(args):
+            raise ConfigError(f"{key} = {value!r}: must be an array of {len(args)} values")
+        return tuple(
+            _convert(f"{key}[{i}]", item, sub, meta)
+            for i, (item, sub) in enumerate(zip(value, args, strict=True))
+        )
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key} = {value!r}: must be a string")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            raise ConfigError(f"{key} = {value!r}: must be one of {', '.join(choices)}")
+        return value
+    if tp in (bool, int, float):
+        return _check_number(key, value, tp, meta)
+    raise ConfigError(f"{key}: unsupported type {tp!r}")  # pragma: no cover - a bug
+
+
+def _parse_table(cls: type[_T], table: dict[str, Any], prefix: str) -> _T:
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    kwargs: dict[str, Any] = {}
+    for name, value in table.items():
+        key = f"{prefix}.{name}" if prefix else name
+        if name not in fields:
+            allowed = ", ".join(sorted(fields))
+            raise ConfigError(f"{key}: unknown key (allowed here: {allowed})")
+        kwargs[name] = _convert(key, value, hints[name], fields[name].metadata)
+    for name, f in fields.items():
+        no_default = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+        if no_default and name not in kwargs:
+            key = f"{prefix}.{name}" if prefix else name
+            raise ConfigError(f"{key}: missing (required)")
+    return cls(**kwargs)
+
+
+def _validate(cfg: DetectorConfig) -> None:
+    """Checks that span several keys."""
+    for name, prof in cfg.roi.profiles.items():
+        key = f"roi.profiles.{name}"
+        if prof.top >= prof.bottom:
+            raise ConfigError(
+                f"{key}: top = {prof.top!r} must be less than bottom = {prof.bottom!r}"
+            )
+        if prof.left >= prof.right:
+            raise ConfigError(
+                f"{key}: left = {prof.left!r} must be less than right = {prof.right!r}"
+            )
+    known = ", ".join(sorted(cfg.roi.profiles))
+    if cfg.roi.default_profile not in cfg.roi.profiles:
+        raise ConfigError(
+            f"roi.default_profile = {cfg.roi.default_profile!r}: no such profile (have: {known})"
+        )
+    for i, rule in enumerate(cfg.roi.rules):
+        if rule.profile not in cfg.roi.profiles:
+            raise ConfigError(
+                f"roi.rules[{i}].profile = {rule.profile!r}: no such profile (have: {known})"
+            )
+        lo, hi = rule.speed_min_kmh, rule.speed_max_kmh
+        if lo is not None and hi is not None and lo >= hi:
+            raise ConfigError(
+                f"roi.rules[{i}]: speed_min_kmh = {lo!r} must be less than speed_max_kmh = {hi!r}"
+            )
+    e = cfg.enhance
+    if e.clip_min > e.clip_max:
+        raise ConfigError(
+            f"enhance.clip_min = {e.clip_min!r} must not exceed enhance.clip_max = {e.clip_max!r}"
+        )
+    f = cfg.features
+    if f.target_min > f.max_features:
+        raise ConfigError(
+            f"features.target_min = {f.target_min!r} must not exceed "
+            f"features.max_features = {f.max_features!r}"
+        )
+
+
+def parse_config(text: str, *, source: str = "<config>") -> DetectorConfig:
+    """Parse and validate a TOML configuration; unknown keys and bad values are errors."""
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{source}: not valid TOML: {err}") from err
+    try:
+        cfg = _parse_table(DetectorConfig, table, "")
+        _validate(cfg)
+    except ConfigError as err:
+        raise ConfigError(f"{source}: {err}") from err
+    return cfg
+
+
+def load_config(path: Path) -> DetectorConfig:
+    """Read and validate a TOML configuration file."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read: {err.strerror or err}") from err
+    return parse_config(text, source=str(path))
+
+
+def profile_path(name: str) -> Path:
+    """Where the shipped profile ``name`` lives (``configs/NAME.toml``)."""
+    if name not in PROFILES:
+        raise ConfigError(f"profile {name!r}: unknown (known: {', '.join(PROFILES)})")
+    packaged = Path(__file__).parent / "_configs" / f"{name}.toml"
+    if packaged.is_file():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "configs" / f"{name}.toml"
+
+
+def load_profile(name: str) -> DetectorConfig:
+    """Load a shipped profile by name (``paper`` or ``default``)."""
+    return load_config(profile_path(name))
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def config_digest(cfg: DetectorConfig) -> str:
+    """SHA-256 of the configuration's canonical JSON form: equal settings, equal digest."""
+    text = json.dumps(_plain(cfg), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(value)  # pragma: no cover - a bug
+
+
+def config_to_toml(cfg: DetectorConfig) -> str:
+    """The configuration as TOML that ``parse_config`` reads back to an equal value."""
+    plain = _plain(cfg)
+    lines = [f"name = {_toml_value(plain.pop('name'))}"]
+    for section, table in plain.items():
+        scalars = {k: v for k, v in table.items() if not isinstance(v, dict) and k != "rules"}
+        lines += ["", f"[{section}]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in scalars.items() if v is not None]
+        for key, sub in table.items():
+            if isinstance(sub, dict):
+                for name, prof in sub.items():
+                    lines += ["", f"[{section}.{key}.{name}]"]
+                    lines += [f"{k} = {_toml_value(v)}" for k, v in prof.items() if v is not None]
+        for rule in table.get("rules", []) if section == "roi" else []:
+            lines += ["", "[[roi.rules]]"]
+            lines += [f"{k} = {_toml_value(v)}" for k, v in rule.items() if v is not None]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,264 @@
+"""The zero-speed detector: one frame in, one ``DetectorResult`` out (paper figure 1)."""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from zsd_replay.config import DetectorConfig
+from zsd_replay.detector.decision import decide
+from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
+from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
+from zsd_replay.detector.matching import MatchResult, match_frames
+from zsd_replay.detector.result import (
+    DetectorResult,
+    Latency,
+    MotionState,
+    Overlay,
+    UnknownReason,
+    VehicleSignals,
+)
+from zsd_replay.detector.roi import roi_pixels, select_profile
+from zsd_replay.detector.statistics import displacement_stats, global_motion, shake_rms
+from zsd_replay.detector.tracks import TrackManager
+
+__all__ = ["ZeroSpeedDetector"]
+
+_BLANK_STD = 2.0  # a region this flat (0..255 grey levels) has nothing to track
+
+
+def _ms(start: int, end: int) -> float:
+    return (end - start) / 1e6
+
+
+class ZeroSpeedDetector:
+    """Classifies each frame as static, vibration, moving or unknown.
+
+    Feed frames in time order with :meth:`process`; the detector keeps the previous
+    frame's features and the trajectories between calls and touches no clock except to
+    measure its own latency, which never enters a digest.
+    """
+
+    def __init__(self, config: DetectorConfig | None = None, *, overlay: bool = False) -> None:
+        self.config = config if config is not None else DetectorConfig()
+        self.overlay = overlay
+        f = self.config.features
+        self._adapter = ThresholdAdapter(
+            contrast_threshold=f.contrast_threshold,
+            edge_threshold=f.edge_threshold,
+            max_features=f.max_features,
+            target_min=f.target_min,
+            relax_factor=f.relax_factor,
+            max_relax=f.max_relax,
+            enabled=f.adaptive,
+        )
+        t = self.config.tracks
+        self._tracks = TrackManager(
+            window=t.window,
+            max_missed=t.max_missed,
+            gate_px=t.gate_px,
+            predict_missed=t.predict_missed,
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        """Start over as if no frame had been seen."""
+        self._frame = 0
+        self._since_reset = 0
+        self._prev: Features | None = None
+        self._profile: str | None = None
+        self._motions: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
+        self._last_brightness: float | None = None
+        self._light_hold = 0
+        self._adapter.reset()
+        self._tracks.reset()
+
+    def process(
+        self,
+        frame: npt.NDArray[Any],
+        log_time: int,
+        signals: VehicleSignals | None = None,
+    ) -> DetectorResult:
+        """Take the next frame (gray or BGR) at ``log_time`` ns and say what the truck does."""
+        cfg = self.config
+        t0 = time.perf_counter_ns()
+        gray = to_gray(frame)
+        height, width = gray.shape
+
+        profile = select_profile(cfg.roi, signals)
+        switched = self._profile is not None and profile != self._profile
+        self._profile = profile
+        roi = roi_pixels(cfg.roi.profiles[profile], width, height)
+        crop = gray[roi.y0 : roi.y1, roi.x0 : roi.x1]
+        t1 = time.perf_counter_ns()
+
+        e = cfg.enhance
+        clip = adaptive_clip(
+            crop,
+            base_clip=e.clahe_clip,
+            target_std=e.target_std,
+            clip_min=e.clip_min,
+            clip_max=e.clip_max,
+            adaptive=e.adaptive,
+        )
+        blank = float(crop.std()) < _BLANK_STD
+        scale = 1.0
+        work = crop
+        if 0 < e.work_width < crop.shape[1]:
+            scale = e.work_width / crop.shape[1]
+            size = (e.work_width, max(1, round(crop.shape[0] * scale)))
+            work = np.asarray(cv2.resize(crop, size, interpolation=cv2.INTER_AREA), np.uint8)
+        enhanced = apply_clahe(work, clip=clip, grid=e.clahe_grid)
+        t2 = time.perf_counter_ns()
+
+        contrast, edge = self._adapter.thresholds
+        feats = (
+            Features.empty()
+            if blank
+            else detect_sift(
+                enhanced,
+                max_features=cfg.features.max_features,
+                contrast_threshold=contrast,
+                edge_threshold=edge,
+                offset=(roi.x0, roi.y0),
+                scale=scale,
+            )
+        )
+        self._adapter.update(len(feats))
+        t3 = time.perf_counter_ns()
+
+        m = cfg.matching
+        prev = self._prev
+        if prev is not None and len(prev) and len(feats):
+            match = match_frames(
+                prev.points,
+                prev.descriptors,
+                feats.points,
+                feats.descriptors,
+                ratio=m.ratio,
+                model=m.model,
+                threshold_px=m.ransac_threshold_px,
+                max_iters=m.ransac_max_iters,
+                confidence=m.ransac_confidence,
+                seed=m.seed,
+                min_matches=m.min_matches,
+            )
+        else:
+            match = MatchResult.none()
+        t4 = time.perf_counter_ns()
+
+        if match.valid and prev is not None:
+            pi = match.prev_idx[match.inlier]
+            ci = match.cur_idx[match.inlier]
+            self._tracks.update(prev.points, feats.points, pi, ci, match.model)
+            self._motions.append(
+                global_motion(
+                    prev.points[pi].astype(np.float64), feats.points[ci].astype(np.float64)
+                )
+            )
+        else:
+            self._tracks.miss_all()
+            self._motions.clear()
+        self._prev = feats
+        t5 = time.perf_counter_ns()
+
+        d = cfg.decision
+        stats = displacement_stats(
+            self._tracks.displacements(), method=d.statistics, combine=d.sigma_combine
+        )
+        shake = shake_rms(list(self._motions))
+        t6 = time.perf_counter_ns()
+
+        k = width / d.reference_width if d.reference_width > 0 else 1.0
+        state = decide(
+            stats.mean_displacement,
+            stats.sigma,
+            mean_threshold=d.mean_threshold_px * k,
+            sigma_threshold=d.sigma_threshold_px * k,
+            shake=shake,
+            shake_threshold=d.shake_threshold_px * k,
+        )
+        reason = self._unknown_reason(crop, blank, len(feats), stats.n)
+        if reason is not UnknownReason.NONE:
+            state = MotionState.UNKNOWN
+        t7 = time.perf_counter_ns()
+
+        result = DetectorResult(
+            frame=self._frame,
+            log_time=log_time,
+            state=state,
+            valid=state is not MotionState.UNKNOWN,
+            reason=reason,
+            mean_displacement_px=stats.mean_displacement,
+            sigma_x_px=stats.sigma_x,
+            sigma_y_px=stats.sigma_y,
+            sigma_px=stats.sigma,
+            keypoints=len(feats),
+            matches=match.matches,
+            inliers=match.inliers,
+            tracks=len(self._tracks.tracks),
+            full_tracks=stats.n,
+            roi_px=roi,
+            roi_profile=profile,
+            roi_switched=switched,
+            clahe_clip=clip,
+            contrast_threshold=contrast,
+            edge_threshold=edge,
+            shake_px=shake,
+            latency=Latency(
+                enhance=_ms(t1, t2),
+                roi=_ms(t0, t1),
+                features=_ms(t2, t3),
+                matching=_ms(t3, t4),
+                tracks=_ms(t4, t5),
+                statistics=_ms(t5, t6),
+                decision=_ms(t6, t7),
+                total=_ms(t0, t7),
+            ),
+            overlay=self._overlay(feats, match) if self.overlay else None,
+        )
+        self._frame += 1
+        self._since_reset += 1
+        return result
+
+    def _unknown_reason(
+        self, crop: npt.NDArray[np.uint8], blank: bool, keypoints: int, full: int
+    ) -> UnknownReason:
+        d = self.config.decision
+        window = self.config.tracks.window
+        if d.light_jump > 0.0:
+            brightness = float(crop.mean())
+            last = self._last_brightness
+            self._last_brightness = brightness
+            if last is not None and abs(brightness - last) > d.light_jump:
+                self._light_hold = window
+            elif self._light_hold > 0:
+                self._light_hold -= 1
+        if blank:
+            return UnknownReason.BAD_FRAME
+        if keypoints < d.min_keypoints:
+            return UnknownReason.LOW_TEXTURE
+        if self._light_hold > 0:
+            return UnknownReason.LIGHT_CHANGE
+        if self._since_reset < window - 1:
+            return UnknownReason.WARMUP
+        if full < d.min_tracks:
+            return UnknownReason.FEW_TRACKS
+        return UnknownReason.NONE
+
+    def _overlay(self, feats: Features, match: MatchResult) -> Overlay:
+        live = self._tracks.tracks
+        return Overlay(
+            keypoints=feats.points.copy(),
+            matched=feats.points[match.cur_idx].copy()
+            if match.matches
+            else np.zeros((0, 2), np.float32),
+            inlier=match.inlier.copy(),
+            track_ids=tuple(t.id for t in live if t.missed == 0),
+            track_points=tuple(np.array(t.points, np.float32) for t in live if t.missed == 0),
+        )

@@ -1,0 +1,75 @@
+"""Displacement statistics over the window (paper section 3.4) and our shake measure."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["WindowStats", "displacement_stats", "global_motion", "shake_rms"]
+
+F64Array = npt.NDArray[np.float64]
+
+_MAD_TO_SIGMA = 1.4826  # MAD of a normal distribution times this is its standard deviation
+
+
+@dataclass(frozen=True, slots=True)
+class WindowStats:
+    """Group displacement over the window: n trajectories, their mean and spread in px."""
+
+    n: int
+    mean_displacement: float
+    sigma_x: float
+    sigma_y: float
+    sigma: float
+
+
+def displacement_stats(
+    disp: F64Array, *, method: str = "paper", combine: str = "max"
+) -> WindowStats:
+    """Statistics of the n x 2 start-to-end displacements of the full-window trajectories.
+
+    ``paper``: the mean Euclidean displacement and the population (1/m) standard deviations
+    of the x and y displacements (paper equations for sigma_x, sigma_y). ``robust``: the
+    median displacement and 1.4826 x the median absolute deviation, so that a few outlying
+    trajectories (a pedestrian RANSAC let through) do not inflate the spread. ``combine``
+    joins sigma_x and sigma_y: ``max`` or ``norm``.
+    """
+    n = int(disp.shape[0])
+    if n == 0:
+        return WindowStats(0, 0.0, 0.0, 0.0, 0.0)
+    lengths = np.hypot(disp[:, 0], disp[:, 1])
+    if method == "robust":
+        mean = float(np.median(lengths))
+        med = np.median(disp, axis=0)
+        spread = _MAD_TO_SIGMA * np.median(np.abs(disp - med), axis=0)
+        sx, sy = float(spread[0]), float(spread[1])
+    else:
+        mean = float(lengths.mean())
+        sx, sy = (float(v) for v in disp.std(axis=0))  # ddof=0: population, as the paper
+    sigma = max(sx, sy) if combine == "max" else math.hypot(sx, sy)
+    return WindowStats(n, mean, sx, sy, sigma)
+
+
+def global_motion(prev: F64Array, cur: F64Array) -> tuple[float, float]:
+    """The frame-to-frame motion shared by the inliers: the median of their displacements."""
+    if prev.shape[0] == 0:
+        return (0.0, 0.0)
+    d = np.median(cur - prev, axis=0)
+    return (float(d[0]), float(d[1]))
+
+
+def shake_rms(motions: list[tuple[float, float]]) -> float:
+    """RMS of the frame-to-frame global motions about their mean, in px.
+
+    A rigid cab shake moves every feature together and back again: the spread across
+    trajectories misses it, but the frame-to-frame motion oscillates. Standing still gives
+    about 0; a steady drive gives a constant motion and so about 0 too.
+    """
+    if len(motions) < 2:
+        return 0.0
+    m = np.array(motions, np.float64)
+    dev = m - m.mean(axis=0)
+    return float(math.sqrt(float((dev**2).sum(axis=1).mean())))

@@ -1,0 +1,114 @@
+"""Video frames from a file, a camera index or a stream URL, through ``cv2.VideoCapture``."""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from zsd_replay.errors import SourceError
+
+__all__ = ["Frame", "FrameSource", "VideoSource", "is_stream_url", "open_capture"]
+
+_URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Frame:
+    """One decoded frame (BGR) with its index and times in integer nanoseconds.
+
+    ``log_time`` is when it was received; ``publish_time`` the device's own time for it
+    (the file's presentation time, or the receive time where the device gives none).
+    """
+
+    index: int
+    log_time: int
+    publish_time: int
+    image: npt.NDArray[np.uint8]
+
+
+class FrameSource(Protocol):
+    """Anything that yields frames in time order: a camera, a file, a simulator."""
+
+    def frames(self) -> Iterator[Frame]:
+        """The frames, in order, until the source ends."""
+        ...
+
+
+def is_stream_url(source: str) -> bool:
+    """Whether ``source`` looks like ``rtsp://``, ``udp://``, ``http://``... rather than a path."""
+    return bool(_URL.match(source))
+
+
+def open_capture(source: str) -> cv2.VideoCapture:
+    """Open a camera index (``"0"``), a stream URL or a video file; SourceError if it fails."""
+    if source.isdigit():
+        cap = cv2.VideoCapture(int(source))
+        what = f"camera {source}"
+    elif is_stream_url(source):
+        cap = cv2.VideoCapture(source, cv2.CAP_FFMPEG)
+        what = f"stream {source}"
+    else:
+        path = Path(source)
+        if not path.exists():
+            raise SourceError(f"{source}: no such file")
+        if not path.is_file():
+            raise SourceError(f"{source}: not a file")
+        cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+        what = f"{source}"
+    if not cap.isOpened():
+        cap.release()
+        raise SourceError(f"{what}: cannot be opened as video")
+    return cap
+
+
+class VideoSource:
+    """Frames of a video file, camera or stream.
+
+    For a file, times come from the frame rate (frame i at i / fps), so that the same file
+    always gives the same times; for a live source, ``log_time`` is the host's monotonic
+    clock at reception.
+    """
+
+    def __init__(self, source: str, *, start_time: int = 0, max_frames: int | None = None) -> None:
+        self.source = source
+        self.live = source.isdigit() or is_stream_url(source)
+        self._cap = open_capture(source)
+        fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.fps = fps if 0.0 < fps < 1000.0 else 25.0
+        self.width = int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+        self.height = int(self._cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        self._start = start_time
+        self._max = max_frames
+
+    def frames(self) -> Iterator[Frame]:
+        """Decode frames until the source ends; a file that yields none is an error."""
+        index = 0
+        period = 1e9 / self.fps
+        try:
+            while self._max is None or index < self._max:
+                ok, image = self._cap.read()
+                if not ok or image is None:
+                    break
+                if self.live:
+                    now = time.monotonic_ns()
+                    log_time = publish_time = now
+                else:
+                    log_time = publish_time = self._start + round(index * period)
+                yield Frame(index, log_time, publish_time, np.asarray(image, np.uint8))
+                index += 1
+        finally:
+            self._cap.release()
+        if index == 0 and not self.live:
+            raise SourceError(f"{self.source}: no frame could be decoded (corrupt or not video)")
+
+    def close(self) -> None:
+        """Release the capture."""
+        self._cap.release()
