@@ -1,0 +1,291 @@
+"""Each detector stage on generated frames with known motion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.framegen import quantize, shifted, texture
+from zsd_replay.config import RoiConfig, RoiProfile, RoiRule
+from zsd_replay.detector.decision import decide
+from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
+from zsd_replay.detector.features import ThresholdAdapter, detect_sift
+from zsd_replay.detector.matching import knn_ratio_match, match_frames
+from zsd_replay.detector.result import MotionState, VehicleSignals
+from zsd_replay.detector.roi import roi_pixels, select_profile
+from zsd_replay.detector.statistics import displacement_stats, shake_rms
+from zsd_replay.detector.tracks import TrackManager
+
+SIZE = (352, 288)
+
+
+@pytest.fixture(scope="module")
+def tex() -> np.ndarray:
+    return texture(SIZE[1] + 160, SIZE[0] + 160, seed=3)
+
+
+def _pair(tex: np.ndarray, dx: float, dy: float, noise: float = 0.5):
+    rng = np.random.default_rng(7)
+    a = quantize(shifted(tex, 0.0, 0.0, SIZE, 80), rng, noise)
+    b = quantize(shifted(tex, dx, dy, SIZE, 80), rng, noise)
+    return a, b
+
+
+# --- enhance ------------------------------------------------------------------------------
+
+
+def test_to_gray_accepts_gray_bgr_bgra():
+    bgr = np.zeros((4, 5, 3), np.uint8)
+    bgr[..., 2] = 255  # red
+    assert to_gray(bgr).shape == (4, 5)
+    assert int(to_gray(bgr)[0, 0]) == 76  # ITU-R 601 weight of red
+    assert to_gray(np.dstack([bgr, np.zeros((4, 5), np.uint8)])).shape == (4, 5)
+    assert to_gray(np.full((4, 5), 9, np.uint8))[0, 0] == 9
+    with pytest.raises(ValueError, match="shape"):
+        to_gray(np.zeros((4, 5, 2), np.uint8))
+
+
+def test_adaptive_clip_raises_for_flat_and_lowers_for_contrasty_images(tex):
+    flat = (tex * 0.1 + 100).astype(np.uint8)
+    contrasty = tex.astype(np.uint8)
+    low = adaptive_clip(contrasty, base_clip=2.0, target_std=48.0, clip_min=1.0, clip_max=6.0)
+    high = adaptive_clip(flat, base_clip=2.0, target_std=48.0, clip_min=1.0, clip_max=6.0)
+    assert 1.0 <= low < high <= 6.0
+    assert adaptive_clip(flat, base_clip=2.0, adaptive=False) == 2.0
+    assert adaptive_clip(np.zeros((8, 8), np.uint8), clip_max=6.0) == 6.0
+
+
+def test_clahe_spreads_a_low_contrast_histogram(tex):
+    flat = (tex * 0.1 + 100).astype(np.uint8)
+    assert apply_clahe(flat, clip=4.0).std() > 2 * flat.std()
+
+
+# --- roi ----------------------------------------------------------------------------------
+
+
+def test_paper_roi_on_704x576():
+    roi = roi_pixels(RoiProfile(top=0.05, bottom=0.90, left=0.15, right=0.86), 704, 576)
+    assert roi.as_list() == [106, 29, 605, 518]
+
+
+def test_dynamic_roi_rules_pick_by_speed_band():
+    cfg = RoiConfig(
+        default_profile="wide",
+        profiles={"wide": RoiProfile(), "near": RoiProfile(top=0.3)},
+        rules=(RoiRule(profile="near", speed_min_kmh=0.0, speed_max_kmh=5.0),),
+    )
+    assert select_profile(cfg, None) == "wide"
+    assert select_profile(cfg, VehicleSignals(speed_kmh=None)) == "wide"
+    assert select_profile(cfg, VehicleSignals(speed_kmh=0.0)) == "near"
+    assert select_profile(cfg, VehicleSignals(speed_kmh=4.99)) == "near"
+    assert select_profile(cfg, VehicleSignals(speed_kmh=5.0)) == "wide"
+
+
+# --- features -----------------------------------------------------------------------------
+
+
+def test_sift_respects_the_feature_cap_and_offset(tex):
+    img = tex[:288, :352].astype(np.uint8)
+    f = detect_sift(img, max_features=200)
+    g = detect_sift(img, max_features=200, offset=(10, 20))
+    assert 0 < len(f) <= 201  # OpenCV keeps ties at the cut
+    np.testing.assert_allclose(g.points - f.points, np.tile([10.0, 20.0], (len(f), 1)), atol=1e-4)
+    assert f.descriptors.shape == (len(f), 128)
+
+
+def test_sift_scale_maps_back_to_frame_pixels(tex):
+    img = tex[:288, :352].astype(np.uint8)
+    half = img[::2, ::2].copy()
+    f = detect_sift(half, scale=0.5)
+    assert f.points[:, 0].max() > 176  # beyond the half-size image: mapped back
+
+
+def test_threshold_adapter_relaxes_on_few_features_and_restores_on_many():
+    a = ThresholdAdapter(
+        contrast_threshold=0.04,
+        edge_threshold=15.0,
+        max_features=1000,
+        target_min=300,
+        relax_factor=0.5,
+        max_relax=2,
+    )
+    assert a.thresholds == (0.04, 15.0)
+    a.update(100)
+    assert a.thresholds == pytest.approx((0.02, 30.0))
+    a.update(100)
+    a.update(100)  # capped at max_relax
+    assert a.level == 2
+    a.update(500)  # inside the band: stays
+    assert a.level == 2
+    a.update(1000)
+    assert a.level == 1
+    off = ThresholdAdapter(enabled=False)
+    off.update(0)
+    assert off.level == 0
+
+
+def test_relaxed_thresholds_find_more_features_on_a_flat_image(tex):
+    flat = (tex[:288, :352] * 0.2 + 120).astype(np.uint8)
+    strict = detect_sift(flat, contrast_threshold=0.04)
+    relaxed = detect_sift(flat, contrast_threshold=0.04 * 0.7**3, edge_threshold=15.0 / 0.7**3)
+    assert len(relaxed) > len(strict) + 20
+
+
+# --- matching -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("dx", "dy", "tol"),
+    [(0.0, 0.0, 0.03), (0.4, -0.3, 0.05), (5.0, 2.5, 0.05), (-12.0, 7.0, 0.08)],
+)
+def test_known_shift_is_recovered(tex, dx, dy, tol):
+    a, b = _pair(tex, dx, dy)
+    fa, fb = detect_sift(a), detect_sift(b)
+    m = match_frames(fa.points, fa.descriptors, fb.points, fb.descriptors)
+    assert m.valid and m.inliers > 100
+    d = fb.points[m.cur_idx[m.inlier]] - fa.points[m.prev_idx[m.inlier]]
+    np.testing.assert_allclose(np.median(d, axis=0), [dx, dy], atol=tol)
+
+
+def test_ratio_matching_is_one_to_one(tex):
+    a, b = _pair(tex, 1.0, 0.0)
+    fa, fb = detect_sift(a), detect_sift(b)
+    p, c = knn_ratio_match(fa.descriptors, fb.descriptors)
+    assert len(np.unique(c)) == len(c)
+    assert len(p) > 100
+
+
+def test_ransac_keeps_the_background_and_rejects_a_moving_blob(tex):
+    rng = np.random.default_rng(1)
+    blob_tex = texture(120, 120, seed=99)
+    frames = []
+    for bx in (60.0, 72.0):  # blob moves 12 px right, background still
+        img = shifted(tex, 0.0, 0.0, SIZE, 80).copy()
+        x = int(bx)
+        img[100:180, x : x + 80] = blob_tex[:80, :80]
+        frames.append(quantize(img, rng, 0.5))
+    fa, fb = detect_sift(frames[0]), detect_sift(frames[1])
+    m = match_frames(fa.points, fa.descriptors, fb.points, fb.descriptors)
+    pts = fb.points[m.cur_idx]
+    in_blob = (pts[:, 0] > 76) & (pts[:, 0] < 148) & (pts[:, 1] > 104) & (pts[:, 1] < 176)
+    assert in_blob.sum() >= 10  # the blob's features did match across frames...
+    assert m.inlier[in_blob].sum() <= 1  # ...and RANSAC threw them out
+    assert m.inlier[~in_blob].mean() > 0.9
+
+
+# --- tracks -------------------------------------------------------------------------------
+
+
+def _pts(*xy):
+    return np.array(xy, np.float32).reshape(-1, 2)
+
+
+def _idx(*i):
+    return np.array(i, np.int32)
+
+
+def test_tracks_are_created_extended_and_fill_the_window():
+    tm = TrackManager(window=3, max_missed=2, gate_px=1.0)
+    tm.update(_pts(0, 0, 10, 10), _pts(1, 0, 11, 10), _idx(0, 1), _idx(0, 1))
+    assert [t.id for t in tm.tracks] == [0, 1]
+    assert not tm.full_window()
+    tm.update(_pts(1, 0, 11, 10), _pts(2, 0, 12, 10), _idx(0, 1), _idx(0, 1))
+    assert len(tm.full_window()) == 2
+    np.testing.assert_allclose(tm.displacements(), [[2, 0], [2, 0]])
+    tm.update(_pts(2, 0, 12, 10), _pts(3, 0, 13, 10), _idx(0, 1), _idx(0, 1))
+    np.testing.assert_allclose(tm.displacements(), [[2, 0], [2, 0]])  # oldest dropped
+
+
+def test_a_track_is_dropped_after_two_missed_frames():
+    tm = TrackManager(window=5, max_missed=2, gate_px=1.0)
+    tm.update(_pts(0, 0), _pts(0, 0), _idx(0), _idx(0))
+    tm.miss_all()
+    assert len(tm.tracks) == 1 and tm.tracks[0].missed == 1
+    tm.miss_all()
+    assert tm.tracks == []
+
+
+def test_a_track_missed_once_is_picked_up_within_the_gate():
+    tm = TrackManager(window=5, max_missed=2, gate_px=1.0)
+    tm.update(_pts(5, 5), _pts(5, 5), _idx(0), _idx(0))
+    tm.miss_all()
+    tm.update(_pts(5.6, 5.0), _pts(5.6, 5.0), _idx(0), _idx(0))  # 0.6 px from its end
+    assert [t.id for t in tm.tracks] == [0]
+    assert tm.tracks[0].missed == 0 and len(tm.tracks[0].points) == 3
+
+
+def test_a_match_outside_the_gate_starts_a_new_track():
+    tm = TrackManager(window=5, max_missed=2, gate_px=1.0)
+    tm.update(_pts(5, 5), _pts(5, 5), _idx(0), _idx(0))
+    tm.miss_all()
+    tm.update(_pts(6.5, 5.0), _pts(6.5, 5.0), _idx(0), _idx(0))  # 1.5 px away
+    # track 0 missed its second frame and is gone; the match started track 1
+    assert [t.id for t in tm.tracks] == [1]
+    assert len(tm.tracks[0].points) == 2
+
+
+def test_predict_missed_carries_the_end_point_by_the_last_motion():
+    shift = np.array([[1, 0, 3.0], [0, 1, 0], [0, 0, 1]], np.float64)
+    plain = TrackManager(gate_px=1.0)
+    pred = TrackManager(gate_px=1.0, predict_missed=True)
+    for tm in (plain, pred):
+        tm.update(_pts(0, 0), _pts(0, 0), _idx(0), _idx(0), shift)
+        tm.miss_all()
+        tm._last_model = shift  # the motion seen between the frames around the miss
+        tm.update(_pts(3, 0), _pts(6, 0), _idx(0), _idx(0), shift)
+    assert [t.id for t in pred.tracks] == [0] and len(pred.tracks[0].points) == 3
+    assert [t.id for t in plain.tracks] == [1]  # the end point 3 px away is outside the gate
+
+
+# --- statistics and decision --------------------------------------------------------------
+
+
+def test_paper_statistics_are_mean_length_and_population_sigma():
+    disp = np.array([[3.0, 4.0], [0.0, 0.0], [6.0, 8.0]])
+    s = displacement_stats(disp)
+    assert s.n == 3
+    assert s.mean_displacement == pytest.approx(5.0)
+    assert s.sigma_x == pytest.approx(np.std([3, 0, 6]))
+    assert s.sigma_y == pytest.approx(np.std([4, 0, 8]))
+    assert s.sigma == pytest.approx(max(s.sigma_x, s.sigma_y))
+    norm = displacement_stats(disp, combine="norm")
+    assert norm.sigma == pytest.approx(np.hypot(s.sigma_x, s.sigma_y))
+
+
+def test_robust_statistics_ignore_a_few_outlying_tracks():
+    rng = np.random.default_rng(0)
+    disp = rng.normal(0.0, 0.05, (100, 2))
+    disp[:5] = [8.0, 0.0]  # a pedestrian's tracks
+    paper = displacement_stats(disp)
+    robust = displacement_stats(disp, method="robust")
+    assert paper.sigma > 1.0
+    assert robust.sigma < 0.1
+    assert robust.mean_displacement < 0.15
+
+
+def test_shake_rms_sees_oscillation_not_steady_motion():
+    assert shake_rms([(3.0, 0.0)] * 4) == pytest.approx(0.0)
+    assert shake_rms([(0.5, 0.0), (-0.5, 0.0), (0.5, 0.0), (-0.5, 0.0)]) == pytest.approx(0.5)
+    assert shake_rms([(1.0, 0.0)]) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("mean", "sigma", "expected"),
+    [
+        (2.05, 0.23, MotionState.STATIC),  # both on the boundary: <= goes to the lower class
+        (2.05, 0.2301, MotionState.VIBRATION),
+        (2.0501, 0.0, MotionState.MOVING),
+        (2.0501, 5.0, MotionState.MOVING),  # moving wins whatever the spread
+        (0.0, 0.0, MotionState.STATIC),
+        (0.0, 0.23, MotionState.STATIC),
+        (1.0, 0.24, MotionState.VIBRATION),
+    ],
+)
+def test_decision_matrix_on_its_boundaries(mean, sigma, expected):
+    assert decide(mean, sigma, mean_threshold=2.05, sigma_threshold=0.23) is expected
+
+
+def test_shake_term_makes_vibration_only_when_enabled():
+    assert decide(0.1, 0.05, shake=0.5, shake_threshold=0.0) is MotionState.STATIC
+    assert decide(0.1, 0.05, shake=0.5, shake_threshold=0.3) is MotionState.VIBRATION
+    assert decide(0.1, 0.05, shake=0.3, shake_threshold=0.3) is MotionState.STATIC
