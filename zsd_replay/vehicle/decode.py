@@ -1,0 +1,125 @@
+"""One decoder from a raw CAN frame to the vehicle records it carries (J1939, OBD-II, DBC)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any, TypeAlias
+
+import can
+import cantools
+import cantools.database
+from cantools.database.errors import DecodeError
+from cantools.errors import Error as CantoolsError
+
+from zsd_replay.errors import CanError
+from zsd_replay.vehicle.j1939 import (
+    AEBS1_PGN,
+    CCVS1_PGN,
+    XBR_PGN,
+    AebsState,
+    WheelSpeed,
+    XbrRequest,
+    decode_aebs1,
+    decode_ccvs1,
+    decode_xbr,
+    parse_id,
+)
+from zsd_replay.vehicle.obd2 import ObdSpeed, parse_speed_response
+
+__all__ = ["CanDecoder", "DbcSignals", "VehicleRecord", "load_dbc"]
+
+
+@dataclass(frozen=True, slots=True)
+class DbcSignals:
+    """The signals of one frame as a DBC defines them, in start-bit order."""
+
+    message_name: str
+    signals: tuple[tuple[str, float | str], ...]  # a choice (enum) value is its name
+
+
+VehicleRecord: TypeAlias = WheelSpeed | AebsState | XbrRequest | ObdSpeed | DbcSignals
+
+
+def load_dbc(path: str | os.PathLike[str]) -> cantools.database.Database:
+    """Load a CAN database (DBC, KCD, SYM, ARXML) for :class:`CanDecoder`."""
+    try:
+        db = cantools.database.load_file(os.fspath(path), strict=True)
+    except (OSError, UnicodeDecodeError, ValueError, CantoolsError) as err:
+        first_line = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise CanError(f"cannot load CAN database {os.fspath(path)!r}: {first_line}") from err
+    if not isinstance(db, cantools.database.Database):
+        raise CanError(f"{os.fspath(path)!r} is not a CAN database (DBC, KCD, SYM or ARXML)")
+    return db
+
+
+def _signal_value(value: Any) -> float | str:
+    if isinstance(value, int | float):
+        return float(value)
+    return str(value)  # cantools' NamedSignalValue for a choice
+
+
+class CanDecoder:
+    """Decodes frames into WheelSpeed, AebsState, XbrRequest, ObdSpeed and DbcSignals records.
+
+    The built-in J1939/OBD-II layouts and the DBC are both applied, so a fleet DBC that
+    defines CCVS1 or XBR gives both readings side by side. A DBC message is looked up by
+    its exact frame id, then (for 29-bit frames) by PGN alone, since the sender's source
+    address on a given truck often differs from the one the DBC was written with.
+    """
+
+    def __init__(self, dbc: cantools.database.Database | None = None) -> None:
+        self._dbc = dbc
+        self._by_id: dict[tuple[bool, int], Any] = {}
+        self._by_pgn: dict[int, Any] = {}
+        if dbc is not None:
+            for message in dbc.messages:
+                self._by_id[(bool(message.is_extended_frame), message.frame_id)] = message
+                if message.is_extended_frame:
+                    self._by_pgn.setdefault(parse_id(message.frame_id).pgn, message)
+
+    def decode(self, msg: can.Message) -> tuple[VehicleRecord, ...]:
+        """All records that ``msg`` carries; empty for a frame nothing here knows."""
+        if msg.is_error_frame or msg.is_remote_frame:
+            return ()
+        records: list[VehicleRecord] = []
+        data = bytes(msg.data)
+        if msg.is_extended_id:
+            j1939_id = parse_id(msg.arbitration_id)
+            record: VehicleRecord | None = None
+            if j1939_id.pgn == CCVS1_PGN:
+                record = decode_ccvs1(data, j1939_id.source_address)
+            elif j1939_id.pgn == AEBS1_PGN:
+                record = decode_aebs1(data)
+            elif j1939_id.pgn == XBR_PGN:
+                record = decode_xbr(data, msg.arbitration_id)
+            if record is not None:
+                records.append(record)
+        obd = parse_speed_response(msg)
+        if obd is not None:
+            records.append(obd)
+        signals = self._decode_dbc(msg, data)
+        if signals is not None:
+            records.append(signals)
+        return tuple(records)
+
+    __call__ = decode
+
+    def _decode_dbc(self, msg: can.Message, data: bytes) -> DbcSignals | None:
+        if self._dbc is None:
+            return None
+        message = self._by_id.get((bool(msg.is_extended_id), msg.arbitration_id))
+        if message is None and msg.is_extended_id:
+            message = self._by_pgn.get(parse_id(msg.arbitration_id).pgn)
+        if message is None:
+            return None
+        try:
+            values = message.decode(data, decode_choices=True, scaling=True)
+        except (DecodeError, ValueError, KeyError, IndexError):
+            # A frame shorter than the DBC says or an unknown multiplexer value: the raw
+            # frame is still recorded, so a wrong frame is skipped rather than fatal.
+            return None
+        return DbcSignals(
+            message_name=message.name,
+            signals=tuple((name, _signal_value(value)) for name, value in values.items()),
+        )
