@@ -1,0 +1,132 @@
+from pathlib import Path
+
+import can
+import pytest
+
+from zsd_replay.errors import CanError
+from zsd_replay.vehicle.decode import CanDecoder, DbcSignals, load_dbc
+from zsd_replay.vehicle.j1939 import (
+    AEBS1_PGN,
+    CCVS1_PGN,
+    XBR_PGN,
+    AebsState,
+    WheelSpeed,
+    build_id,
+    encode_aebs1,
+    encode_ccvs1,
+    encode_xbr,
+)
+from zsd_replay.vehicle.obd2 import ObdSpeed, build_speed_request, build_speed_response
+
+# CCVS1 with SA 0x00 (0x18FEF100 | 0x80000000 marks an extended id in DBC), a small
+# proprietary 11-bit frame with a choice table, and a 29-bit frame the decoder knows nothing of.
+TINY_DBC = """\
+VERSION ""
+
+NS_ :
+
+BS_:
+
+BU_: ENGINE BODY
+
+BO_ 2566844672 CCVS1: 8 ENGINE
+ SG_ WheelBasedVehicleSpeed : 8|16@1+ (0.00390625,0) [0|250.996] "km/h" Vector__XXX
+ SG_ ParkingBrakeSwitch : 2|2@1+ (1,0) [0|3] "" Vector__XXX
+
+BO_ 1280 DOORS: 2 BODY
+ SG_ DoorState : 0|2@1+ (1,0) [0|3] "" Vector__XXX
+ SG_ Temperature : 8|8@1- (0.5,-10) [-74|53.5] "degC" Vector__XXX
+
+VAL_ 1280 DoorState 0 "closed" 1 "open" 2 "error" 3 "na" ;
+"""
+
+
+@pytest.fixture
+def dbc_path(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.dbc"
+    path.write_text(TINY_DBC)
+    return path
+
+
+def ext(arbitration_id: int, data: bytes) -> can.Message:
+    return can.Message(arbitration_id=arbitration_id, is_extended_id=True, data=data)
+
+
+def test_decodes_j1939_records_without_dbc() -> None:
+    decoder = CanDecoder()
+    xbr_id = build_id(XBR_PGN, 0x2A, priority=3, destination_address=0x0B)
+    assert decoder.decode(ext(build_id(CCVS1_PGN, 0x17), encode_ccvs1(12.5))) == (
+        WheelSpeed(speed_kmh=12.5, raw=3200, valid=True, source_address=0x17),
+    )
+    assert decoder.decode(ext(build_id(AEBS1_PGN, 0x2A), encode_aebs1(AebsState(7, 4)))) == (
+        AebsState(7, 4),
+    )
+    (xbr,) = decoder.decode(ext(xbr_id, encode_xbr(-5.0, can_id=xbr_id, counter=9)))
+    assert xbr.counter == 9 and xbr.checksum_ok  # type: ignore[union-attr]
+
+
+def test_decodes_obd_answer_and_ignores_the_rest() -> None:
+    decoder = CanDecoder()
+    assert decoder.decode(build_speed_response(37, arbitration_id=0x7E9)) == (
+        ObdSpeed(37.0, 0x7E9),
+    )
+    assert decoder.decode(build_speed_request()) == ()
+    assert decoder.decode(ext(0x18FEEE00, b"\x00" * 8)) == ()  # engine temperature: not ours
+    assert decoder.decode(can.Message(arbitration_id=0x123, data=b"\x01")) == ()
+    assert decoder.decode(ext(build_id(CCVS1_PGN, 0), b"\xff")) == ()  # too short for SPN 84
+    error_frame = can.Message(arbitration_id=0, is_error_frame=True)
+    assert decoder.decode(error_frame) == ()
+
+
+def test_dbc_signals_beside_builtin_decoding(dbc_path: Path) -> None:
+    decoder = CanDecoder(load_dbc(dbc_path))
+    records = decoder.decode(ext(0x18FEF100, encode_ccvs1(26.5)))
+    assert records[0] == WheelSpeed(26.5, 6784, True, 0x00)
+    assert records[1] == DbcSignals(
+        "CCVS1", (("ParkingBrakeSwitch", 3.0), ("WheelBasedVehicleSpeed", 26.5))
+    )
+
+
+def test_dbc_matches_j1939_message_from_another_source_address(dbc_path: Path) -> None:
+    decoder = CanDecoder(load_dbc(dbc_path))
+    records = decoder.decode(ext(0x18FEF117, encode_ccvs1(80.0)))
+    assert [type(r) for r in records] == [WheelSpeed, DbcSignals]
+    assert dict(records[1].signals)["WheelBasedVehicleSpeed"] == 80.0  # type: ignore[union-attr]
+
+
+def test_dbc_choices_and_scaling(dbc_path: Path) -> None:
+    decoder = CanDecoder(load_dbc(dbc_path))
+    records = decoder.decode(
+        can.Message(arbitration_id=0x500, is_extended_id=False, data=b"\x01\xfe")
+    )
+    assert records == (DbcSignals("DOORS", (("DoorState", "open"), ("Temperature", -11.0))),)
+    # same id as a 29-bit frame is another message
+    assert decoder.decode(ext(0x500, b"\x01\xfe")) == ()
+
+
+def test_dbc_frame_too_short_is_skipped(dbc_path: Path) -> None:
+    decoder = CanDecoder(load_dbc(dbc_path))
+    assert decoder.decode(can.Message(arbitration_id=0x500, is_extended_id=False, data=b"")) == ()
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        "this is not a dbc at all {{{",
+        TINY_DBC.replace("BO_ 1280 DOORS: 2 BODY", "BO_ 1280 DOORS 2 BODY"),
+        # signal beyond the 2-byte frame: strict loading refuses it
+        TINY_DBC.replace("SG_ Temperature : 8|8", "SG_ Temperature : 40|8"),
+    ],
+    ids=["garbage", "syntax-error", "signal-outside-frame"],
+)
+def test_bad_dbc_is_a_can_error(tmp_path: Path, content: str) -> None:
+    path = tmp_path / "bad.dbc"
+    path.write_text(content)
+    with pytest.raises(CanError, match=r"bad\.dbc") as info:
+        load_dbc(path)
+    assert "\n" not in str(info.value)
+
+
+def test_missing_dbc_is_a_can_error(tmp_path: Path) -> None:
+    with pytest.raises(CanError, match=r"missing\.dbc"):
+        load_dbc(tmp_path / "missing.dbc")

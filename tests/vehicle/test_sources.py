@@ -1,0 +1,124 @@
+from pathlib import Path
+
+import can
+import pytest
+
+from zsd_replay.errors import CanError
+from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
+from zsd_replay.vehicle.obd2 import build_speed_request
+from zsd_replay.vehicle.sources import LOG_FORMATS, CanFrameSource, open_bus, read_log
+
+T0 = 1_700_000_000.0
+
+
+def sample_frames() -> list[can.Message]:
+    frames = []
+    for k in range(20):
+        t = T0 + k * 0.010
+        frames.append(
+            can.Message(
+                timestamp=t,
+                arbitration_id=build_id(CCVS1_PGN, 0x00),
+                is_extended_id=True,
+                data=encode_ccvs1(k * 1.25),
+                channel=0,
+            )
+        )
+        if k % 5 == 0:
+            request = build_speed_request()
+            request.timestamp = t + 0.001
+            request.channel = 0
+            frames.append(request)
+    frames.append(
+        can.Message(
+            timestamp=T0 + 0.5,
+            arbitration_id=0x123,
+            is_extended_id=False,
+            data=b"\x01\x02\x03",
+            channel=0,
+        )
+    )
+    frames.append(
+        can.Message(
+            timestamp=T0 + 0.6, arbitration_id=0x7FF, is_extended_id=False, data=b"", channel=0
+        )
+    )
+    return frames
+
+
+def key(msg: can.Message) -> tuple[int, bool, bytes, int]:
+    return (msg.arbitration_id, msg.is_extended_id, bytes(msg.data), msg.dlc)
+
+
+@pytest.mark.parametrize("suffix", sorted(LOG_FORMATS))
+def test_log_round_trip(tmp_path: Path, suffix: str) -> None:
+    path = tmp_path / f"frames{suffix}"
+    frames = sample_frames()
+    with can.Logger(path) as writer:
+        for msg in frames:
+            writer.on_message_received(msg)
+    read = list(read_log(path))
+    assert [key(m) for m in read] == [key(m) for m in frames]
+    # ASC and TRC keep times relative to the start; every format keeps the spacing
+    spacing = [m.timestamp - read[0].timestamp for m in read]
+    expected = [m.timestamp - frames[0].timestamp for m in frames]
+    assert spacing == pytest.approx(expected, abs=1e-3)
+
+
+@pytest.mark.parametrize("name", ["frames.mf4x", "frames.txt", "frames", "frames.pcap"])
+def test_unsupported_extension_is_a_can_error(tmp_path: Path, name: str) -> None:
+    path = tmp_path / name
+    path.write_text("anything")
+    with pytest.raises(CanError, match=name) as info:
+        read_log(path)
+    message = str(info.value)
+    assert ".asc" in message and ".blf" in message and ".trc" in message
+    assert "\n" not in message
+
+
+def test_missing_log_is_a_can_error(tmp_path: Path) -> None:
+    with pytest.raises(CanError, match=r"missing\.asc"):
+        read_log(tmp_path / "missing.asc")
+
+
+def test_file_that_is_not_blf_is_a_can_error(tmp_path: Path) -> None:
+    path = tmp_path / "not-really.blf"
+    path.write_bytes(b"XXXX" + bytes(range(256)) * 4)
+    with pytest.raises(CanError, match=r"not-really\.blf"):
+        read_log(path)
+
+
+def test_truncated_blf_is_a_can_error_or_a_prefix(tmp_path: Path) -> None:
+    good = tmp_path / "good.blf"
+    with can.Logger(good) as writer:
+        for msg in sample_frames():
+            writer.on_message_received(msg)
+    truncated = tmp_path / "truncated.blf"
+    truncated.write_bytes(good.read_bytes()[:-40])
+    try:
+        frames = list(read_log(truncated))
+    except CanError as err:
+        assert "truncated.blf" in str(err)
+    else:
+        assert len(frames) < len(sample_frames())
+
+
+def test_open_virtual_bus_is_a_frame_source() -> None:
+    with open_bus("virtual", "sources-test") as a, open_bus("virtual", "sources-test") as b:
+        assert isinstance(a, CanFrameSource)
+        a.send(can.Message(arbitration_id=0x42, is_extended_id=False, data=b"\x07"))
+        msg = b.recv(timeout=1.0)
+        assert msg is not None and key(msg) == (0x42, False, b"\x07", 1)
+
+
+def test_unknown_interface_is_a_can_error() -> None:
+    with pytest.raises(CanError, match="'nosuchbus'") as info:
+        open_bus("nosuchbus", "can0", 500_000)
+    assert "socketcan" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_unopenable_interface_is_a_can_error() -> None:
+    # slcan on a serial port that does not exist: python-can fails, we say which one
+    with pytest.raises(CanError, match="'/dev/nonexistent-tty'") as info:
+        open_bus("slcan", "/dev/nonexistent-tty", 500_000)
+    assert "\n" not in str(info.value)
