@@ -39,7 +39,12 @@ def collect(
                 msg = reader.recv(timeout=0.05)
                 if msg is not None:
                     frames.append(msg)
-                    records.extend(decoder.decode(msg))
+        # drain what was sent before the ECU stopped: a virtual bus loses nothing, so
+        # what arrived is exactly what was sent however the threads were scheduled
+        while (msg := reader.recv(timeout=0.0)) is not None:
+            frames.append(msg)
+    for msg in frames:
+        records.extend(decoder.decode(msg))
     return frames, records, ecu
 
 
@@ -64,7 +69,11 @@ def test_constant_speed_over_a_virtual_bus() -> None:
     assert set(states) == {AebsState(system_state=3, warning_level=0)}
     assert set(answers) == {ObdSpeed(speed_kmh=42.0, ecu_id=0x7E8)}  # floored, from ECU 1
     assert not of_type(records, XbrRequest)
-    assert ecu.stats.ccvs1 >= len(speeds) and ecu.stats.obd_answers >= len(answers)
+    assert (ecu.stats.ccvs1, ecu.stats.aebs1, ecu.stats.obd_answers) == (
+        len(speeds),
+        len(states),
+        len(answers),
+    )
 
 
 def test_standstill_quirk_and_profiles() -> None:
@@ -124,7 +133,7 @@ def test_filler_frames_raise_the_frame_rate() -> None:
     assert len(filler) >= 1000
     counters = [int.from_bytes(m.data[:4], "little") for m in filler]
     assert counters == list(range(len(counters)))  # none lost, none reordered
-    assert ecu.stats.filler >= len(filler)
+    assert ecu.stats.filler == len(filler)
 
 
 def test_what_it_reports_is_a_pure_function_of_the_profile() -> None:
