@@ -1,0 +1,151 @@
+"""The whole detector on short generated clips and on the real dashcam clip."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from tests.framegen import clip, texture
+from zsd_replay.config import (
+    PROFILES,
+    DetectorConfig,
+    RoiConfig,
+    RoiProfile,
+    RoiRule,
+    load_profile,
+)
+from zsd_replay.detector import MotionState, UnknownReason, VehicleSignals, ZeroSpeedDetector
+from zsd_replay.results import summarize
+from zsd_replay.video import VideoSource
+
+DASHCAM = Path(__file__).parents[1] / "data" / "dashcam_highway_1280x720.mp4"
+WINDOW = 5
+
+
+def run(frames, profile="paper", config=None, signals=None, overlay=False):
+    det = ZeroSpeedDetector(config or load_profile(profile), overlay=overlay)
+    return [
+        det.process(f, i * 40_000_000, signals(i) if signals else None)
+        for i, f in enumerate(frames)
+    ]
+
+
+def states_after_warmup(results):
+    return {r.state for r in results[WINDOW - 1 :]}
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_still_texture_with_noise_is_static(profile):
+    results = run(clip(lambda i: (0.0, 0.0), noise=1.5), profile)
+    assert states_after_warmup(results) == {MotionState.STATIC}
+    assert all(r.full_tracks >= 100 for r in results[WINDOW - 1 :])
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_coherent_motion_of_3px_per_frame_is_moving(profile):
+    results = run(clip(lambda i: (3.0 * i, 0.0)), profile)
+    assert states_after_warmup(results) == {MotionState.MOVING}
+    for r in results[WINDOW - 1 :]:
+        assert r.mean_displacement_px == pytest.approx(3.0 * (WINDOW - 1), abs=0.3)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_a_large_object_crossing_a_still_background_is_not_moving(profile):
+    car = texture(130, 160, seed=42)
+
+    def paint(i, img):
+        x = 10 + 12 * i  # 12 px per frame; 160 px, a third of the ROI wide
+        w = min(160, img.shape[1] - x)
+        img[120:250, x : x + w] = car[:, :w]
+
+    results = run(clip(lambda i: (0.0, 0.0), overlay=paint, frames=16), profile)
+    after = states_after_warmup(results)
+    assert MotionState.MOVING not in after
+    assert MotionState.STATIC in after
+
+
+@pytest.mark.parametrize("value", [0, 128, 255])
+def test_a_black_or_blank_clip_is_unknown(value):
+    frames = [np.full((288, 352, 3), value, np.uint8) for _ in range(10)]
+    results = run(frames)
+    assert {r.state for r in results} == {MotionState.UNKNOWN}
+    assert {r.reason for r in results} == {UnknownReason.BAD_FRAME}
+    assert not any(r.valid for r in results)
+
+
+def test_unknown_while_the_window_fills():
+    results = run(clip(lambda i: (0.0, 0.0), frames=8))
+    assert [r.reason for r in results[: WINDOW - 1]] == [UnknownReason.WARMUP] * (WINDOW - 1)
+    assert results[WINDOW - 1].state is MotionState.STATIC
+    assert [r.frame for r in results] == list(range(8))
+
+
+def test_too_few_tracks_is_unknown():
+    cfg = load_profile("paper")
+    cfg = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, min_tracks=10_000))
+    results = run(clip(lambda i: (0.0, 0.0), frames=7), config=cfg)
+    assert results[-1].reason is UnknownReason.FEW_TRACKS
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_real_dashcam_clip_is_moving_after_the_window_fills(profile):
+    cfg = load_profile(profile)
+    video = VideoSource(str(DASHCAM))
+    det = ZeroSpeedDetector(cfg)
+    results = [det.process(f.image, f.log_time) for f in video.frames()]
+    assert len(results) == 38
+    after = [r.state for r in results[WINDOW - 1 :]]
+    assert after.count(MotionState.MOVING) >= 0.9 * len(after)
+    assert MotionState.STATIC not in after and MotionState.VIBRATION not in after
+    assert results[-1].roi_px.as_list() == [192, 36, 1101, 648]
+
+
+def test_dynamic_roi_switch_is_visible_in_the_result():
+    base = load_profile("paper")
+    roi = RoiConfig(
+        default_profile="default",
+        profiles={"default": RoiProfile(), "low_speed": RoiProfile(top=0.3, bottom=0.9)},
+        rules=(RoiRule(profile="low_speed", speed_max_kmh=5.0),),
+    )
+    cfg = dataclasses.replace(base, roi=roi)
+    speeds = [20.0, 20.0, 20.0, 3.0, 3.0, 3.0]
+    results = run(
+        clip(lambda i: (0.0, 0.0), frames=6), config=cfg,
+        signals=lambda i: VehicleSignals(speed_kmh=speeds[i]),
+    )
+    assert [r.roi_profile for r in results] == ["default"] * 3 + ["low_speed"] * 3
+    assert [r.roi_switched for r in results] == [False, False, False, True, False, False]
+    assert results[3].roi_px.y0 == round(0.3 * 288)
+
+
+def test_results_are_identical_with_one_or_many_opencv_threads():
+    frames = list(clip(lambda i: (1.3 * i, 0.4 * i), frames=9))
+    before = cv2.getNumThreads()
+    try:
+        cv2.setNumThreads(1)
+        one = summarize(run(frames, "default"))
+        cv2.setNumThreads(4)
+        many = summarize(run(frames, "default"))
+    finally:
+        cv2.setNumThreads(before)
+    assert one.digest == many.digest
+    assert one.frames == 9
+
+
+def test_overlay_carries_keypoints_inliers_and_tracks():
+    results = run(clip(lambda i: (1.0 * i, 0.0), frames=6), overlay=True)
+    last = results[-1]
+    assert last.overlay is not None
+    assert last.overlay.keypoints.shape == (last.keypoints, 2)
+    assert last.overlay.inlier.sum() == last.inliers
+    assert len(last.overlay.track_points) == len(last.overlay.track_ids) > 0
+    assert max(len(p) for p in last.overlay.track_points) == WINDOW
+
+
+def test_default_config_object_runs_without_a_file():
+    results = run(clip(lambda i: (0.0, 0.0), frames=6), config=DetectorConfig())
+    assert results[-1].state is MotionState.STATIC
