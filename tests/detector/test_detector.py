@@ -114,7 +114,8 @@ def test_dynamic_roi_switch_is_visible_in_the_result():
     cfg = dataclasses.replace(base, roi=roi)
     speeds = [20.0, 20.0, 20.0, 3.0, 3.0, 3.0]
     results = run(
-        clip(lambda i: (0.0, 0.0), frames=6), config=cfg,
+        clip(lambda i: (0.0, 0.0), frames=6),
+        config=cfg,
         signals=lambda i: VehicleSignals(speed_kmh=speeds[i]),
     )
     assert [r.roi_profile for r in results] == ["default"] * 3 + ["low_speed"] * 3
