@@ -1,0 +1,105 @@
+from zsd_replay.recording._generated.zsd import common_pb2 as _common_pb2
+from google.protobuf.internal import enum_type_wrapper as _enum_type_wrapper
+from google.protobuf import descriptor as _descriptor
+from google.protobuf import message as _message
+from collections.abc import Mapping as _Mapping
+from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
+
+DESCRIPTOR: _descriptor.FileDescriptor
+
+class UnknownReason(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    UNKNOWN_REASON_NONE: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_WARMUP: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_FEW_TRACKS: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_LOW_TEXTURE: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_LIGHT_CHANGE: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_BAD_FRAME: _ClassVar[UnknownReason]
+UNKNOWN_REASON_NONE: UnknownReason
+UNKNOWN_REASON_WARMUP: UnknownReason
+UNKNOWN_REASON_FEW_TRACKS: UnknownReason
+UNKNOWN_REASON_LOW_TEXTURE: UnknownReason
+UNKNOWN_REASON_LIGHT_CHANGE: UnknownReason
+UNKNOWN_REASON_BAD_FRAME: UnknownReason
+
+class Roi(_message.Message):
+    __slots__ = ("x0", "y0", "x1", "y1")
+    X0_FIELD_NUMBER: _ClassVar[int]
+    Y0_FIELD_NUMBER: _ClassVar[int]
+    X1_FIELD_NUMBER: _ClassVar[int]
+    Y1_FIELD_NUMBER: _ClassVar[int]
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+    def __init__(self, x0: _Optional[int] = ..., y0: _Optional[int] = ..., x1: _Optional[int] = ..., y1: _Optional[int] = ...) -> None: ...
+
+class Latency(_message.Message):
+    __slots__ = ("enhance", "roi", "features", "matching", "tracks", "statistics", "decision", "total")
+    ENHANCE_FIELD_NUMBER: _ClassVar[int]
+    ROI_FIELD_NUMBER: _ClassVar[int]
+    FEATURES_FIELD_NUMBER: _ClassVar[int]
+    MATCHING_FIELD_NUMBER: _ClassVar[int]
+    TRACKS_FIELD_NUMBER: _ClassVar[int]
+    STATISTICS_FIELD_NUMBER: _ClassVar[int]
+    DECISION_FIELD_NUMBER: _ClassVar[int]
+    TOTAL_FIELD_NUMBER: _ClassVar[int]
+    enhance: float
+    roi: float
+    features: float
+    matching: float
+    tracks: float
+    statistics: float
+    decision: float
+    total: float
+    def __init__(self, enhance: _Optional[float] = ..., roi: _Optional[float] = ..., features: _Optional[float] = ..., matching: _Optional[float] = ..., tracks: _Optional[float] = ..., statistics: _Optional[float] = ..., decision: _Optional[float] = ..., total: _Optional[float] = ...) -> None: ...
+
+class DetectorResult(_message.Message):
+    __slots__ = ("timestamp", "frame", "log_time", "state", "valid", "reason", "mean_displacement_px", "sigma_x_px", "sigma_y_px", "sigma_px", "shake_px", "keypoints", "matches", "inliers", "tracks", "full_tracks", "roi_px", "roi_profile", "roi_switched", "clahe_clip", "contrast_threshold", "edge_threshold", "latency_ms")
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    FRAME_FIELD_NUMBER: _ClassVar[int]
+    LOG_TIME_FIELD_NUMBER: _ClassVar[int]
+    STATE_FIELD_NUMBER: _ClassVar[int]
+    VALID_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
+    MEAN_DISPLACEMENT_PX_FIELD_NUMBER: _ClassVar[int]
+    SIGMA_X_PX_FIELD_NUMBER: _ClassVar[int]
+    SIGMA_Y_PX_FIELD_NUMBER: _ClassVar[int]
+    SIGMA_PX_FIELD_NUMBER: _ClassVar[int]
+    SHAKE_PX_FIELD_NUMBER: _ClassVar[int]
+    KEYPOINTS_FIELD_NUMBER: _ClassVar[int]
+    MATCHES_FIELD_NUMBER: _ClassVar[int]
+    INLIERS_FIELD_NUMBER: _ClassVar[int]
+    TRACKS_FIELD_NUMBER: _ClassVar[int]
+    FULL_TRACKS_FIELD_NUMBER: _ClassVar[int]
+    ROI_PX_FIELD_NUMBER: _ClassVar[int]
+    ROI_PROFILE_FIELD_NUMBER: _ClassVar[int]
+    ROI_SWITCHED_FIELD_NUMBER: _ClassVar[int]
+    CLAHE_CLIP_FIELD_NUMBER: _ClassVar[int]
+    CONTRAST_THRESHOLD_FIELD_NUMBER: _ClassVar[int]
+    EDGE_THRESHOLD_FIELD_NUMBER: _ClassVar[int]
+    LATENCY_MS_FIELD_NUMBER: _ClassVar[int]
+    timestamp: int
+    frame: int
+    log_time: int
+    state: _common_pb2.MotionState
+    valid: bool
+    reason: UnknownReason
+    mean_displacement_px: float
+    sigma_x_px: float
+    sigma_y_px: float
+    sigma_px: float
+    shake_px: float
+    keypoints: int
+    matches: int
+    inliers: int
+    tracks: int
+    full_tracks: int
+    roi_px: Roi
+    roi_profile: str
+    roi_switched: bool
+    clahe_clip: float
+    contrast_threshold: float
+    edge_threshold: float
+    latency_ms: Latency
+    def __init__(self, timestamp: _Optional[int] = ..., frame: _Optional[int] = ..., log_time: _Optional[int] = ..., state: _Optional[_Union[_common_pb2.MotionState, str]] = ..., valid: _Optional[bool] = ..., reason: _Optional[_Union[UnknownReason, str]] = ..., mean_displacement_px: _Optional[float] = ..., sigma_x_px: _Optional[float] = ..., sigma_y_px: _Optional[float] = ..., sigma_px: _Optional[float] = ..., shake_px: _Optional[float] = ..., keypoints: _Optional[int] = ..., matches: _Optional[int] = ..., inliers: _Optional[int] = ..., tracks: _Optional[int] = ..., full_tracks: _Optional[int] = ..., roi_px: _Optional[_Union[Roi, _Mapping]] = ..., roi_profile: _Optional[str] = ..., roi_switched: _Optional[bool] = ..., clahe_clip: _Optional[float] = ..., contrast_threshold: _Optional[float] = ..., edge_threshold: _Optional[float] = ..., latency_ms: _Optional[_Union[Latency, _Mapping]] = ...) -> None: ...

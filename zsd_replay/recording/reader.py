@@ -1,0 +1,809 @@
+"""Read a recording in log-time order, also one whose writer died before the summary."""
+
+from __future__ import annotations
+
+import heapq
+import io
+import struct
+import zlib
+from array import array
+from collections.abc import Callable, Collection, Iterator, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, BinaryIO
+
+import lz4.frame  # type: ignore[import-untyped]
+import numpy as np
+import numpy.typing as npt
+import zstandard
+from google.protobuf.message import DecodeError
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.records import (
+    AttachmentIndex,
+    Channel,
+    ChunkIndex,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+)
+from mcap.well_known import MessageEncoding, SchemaEncoding
+from mcap_protobuf.decoder import DecoderFactory
+
+from zsd_replay.errors import RecordingError
+from zsd_replay.recording.messages import MESSAGE_CLASSES, CompressedImage, ProtoMessage
+from zsd_replay.recording.metadata import CONFIG_ATTACHMENT, METADATA_NAME, RecordingMetadata
+
+__all__ = [
+    "MAGIC",
+    "AttachmentInfo",
+    "ChannelInfo",
+    "RawMessage",
+    "ReadReport",
+    "RecordedMessage",
+    "RecordingReader",
+    "RecordingSummary",
+    "TopicInfo",
+    "camera_topics",
+    "read_messages",
+]
+
+MAGIC = b"\x89MCAP0\r\n"
+"""The eight bytes that open and close every MCAP file."""
+
+_RECORD = struct.Struct("<BQ")
+_MESSAGE = struct.Struct("<HIQQ")
+_CHUNK_HEAD = struct.Struct("<QQQI")
+_FOOTER_SIZE = 9 + 20  # opcode, length, summary_start, summary_offset_start, crc
+_CAMERA_SCHEMA = CompressedImage.DESCRIPTOR.full_name
+
+
+@dataclass(frozen=True, slots=True)
+class RecordedMessage:
+    """One decoded message of a recording."""
+
+    topic: str
+    schema_name: str
+    log_time: int
+    publish_time: int
+    message: Any
+
+
+@dataclass(frozen=True, slots=True)
+class RawMessage:
+    """One undecoded message of a recording, as stored."""
+
+    channel_id: int
+    topic: str
+    schema_name: str
+    log_time: int
+    publish_time: int
+    sequence: int
+    data: bytes
+
+
+@dataclass(frozen=True, slots=True)
+class ChannelInfo:
+    """A channel with its schema, enough to copy it into another file."""
+
+    id: int
+    topic: str
+    message_encoding: str
+    metadata: Mapping[str, str]
+    schema_id: int
+    schema_name: str
+    schema_encoding: str
+    schema_data: bytes
+
+
+@dataclass(frozen=True, slots=True)
+class TopicInfo:
+    """A topic, its schema and how many messages it holds."""
+
+    topic: str
+    schema_name: str
+    message_encoding: str
+    message_count: int
+
+
+@dataclass(frozen=True, slots=True)
+class RecordingSummary:
+    """What a recording holds: topics with counts, and the span of log times."""
+
+    topics: tuple[TopicInfo, ...]
+    message_count: int
+    start_time: int | None
+    end_time: int | None
+    chunk_count: int
+    profile: str
+    library: str
+
+
+@dataclass(frozen=True, slots=True)
+class AttachmentInfo:
+    """An attachment's name, type, times and size."""
+
+    name: str
+    media_type: str
+    log_time: int
+    create_time: int
+    size: int
+
+
+@dataclass(frozen=True, slots=True)
+class ReadReport:
+    """How a recording was read and what of it could not be."""
+
+    complete: bool
+    """Read through a valid footer and summary; nothing to recover."""
+    data_section_closed: bool
+    """The writer wrote the end of the data section (it called ``finish()``)."""
+    bytes_total: int
+    bytes_unread: int
+    """Bytes after the last whole record (a torn tail)."""
+    chunks_read: int
+    chunks_lost: int
+    """Chunks torn or failing decompression or CRC."""
+    messages_recovered: int
+    messages_orphaned: int
+    """Messages whose channel definition was lost with a chunk."""
+    torn_record: str
+    """Name of the record type cut off at the tail (``"CHUNK"``...), ``""`` if none."""
+    problems: tuple[str, ...]
+
+    @property
+    def data_lost(self) -> bool:
+        """Whether recorded data was lost, not only indexes and summary that can be rebuilt."""
+        torn_data = self.torn_record in _DATA_RECORDS and not self.data_section_closed
+        return torn_data or self.chunks_lost > 0 or self.messages_orphaned > 0
+
+
+_DATA_RECORDS = frozenset(
+    {"CHUNK", "MESSAGE", "SCHEMA", "CHANNEL", "ATTACHMENT", "METADATA", "UNKNOWN"}
+)
+
+
+@dataclass(frozen=True, slots=True)
+class _Ref:
+    """Where a chunk (or a loose message) is, its log-time span and its channels if known."""
+
+    offset: int
+    length: int
+    opcode: int
+    start: int
+    end: int
+    channels: frozenset[int] | None
+
+
+@dataclass(frozen=True, slots=True)
+class _AttachmentRef:
+    info: AttachmentInfo
+    offset: int
+    length: int
+
+
+class _TornError(Exception):
+    """Fewer bytes than a record declares."""
+
+
+def _body(data: bytes) -> ReadDataStream:
+    return ReadDataStream(io.BytesIO(data))
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "zstd":
+        out: bytes = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    elif compression == "lz4":
+        out = lz4.frame.decompress(data)
+    elif compression == "":
+        out = data
+    else:
+        raise RecordingError(f"chunk compression {compression!r} is not supported")
+    if len(out) != size:
+        raise RecordingError(f"chunk decompressed to {len(out)} bytes, expected {size}")
+    return out
+
+
+def _chunk_records(body: bytes) -> tuple[bytes, int, int]:
+    """Decompress a chunk record body; return (records, start, end); raise on corruption."""
+    start, end, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
+    (comp_len,) = struct.unpack_from("<I", body, 28)
+    compression = bytes(body[32 : 32 + comp_len]).decode("utf-8")
+    pos = 32 + comp_len
+    (data_len,) = struct.unpack_from("<Q", body, pos)
+    data = body[pos + 8 : pos + 8 + data_len]
+    if len(data) != data_len:
+        raise RecordingError(f"chunk data is {len(data)} bytes, header says {data_len}")
+    try:
+        records = _decompress(compression, data, size)
+    except (zstandard.ZstdError, RuntimeError) as err:
+        raise RecordingError(f"chunk does not decompress ({compression}): {err}") from err
+    if crc and zlib.crc32(records) != crc:
+        raise RecordingError("chunk CRC mismatch")
+    return records, start, end
+
+
+def _iter_records(data: bytes) -> Iterator[tuple[int, int, int]]:
+    """Yield (opcode, body offset, body length) per record; raise ``_TornError`` at a tear."""
+    pos = 0
+    n = len(data)
+    while pos < n:
+        if pos + 9 > n:
+            raise _TornError
+        opcode, length = _RECORD.unpack_from(data, pos)
+        if pos + 9 + length > n:
+            raise _TornError
+        yield opcode, pos + 9, length
+        pos += 9 + length
+
+
+class RecordingReader:
+    """Reads a recording from a seekable binary stream; never closes it.
+
+    A file with a valid footer and summary is read through its indexes. Any other MCAP
+    file (writer killed, torn tail, corrupt chunk), or any file with ``scan=True``, is read
+    record by record: what is whole is read, and ``report`` says what was lost.
+    """
+
+    def __init__(self, stream: BinaryIO, *, scan: bool = False) -> None:
+        self._stream = stream
+        self._schemas: dict[int, Schema] = {}
+        self._channels: dict[int, Channel] = {}
+        self._refs: list[_Ref] = []
+        self._metadata: list[tuple[str, Mapping[str, str]]] = []
+        self._attachments: list[_AttachmentRef] = []
+        self._counts: dict[int, int] = {}
+        self._start: int | None = None
+        self._end: int | None = None
+        self._decoders: dict[int, Callable[[bytes], Any]] = {}
+        try:
+            self._size = stream.seek(0, io.SEEK_END)
+            stream.seek(0)
+            head = stream.read(8)
+        except (OSError, io.UnsupportedOperation) as err:
+            raise RecordingError(f"cannot read the stream (it must be seekable): {err}") from err
+        if self._size == 0:
+            raise RecordingError("empty file, not an MCAP recording")
+        if head != MAGIC[: len(head)]:
+            raise RecordingError(f"not an MCAP file: it starts with {head!r}, not {MAGIC!r}")
+        if len(head) < len(MAGIC):
+            raise RecordingError(f"truncated MCAP file: only {self._size} bytes, no header")
+        header_pos = len(MAGIC)
+        raw = self._read_at(header_pos, 9)
+        opcode, length = _RECORD.unpack(raw) if len(raw) == 9 else (None, 0)
+        if opcode != Opcode.HEADER:
+            raise RecordingError("truncated or corrupt MCAP file: no header record after magic")
+        body = self._read_at(header_pos + 9, length)
+        if len(body) != length:
+            raise RecordingError("truncated MCAP file: the header record is torn")
+        try:
+            header = Header.read(_body(body))
+        except (McapError, struct.error, UnicodeDecodeError) as err:
+            raise RecordingError(f"corrupt MCAP header record: {err}") from err
+        self._header = header
+        self._data_start = header_pos + 9 + length
+        if not scan and self._read_summary():
+            self._report = ReadReport(
+                complete=True,
+                data_section_closed=True,
+                bytes_total=self._size,
+                bytes_unread=0,
+                chunks_read=len(self._refs),
+                chunks_lost=0,
+                messages_recovered=sum(self._counts.values()),
+                messages_orphaned=0,
+                torn_record="",
+                problems=(),
+            )
+        else:
+            self._report = self._scan()
+        self._refs.sort(key=lambda r: (r.start, r.offset))
+
+    # -- low-level I/O -------------------------------------------------------------------
+
+    def _read_at(self, offset: int, length: int) -> bytes:
+        try:
+            self._stream.seek(offset)
+            return self._stream.read(length)
+        except OSError as err:
+            raise RecordingError(f"cannot read {length} bytes at byte {offset}: {err}") from err
+
+    def _read_record(self, offset: int, expected: int | None = None) -> tuple[int, bytes]:
+        head = self._read_at(offset, 9)
+        if len(head) != 9:
+            raise RecordingError(f"record at byte {offset} is torn")
+        opcode, length = _RECORD.unpack(head)
+        if expected is not None and opcode != expected:
+            raise RecordingError(
+                f"expected a {Opcode(expected).name} record at byte {offset}, found opcode "
+                f"{opcode:#04x}"
+            )
+        body = self._read_at(offset + 9, length)
+        if len(body) != length:
+            raise RecordingError(f"record at byte {offset} is torn")
+        return opcode, body
+
+    # -- the indexed path ----------------------------------------------------------------
+
+    def _read_summary(self) -> bool:
+        """Load schemas, channels, chunk indexes... from the summary; False when unusable."""
+        if self._size < self._data_start + _FOOTER_SIZE + len(MAGIC):
+            return False
+        footer_pos = self._size - len(MAGIC) - _FOOTER_SIZE
+        tail = self._read_at(footer_pos, _FOOTER_SIZE + len(MAGIC))
+        if tail[-8:] != MAGIC:
+            return False
+        opcode, length = _RECORD.unpack_from(tail, 0)
+        if opcode != Opcode.FOOTER or length != 20:
+            return False
+        summary_start, _, crc = struct.unpack_from("<QQI", tail, 9)
+        if summary_start == 0 or not self._data_start <= summary_start <= footer_pos:
+            return False
+        summary = self._read_at(summary_start, footer_pos - summary_start)
+        if crc and zlib.crc32(tail[:25], zlib.crc32(summary)) != crc:
+            return False
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        stats: Statistics | None = None
+        chunk_indexes: list[ChunkIndex] = []
+        metadata_indexes: list[MetadataIndex] = []
+        attachment_indexes: list[AttachmentIndex] = []
+        try:
+            for op, pos, size in _iter_records(summary):
+                body = _body(summary[pos : pos + size])
+                if op == Opcode.SCHEMA:
+                    schema = Schema.read(body)
+                    schemas[schema.id] = schema
+                elif op == Opcode.CHANNEL:
+                    channel = Channel.read(body)
+                    channels[channel.id] = channel
+                elif op == Opcode.STATISTICS:
+                    stats = Statistics.read(body)
+                elif op == Opcode.CHUNK_INDEX:
+                    chunk_indexes.append(ChunkIndex.read(body))
+                elif op == Opcode.METADATA_INDEX:
+                    metadata_indexes.append(MetadataIndex.read(body))
+                elif op == Opcode.ATTACHMENT_INDEX:
+                    attachment_indexes.append(AttachmentIndex.read(body))
+        except (_TornError, McapError, struct.error, UnicodeDecodeError):
+            return False
+        if stats is None or (stats.message_count > 0 and not chunk_indexes):
+            return False  # no statistics, or unchunked messages: read record by record
+        try:
+            metadata: list[tuple[str, Mapping[str, str]]] = []
+            for index in metadata_indexes:
+                _, body_bytes = self._read_record(index.offset, Opcode.METADATA)
+                record = Metadata.read(_body(body_bytes))
+                metadata.append((record.name, MappingProxyType(dict(record.metadata))))
+        except (RecordingError, McapError, struct.error, UnicodeDecodeError):
+            return False
+        self._schemas = schemas
+        self._channels = channels
+        self._metadata = metadata
+        self._attachments = [
+            _AttachmentRef(
+                AttachmentInfo(a.name, a.media_type, a.log_time, a.create_time, a.data_size),
+                a.offset,
+                a.length,
+            )
+            for a in attachment_indexes
+        ]
+        self._refs = [
+            _Ref(
+                offset=c.chunk_start_offset,
+                length=c.chunk_length,
+                opcode=Opcode.CHUNK,
+                start=c.message_start_time,
+                end=c.message_end_time,
+                channels=frozenset(c.message_index_offsets) or None,
+            )
+            for c in chunk_indexes
+        ]
+        self._counts = dict(stats.channel_message_counts)
+        if stats.message_count > 0:
+            self._start = stats.message_start_time
+            self._end = stats.message_end_time
+        return True
+
+    # -- the record-by-record path -------------------------------------------------------
+
+    def _note_message(self, channel_id: int, log_time: int) -> None:
+        self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
+        if self._start is None or log_time < self._start:
+            self._start = log_time
+        if self._end is None or log_time > self._end:
+            self._end = log_time
+
+    def _scan_chunk(self, body: bytes, offset: int, length: int) -> None:
+        records, start, end = _chunk_records(body)
+        channels: set[int] = set()
+        # Parse fully before registering anything, so a corrupt chunk adds nothing.
+        schemas: list[Schema] = []
+        new_channels: list[Channel] = []
+        times: list[tuple[int, int]] = []
+        try:
+            for op, pos, size in _iter_records(records):
+                if op == Opcode.MESSAGE:
+                    channel_id, _, log_time, _ = _MESSAGE.unpack_from(records, pos)
+                    channels.add(channel_id)
+                    times.append((channel_id, log_time))
+                elif op == Opcode.SCHEMA:
+                    schemas.append(Schema.read(_body(records[pos : pos + size])))
+                elif op == Opcode.CHANNEL:
+                    new_channels.append(Channel.read(_body(records[pos : pos + size])))
+        except (_TornError, McapError, struct.error, UnicodeDecodeError) as err:
+            raise RecordingError(f"chunk records are corrupt: {err!r}") from err
+        for schema in schemas:
+            self._schemas[schema.id] = schema
+        for channel in new_channels:
+            self._channels[channel.id] = channel
+        for channel_id, log_time in times:
+            self._note_message(channel_id, log_time)
+        if times:
+            self._refs.append(_Ref(offset, length, Opcode.CHUNK, start, end, frozenset(channels)))
+
+    def _scan(self) -> ReadReport:
+        """Walk every record from the header on; stop at the footer or a torn record."""
+        problems: list[str] = []
+        chunks_read = chunks_lost = 0
+        data_end = False
+        pos = self._data_start
+        stream = self._stream
+        torn = ""
+        stream.seek(pos)
+        while pos < self._size:
+            head = stream.read(9)
+            opcode = head[0]
+            torn = Opcode(opcode).name if opcode in Opcode._value2member_map_ else "UNKNOWN"
+            if len(head) < 9:
+                problems.append(f"torn {torn} record header at byte {pos}: {len(head)} of 9 bytes")
+                break
+            opcode, length = _RECORD.unpack(head)
+            available = self._size - pos - 9
+            if length > available:
+                problems.append(
+                    f"torn {torn} record at byte {pos}: {length} bytes declared, "
+                    f"{available} present"
+                )
+                if opcode == Opcode.CHUNK and not data_end:
+                    chunks_lost += 1
+                break
+            torn = ""
+            body = stream.read(length)
+            try:
+                if opcode == Opcode.CHUNK:
+                    try:
+                        self._scan_chunk(body, pos, 9 + length)
+                        chunks_read += 1
+                    except (RecordingError, struct.error, UnicodeDecodeError) as err:
+                        chunks_lost += 1
+                        problems.append(f"chunk at byte {pos} lost: {err}")
+                elif opcode == Opcode.MESSAGE:
+                    channel_id, _, log_time, _ = _MESSAGE.unpack_from(body, 0)
+                    self._note_message(channel_id, log_time)
+                    self._refs.append(
+                        _Ref(pos, 9 + length, opcode, log_time, log_time, frozenset({channel_id}))
+                    )
+                elif opcode == Opcode.SCHEMA:
+                    schema = Schema.read(_body(body))
+                    self._schemas[schema.id] = schema
+                elif opcode == Opcode.CHANNEL:
+                    channel = Channel.read(_body(body))
+                    self._channels[channel.id] = channel
+                elif opcode == Opcode.METADATA:
+                    record = Metadata.read(_body(body))
+                    self._metadata.append((record.name, MappingProxyType(dict(record.metadata))))
+                elif opcode == Opcode.ATTACHMENT:
+                    self._scan_attachment(body, pos, 9 + length)
+                elif opcode == Opcode.DATA_END:
+                    data_end = True
+                elif opcode == Opcode.FOOTER:
+                    break
+            except (McapError, struct.error, UnicodeDecodeError) as err:
+                problems.append(f"corrupt {Opcode(opcode).name} record at byte {pos}: {err!r}")
+            pos += 9 + length
+        if not data_end:
+            problems.append("the data section was not closed (the writer did not finish)")
+        orphaned = 0
+        for channel_id in [c for c in self._counts if c not in self._channels]:
+            orphaned += self._counts.pop(channel_id)
+        if orphaned:
+            problems.append(f"{orphaned} messages lost: their channel was defined in a lost chunk")
+        return ReadReport(
+            complete=False,
+            data_section_closed=data_end,
+            bytes_total=self._size,
+            bytes_unread=self._size - pos if pos < self._size else 0,
+            chunks_read=chunks_read,
+            chunks_lost=chunks_lost,
+            messages_recovered=sum(self._counts.values()),
+            messages_orphaned=orphaned,
+            torn_record=torn,
+            problems=tuple(problems),
+        )
+
+    def _scan_attachment(self, body: bytes, offset: int, length: int) -> None:
+        stream = _body(body)
+        log_time = stream.read8()
+        create_time = stream.read8()
+        name = stream.read_prefixed_string()
+        media_type = stream.read_prefixed_string()
+        size = stream.read8()
+        info = AttachmentInfo(name, media_type, log_time, create_time, size)
+        self._attachments.append(_AttachmentRef(info, offset, length))
+
+    # -- what the file holds -------------------------------------------------------------
+
+    @property
+    def report(self) -> ReadReport:
+        """How the file was read and what was lost."""
+        return self._report
+
+    def summary(self) -> RecordingSummary:
+        """Return the topics with schema names and counts, and the span of log times."""
+        topics = []
+        for channel_id in sorted(self._channels):
+            channel = self._channels[channel_id]
+            topics.append(
+                TopicInfo(
+                    topic=channel.topic,
+                    schema_name=self._schema_name(channel),
+                    message_encoding=channel.message_encoding,
+                    message_count=self._counts.get(channel_id, 0),
+                )
+            )
+        return RecordingSummary(
+            topics=tuple(topics),
+            message_count=sum(self._counts.values()),
+            start_time=self._start,
+            end_time=self._end,
+            chunk_count=sum(1 for r in self._refs if r.opcode == Opcode.CHUNK),
+            profile=self._header.profile,
+            library=self._header.library,
+        )
+
+    def channels(self) -> tuple[ChannelInfo, ...]:
+        """Return every channel with its schema, in channel-id order."""
+        out = []
+        for channel_id in sorted(self._channels):
+            channel = self._channels[channel_id]
+            schema = self._schemas.get(channel.schema_id)
+            out.append(
+                ChannelInfo(
+                    id=channel.id,
+                    topic=channel.topic,
+                    message_encoding=channel.message_encoding,
+                    metadata=MappingProxyType(dict(channel.metadata)),
+                    schema_id=channel.schema_id,
+                    schema_name=schema.name if schema else "",
+                    schema_encoding=schema.encoding if schema else "",
+                    schema_data=schema.data if schema else b"",
+                )
+            )
+        return tuple(out)
+
+    def camera_topics(self) -> tuple[str, ...]:
+        """Return the topics carrying ``foxglove.CompressedImage``."""
+        return camera_topics(self.summary())
+
+    def metadata_records(self) -> tuple[tuple[str, Mapping[str, str]], ...]:
+        """Return every metadata record as (name, key-value map), in file order."""
+        return tuple(self._metadata)
+
+    def metadata(self) -> RecordingMetadata | None:
+        """Return the ``zsd_replay`` metadata record, or ``None`` in a file from another writer."""
+        for name, record in self._metadata:
+            if name == METADATA_NAME:
+                return RecordingMetadata.from_record(record)
+        return None
+
+    def attachments(self) -> tuple[AttachmentInfo, ...]:
+        """Return every attachment's name, type, times and size, in file order."""
+        return tuple(a.info for a in self._attachments)
+
+    def attachment_data(self, name: str | int) -> bytes:
+        """Return the content of the first attachment called ``name``, or at that position."""
+        for position, ref in enumerate(self._attachments):
+            if ref.info.name == name or position == name:
+                _, body = self._read_record(ref.offset, Opcode.ATTACHMENT)
+                stream = _body(body)
+                stream.read(16)
+                stream.read_prefixed_string()
+                stream.read_prefixed_string()
+                return stream.read(stream.read8())
+        names = [a.info.name for a in self._attachments]
+        raise RecordingError(f"no attachment named {name!r}; the recording has {names!r}")
+
+    def config_text(self) -> str | None:
+        """Return the attached ``config.toml`` text, or ``None`` if there is none."""
+        if not any(a.info.name == CONFIG_ATTACHMENT for a in self._attachments):
+            return None
+        data = self.attachment_data(CONFIG_ATTACHMENT)
+        try:
+            return data.decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise RecordingError(f"attachment {CONFIG_ATTACHMENT!r} is not UTF-8") from err
+
+    # -- messages ------------------------------------------------------------------------
+
+    def _schema_name(self, channel: Channel) -> str:
+        schema = self._schemas.get(channel.schema_id)
+        return schema.name if schema else ""
+
+    def _load(self, ref: _Ref) -> Iterator[tuple[int, int, int, int, bytes]]:
+        """(channel id, sequence, log time, publish time, data) of each message in ``ref``."""
+        _, body = self._read_record(ref.offset, ref.opcode)
+        if ref.opcode == Opcode.MESSAGE:
+            channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(body, 0)
+            yield channel_id, sequence, log_time, publish_time, body[22:]
+            return
+        try:
+            records, _, _ = _chunk_records(body)
+        except (RecordingError, struct.error) as err:
+            raise RecordingError(
+                f"chunk at byte {ref.offset} is corrupt ({err}); `zsd-replay recover` keeps the "
+                "rest"
+            ) from err
+        try:
+            for op, pos, size in _iter_records(records):
+                if op == Opcode.MESSAGE:
+                    channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(
+                        records, pos
+                    )
+                    yield (
+                        channel_id,
+                        sequence,
+                        log_time,
+                        publish_time,
+                        records[pos + 22 : pos + size],
+                    )
+        except _TornError as err:
+            raise RecordingError(f"chunk at byte {ref.offset} holds a torn record") from err
+
+    def log_times(self) -> dict[str, npt.NDArray[np.int64]]:
+        """Return every topic's message log times, sorted, without decoding any message."""
+        per_channel: dict[int, array[int]] = {cid: array("q") for cid in self._channels}
+        for ref in self._refs:
+            if ref.opcode == Opcode.MESSAGE:
+                _, body = self._read_record(ref.offset, ref.opcode)
+                records = body
+                entries: Iterator[tuple[int, int, int]] = iter([(Opcode.MESSAGE, 0, len(body))])
+            else:
+                _, body = self._read_record(ref.offset, ref.opcode)
+                try:
+                    records = _chunk_records(body)[0]
+                except (RecordingError, struct.error) as err:
+                    raise RecordingError(f"chunk at byte {ref.offset} is corrupt ({err})") from err
+                entries = _iter_records(records)
+            try:
+                for op, pos, _ in entries:
+                    if op == Opcode.MESSAGE:
+                        channel_id, _, log_time, _ = _MESSAGE.unpack_from(records, pos)
+                        times = per_channel.get(channel_id)
+                        if times is not None:
+                            times.append(log_time)
+            except _TornError as err:
+                raise RecordingError(f"chunk at byte {ref.offset} holds a torn record") from err
+        out: dict[str, npt.NDArray[np.int64]] = {}
+        for cid, times in per_channel.items():
+            values = np.frombuffer(times, dtype=np.int64) if len(times) else np.empty(0, np.int64)
+            topic = self._channels[cid].topic
+            merged = np.concatenate([out[topic], values]) if topic in out else values
+            out[topic] = np.sort(merged, kind="stable")
+        return out
+
+    def raw_messages(
+        self,
+        topics: Collection[str] | None = None,
+        start: int | None = None,
+        end: int | None = None,
+    ) -> Iterator[RawMessage]:
+        """Yield undecoded messages on ``topics`` (all if ``None``), ``start <= log_time < end``.
+
+        In log-time order; messages with equal log times keep their file order.
+        """
+        wanted = {cid for cid, ch in self._channels.items() if topics is None or ch.topic in topics}
+        refs = [
+            r
+            for r in self._refs
+            if (start is None or r.end >= start)
+            and (end is None or r.start < end)
+            and (r.channels is None or not r.channels.isdisjoint(wanted))
+        ]
+        heap: list[tuple[int, int, int, RawMessage]] = []
+        next_ref = 0
+        while next_ref < len(refs) or heap:
+            # A chunk not yet loaded starts after the heap's head: the head is next in order.
+            while next_ref < len(refs) and (not heap or refs[next_ref].start <= heap[0][0]):
+                ref = refs[next_ref]
+                items = []
+                for index, (cid, seq, log_time, pub, data) in enumerate(self._load(ref)):
+                    if cid not in wanted:
+                        continue
+                    if (start is not None and log_time < start) or (
+                        end is not None and log_time >= end
+                    ):
+                        continue
+                    channel = self._channels[cid]
+                    message = RawMessage(
+                        cid, channel.topic, self._schema_name(channel), log_time, pub, seq, data
+                    )
+                    items.append((log_time, next_ref, index, message))
+                for item in items:
+                    heapq.heappush(heap, item)
+                next_ref += 1
+            if heap:
+                yield heapq.heappop(heap)[3]
+
+    def _decoder(self, channel_id: int) -> Callable[[bytes], Any]:
+        decoder = self._decoders.get(channel_id)
+        if decoder is not None:
+            return decoder
+        channel = self._channels[channel_id]
+        schema = self._schemas.get(channel.schema_id)
+        if (
+            channel.message_encoding != MessageEncoding.Protobuf
+            or schema is None
+            or schema.encoding != SchemaEncoding.Protobuf
+        ):
+            raise RecordingError(
+                f"topic {channel.topic!r} has message encoding {channel.message_encoding!r} "
+                f"and schema {self._schema_name(channel)!r}; only protobuf is decoded"
+            )
+        cls: type[ProtoMessage] | None = MESSAGE_CLASSES.get(schema.name)
+        if cls is not None:
+            decoder = cls.FromString
+        else:
+            try:
+                decoder = DecoderFactory().decoder_for(channel.message_encoding, schema)
+            except (McapError, TypeError, KeyError, DecodeError) as err:
+                raise RecordingError(
+                    f"schema {schema.name!r} of topic {channel.topic!r} is unusable: {err}"
+                ) from err
+            if decoder is None:
+                raise RecordingError(f"no decoder for schema {schema.name!r}")
+        self._decoders[channel_id] = decoder
+        return decoder
+
+    def messages(
+        self,
+        topics: Collection[str] | None = None,
+        start: int | None = None,
+        end: int | None = None,
+    ) -> Iterator[RecordedMessage]:
+        """Yield decoded messages on ``topics`` (all if ``None``), ``start <= log_time < end``.
+
+        In log-time order. Our own schemas and Foxglove's decode into the classes of
+        ``zsd_replay.recording.messages``; other protobuf schemas into classes built from the
+        file's descriptors.
+        """
+        for raw in self.raw_messages(topics, start, end):
+            decode = self._decoder(raw.channel_id)
+            try:
+                message = decode(raw.data)
+            except (DecodeError, McapError) as err:
+                raise RecordingError(
+                    f"message on {raw.topic!r} at log_time {raw.log_time} does not decode as "
+                    f"{raw.schema_name!r}: {err}"
+                ) from err
+            yield RecordedMessage(
+                raw.topic, raw.schema_name, raw.log_time, raw.publish_time, message
+            )
+
+
+def camera_topics(summary: RecordingSummary) -> tuple[str, ...]:
+    """Return the topics carrying ``foxglove.CompressedImage`` in ``summary``, in channel order."""
+    return tuple(t.topic for t in summary.topics if t.schema_name == _CAMERA_SCHEMA)
+
+
+def read_messages(
+    stream: BinaryIO,
+    topics: Collection[str] | None = None,
+    start: int | None = None,
+    end: int | None = None,
+) -> Iterator[RecordedMessage]:
+    """Yield the decoded messages of the recording in ``stream``, in log-time order."""
+    return RecordingReader(stream).messages(topics, start, end)

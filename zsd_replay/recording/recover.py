@@ -1,0 +1,118 @@
+"""Rewrite whatever of a damaged recording is readable into a fresh, valid MCAP file."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import BinaryIO
+
+from mcap.writer import CompressionType, IndexType
+from mcap.writer import Writer as McapWriter
+
+from zsd_replay import __version__
+from zsd_replay.recording.reader import ReadReport, RecordingReader
+from zsd_replay.recording.writer import DEFAULT_CHUNK_SIZE
+
+__all__ = ["RecoverOutcome", "RecoverReport", "recover"]
+
+
+class RecoverOutcome(enum.Enum):
+    """What ``recover`` achieved; ``exit_code`` follows the MCAP CLI's convention."""
+
+    NOTHING_LOST = 0
+    SOME_LOST = 3
+    NOTHING_READ = 1
+
+    @property
+    def exit_code(self) -> int:
+        """0 nothing lost, 3 some data lost, 1 nothing could be read."""
+        return self.value
+
+
+@dataclass(frozen=True, slots=True)
+class RecoverReport:
+    """What was copied into the new file and what the damaged one had lost."""
+
+    outcome: RecoverOutcome
+    read: ReadReport
+    messages_written: int
+    channels_written: int
+    metadata_written: int
+    attachments_written: int
+
+
+def recover(src: BinaryIO, dst: BinaryIO, *, chunk_size: int = DEFAULT_CHUNK_SIZE) -> RecoverReport:
+    """Copy every readable schema, channel, message, metadata record and attachment of ``src``.
+
+    ``src`` is read record by record (its summary, if any, is not trusted); ``dst`` gets a
+    chunked, zstd-compressed MCAP with message indexes and a summary. Raises
+    ``RecordingError`` when ``src`` is not MCAP at all.
+    """
+    reader = RecordingReader(src, scan=True)
+    report = reader.report
+    summary = reader.summary()
+    library = summary.library or f"zsd-replay/{__version__}"
+    writer = McapWriter(
+        dst,
+        chunk_size=chunk_size,
+        compression=CompressionType.ZSTD,
+        index_types=IndexType.ALL,
+        enable_crcs=True,
+    )
+    writer.start(profile=summary.profile, library=library)
+    for name, record in reader.metadata_records():
+        writer.add_metadata(name, dict(record))
+    attachments = reader.attachments()
+    for position, info in enumerate(attachments):
+        writer.add_attachment(
+            create_time=info.create_time,
+            log_time=info.log_time,
+            name=info.name,
+            media_type=info.media_type,
+            data=reader.attachment_data(position),
+        )
+    schema_ids: dict[int, int] = {}
+    channel_ids: dict[int, int] = {}
+    channels = reader.channels()
+    for channel in channels:
+        schema_id = 0
+        if channel.schema_id != 0 and channel.schema_name:
+            schema_id = schema_ids.get(channel.schema_id, 0)
+            if schema_id == 0:
+                schema_id = writer.register_schema(
+                    name=channel.schema_name,
+                    encoding=channel.schema_encoding,
+                    data=channel.schema_data,
+                )
+                schema_ids[channel.schema_id] = schema_id
+        channel_ids[channel.id] = writer.register_channel(
+            topic=channel.topic,
+            message_encoding=channel.message_encoding,
+            schema_id=schema_id,
+            metadata=dict(channel.metadata),
+        )
+    written = 0
+    for message in reader.raw_messages():
+        writer.add_message(
+            channel_id=channel_ids[message.channel_id],
+            log_time=message.log_time,
+            data=message.data,
+            publish_time=message.publish_time,
+            sequence=message.sequence,
+        )
+        written += 1
+    writer.finish()  # type: ignore[no-untyped-call]
+    if written == 0 and (report.data_lost or not report.data_section_closed):
+        outcome = RecoverOutcome.NOTHING_READ
+    elif report.data_lost:
+        outcome = RecoverOutcome.SOME_LOST
+    else:
+        outcome = RecoverOutcome.NOTHING_LOST
+    return RecoverReport(
+        outcome=outcome,
+        read=report,
+        messages_written=written,
+        channels_written=len(channels),
+        metadata_written=len(reader.metadata_records()),
+        attachments_written=len(attachments),
+    )
