@@ -73,7 +73,11 @@ def one_of_each(t: int = T0) -> list[Written]:
         Written(
             topics.AEB_STATE,
             pb.AebState(
-                timestamp=t + 7, system_state=7, warning_level=3, brake_demand=True, source_address=42
+                timestamp=t + 7,
+                system_state=7,
+                warning_level=3,
+                brake_demand=True,
+                source_address=42,
             ),
             t + 8,
             t + 7,

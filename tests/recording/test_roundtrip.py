@@ -57,7 +57,9 @@ def test_typed_conveniences_stamp_publish_time_with_the_device_time() -> None:
     with RecordingWriter(buf, metadata=METADATA) as writer:
         writer.write_image(b"\xff\xd8jpeg", log_time=T0 + 5, publish_time=T0)
         writer.write_can_frame(pb.CanFrame(timestamp=T0 + 1, arbitration_id=1), log_time=T0 + 6)
-        writer.write_detector_result(pb.DetectorResult(timestamp=T0 + 2), log_time=T0 + 7, live=True)
+        writer.write_detector_result(
+            pb.DetectorResult(timestamp=T0 + 2), log_time=T0 + 7, live=True
+        )
     read = list(read_messages(io.BytesIO(buf.getvalue())))
     assert [(m.topic, m.publish_time) for m in read] == [
         (topics.CAMERA_IMAGE, T0),
@@ -73,7 +75,7 @@ def test_typed_conveniences_stamp_publish_time_with_the_device_time() -> None:
 def test_writer_rejects_a_second_type_on_a_topic_and_negative_times() -> None:
     with RecordingWriter(io.BytesIO(), metadata=METADATA) as writer:
         writer.write(topics.CAN_RAW, pb.CanFrame(), log_time=1, publish_time=1)
-        with pytest.raises(RecordingError, match="carries 'zsd.CanFrame'"):
+        with pytest.raises(RecordingError, match=r"carries 'zsd\.CanFrame'"):
             writer.write(topics.CAN_RAW, pb.VehicleSpeed(), log_time=2, publish_time=2)
         with pytest.raises(RecordingError, match="non-negative"):
             writer.write(topics.CAN_RAW, pb.CanFrame(), log_time=-1, publish_time=0)
