@@ -9,12 +9,13 @@ import os
 os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
+import contextlib
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from functools import wraps
 from pathlib import Path
-from typing import Any, TextIO, TypeVar
+from typing import Any, BinaryIO, TextIO, TypeVar, cast
 
 import click
 
@@ -23,8 +24,11 @@ from zsd_replay.bench import run_bench
 from zsd_replay.config import PROFILES, DetectorConfig, load_config, load_profile
 from zsd_replay.detect import detect_video
 from zsd_replay.detector import ZeroSpeedDetector
-from zsd_replay.errors import ZsdError
+from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.formatting import format_bench, format_summary
+from zsd_replay.recording import RecordingReader, topics
+from zsd_replay.replay import ReplayOptions, ReplayReport, run_replay
+from zsd_replay.timespec import parse_time
 from zsd_replay.video import VideoSource
 
 __all__ = ["main"]
@@ -303,3 +307,155 @@ def recover_command(broken: Path, output: Path) -> None:
             f"{read.chunks_lost} chunks lost, {read.bytes_unread} bytes unreadable"
         )
     sys.exit(result.outcome.exit_code)
+
+
+# --- replay -----------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def _frame_progress(total: int | None, label: str) -> Iterator[Callable[[Any], None]]:
+    """A progress bar with counts and rate on a terminal; nothing in CI or a pipe."""
+    if not _progress_enabled():
+        yield lambda _step: None
+        return
+    with click.progressbar(
+        length=total or 0, label=label, file=sys.stderr, show_pos=True, show_eta=True
+    ) as bar:
+        yield lambda _step: bar.update(1)
+
+
+def _camera_count(reader: RecordingReader, topic: str | None) -> int | None:
+    wanted = topic or topics.CAMERA_IMAGE
+    for ti in reader.summary().topics:
+        if ti.topic == wanted or (topic is None and ti.schema_name == "foxglove.CompressedImage"):
+            return ti.message_count
+    return None
+
+
+def format_replay(report: ReplayReport, source: Path) -> str:
+    """The replay summary for a terminal."""
+    lines = [f"{source}: camera {report.camera_topic}"]
+    lines.append(
+        format_summary(report.summary, profile=report.profile, origin=report.recording_start)
+    )
+    if report.undecodable_frames:
+        lines.append(f"undecodable frames skipped: {report.undecodable_frames}")
+    if not report.input_complete:
+        lines.append(
+            "input was damaged; replayed what was readable: " + "; ".join(report.input_problems)
+        )
+    live = report.live
+    if live is not None:
+        lines.append(
+            f"live results: {live.live_results}, compared {live.compared}, "
+            f"differing {live.differing}"
+        )
+        for d in live.first:
+            lines.append(
+                f"  frame {d.frame} at {d.log_time}: live {d.live_state} -> replay "
+                f"{d.replay_state} ({', '.join(d.fields)})"
+            )
+    if report.gate_decisions:
+        lines.append(
+            f"gate: {report.gate_decisions} brake requests, {report.gate_suppressions} suppressed"
+        )
+    return "\n".join(lines)
+
+
+@main.command()
+@click.argument("recording", type=click.Path(path_type=Path, dir_okay=False))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Write a results MCAP here (results, overlays, gate decisions, config).",
+)
+@click.option(
+    "--jsonl",
+    "jsonl_path",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Write one JSON object per frame here.",
+)
+@_config_option
+@_profile_option
+@click.option(
+    "--start",
+    help="Start at this time: seconds into the recording, HH:MM[:SS] UTC, "
+    "or an absolute log time with 'ns'.",
+)
+@click.option("--end", help="Stop before this time (same forms as --start).")
+@click.option("--camera-topic", help="The camera topic (default: the only CompressedImage one).")
+@click.option(
+    "--rate",
+    type=click.FloatRange(min=0.0, min_open=True),
+    help="Pace at this multiple of real time (default: as fast as possible).",
+)
+@click.option(
+    "--copy-inputs",
+    is_flag=True,
+    help="Copy every input topic into the results MCAP, so it opens with everything.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@handle_errors
+def replay(
+    recording: Path,
+    output: Path | None,
+    jsonl_path: Path | None,
+    config_path: Path | None,
+    profile: str,
+    start: str | None,
+    end: str | None,
+    camera_topic: str | None,
+    rate: float | None,
+    copy_inputs: bool,
+    as_json: bool,
+) -> None:
+    """Replay RECORDING through the detector, deterministically, in log-time order.
+
+    Each frame is joined with the newest vehicle speed at or before it. The summary ends
+    with the digest of the results: the same recording and configuration give the same
+    digest in any run, process or thread count.
+    """
+    cfg = _detector_config(config_path, profile)
+    with contextlib.ExitStack() as stack:
+        stream = stack.enter_context(_open_binary(recording, "rb"))
+        reader = _open_reader(recording, stream)
+        first = reader.summary().start_time or 0
+        options = ReplayOptions(
+            camera_topic=camera_topic,
+            start=parse_time(start, first) if start else None,
+            end=parse_time(end, first) if end else None,
+            rate=rate,
+        )
+        results = stack.enter_context(_open_binary(output, "wb")) if output else None
+        lines = stack.enter_context(_open_text(jsonl_path)) if jsonl_path else None
+        progress = stack.enter_context(
+            _frame_progress(_camera_count(reader, camera_topic), "replaying")
+        )
+        try:
+            report = run_replay(
+                reader,
+                cfg,
+                options,
+                results=results,
+                jsonl=lines,
+                copy_inputs=copy_inputs,
+                on_frame=progress,
+            )
+        except RecordingError as err:
+            raise RecordingError(f"{recording}: {err}") from err
+    if as_json:
+        click.echo(json.dumps({"recording": str(recording), **report.to_json()}, indent=2))
+    else:
+        click.echo(format_replay(report, recording))
+
+
+def _open_binary(path: Path, mode: str) -> BinaryIO:
+    try:
+        return cast(BinaryIO, path.open(mode))
+    except FileNotFoundError as err:
+        raise ZsdError(f"{path}: no such file") from err
+    except IsADirectoryError as err:
+        raise ZsdError(f"{path}: is a directory") from err
+    except OSError as err:
+        raise ZsdError(f"{path}: cannot open: {err.strerror or err}") from err

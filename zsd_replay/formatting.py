@@ -13,8 +13,8 @@ def format_duration(ns: int) -> str:
     return f"{ns / 1e9:.3f} s"
 
 
-def format_summary(summary: ResultSummary, *, profile: str | None = None) -> str:
-    """Frames, state counts and the span table of a run."""
+def format_summary(summary: ResultSummary, *, profile: str | None = None, origin: int = 0) -> str:
+    """Frames, state counts and the span table of a run; span times are after ``origin``."""
     lines = []
     head = f"{summary.frames} frames"
     if profile:
@@ -26,7 +26,8 @@ def format_summary(summary: ResultSummary, *, profile: str | None = None) -> str
     for span in summary.spans:
         lines.append(
             f"{span.state.value:<10} {span.first_frame:>6}-{span.last_frame:<6} {span.frames:>6} "
-            f"{format_duration(span.start_time):>11} {format_duration(span.end_time):>11}"
+            f"{format_duration(span.start_time - origin):>11} "
+            f"{format_duration(span.end_time - origin):>11}"
         )
     lines.append(f"digest: {summary.digest}")
     return "\n".join(lines)

@@ -1,0 +1,61 @@
+"""Small MCAP recordings built from generated frames, for replay tests."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from zsd_replay.recording import RecordingMetadata, RecordingWriter
+from zsd_replay.recording.messages import AebState, GroundTruthLabel, SpeedSource, VehicleSpeed
+
+START = 1_781_000_000_000_000_000  # 2026-06-09, an anchored wall clock in ns
+PERIOD = 40_000_000  # 25 fps
+
+
+def write_recording(
+    path: Path,
+    frames: Iterable[np.ndarray],
+    *,
+    speed: Callable[[int], float] | None = None,
+    brake_frames: Iterable[int] = (),
+    label: Callable[[int], int] | None = None,
+    quality: int = 95,
+) -> Path:
+    """Write frames at 25 fps, CAN speed every 20 ms, AEBS1 states, labels per frame."""
+    brakes = set(brake_frames)
+    frames = list(frames)
+    h, w = frames[0].shape[:2]
+    meta = RecordingMetadata(
+        vehicle_id="test-truck", camera_name="blind_spot", width=w, height=h, roi_profile="default"
+    )
+    with path.open("wb") as f, RecordingWriter(f, metadata=meta, start_time=START) as rec:
+        for i, img in enumerate(frames):
+            ts = START + i * PERIOD
+            if speed is not None:
+                for half in (0, 1):
+                    st = ts + half * PERIOD // 2
+                    rec.write_vehicle_speed(
+                        VehicleSpeed(
+                            timestamp=st,
+                            speed_kmh=speed(i),
+                            source=SpeedSource.SPEED_SOURCE_CCVS1,
+                            valid=True,
+                        ),
+                        log_time=st,
+                    )
+            ok, jpeg = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
+            assert ok
+            rec.write_image(jpeg.tobytes(), log_time=ts, publish_time=ts)
+            if label is not None:
+                rec.write_ground_truth(
+                    GroundTruthLabel(timestamp=ts, state=label(i), frame=i), log_time=ts
+                )
+            if i in brakes:
+                rec.write_aeb_state(
+                    AebState(timestamp=ts + 1, system_state=7, brake_demand=True),
+                    log_time=ts + 1,
+                )
+    return path

@@ -1,0 +1,202 @@
+"""Lockstep replay: a recording's frames through the detector, in log-time order.
+
+The engine reads the recording once, in ``log_time`` order, and steps the detector on each
+camera frame with the newest vehicle speed at or before that frame's ``log_time``; nothing
+looks ahead and no wall clock is involved unless real-time pacing is asked for. Everything
+it produces (results, overlays, gate decisions, the digest) is a pure function of the
+recording and the configuration.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from zsd_replay.config import DetectorConfig
+from zsd_replay.detector import DetectorResult, VehicleSignals, ZeroSpeedDetector
+from zsd_replay.errors import RecordingError
+from zsd_replay.recording import RecordedMessage, RecordingReader
+from zsd_replay.recording import topics as t
+from zsd_replay.recording.messages import SpeedSource
+
+__all__ = [
+    "FrameStep",
+    "ReplayOptions",
+    "SpeedSample",
+    "decode_image",
+    "replay_steps",
+    "resolve_camera_topic",
+]
+
+_SOURCE_NAMES = {
+    SpeedSource.SPEED_SOURCE_CCVS1: "ccvs1",
+    SpeedSource.SPEED_SOURCE_OBD2: "obd2",
+    SpeedSource.SPEED_SOURCE_DBC: "dbc",
+    SpeedSource.SPEED_SOURCE_SYNTH: "synth",
+    SpeedSource.SPEED_SOURCE_IMPORT: "import",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class ReplayOptions:
+    """What to replay and how.
+
+    ``start`` and ``end`` bound ``log_time`` (inclusive, exclusive; ns). ``rate`` paces the
+    replay at that multiple of real time (``None``: as fast as possible). A speed older than
+    ``speed_stale_ns`` at a frame counts as unknown.
+    """
+
+    camera_topic: str | None = None
+    start: int | None = None
+    end: int | None = None
+    rate: float | None = None
+    overlay: bool = False
+    speed_stale_ns: int = 1_000_000_000
+
+
+@dataclass(frozen=True, slots=True)
+class SpeedSample:
+    """A decoded vehicle speed as the replay saw it."""
+
+    log_time: int
+    speed_kmh: float
+    source: str
+    valid: bool
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class FrameStep:
+    """One camera frame, the signals joined to it and the detector's result."""
+
+    index: int
+    log_time: int
+    publish_time: int
+    jpeg: bytes
+    image_format: str
+    signals: VehicleSignals
+    speed: SpeedSample | None
+    result: DetectorResult
+
+
+def resolve_camera_topic(reader: RecordingReader, wanted: str | None) -> str:
+    """The camera topic to replay: ``wanted``, or the one ``foxglove.CompressedImage`` topic."""
+    summary = reader.summary()
+    cameras = reader.camera_topics()
+    if wanted is not None:
+        if wanted in cameras:
+            return wanted
+        known = ", ".join(f"{ti.topic} ({ti.schema_name})" for ti in summary.topics) or "none"
+        raise RecordingError(
+            f"topic {wanted!r} is not a foxglove.CompressedImage camera topic (topics: {known})"
+        )
+    if not cameras:
+        known = ", ".join(f"{ti.topic} ({ti.schema_name})" for ti in summary.topics) or "none"
+        raise RecordingError(f"no foxglove.CompressedImage camera topic (topics: {known})")
+    if t.CAMERA_IMAGE in cameras:
+        return t.CAMERA_IMAGE
+    if len(cameras) > 1:
+        raise RecordingError(
+            f"several camera topics ({', '.join(cameras)}): choose one with --camera-topic"
+        )
+    return cameras[0]
+
+
+def decode_image(data: bytes) -> npt.NDArray[np.uint8] | None:
+    """A BGR image from JPEG/PNG bytes, or ``None`` when they do not decode."""
+    buf = np.frombuffer(data, np.uint8)
+    if buf.size == 0:
+        return None
+    image = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    return None if image is None else np.asarray(image, np.uint8)
+
+
+def _speed_sample(msg: RecordedMessage) -> SpeedSample:
+    m = msg.message
+    return SpeedSample(
+        log_time=msg.log_time,
+        speed_kmh=float(m.speed_kmh),
+        source=_SOURCE_NAMES.get(m.source, "unknown"),
+        valid=bool(m.valid),
+    )
+
+
+@dataclass(slots=True)
+class _Pacer:
+    """Sleeps so that log time advances at ``rate`` x real time."""
+
+    rate: float
+    first_log: int | None = None
+    first_wall: int = field(default=0)
+
+    def wait(self, log_time: int) -> None:
+        now = time.monotonic_ns()
+        if self.first_log is None:
+            self.first_log, self.first_wall = log_time, now
+            return
+        due = self.first_wall + (log_time - self.first_log) / self.rate
+        if due > now:
+            time.sleep((due - now) / 1e9)
+
+
+def replay_steps(
+    reader: RecordingReader,
+    config: DetectorConfig,
+    options: ReplayOptions | None = None,
+    *,
+    on_message: Callable[[RecordedMessage], None] | None = None,
+    all_topics: bool = False,
+    on_undecodable: Callable[[RecordedMessage], None] | None = None,
+) -> Iterator[FrameStep]:
+    """Step the detector through the recording; yield each frame with its result.
+
+    Every other message read (vehicle speed, AEB state, brake requests, and with
+    ``all_topics`` everything else) goes to ``on_message`` in log-time order, before the
+    frames that follow it. A frame whose image does not decode goes to ``on_undecodable``
+    and is skipped.
+    """
+    options = options or ReplayOptions()
+    camera = resolve_camera_topic(reader, options.camera_topic)
+    wanted = None if all_topics else [camera, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST]
+    detector = ZeroSpeedDetector(config, overlay=options.overlay)
+    pacer = _Pacer(options.rate) if options.rate else None
+    speed: SpeedSample | None = None
+    index = 0
+    for msg in reader.messages(wanted, options.start, options.end):
+        if msg.topic != camera:
+            if msg.topic == t.VEHICLE_SPEED and msg.schema_name == "zsd.VehicleSpeed":
+                sample = _speed_sample(msg)
+                if sample.valid:
+                    speed = sample
+            if on_message is not None:
+                on_message(msg)
+            continue
+        image = decode_image(bytes(msg.message.data))
+        if image is None:
+            if on_undecodable is not None:
+                on_undecodable(msg)
+            continue
+        if pacer is not None:
+            pacer.wait(msg.log_time)
+        fresh = speed is not None and msg.log_time - speed.log_time <= options.speed_stale_ns
+        signals = (
+            VehicleSignals(speed_kmh=speed.speed_kmh, speed_source=speed.source)
+            if fresh and speed is not None
+            else VehicleSignals()
+        )
+        result = detector.process(image, msg.log_time, signals)
+        yield FrameStep(
+            index=index,
+            log_time=msg.log_time,
+            publish_time=msg.publish_time,
+            jpeg=bytes(msg.message.data),
+            image_format=str(msg.message.format or "jpeg"),
+            signals=signals,
+            speed=speed if fresh else None,
+            result=result,
+        )
+        index += 1

@@ -1,0 +1,232 @@
+"""One replay of one recording: detector, sinks, the live-result comparison and the report."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any, BinaryIO, TextIO
+
+from zsd_replay import __version__
+from zsd_replay.config import DetectorConfig, config_digest, config_to_toml
+from zsd_replay.detector import DetectorResult
+from zsd_replay.recording import RecordedMessage, RecordingMetadata, RecordingReader
+from zsd_replay.recording import topics as t
+from zsd_replay.recording.convert import detector_result_from_proto
+from zsd_replay.replay.engine import FrameStep, ReplayOptions, replay_steps, resolve_camera_topic
+from zsd_replay.replay.sinks import JsonlSink, ResultsMcapSink
+from zsd_replay.results import DIGEST_IGNORED, ResultSummary, SummaryBuilder
+
+__all__ = ["FrameDifference", "LiveComparison", "ReplayReport", "run_replay"]
+
+_LIVE_IGNORED = DIGEST_IGNORED | {"frame"}
+"""A live detector may have skipped frames, so its frame counter differs: compare the rest."""
+
+
+@dataclass(frozen=True, slots=True)
+class FrameDifference:
+    """A frame whose replayed result differs from the one recorded live."""
+
+    log_time: int
+    frame: int
+    live_state: str
+    replay_state: str
+    fields: tuple[str, ...]
+
+
+@dataclass(slots=True)
+class LiveComparison:
+    """Replayed results against the results recorded live by ``record --detect``."""
+
+    live_results: int = 0
+    compared: int = 0
+    differing: int = 0
+    first: list[FrameDifference] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON form."""
+        return {
+            "live_results": self.live_results,
+            "compared": self.compared,
+            "differing": self.differing,
+            "first": [
+                {
+                    "log_time": d.log_time,
+                    "frame": d.frame,
+                    "live_state": d.live_state,
+                    "replay_state": d.replay_state,
+                    "fields": list(d.fields),
+                }
+                for d in self.first
+            ],
+        }
+
+
+@dataclass(slots=True)
+class ReplayReport:
+    """What a replay did: the summary with its digest and what it noticed on the way."""
+
+    camera_topic: str
+    recording_start: int
+    profile: str
+    config_digest: str
+    summary: ResultSummary
+    undecodable_frames: int = 0
+    live: LiveComparison | None = None
+    gate_decisions: int = 0
+    gate_suppressions: int = 0
+    input_complete: bool = True
+    input_problems: tuple[str, ...] = ()
+
+    @property
+    def digest(self) -> str:
+        """The digest of the results."""
+        return self.summary.digest
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON form."""
+        return {
+            "camera_topic": self.camera_topic,
+            "recording_start": self.recording_start,
+            "profile": self.profile,
+            "config_digest": self.config_digest,
+            **self.summary.to_json(),
+            "undecodable_frames": self.undecodable_frames,
+            "live": None if self.live is None else self.live.to_json(),
+            "gate": {"decisions": self.gate_decisions, "suppressions": self.gate_suppressions},
+            "input_complete": self.input_complete,
+            "input_problems": list(self.input_problems),
+        }
+
+
+def _live_results(reader: RecordingReader, options: ReplayOptions) -> dict[int, DetectorResult]:
+    topics = {ti.topic for ti in reader.summary().topics}
+    if t.DETECTOR_LIVE_RESULT not in topics:
+        return {}
+    return {
+        m.log_time: detector_result_from_proto(m.message)
+        for m in reader.messages([t.DETECTOR_LIVE_RESULT], options.start, options.end)
+    }
+
+
+def _differences(live: DetectorResult, replayed: DetectorResult) -> tuple[str, ...]:
+    a = live.to_json()
+    b = replayed.to_json()
+    return tuple(k for k in b if k not in _LIVE_IGNORED and a.get(k) != b[k])
+
+
+def _metadata(reader: RecordingReader, config: DetectorConfig) -> RecordingMetadata:
+    meta = reader.metadata()
+    roi = config.roi.default_profile
+    if meta is None:
+        return RecordingMetadata(
+            vehicle_id="",
+            camera_name="",
+            width=0,
+            height=0,
+            roi_profile=roi,
+            software_version=__version__,
+        )
+    return RecordingMetadata(
+        vehicle_id=meta.vehicle_id,
+        camera_name=meta.camera_name,
+        width=meta.width,
+        height=meta.height,
+        roi_profile=roi,
+        software_version=__version__,
+        recording_id=meta.recording_id,
+        segment_index=meta.segment_index,
+    )
+
+
+def run_replay(
+    reader: RecordingReader,
+    config: DetectorConfig,
+    options: ReplayOptions | None = None,
+    *,
+    results: BinaryIO | None = None,
+    jsonl: TextIO | None = None,
+    copy_inputs: bool = False,
+    on_frame: Callable[[FrameStep], None] | None = None,
+) -> ReplayReport:
+    """Replay ``reader``'s recording through a fresh detector built from ``config``.
+
+    ``results`` receives a results MCAP (results, overlays, gate decisions, the config as
+    an attachment, and with ``copy_inputs`` every input message too); ``jsonl`` one JSON
+    object per frame. ``on_frame`` sees every step (progress, a viewer).
+    """
+    options = options or ReplayOptions()
+    camera = resolve_camera_topic(reader, options.camera_topic)
+    live = _live_results(reader, options)
+    comparison = LiveComparison(live_results=len(live)) if live else None
+    mcap = (
+        ResultsMcapSink(
+            results,
+            metadata=_metadata(reader, config),
+            config_toml=config_to_toml(config),
+            annotations=True,
+            copy_inputs=copy_inputs,
+        )
+        if results is not None
+        else None
+    )
+    lines = JsonlSink(jsonl) if jsonl is not None else None
+    builder = SummaryBuilder()
+    undecodable = 0
+
+    def on_message(msg: RecordedMessage) -> None:
+        if mcap is not None:
+            mcap.message(msg)
+
+    def on_bad(msg: RecordedMessage) -> None:
+        nonlocal undecodable
+        undecodable += 1
+
+    if mcap is not None and not options.overlay:
+        options = replace(options, overlay=True)  # the results file carries overlays
+    steps = replay_steps(
+        reader,
+        config,
+        options,
+        on_message=on_message,
+        all_topics=copy_inputs,
+        on_undecodable=on_bad,
+    )
+    for step in steps:
+        builder.add(step.result)
+        if mcap is not None:
+            mcap.frame(step, camera)
+        if lines is not None:
+            lines.frame(step)
+        if comparison is not None:
+            recorded = live.get(step.log_time)
+            if recorded is not None:
+                comparison.compared += 1
+                diff = _differences(recorded, step.result)
+                if diff:
+                    comparison.differing += 1
+                    if len(comparison.first) < 20:
+                        comparison.first.append(
+                            FrameDifference(
+                                step.log_time,
+                                step.result.frame,
+                                recorded.state.value,
+                                step.result.state.value,
+                                diff,
+                            )
+                        )
+        if on_frame is not None:
+            on_frame(step)
+    if mcap is not None:
+        mcap.close()
+    read = reader.report
+    return ReplayReport(
+        camera_topic=camera,
+        recording_start=reader.summary().start_time or 0,
+        profile=config.name,
+        config_digest=config_digest(config),
+        summary=builder.finish(),
+        undecodable_frames=undecodable,
+        live=comparison,
+        input_complete=not read.data_lost,
+        input_problems=tuple(read.problems),
+    )

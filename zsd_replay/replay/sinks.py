@@ -1,0 +1,81 @@
+"""Where replayed results go: a results MCAP file and JSON lines."""
+
+from __future__ import annotations
+
+import json
+from typing import BinaryIO, TextIO
+
+from zsd_replay.recording import RecordedMessage, RecordingMetadata, RecordingWriter
+from zsd_replay.recording import topics as t
+from zsd_replay.recording.convert import detector_result_to_proto
+from zsd_replay.recording.messages import GateDecision
+from zsd_replay.replay.annotations import result_annotations
+from zsd_replay.replay.engine import FrameStep
+
+__all__ = ["OUTPUT_TOPICS", "JsonlSink", "ResultsMcapSink"]
+
+OUTPUT_TOPICS = frozenset({t.DETECTOR_RESULT, t.CAMERA_ANNOTATIONS, t.GATE_DECISION})
+"""Topics a replay writes; copied inputs on these topics are left out so none is doubled."""
+
+
+class ResultsMcapSink:
+    """Writes results, overlays and gate decisions (and optionally the inputs) to MCAP."""
+
+    def __init__(
+        self,
+        stream: BinaryIO,
+        *,
+        metadata: RecordingMetadata,
+        config_toml: str,
+        annotations: bool = True,
+        copy_inputs: bool = False,
+    ) -> None:
+        self._writer = RecordingWriter(stream, metadata=metadata, config_toml=config_toml)
+        self._annotations = annotations
+        self._copy_inputs = copy_inputs
+
+    def message(self, msg: RecordedMessage) -> None:
+        """An input message: copied when asked (camera frames come through ``frame``)."""
+        if self._copy_inputs and msg.topic not in OUTPUT_TOPICS:
+            self._writer.write(
+                msg.topic, msg.message, log_time=msg.log_time, publish_time=msg.publish_time
+            )
+
+    def frame(self, step: FrameStep, camera_topic: str) -> None:
+        """A replayed frame: its result, its overlay and, when copying, the image itself."""
+        if self._copy_inputs:
+            self._writer.write_image(
+                step.jpeg,
+                log_time=step.log_time,
+                publish_time=step.publish_time,
+                topic=camera_topic,
+                image_format=step.image_format,
+            )
+        proto = detector_result_to_proto(step.result, timestamp=step.publish_time)
+        self._writer.write(
+            t.DETECTOR_RESULT, proto, log_time=step.log_time, publish_time=step.publish_time
+        )
+        if self._annotations:
+            ann = result_annotations(step.result, timestamp=step.publish_time)
+            self._writer.write_annotations(
+                ann, log_time=step.log_time, publish_time=step.publish_time
+            )
+
+    def gate(self, decision: GateDecision, *, log_time: int) -> None:
+        """A gate decision for a brake request."""
+        self._writer.write_gate_decision(decision, log_time=log_time)
+
+    def close(self) -> None:
+        """Write the summary and footer."""
+        self._writer.finish()
+
+
+class JsonlSink:
+    """One JSON object per frame (the detector result's JSON form)."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self._stream = stream
+
+    def frame(self, step: FrameStep) -> None:
+        """Write the frame's result as one line."""
+        self._stream.write(json.dumps(step.result.to_json(), separators=(",", ":")) + "\n")

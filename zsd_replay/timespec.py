@@ -1,0 +1,46 @@
+"""Times given on the command line: seconds into a recording, or a UTC time of day."""
+
+from __future__ import annotations
+
+import datetime as dt
+import re
+
+from zsd_replay.errors import ZsdError
+
+__all__ = ["parse_time"]
+
+_CLOCK = re.compile(r"^(\d{1,2}):(\d{2})(?::(\d{2}(?:\.\d+)?))?$")
+_NS = 1_000_000_000
+
+
+def parse_time(text: str, recording_start: int) -> int:
+    """A log time in ns from ``text``, which may take three forms.
+
+    ``12.5``: seconds after the recording's start; ``1781000032480000000ns``: an absolute
+    log time; ``14:02[:30]``: a UTC time of day on the recording's start date, for "it
+    braked at 14:02".
+    """
+    s = text.strip()
+    try:
+        if s.endswith("ns"):
+            return int(s[:-2])
+        clock = _CLOCK.match(s)
+        if clock:
+            hours, minutes = int(clock.group(1)), int(clock.group(2))
+            seconds = float(clock.group(3) or 0.0)
+            if hours > 23 or minutes > 59 or seconds >= 60:
+                raise ValueError(s)
+            day = dt.datetime.fromtimestamp(recording_start / _NS, tz=dt.timezone.utc).date()
+            midnight = dt.datetime(day.year, day.month, day.day, tzinfo=dt.timezone.utc)
+            return int(midnight.timestamp()) * _NS + round(
+                (hours * 3600 + minutes * 60 + seconds) * _NS
+            )
+        value = float(s)
+    except ValueError as err:
+        raise ZsdError(
+            f"time {text!r}: expected seconds into the recording (12.5), HH:MM[:SS] UTC, "
+            "or an absolute log time such as 1781000032480000000ns"
+        ) from err
+    if value < 0:
+        raise ZsdError(f"time {text!r}: must not be negative")
+    return recording_start + round(value * _NS)
