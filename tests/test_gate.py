@@ -1,0 +1,485 @@
+"""The AEB gate: truth table, confirmation, fail-safe release, causality and properties."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from dataclasses import dataclass
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from zsd_replay.detector.result import DetectorResult, MotionState, Roi, UnknownReason
+from zsd_replay.errors import ConfigError
+from zsd_replay.gate import (
+    AebGate,
+    BrakeRequestEvent,
+    GateAction,
+    GateConfig,
+    GateReason,
+    SpeedSample,
+    brake_request_from_xbr,
+    brake_requests_from_aebs,
+    is_standing,
+    run_gate,
+    speed_sample,
+)
+from zsd_replay.vehicle import AebsState, ObdSpeed, WheelSpeed, XbrRequest
+
+MS = 1_000_000
+FRAME = 40 * MS  # 25 fps
+S, V, M, U = MotionState.STATIC, MotionState.VIBRATION, MotionState.MOVING, MotionState.UNKNOWN
+
+
+def result(log_time: int, state: MotionState, valid: bool | None = None) -> DetectorResult:
+    if valid is None:
+        valid = state is not U
+    return DetectorResult(
+        frame=log_time // FRAME,
+        log_time=log_time,
+        state=state,
+        valid=valid,
+        reason=UnknownReason.NONE if valid else UnknownReason.FEW_TRACKS,
+        mean_displacement_px=2.0 if state is M else 0.05,
+        sigma_x_px=0.1,
+        sigma_y_px=0.1,
+        sigma_px=0.14,
+        keypoints=500,
+        matches=300,
+        inliers=250,
+        tracks=200,
+        full_tracks=150,
+        roi_px=Roi(48, 12, 275, 216),
+        roi_profile="default",
+        roi_switched=False,
+        clahe_clip=2.0,
+        contrast_threshold=0.04,
+        edge_threshold=15.0,
+    )
+
+
+def frames(states: str, start: int = 0) -> list[DetectorResult]:
+    """One result per character, one frame apart: s static, v vibration, m moving, u unknown."""
+    code = {"s": S, "v": V, "m": M, "u": U}
+    return [result(start + i * FRAME, code[c]) for i, c in enumerate(states)]
+
+
+def fed(results: list[DetectorResult], config: GateConfig | None = None) -> AebGate:
+    gate = AebGate(config)
+    for r in results:
+        gate.observe(r)
+    return gate
+
+
+# --- the truth table ----------------------------------------------------------------------------
+
+# History before the last result: standing from 0 to 480 ms (confirmed once the last result at
+# 520 ms is standing too: span 520 ms >= 400 ms) or only from 360 ms (span 160 ms: not confirmed).
+LAST_T = 520 * MS
+
+
+@pytest.mark.parametrize("state", [S, V, M, U])
+@pytest.mark.parametrize("valid", [True, False])
+@pytest.mark.parametrize("age", ["fresh", "stale", "missing"])
+@pytest.mark.parametrize("confirmed", [True, False])
+@pytest.mark.parametrize("can", [None, 0.0, 9.9, 10.1, 50.0])
+def test_truth_table(
+    state: MotionState, valid: bool, age: str, confirmed: bool, can: float | None
+) -> None:
+    config = GateConfig()
+    if age == "missing":
+        history: list[DetectorResult] = []
+    else:
+        start = 0 if confirmed else 360 * MS
+        history = [result(t, S) for t in range(start, LAST_T, FRAME)]
+        history.append(result(LAST_T, state, valid))
+    request_t = LAST_T + (config.stale_ns + 1 if age == "stale" else 0)
+    decision = fed(history, config).decide(request_t, can)
+
+    standing = state in (S, V) and valid
+    can_low = can is None or can <= config.max_can_speed_kmh
+    should_suppress = standing and age == "fresh" and confirmed and can_low
+    assert decision.suppressed is should_suppress
+    assert decision.action is (GateAction.SUPPRESS if should_suppress else GateAction.PASS)
+    assert decision.log_time == request_t
+    assert decision.can_speed_kmh == can
+
+    if age == "missing":
+        expected = GateReason.NO_RESULT
+    elif age == "stale":
+        expected = GateReason.STALE
+    elif state is M:
+        expected = GateReason.MOVING
+    elif not standing:
+        expected = GateReason.UNKNOWN
+    elif not confirmed:
+        expected = GateReason.NOT_CONFIRMED
+    elif not can_low:
+        expected = GateReason.CAN_MOVING
+    else:
+        expected = GateReason.CONFIRMED_STANDING
+    assert decision.reason is expected
+    if age != "missing":
+        assert decision.detector_state is state
+        assert decision.result_log_time == LAST_T
+
+
+def test_staleness_boundary_is_inclusive() -> None:
+    gate = fed(frames("s" * 12))
+    last = 11 * FRAME
+    assert gate.decide(last + GateConfig().stale_ns, 0.0).suppressed
+    assert gate.decide(last + GateConfig().stale_ns + 1, 0.0).reason is GateReason.STALE
+
+
+# --- confirmation and release -------------------------------------------------------------------
+
+
+def test_confirmation_needs_the_whole_span() -> None:
+    # 10 frame intervals = 400 ms: the 11th standing frame confirms, the 10th does not.
+    gate = fed(frames("s" * 10))
+    assert gate.decide(9 * FRAME, 0.0).reason is GateReason.NOT_CONFIRMED
+    gate.observe(result(10 * FRAME, V))  # static and vibration both count as standing
+    decision = gate.decide(10 * FRAME, 0.0)
+    assert decision.suppressed
+    assert decision.standing_since_ns == 0
+
+
+def test_one_standing_frame_after_motion_never_suppresses() -> None:
+    gate = fed(frames("s" * 20 + "m" + "s"))
+    decision = gate.decide(21 * FRAME, 0.0)
+    assert decision.reason is GateReason.NOT_CONFIRMED
+    assert decision.standing_since_ns == 21 * FRAME
+
+
+def test_single_moving_frame_while_suppressing_passes_at_once_and_resets() -> None:
+    gate = fed(frames("s" * 20))
+    assert gate.decide(19 * FRAME, 0.0).suppressed
+    gate.observe(result(20 * FRAME, M))
+    assert gate.decide(20 * FRAME, 0.0).reason is GateReason.MOVING
+    for i in range(21, 31):  # 10 standing frames: span 360 ms, not yet confirmed
+        gate.observe(result(i * FRAME, S))
+        assert not gate.decide(i * FRAME, 0.0).suppressed
+    gate.observe(result(31 * FRAME, S))
+    assert gate.decide(31 * FRAME, 0.0).suppressed
+
+
+def test_unknown_while_suppressing_passes_and_strict_release() -> None:
+    gate = fed(frames("s" * 20 + "u"))
+    assert gate.decide(20 * FRAME, 0.0).reason is GateReason.UNKNOWN
+    gate.observe(result(21 * FRAME, S))
+    assert gate.decide(21 * FRAME, 0.0).reason is GateReason.NOT_CONFIRMED
+
+
+def test_invalid_standing_result_is_unknown() -> None:
+    gate = fed([*frames("s" * 20), result(20 * FRAME, S, valid=False)])
+    assert gate.decide(20 * FRAME, 0.0).reason is GateReason.UNKNOWN
+
+
+@pytest.mark.parametrize("unknowns", [1, 2])
+def test_release_frames_tolerates_a_short_blind_spell(unknowns: int) -> None:
+    config = GateConfig(release_frames=3)
+    gate = fed(frames("s" * 20 + "u" * unknowns), config)
+    assert gate.decide((19 + unknowns) * FRAME, 0.0).reason is GateReason.UNKNOWN  # never delayed
+    gate.observe(result((20 + unknowns) * FRAME, S))
+    decision = gate.decide((20 + unknowns) * FRAME, 0.0)
+    assert decision.suppressed
+    assert decision.standing_since_ns == 0
+
+
+def test_release_frames_releases_after_enough_unknowns() -> None:
+    config = GateConfig(release_frames=3)
+    gate = fed(frames("s" * 20 + "uuu" + "s"), config)
+    assert gate.decide(23 * FRAME, 0.0).reason is GateReason.NOT_CONFIRMED
+
+
+def test_release_frames_never_tolerates_moving() -> None:
+    config = GateConfig(release_frames=5)
+    gate = fed(frames("s" * 20 + "m" + "s"), config)
+    assert gate.decide(21 * FRAME, 0.0).reason is GateReason.NOT_CONFIRMED
+
+
+def test_release_frames_does_not_help_before_confirmation() -> None:
+    config = GateConfig(release_frames=5)
+    gate = fed(frames("sssss" + "u" + "s" * 6), config)
+    # The span restarted after the unknown frame: 6 standing frames are not 400 ms.
+    assert gate.decide(11 * FRAME, 0.0).reason is GateReason.NOT_CONFIRMED
+    assert gate.standing_since_ns == 6 * FRAME
+
+
+def test_a_gap_in_results_restarts_confirmation() -> None:
+    config = GateConfig()
+    results = frames("s" * 20)
+    late = 19 * FRAME + config.stale_ns + 1
+    gate = fed([*results, result(late, S)], config)
+    decision = gate.decide(late, 0.0)
+    assert decision.reason is GateReason.NOT_CONFIRMED
+    assert decision.standing_since_ns == late
+
+
+def test_can_veto_and_nan_speed() -> None:
+    gate = fed(frames("s" * 20))
+    assert gate.decide(19 * FRAME, 10.0).suppressed  # the limit itself still suppresses
+    assert gate.decide(19 * FRAME, 10.01).reason is GateReason.CAN_MOVING
+    assert gate.decide(19 * FRAME, math.inf).reason is GateReason.CAN_MOVING
+    nan = gate.decide(19 * FRAME, math.nan)
+    assert nan.suppressed
+    assert nan.can_speed_kmh is None
+
+
+def test_decide_does_not_change_state() -> None:
+    gate = fed(frames("s" * 20))
+    first = gate.decide(19 * FRAME, 50.0)
+    assert gate.decide(19 * FRAME, 0.0).suppressed
+    assert gate.decide(19 * FRAME, 50.0) == first
+
+
+def test_results_out_of_order_are_rejected() -> None:
+    gate = fed(frames("ss"))
+    with pytest.raises(ValueError, match="out of order"):
+        gate.observe(result(0, S))
+
+
+def test_decide_before_the_newest_result_is_rejected() -> None:
+    gate = fed(frames("ss"))
+    with pytest.raises(ValueError, match="not causal"):
+        gate.decide(FRAME - 1, 0.0)
+
+
+# --- run_gate -----------------------------------------------------------------------------------
+
+
+def test_run_gate_is_causal_and_uses_the_newest_speed() -> None:
+    results = frames("s" * 20 + "m" * 5)
+    requests = [
+        BrakeRequestEvent(5 * FRAME, "aebs"),  # not confirmed yet
+        BrakeRequestEvent(15 * FRAME, "xbr"),  # confirmed, CAN 0
+        BrakeRequestEvent(17 * FRAME, "xbr"),  # CAN now 30 km/h
+        BrakeRequestEvent(19 * FRAME, "xbr"),  # CAN back to 0; a moving frame follows at 20
+        BrakeRequestEvent(20 * FRAME, "xbr"),  # sees the moving frame of the same time
+    ]
+    speeds = [
+        SpeedSample(0, 0.0),
+        SpeedSample(16 * FRAME, 30.0),
+        SpeedSample(18 * FRAME, 0.0),
+        SpeedSample(19 * FRAME + 1, 40.0),  # after the request at 19: must not be seen
+    ]
+    decisions = run_gate(results, requests, speeds)
+    assert [d.reason for d in decisions] == [
+        GateReason.NOT_CONFIRMED,
+        GateReason.CONFIRMED_STANDING,
+        GateReason.CAN_MOVING,
+        GateReason.CONFIRMED_STANDING,
+        GateReason.MOVING,
+    ]
+    assert [d.log_time for d in decisions] == [r.log_time for r in requests]
+    assert decisions[3].can_speed_kmh == 0.0
+    assert decisions[4].can_speed_kmh == 40.0
+
+
+def test_run_gate_before_any_result_and_without_speeds() -> None:
+    decisions = run_gate(frames("ss", start=FRAME), [BrakeRequestEvent(0, "aebs")])
+    assert decisions[0].reason is GateReason.NO_RESULT
+    assert decisions[0].can_speed_kmh is None
+
+
+@pytest.mark.parametrize("stream", ["results", "requests", "speeds"])
+def test_run_gate_rejects_unordered_streams(stream: str) -> None:
+    results = frames("sss")
+    requests = [BrakeRequestEvent(FRAME, "aebs"), BrakeRequestEvent(2 * FRAME, "aebs")]
+    speeds = [SpeedSample(0, 0.0), SpeedSample(FRAME, 0.0)]
+    if stream == "results":
+        results.reverse()
+    elif stream == "requests":
+        requests.reverse()
+    else:
+        speeds.reverse()
+    with pytest.raises(ValueError, match="out of order"):
+        run_gate(results, requests, speeds)
+
+
+# --- feeding requests and speeds from decoded CAN records ---------------------------------------
+
+
+def aebs(system_state: int) -> AebsState:
+    return AebsState(system_state=system_state, warning_level=2)
+
+
+def test_brake_requests_from_aebs_edges_and_every_frame() -> None:
+    states = [(i * 50 * MS, aebs(s)) for i, s in enumerate([3, 5, 6, 7, 7, 3, 7, 14])]
+    edges = list(brake_requests_from_aebs(states))
+    assert [r.log_time for r in edges] == [100 * MS, 300 * MS]
+    assert all(r.kind == "aebs" for r in edges)
+    assert "system_state=6" in edges[0].detail
+    every = list(brake_requests_from_aebs(states, edges_only=False))
+    assert [r.log_time for r in every] == [100 * MS, 150 * MS, 200 * MS, 300 * MS]
+
+
+def xbr(accel: float | None) -> XbrRequest:
+    return XbrRequest(accel, 0, 1, 2, None, 0, True)
+
+
+def test_brake_request_from_xbr_only_for_a_deceleration() -> None:
+    request = brake_request_from_xbr(7, xbr(-3.5))
+    assert request is not None
+    assert (request.log_time, request.kind) == (7, "xbr")
+    assert "-3.500" in request.detail
+    assert brake_request_from_xbr(7, xbr(0.0)) is None
+    assert brake_request_from_xbr(7, xbr(None)) is None
+
+
+def test_speed_sample_from_can_records() -> None:
+    assert speed_sample(1, WheelSpeed(12.5, 3200, True, 0)) == SpeedSample(1, 12.5, "ccvs1")
+    assert speed_sample(2, WheelSpeed(None, 0xFFFF, False, 0)) == SpeedSample(2, None, "ccvs1")
+    assert speed_sample(3, ObdSpeed(7.0, 0x7E8)) == SpeedSample(3, 7.0, "obd2")
+
+
+def test_decision_json() -> None:
+    decision = fed(frames("s" * 20)).decide(19 * FRAME, 1.5)
+    assert decision.to_json() == {
+        "log_time": 19 * FRAME,
+        "action": "suppress",
+        "reason": "confirmed_standing",
+        "detector_state": "static",
+        "standing_since_ns": 0,
+        "can_speed_kmh": 1.5,
+        "result_log_time": 19 * FRAME,
+    }
+
+
+# --- configuration ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("confirm_ns", 0),
+        ("confirm_ns", -1),
+        ("confirm_ns", 0.5),
+        ("confirm_ns", True),
+        ("stale_ns", 0),
+        ("stale_ns", "200"),
+        ("release_frames", 0),
+        ("release_frames", 51),
+        ("max_can_speed_kmh", -0.1),
+        ("max_can_speed_kmh", math.nan),
+        ("max_can_speed_kmh", math.inf),
+        ("max_can_speed_kmh", "10"),
+    ],
+)
+def test_config_rejects_bad_values(key: str, value: object) -> None:
+    with pytest.raises(ConfigError, match=re.escape(f"gate.{key} = {value!r}")):
+        GateConfig(**{key: value})  # type: ignore[arg-type]
+
+
+def test_config_from_mapping() -> None:
+    config = GateConfig.from_mapping({"confirm_ns": 600 * MS, "max_can_speed_kmh": 5})
+    assert config == GateConfig(confirm_ns=600 * MS, max_can_speed_kmh=5)
+    with pytest.raises(ConfigError, match=r"gate\.confirm_ms: unknown key"):
+        GateConfig.from_mapping({"confirm_ms": 400})
+
+
+# --- properties ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Scenario:
+    results: list[DetectorResult]
+    requests: list[BrakeRequestEvent]
+    speeds: list[SpeedSample]
+
+
+@st.composite
+def scenarios(draw: st.DrawFn) -> Scenario:
+    """Interleaved results, requests and speeds with small, sometimes repeated, steps."""
+    steps = draw(
+        st.lists(
+            st.tuples(
+                st.sampled_from(["result", "request", "speed"]),
+                st.sampled_from([0, 10 * MS, 40 * MS, 40 * MS, 40 * MS, 120 * MS, 250 * MS]),
+                st.sampled_from([S, S, S, V, M, U]),
+                st.booleans(),
+                st.sampled_from([None, 0.0, 3.0, 10.0, 25.0]),
+            ),
+            max_size=80,
+        )
+    )
+    t = 0
+    results: list[DetectorResult] = []
+    requests: list[BrakeRequestEvent] = []
+    speeds: list[SpeedSample] = []
+    for kind, dt, state, invalid, speed in steps:
+        t += dt
+        if kind == "result":
+            if results and results[-1].log_time == t:
+                t += 1  # results strictly ordered, so a standing span has one start
+            results.append(result(t, state, valid=not (invalid and state is not U)))
+        elif kind == "request":
+            requests.append(BrakeRequestEvent(t, "xbr"))
+        else:
+            speeds.append(SpeedSample(t, speed))
+    return Scenario(results, requests, speeds)
+
+
+def strict_may_suppress(results: list[DetectorResult], t: int, config: GateConfig) -> bool:
+    """The spec's condition on the camera side, computed from scratch (release_frames = 1)."""
+    seen = [r for r in results if r.log_time <= t]
+    if not seen or t - seen[-1].log_time > config.stale_ns or not is_standing(seen[-1]):
+        return False
+    newest = seen[-1].log_time
+    start = newest
+    for prev, cur in zip(reversed(seen[:-1]), reversed(seen), strict=False):
+        if not is_standing(prev) or cur.log_time - prev.log_time > config.stale_ns:
+            break
+        start = prev.log_time
+    in_span = [r for r in seen if newest - config.confirm_ns <= r.log_time]
+    return newest - start >= config.confirm_ns and all(is_standing(r) for r in in_span)
+
+
+def newest_speed(speeds: list[SpeedSample], t: int) -> float | None:
+    seen = [s for s in speeds if s.log_time <= t]
+    return seen[-1].speed_kmh if seen else None
+
+
+@settings(max_examples=300, deadline=None)
+@given(scenarios())
+def test_property_strict_gate_suppresses_exactly_when_the_camera_confirms(sc: Scenario) -> None:
+    config = GateConfig()
+    decisions = run_gate(sc.results, sc.requests, sc.speeds, config=config)
+    assert len(decisions) == len(sc.requests)
+    for request, decision in zip(sc.requests, decisions, strict=True):
+        speed = newest_speed(sc.speeds, request.log_time)
+        expected = strict_may_suppress(sc.results, request.log_time, config) and (
+            speed is None or speed <= config.max_can_speed_kmh
+        )
+        assert decision.suppressed is expected, (request, decision)
+
+
+@settings(max_examples=300, deadline=None)
+@given(scenarios(), st.integers(min_value=1, max_value=4))
+def test_property_hysteresis_never_suppresses_on_motion_or_doubt(
+    sc: Scenario, release_frames: int
+) -> None:
+    config = GateConfig(release_frames=release_frames)
+    decisions = run_gate(sc.results, sc.requests, sc.speeds, config=config)
+    for request, decision in zip(sc.requests, decisions, strict=True):
+        if not decision.suppressed:
+            continue
+        seen = [r for r in sc.results if r.log_time <= request.log_time]
+        newest = seen[-1]
+        assert is_standing(newest)
+        assert request.log_time - newest.log_time <= config.stale_ns
+        since = decision.standing_since_ns
+        assert since is not None and newest.log_time - since >= config.confirm_ns
+        span = [r for r in seen if r.log_time >= since]
+        assert is_standing(span[0])
+        assert all(r.state is not M for r in span)
+        gaps = [b.log_time - a.log_time for a, b in itertools.pairwise(span)]
+        assert all(g <= config.stale_ns for g in gaps)
+        run = 0
+        for r in span:
+            run = 0 if is_standing(r) else run + 1
+            assert run < release_frames
+        speed = newest_speed(sc.speeds, request.log_time)
+        assert speed is None or speed <= config.max_can_speed_kmh
