@@ -274,6 +274,7 @@ def test_run_gate_is_causal_and_uses_the_newest_speed() -> None:
         GateReason.MOVING,
     ]
     assert [d.log_time for d in decisions] == [r.log_time for r in requests]
+    assert [d.request_kind for d in decisions] == [r.kind for r in requests]
     assert decisions[3].can_speed_kmh == 0.0
     assert decisions[4].can_speed_kmh == 40.0
 
@@ -345,6 +346,7 @@ def test_decision_json() -> None:
         "standing_since_ns": 0,
         "can_speed_kmh": 1.5,
         "result_log_time": 19 * FRAME,
+        "request_kind": None,
     }
 
 

@@ -41,7 +41,7 @@ from __future__ import annotations
 import enum
 import math
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any, Literal, TypeVar
 
 from zsd_replay.detector.result import DetectorResult, MotionState
@@ -206,6 +206,7 @@ class GateDecision:
     standing_since_ns: int | None  # first result of the current standing span, if any
     can_speed_kmh: float | None
     result_log_time: int | None = None  # the newest result's time, None if there was none
+    request_kind: RequestKind | None = None  # set by run_gate; decide() does not know it
 
     @property
     def suppressed(self) -> bool:
@@ -222,6 +223,7 @@ class GateDecision:
             "standing_since_ns": self.standing_since_ns,
             "can_speed_kmh": self.can_speed_kmh,
             "result_log_time": self.result_log_time,
+            "request_kind": self.request_kind,
         }
 
 
@@ -357,5 +359,6 @@ def run_gate(
         while next_speed is not None and next_speed.log_time <= request.log_time:
             speed_kmh = next_speed.speed_kmh
             next_speed = next(speed_iter, None)
-        decisions.append(gate.decide(request.log_time, speed_kmh))
+        decision = gate.decide(request.log_time, speed_kmh)
+        decisions.append(replace(decision, request_kind=request.kind))
     return decisions
