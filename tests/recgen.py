@@ -53,9 +53,12 @@ def write_recording(
                 rec.write_ground_truth(
                     GroundTruthLabel(timestamp=ts, state=label(i), frame=i), log_time=ts
                 )
-            if i in brakes:
+            if brakes:  # AEBS1 with every frame: 3 ready, 7 emergency braking
+                braking = i in brakes
                 rec.write_aeb_state(
-                    AebState(timestamp=ts + 1, system_state=7, brake_demand=True),
+                    AebState(
+                        timestamp=ts + 1, system_state=7 if braking else 3, brake_demand=braking
+                    ),
                     log_time=ts + 1,
                 )
     return path

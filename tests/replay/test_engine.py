@@ -225,3 +225,34 @@ def test_replay_of_a_bad_file_fails_in_one_line(tmp_path, make, expected):
 def test_bad_time_is_one_line(moving_rec):
     proc = zsd("replay", str(moving_rec), "--start", "soon")
     assert proc.returncode == 1 and "time 'soon'" in proc.stderr
+
+
+def test_replay_runs_the_gate_over_brake_requests(tmp_path):
+    still = write_recording(
+        tmp_path / "still.mcap",
+        clip(lambda i: (0.0, 0.0), frames=20),
+        speed=lambda i: 0.0,
+        brake_frames=[6, 7, 18],  # frame 6 starts a demand (7 continues it), 18 a new one
+    )
+    moving = write_recording(
+        tmp_path / "moving.mcap",
+        clip(lambda i: (3.0 * i, 0.0), frames=20),
+        speed=lambda i: 0.0,
+        brake_frames=[18],
+    )
+    out = io.BytesIO()
+    report = _replay(still, results=out)
+    assert report.gate is not None
+    decisions = report.gate.decisions
+    # the demand at frame 6 is a rising edge but the stop is not confirmed yet (400 ms);
+    # frame 7 continues it (no new request); the one at 18 meets a confirmed stop
+    assert [d.reason.value for d in decisions] == ["not_confirmed", "confirmed_standing"]
+    assert [d.suppressed for d in decisions] == [False, True]
+    assert report.gate_suppressions == 1
+    out.seek(0)
+    recorded = [m.message for m in RecordingReader(out).messages([t.GATE_DECISION])]
+    assert [m.action for m in recorded] == [1, 2]  # PASS, SUPPRESS
+    moved = _replay(moving)
+    assert moved.gate is not None
+    assert [d.reason.value for d in moved.gate.decisions] == ["moving"]
+    assert moved.gate_suppressions == 0

@@ -3,10 +3,10 @@
 from zsd_replay.replay.engine import (
     FrameStep,
     ReplayOptions,
-    SpeedSample,
     decode_image,
     replay_steps,
     resolve_camera_topic,
+    speed_from_message,
 )
 from zsd_replay.replay.session import FrameDifference, LiveComparison, ReplayReport, run_replay
 
@@ -16,9 +16,9 @@ __all__ = [
     "LiveComparison",
     "ReplayOptions",
     "ReplayReport",
-    "SpeedSample",
     "decode_image",
     "replay_steps",
     "resolve_camera_topic",
     "run_replay",
+    "speed_from_message",
 ]

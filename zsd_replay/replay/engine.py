@@ -20,6 +20,7 @@ import numpy.typing as npt
 from zsd_replay.config import DetectorConfig
 from zsd_replay.detector import DetectorResult, VehicleSignals, ZeroSpeedDetector
 from zsd_replay.errors import RecordingError
+from zsd_replay.gate import SpeedSample
 from zsd_replay.recording import RecordedMessage, RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.messages import SpeedSource
@@ -27,10 +28,10 @@ from zsd_replay.recording.messages import SpeedSource
 __all__ = [
     "FrameStep",
     "ReplayOptions",
-    "SpeedSample",
     "decode_image",
     "replay_steps",
     "resolve_camera_topic",
+    "speed_from_message",
 ]
 
 _SOURCE_NAMES = {
@@ -57,16 +58,6 @@ class ReplayOptions:
     rate: float | None = None
     overlay: bool = False
     speed_stale_ns: int = 1_000_000_000
-
-
-@dataclass(frozen=True, slots=True)
-class SpeedSample:
-    """A decoded vehicle speed as the replay saw it."""
-
-    log_time: int
-    speed_kmh: float
-    source: str
-    valid: bool
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -115,13 +106,13 @@ def decode_image(data: bytes) -> npt.NDArray[np.uint8] | None:
     return None if image is None else np.asarray(image, np.uint8)
 
 
-def _speed_sample(msg: RecordedMessage) -> SpeedSample:
+def speed_from_message(msg: RecordedMessage) -> SpeedSample:
+    """The speed sample of a ``zsd.VehicleSpeed`` message (``None`` km/h when invalid)."""
     m = msg.message
     return SpeedSample(
         log_time=msg.log_time,
-        speed_kmh=float(m.speed_kmh),
+        speed_kmh=float(m.speed_kmh) if m.valid else None,
         source=_SOURCE_NAMES.get(m.source, "unknown"),
-        valid=bool(m.valid),
     )
 
 
@@ -169,8 +160,8 @@ def replay_steps(
     for msg in reader.messages(wanted, options.start, options.end):
         if msg.topic != camera:
             if msg.topic == t.VEHICLE_SPEED and msg.schema_name == "zsd.VehicleSpeed":
-                sample = _speed_sample(msg)
-                if sample.valid:
+                sample = speed_from_message(msg)
+                if sample.speed_kmh is not None:
                     speed = sample
             if on_message is not None:
                 on_message(msg)

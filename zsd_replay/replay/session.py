@@ -9,14 +9,21 @@ from typing import Any, BinaryIO, TextIO
 from zsd_replay import __version__
 from zsd_replay.config import DetectorConfig, config_digest, config_to_toml
 from zsd_replay.detector import DetectorResult
+from zsd_replay.gate import AebGate, BrakeRequestEvent, GateConfig, GateDecision, SpeedSample
 from zsd_replay.recording import RecordedMessage, RecordingMetadata, RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.convert import detector_result_from_proto
-from zsd_replay.replay.engine import FrameStep, ReplayOptions, replay_steps, resolve_camera_topic
+from zsd_replay.replay.engine import (
+    FrameStep,
+    ReplayOptions,
+    replay_steps,
+    resolve_camera_topic,
+    speed_from_message,
+)
 from zsd_replay.replay.sinks import JsonlSink, ResultsMcapSink
 from zsd_replay.results import DIGEST_IGNORED, ResultSummary, SummaryBuilder
 
-__all__ = ["FrameDifference", "LiveComparison", "ReplayReport", "run_replay"]
+__all__ = ["FrameDifference", "GateRun", "LiveComparison", "ReplayReport", "run_replay"]
 
 _LIVE_IGNORED = DIGEST_IGNORED | {"frame"}
 """A live detector may have skipped frames, so its frame counter differs: compare the rest."""
@@ -61,6 +68,57 @@ class LiveComparison:
         }
 
 
+class GateRun:
+    """The AEB gate run alongside a replay over the recording's brake requests.
+
+    An AEBS1 brake demand is a request where it rises; an XBR message demanding a
+    deceleration is a request every time it is sent. Each is decided with the results seen
+    so far and the newest valid CAN speed: causal, as on the truck.
+    """
+
+    def __init__(self, config: GateConfig | None = None) -> None:
+        self.gate = AebGate(config)
+        self.speed: SpeedSample | None = None
+        self.speeds: list[SpeedSample] = []
+        self.requests: list[BrakeRequestEvent] = []
+        self.decisions: list[GateDecision] = []
+        self._demanding = False
+
+    def observe(self, result: DetectorResult) -> None:
+        """A detector result, in time order."""
+        self.gate.observe(result)
+
+    def message(self, msg: RecordedMessage) -> tuple[GateDecision, float] | None:
+        """An input message; a decision (and the XBR demand) when it is a brake request."""
+        if msg.topic == t.VEHICLE_SPEED and msg.schema_name == "zsd.VehicleSpeed":
+            sample = speed_from_message(msg)
+            self.speeds.append(sample)
+            if sample.speed_kmh is not None:
+                self.speed = sample
+            return None
+        request: BrakeRequestEvent | None = None
+        accel = 0.0
+        if msg.topic == t.AEB_STATE and msg.schema_name == "zsd.AebState":
+            demand = bool(msg.message.brake_demand)
+            if demand and not self._demanding:
+                m = msg.message
+                request = BrakeRequestEvent(msg.log_time, "aebs", f"system_state={m.system_state}")
+            self._demanding = demand
+        elif msg.topic == t.BRAKE_REQUEST and msg.schema_name == "zsd.BrakeRequest":
+            accel = float(msg.message.accel_demand_mps2)
+            if accel < 0.0:
+                request = BrakeRequestEvent(msg.log_time, "xbr", f"accel={accel:.3f} m/s^2")
+        if request is None:
+            return None
+        speed = self.speed
+        stale = speed is None or msg.log_time - speed.log_time > self.gate.config.stale_ns * 5
+        can = None if stale or speed is None else speed.speed_kmh
+        decision = replace(self.gate.decide(msg.log_time, can), request_kind=request.kind)
+        self.requests.append(request)
+        self.decisions.append(decision)
+        return decision, accel
+
+
 @dataclass(slots=True)
 class ReplayReport:
     """What a replay did: the summary with its digest and what it noticed on the way."""
@@ -74,6 +132,8 @@ class ReplayReport:
     live: LiveComparison | None = None
     gate_decisions: int = 0
     gate_suppressions: int = 0
+    gate: GateRun | None = field(default=None, repr=False)
+    results: list[DetectorResult] = field(default_factory=list, repr=False)
     input_complete: bool = True
     input_problems: tuple[str, ...] = ()
 
@@ -147,12 +207,16 @@ def run_replay(
     jsonl: TextIO | None = None,
     copy_inputs: bool = False,
     on_frame: Callable[[FrameStep], None] | None = None,
+    gate_config: GateConfig | None = None,
+    keep_results: bool = False,
 ) -> ReplayReport:
     """Replay ``reader``'s recording through a fresh detector built from ``config``.
 
     ``results`` receives a results MCAP (results, overlays, gate decisions, the config as
     an attachment, and with ``copy_inputs`` every input message too); ``jsonl`` one JSON
-    object per frame. ``on_frame`` sees every step (progress, a viewer).
+    object per frame. ``on_frame`` sees every step (progress, a viewer). The AEB gate runs
+    over the recording's brake requests (``report.gate``); with ``keep_results`` the report
+    keeps every result too (without overlays), for the event finder.
     """
     options = options or ReplayOptions()
     camera = resolve_camera_topic(reader, options.camera_topic)
@@ -172,10 +236,15 @@ def run_replay(
     lines = JsonlSink(jsonl) if jsonl is not None else None
     builder = SummaryBuilder()
     undecodable = 0
+    gate = GateRun(gate_config)
+    kept: list[DetectorResult] = []
 
     def on_message(msg: RecordedMessage) -> None:
         if mcap is not None:
             mcap.message(msg)
+        decided = gate.message(msg)
+        if decided is not None and mcap is not None:
+            mcap.gate(decided[0], accel_demand_mps2=decided[1])
 
     def on_bad(msg: RecordedMessage) -> None:
         nonlocal undecodable
@@ -193,6 +262,9 @@ def run_replay(
     )
     for step in steps:
         builder.add(step.result)
+        gate.observe(step.result)
+        if keep_results:
+            kept.append(replace(step.result, overlay=None))
         if mcap is not None:
             mcap.frame(step, camera)
         if lines is not None:
@@ -227,6 +299,10 @@ def run_replay(
         summary=builder.finish(),
         undecodable_frames=undecodable,
         live=comparison,
+        gate_decisions=len(gate.decisions),
+        gate_suppressions=sum(d.suppressed for d in gate.decisions),
+        gate=gate,
+        results=kept,
         input_complete=not read.data_lost,
         input_problems=tuple(read.problems),
     )

@@ -5,17 +5,45 @@ from __future__ import annotations
 import json
 from typing import BinaryIO, TextIO
 
+from zsd_replay.gate import GateAction, GateDecision
 from zsd_replay.recording import RecordedMessage, RecordingMetadata, RecordingWriter
+from zsd_replay.recording import messages as pb
 from zsd_replay.recording import topics as t
-from zsd_replay.recording.convert import detector_result_to_proto
-from zsd_replay.recording.messages import GateDecision
+from zsd_replay.recording.convert import detector_result_to_proto, motion_state_to_proto
 from zsd_replay.replay.annotations import result_annotations
 from zsd_replay.replay.engine import FrameStep
 
-__all__ = ["OUTPUT_TOPICS", "JsonlSink", "ResultsMcapSink"]
+__all__ = ["OUTPUT_TOPICS", "JsonlSink", "ResultsMcapSink", "gate_decision_to_proto"]
 
 OUTPUT_TOPICS = frozenset({t.DETECTOR_RESULT, t.CAMERA_ANNOTATIONS, t.GATE_DECISION})
 """Topics a replay writes; copied inputs on these topics are left out so none is doubled."""
+
+
+def gate_decision_to_proto(
+    decision: GateDecision, *, accel_demand_mps2: float = 0.0
+) -> pb.GateDecision:
+    """The ``zsd.GateDecision`` message of a gate decision."""
+    action = (
+        pb.GateDecision.ACTION_SUPPRESS
+        if decision.action is GateAction.SUPPRESS
+        else pb.GateDecision.ACTION_PASS
+    )
+    state = decision.detector_state
+    return pb.GateDecision(
+        timestamp=decision.log_time,
+        request_log_time=decision.log_time,
+        action=action,
+        reason=decision.reason.value,
+        detector_state=(
+            motion_state_to_proto(state)
+            if state is not None
+            else pb.MotionState.MOTION_STATE_UNSPECIFIED
+        ),
+        detector_log_time=decision.result_log_time or 0,
+        can_speed_kmh=decision.can_speed_kmh or 0.0,
+        can_speed_valid=decision.can_speed_kmh is not None,
+        accel_demand_mps2=accel_demand_mps2,
+    )
 
 
 class ResultsMcapSink:
@@ -61,9 +89,10 @@ class ResultsMcapSink:
                 ann, log_time=step.log_time, publish_time=step.publish_time
             )
 
-    def gate(self, decision: GateDecision, *, log_time: int) -> None:
+    def gate(self, decision: GateDecision, *, accel_demand_mps2: float = 0.0) -> None:
         """A gate decision for a brake request."""
-        self._writer.write_gate_decision(decision, log_time=log_time)
+        proto = gate_decision_to_proto(decision, accel_demand_mps2=accel_demand_mps2)
+        self._writer.write_gate_decision(proto, log_time=decision.log_time)
 
     def close(self) -> None:
         """Write the summary and footer."""
