@@ -1,0 +1,283 @@
+"""A synthetic clip: lazily rendered frames with ground-truth labels, and its vehicle signals."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from zsd_replay.detector.result import MotionState
+from zsd_replay.errors import ConfigError
+from zsd_replay.synth.can_model import BrakeEvent, CanModelSpec, Signal, simulate_can
+from zsd_replay.synth.confounders import (
+    COLOURED,
+    Confounder,
+    ConfounderRenderer,
+    parse_confounders,
+)
+from zsd_replay.synth.scenarios import SCENARIOS, MotionProfile, scenario, true_state
+from zsd_replay.synth.scene import CameraSpec, GroundScene, ShakeModel, ShakeSpec
+from zsd_replay.synth.texture import TextureStyle
+
+__all__ = [
+    "ClipSpec",
+    "FrameLabel",
+    "SynthFrame",
+    "SynthRecording",
+    "benchmark_set",
+    "generate",
+    "generate_clip",
+]
+
+U8Image = npt.NDArray[np.uint8]
+
+NS = 1_000_000_000
+WINDOW = 5  # the detector's trajectory window (paper: kWindowSize = 5)
+
+# Per-tint BGR gains of the ground: asphalt is a slightly warm grey.
+_TINT = (0.96, 1.0, 1.04)
+_TINT_SCALAR = (*_TINT, 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class ClipSpec:
+    """Everything that determines a synthetic clip; equal specs give identical clips."""
+
+    scenario: str
+    seed: int = 0
+    seconds: float = 10.0
+    size: tuple[int, int] = (704, 576)
+    fps: float = 25.0
+    confounders: tuple[Confounder, ...] = ()
+    camera: CameraSpec = field(default_factory=CameraSpec)
+    shake: ShakeSpec = field(default_factory=ShakeSpec)
+    can: CanModelSpec = field(default_factory=CanModelSpec)
+
+    def __post_init__(self) -> None:
+        """Normalize the confounders and reject impossible values."""
+        scenario(self.scenario)  # raises on an unknown name
+        object.__setattr__(self, "confounders", parse_confounders(self.confounders))
+        if not 0.2 <= self.seconds <= 3600.0:
+            raise ConfigError(f"seconds={self.seconds!r}: expected 0.2..3600")
+        if not 1.0 <= self.fps <= 240.0:
+            raise ConfigError(f"fps={self.fps!r}: expected 1..240")
+        w, h = self.size
+        if not (32 <= w <= 4096 and 32 <= h <= 4096):
+            raise ConfigError(f"size={self.size!r}: expected (width, height) in 32..4096")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed={self.seed!r}: expected an integer >= 0")
+        self.camera.validate()
+        self.shake.validate()
+        self.can.validate()
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames: one every ``1 / fps`` from t = 0 while t < seconds."""
+        return math.ceil(self.seconds * self.fps - 1e-9)
+
+    @property
+    def name(self) -> str:
+        """A file-name-safe id, e.g. ``idle-s3-night+osd``."""
+        tail = "+".join(c.value for c in self.confounders)
+        return f"{self.scenario}-s{self.seed}" + (f"-{tail}" if tail else "")
+
+
+@dataclass(frozen=True, slots=True)
+class FrameLabel:
+    """Ground truth for one frame.
+
+    ``ground_disp_5f_px``: how far the ground under the ROI centre moves in the image over the
+    5-frame window ending at this frame (4 frame intervals; shorter at the clip's start), from
+    the truck's travel alone: what the detector's mean displacement would be without shake.
+    ``shake_px``: the image offset that cab shake adds at the ROI centre in this frame.
+    """
+
+    frame_index: int
+    log_time: int
+    state: MotionState
+    speed_kmh: float
+    engine_on: bool
+    scenario: str
+    confounders: tuple[Confounder, ...]
+    ground_disp_5f_px: float
+    shake_px: float
+
+
+class SynthFrame(NamedTuple):
+    """One rendered frame: ``(frame_index, log_time, image_bgr, label)``."""
+
+    frame_index: int
+    log_time: int
+    image: U8Image
+    label: FrameLabel
+
+
+class SynthRecording:
+    """A synthetic clip: the spec, true motion, vehicle signals, labels, and lazy frames."""
+
+    def __init__(self, spec: ClipSpec) -> None:
+        """Set up the scene, shake, confounders and signals of ``spec``; render nothing yet."""
+        self.spec = spec
+        self.profile: MotionProfile = SCENARIOS[spec.scenario].profile(
+            spec.seconds, np.random.default_rng([spec.seed, 3])
+        )
+        low = Confounder.LOW_TEXTURE in spec.confounders
+        self.scene = GroundScene(
+            spec.size,
+            seed=spec.seed,
+            camera=spec.camera,
+            style=TextureStyle.LOW_TEXTURE if low else TextureStyle.ASPHALT,
+        )
+        self.shake = ShakeModel(self.scene, spec.shake, np.random.default_rng([spec.seed, 2]))
+        self.confounders = ConfounderRenderer(
+            spec.confounders, spec.size, seed=spec.seed, seconds=spec.seconds
+        )
+        trace = simulate_can(self.profile, spec.can, seed=spec.seed)
+        self.signals: tuple[Signal, ...] = trace.signals
+        self.brake_events: tuple[BrakeEvent, ...] = trace.brake_events
+        self.frame_times_ns: tuple[int, ...] = tuple(
+            round(i * NS / spec.fps) for i in range(spec.n_frames)
+        )
+        self.labels: tuple[FrameLabel, ...] = tuple(self._label(i) for i in range(spec.n_frames))
+
+    def __len__(self) -> int:
+        """Return the number of frames."""
+        return self.spec.n_frames
+
+    def _t(self, index: int) -> float:
+        return index / self.spec.fps
+
+    def _label(self, index: int) -> FrameLabel:
+        t = self._t(index)
+        speed = float(self.profile.speed_kmh_at(t))
+        engine = bool(self.profile.engine_on_at(t))
+        travel = float(
+            self.profile.position_m_at(t) - self.profile.position_m_at(self._t(index - WINDOW + 1))
+        )
+        disp = self.scene.ground_displacement_px(self.scene.roi_center, travel) if travel else 0.0
+        dx, dy = self.scene.image_shift_px(self.shake.offset_at(t, 1.0 if engine else 0.0))
+        return FrameLabel(
+            frame_index=index,
+            log_time=self.frame_times_ns[index],
+            state=true_state(speed, engine),
+            speed_kmh=speed,
+            engine_on=engine,
+            scenario=self.spec.scenario,
+            confounders=self.confounders.active(t),
+            ground_disp_5f_px=disp,
+            shake_px=math.hypot(dx, dy),
+        )
+
+    def render(self, index: int) -> U8Image:
+        """Render frame ``index`` as BGR uint8 (in any order: each frame has its own seed)."""
+        if not 0 <= index < self.spec.n_frames:
+            raise ConfigError(f"frame index {index!r}: expected 0..{self.spec.n_frames - 1}")
+        t = self._t(index)
+        rng = np.random.default_rng([self.spec.seed, 6, index])
+        engine = bool(self.profile.engine_on_at(t))
+        offset = self.shake.offset_at(t, 1.0 if engine else 0.0)
+        lum = self.scene.render(float(self.profile.position_m_at(t)), offset)
+        conf = self.confounders
+        coloured = bool(conf.enabled & COLOURED)
+        img = lum
+        if coloured:
+            img = np.asarray(
+                cv2.multiply(cv2.cvtColor(lum, cv2.COLOR_GRAY2BGR), _TINT_SCALAR), np.float32
+            )
+        conf.occlude(img, t)
+        conf.rain(img, t, rng)
+        conf.illuminate(img, t, rng)
+        img = conf.sensor().apply(img, rng)
+        conf.osd(img, t, index)
+        # The one quantization: round to nearest and saturate (values are >= 0 after the max).
+        img = np.asarray(cv2.max(img, 0.0), np.float32)
+        if coloured:
+            raw = cv2.convertScaleAbs(img)
+        else:
+            raw = cv2.merge([cv2.convertScaleAbs(img, alpha=float(g)) for g in _TINT])
+        out = np.asarray(raw, np.uint8)
+        return conf.compress(out)
+
+    def frame(self, index: int) -> SynthFrame:
+        """Frame ``index`` with its time and label."""
+        image = self.render(index)
+        return SynthFrame(index, self.frame_times_ns[index], image, self.labels[index])
+
+    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[SynthFrame]:
+        """Frames ``start <= i < stop`` in order, rendered one at a time."""
+        end = self.spec.n_frames if stop is None else min(stop, self.spec.n_frames)
+        for i in range(max(0, start), end):
+            yield self.frame(i)
+
+
+def generate_clip(spec: ClipSpec) -> SynthRecording:
+    """Build the synthetic recording of ``spec``."""
+    return SynthRecording(spec)
+
+
+def generate(
+    scenario_name: str,
+    *,
+    seed: int = 0,
+    seconds: float = 10.0,
+    size: tuple[int, int] = (704, 576),
+    fps: float = 25.0,
+    confounders: Iterable[str | Confounder] = (),
+    can: CanModelSpec | None = None,
+) -> SynthRecording:
+    """Build a synthetic recording of a named scenario (see ``SCENARIOS``) with confounders."""
+    spec = ClipSpec(
+        scenario=scenario_name,
+        seed=seed,
+        seconds=seconds,
+        size=(int(size[0]), int(size[1])),
+        fps=fps,
+        confounders=parse_confounders(confounders),
+        can=CanModelSpec() if can is None else can,
+    )
+    return SynthRecording(spec)
+
+
+_UNMOVING = ("static", "idle")
+_MOVING = ("creep", "slow", "stop_and_go", "mixed")
+_COMBOS = (
+    ("mixed", ("night", "rain")),
+    ("stop_and_go", ("jpeg", "osd")),
+    ("mixed", ("body", "pedestrians", "vehicles")),
+    ("idle", ("flicker", "jpeg", "osd")),
+    ("creep", ("low_texture", "night")),
+)
+
+
+def benchmark_set(
+    *,
+    seconds: float = 4.0,
+    size: tuple[int, int] = (704, 576),
+    fps: float = 25.0,
+    seeds: tuple[int, ...] = (0, 1),
+) -> tuple[ClipSpec, ...]:
+    """List the standard benchmark clips (39 with the default two seeds).
+
+    Every scenario clean per seed, every confounder on one standing and one moving scenario,
+    and a few combinations of confounders.
+    """
+    specs: list[ClipSpec] = []
+
+    def add(name: str, seed: int, conf: tuple[str, ...]) -> None:
+        specs.append(ClipSpec(name, seed, seconds, size, fps, parse_confounders(conf)))
+
+    for name in SCENARIOS:
+        for seed in seeds:
+            add(name, seed, ())
+    for k, single in enumerate(Confounder):
+        seed = seeds[k % len(seeds)]
+        add(_UNMOVING[k % 2], seed, (single.value,))
+        add(_MOVING[k % 4], seed, (single.value,))
+    for k, (name, combo) in enumerate(_COMBOS):
+        add(name, seeds[k % len(seeds)], combo)
+    return tuple(specs)

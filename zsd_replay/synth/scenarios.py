@@ -1,0 +1,326 @@
+"""Named driving scenarios: each a frozen spec that draws a seeded speed and engine profile."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from zsd_replay.detector.result import MotionState
+from zsd_replay.errors import ConfigError
+
+__all__ = [
+    "SCENARIOS",
+    "CreepScenario",
+    "FastScenario",
+    "IdleScenario",
+    "MixedScenario",
+    "MotionProfile",
+    "Scenario",
+    "SlowScenario",
+    "StaticScenario",
+    "StopAndGoScenario",
+    "scenario",
+    "true_state",
+]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+# The profile is sampled on a 1 kHz grid: fine enough for 50 Hz CAN and any frame rate.
+GRID_HZ = 1000
+KMH = 1.0 / 3.6  # m/s per km/h
+
+
+def true_state(speed_kmh: float, engine_on: bool) -> MotionState:
+    """Ground truth: moving at any speed above 0, else vibration with the engine on, else static."""
+    if speed_kmh > 0.0:
+        return MotionState.MOVING
+    return MotionState.VIBRATION if engine_on else MotionState.STATIC
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class MotionProfile:
+    """True speed (km/h), engine state and distance travelled, on a 1 kHz grid from t = 0."""
+
+    seconds: float
+    speed_kmh: FloatArray
+    engine_on: BoolArray
+    position_m: FloatArray
+
+    @classmethod
+    def from_samples(
+        cls, seconds: float, speed_kmh: FloatArray, engine_on: BoolArray
+    ) -> MotionProfile:
+        """Integrate speed (trapezoid rule) into position; arrays are grid samples from t = 0."""
+        v = np.maximum(np.asarray(speed_kmh, np.float64), 0.0)
+        step = 0.5 * (v[1:] + v[:-1]) * KMH / GRID_HZ
+        pos = np.concatenate([[0.0], np.cumsum(step)])
+        for arr in (v, engine_on, pos):
+            arr.setflags(write=False)
+        return cls(seconds, v, np.asarray(engine_on, np.bool_), pos)
+
+    def _grid(self, t_s: npt.ArrayLike) -> FloatArray:
+        return np.clip(np.asarray(t_s, np.float64) * GRID_HZ, 0.0, len(self.speed_kmh) - 1.0)
+
+    def speed_kmh_at(self, t_s: npt.ArrayLike) -> FloatArray:
+        """Return the true speed at times ``t_s`` (seconds), linearly interpolated."""
+        g = self._grid(t_s)
+        return np.interp(g, np.arange(len(self.speed_kmh)), self.speed_kmh)
+
+    def position_m_at(self, t_s: npt.ArrayLike) -> FloatArray:
+        """Distance travelled since t = 0 at times ``t_s``; clamped to the profile's span."""
+        g = self._grid(t_s)
+        return np.interp(g, np.arange(len(self.position_m)), self.position_m)
+
+    def engine_on_at(self, t_s: npt.ArrayLike) -> BoolArray:
+        """Engine state at times ``t_s``."""
+        g = np.floor(self._grid(t_s) + 1e-9).astype(np.int64)
+        return self.engine_on[g]
+
+
+class _Timeline:
+    """Appends profile pieces on the grid; each piece starts where the previous one ended."""
+
+    def __init__(self, seconds: float) -> None:
+        self.n = round(seconds * GRID_HZ) + 1
+        self.seconds = seconds
+        self.speed: list[FloatArray] = [np.zeros(1)]
+        self.engine: list[BoolArray] = [np.zeros(1, np.bool_)]
+        self.count = 1
+
+    @property
+    def full(self) -> bool:
+        return self.count >= self.n
+
+    @property
+    def last(self) -> float:
+        return float(self.speed[-1][-1])
+
+    def _append(self, v: FloatArray, engine: bool) -> None:
+        self.speed.append(v)
+        self.engine.append(np.full(len(v), engine))
+        self.count += len(v)
+
+    def _steps(self, duration_s: float) -> int:
+        return max(1, round(duration_s * GRID_HZ))
+
+    def hold(self, duration_s: float, speed_kmh: float, engine: bool) -> None:
+        self._append(np.full(self._steps(duration_s), float(speed_kmh)), engine)
+
+    def ramp(self, duration_s: float, to_kmh: float) -> None:
+        """Smooth (raised-cosine) change of speed, engine on."""
+        n = self._steps(duration_s)
+        x = np.arange(1, n + 1) / n
+        start = self.last
+        self._append(start + (to_kmh - start) * 0.5 * (1.0 - np.cos(math.pi * x)), True)
+
+    def wander(self, duration_s: float, lo: float, hi: float, rng: np.random.Generator) -> None:
+        """Speed drifting smoothly inside ``[lo, hi]`` around its current value, engine on."""
+        n = self._steps(duration_s)
+        t = np.arange(1, n + 1) / GRID_HZ
+        freqs = rng.uniform(0.05, 0.4, 3)
+        amps = rng.uniform(0.3, 1.0, 3)
+        phases = rng.uniform(0.0, 2 * math.pi, 3)
+        wave = np.sin(2 * math.pi * freqs[:, None] * t + phases[:, None])
+        wave = (amps @ (wave - np.sin(phases)[:, None])) / (2.0 * amps.sum())
+        mid = min(max(self.last, lo), hi)
+        half = 0.95 * min(mid - lo, hi - mid, 0.5 * (hi - lo))
+        # Around mid, within the largest symmetric band that the range allows.
+        self._append(mid + half * np.clip(wave, -1.0, 1.0), True)
+
+    def build(self) -> MotionProfile:
+        v = np.concatenate(self.speed)
+        e = np.concatenate(self.engine)
+        if len(v) < self.n:
+            v = np.concatenate([v, np.full(self.n - len(v), v[-1])])
+            e = np.concatenate([e, np.full(self.n - len(e), e[-1])])
+        return MotionProfile.from_samples(self.seconds, v[: self.n], e[: self.n])
+
+
+class Scenario(Protocol):
+    """A named scenario: draws its motion profile for a clip length from a seeded generator."""
+
+    name: ClassVar[str]
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Draw the truck's true motion over ``seconds``."""
+        ...
+
+
+def _check_range(name: str, lo: float, hi: float, floor: float = 0.0) -> None:
+    if not floor < lo < hi <= 200.0:
+        raise ConfigError(
+            f"{name}: speed range {lo!r}..{hi!r} km/h: need {floor} < min < max <= 200"
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class StaticScenario:
+    """Standing with the engine off: no shake at all, only sensor noise."""
+
+    name: ClassVar[str] = "static"
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Zero speed, engine off throughout."""
+        tl = _Timeline(seconds)
+        tl.hold(seconds, 0.0, False)
+        return tl.build()
+
+
+@dataclass(frozen=True, slots=True)
+class IdleScenario:
+    """Standing with the engine idling: the cab shakes."""
+
+    name: ClassVar[str] = "idle"
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Zero speed, engine on throughout."""
+        tl = _Timeline(seconds)
+        tl.hold(seconds, 0.0, True)
+        return tl.build()
+
+
+def _moving_throughout(
+    seconds: float, rng: np.random.Generator, lo: float, hi: float
+) -> MotionProfile:
+    tl = _Timeline(seconds)
+    start = float(rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)))
+    tl.speed = [np.full(1, start)]
+    tl.engine = [np.ones(1, np.bool_)]
+    tl.wander(seconds, lo, hi, rng)
+    return tl.build()
+
+
+@dataclass(frozen=True, slots=True)
+class CreepScenario:
+    """Creeping: moving all the time at 0.1-3 km/h, where wheel-speed sensors read 0."""
+
+    name: ClassVar[str] = "creep"
+    min_kmh: float = 0.1
+    max_kmh: float = 3.0
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Speed drifting inside the range for the whole clip."""
+        _check_range(self.name, self.min_kmh, self.max_kmh)
+        return _moving_throughout(seconds, rng, self.min_kmh, self.max_kmh)
+
+
+@dataclass(frozen=True, slots=True)
+class SlowScenario:
+    """Slow driving at 3-15 km/h (yard, queue, manoeuvring)."""
+
+    name: ClassVar[str] = "slow"
+    min_kmh: float = 3.0
+    max_kmh: float = 15.0
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Speed drifting inside the range for the whole clip."""
+        _check_range(self.name, self.min_kmh, self.max_kmh)
+        return _moving_throughout(seconds, rng, self.min_kmh, self.max_kmh)
+
+
+@dataclass(frozen=True, slots=True)
+class FastScenario:
+    """Driving at 15-40 km/h (town traffic)."""
+
+    name: ClassVar[str] = "fast"
+    min_kmh: float = 15.0
+    max_kmh: float = 40.0
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Speed drifting inside the range for the whole clip."""
+        _check_range(self.name, self.min_kmh, self.max_kmh)
+        return _moving_throughout(seconds, rng, self.min_kmh, self.max_kmh)
+
+
+def _time_scale(seconds: float) -> float:
+    """Segment durations are written for 10 s clips; shorter clips squeeze them."""
+    return min(1.0, max(0.1, seconds / 10.0))
+
+
+@dataclass(frozen=True, slots=True)
+class StopAndGoScenario:
+    """Queue traffic: static (engine off), then alternately moving and idling."""
+
+    name: ClassVar[str] = "stop_and_go"
+    min_kmh: float = 3.0
+    max_kmh: float = 12.0
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Stand 1-2 s engine off, then move (ramp up, cruise, ramp down) and idle in turn."""
+        _check_range(self.name, self.min_kmh, self.max_kmh)
+        k = _time_scale(seconds)
+        tl = _Timeline(seconds)
+        tl.hold(k * rng.uniform(1.0, 2.0), 0.0, False)
+        while not tl.full:
+            move = k * rng.uniform(2.5, 4.0)
+            tl.ramp(0.3 * move, float(rng.uniform(self.min_kmh, self.max_kmh)))
+            tl.wander(0.4 * move, self.min_kmh, self.max_kmh, rng)
+            tl.ramp(0.3 * move, 0.0)
+            tl.hold(k * rng.uniform(1.0, 2.0), 0.0, True)
+        return tl.build()
+
+
+@dataclass(frozen=True, slots=True)
+class MixedScenario:
+    """A random sequence of static, idle, creep, slow and stop phases."""
+
+    name: ClassVar[str] = "mixed"
+    kinds: tuple[str, ...] = ("static", "idle", "creep", "slow")
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Phases of 1.5-3.5 s (for a 10 s clip), each kind different from the one before."""
+        bands = {"creep": (0.1, 3.0), "slow": (3.0, 15.0)}
+        for kind in self.kinds:
+            if kind not in ("static", "idle", *bands):
+                raise ConfigError(
+                    f"mixed.kinds: {kind!r} is not one of 'static', 'idle', 'creep', 'slow'"
+                )
+        k = _time_scale(seconds)
+        tl = _Timeline(seconds)
+        order = list(self.kinds)
+        first = rng.permutation(len(order))
+        phases = [order[i] for i in first]
+        while not tl.full:
+            if not phases:
+                nxt = [i for i in rng.permutation(len(order))]
+                phases = [order[i] for i in nxt]
+            kind = phases.pop(0)
+            duration = k * rng.uniform(1.5, 3.5)
+            if kind in ("static", "idle"):
+                if tl.last > 0.0:
+                    tl.ramp(k * 1.0, 0.0)
+                tl.hold(duration, 0.0, kind == "idle")
+            else:
+                lo, hi = bands[kind]
+                target = float(rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)))
+                tl.ramp(0.3 * duration, target)
+                tl.wander(0.7 * duration, lo, hi, rng)
+        return tl.build()
+
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        StaticScenario(),
+        IdleScenario(),
+        CreepScenario(),
+        SlowScenario(),
+        FastScenario(),
+        StopAndGoScenario(),
+        MixedScenario(),
+    )
+}
+
+
+def scenario(name: str) -> Scenario:
+    """Return the default scenario of ``name``; ``ConfigError`` naming the known ones otherwise."""
+    try:
+        return SCENARIOS[name]
+    except KeyError as err:
+        known = ", ".join(repr(n) for n in SCENARIOS)
+        raise ConfigError(f"scenario {name!r} is unknown: expected one of {known}") from err
