@@ -160,7 +160,7 @@ class SynthRecording:
             self.profile.position_m_at(t) - self.profile.position_m_at(self._t(index - WINDOW + 1))
         )
         disp = self.scene.ground_displacement_px(self.scene.roi_center, travel) if travel else 0.0
-        dx, dy = self.scene.image_shift_px(self.shake.offset_at(t, 1.0 if engine else 0.0))
+        dx, dy = self.scene.image_shift_px(self.shake.offset_at(t)) if engine else (0.0, 0.0)
         return FrameLabel(
             frame_index=index,
             log_time=self.frame_times_ns[index],

@@ -88,9 +88,9 @@ class _Timeline:
     def __init__(self, seconds: float) -> None:
         self.n = round(seconds * GRID_HZ) + 1
         self.seconds = seconds
-        self.speed: list[FloatArray] = [np.zeros(1)]
-        self.engine: list[BoolArray] = [np.zeros(1, np.bool_)]
-        self.count = 1
+        self.speed: list[FloatArray] = []
+        self.engine: list[BoolArray] = []
+        self.count = 0
 
     @property
     def full(self) -> bool:
@@ -98,23 +98,31 @@ class _Timeline:
 
     @property
     def last(self) -> float:
-        return float(self.speed[-1][-1])
+        return float(self.speed[-1][-1]) if self.speed else 0.0
 
     def _append(self, v: FloatArray, engine: bool) -> None:
         self.speed.append(v)
         self.engine.append(np.full(len(v), engine))
         self.count += len(v)
 
+    def _start(self, speed_kmh: float) -> None:
+        """Provide the sample at t = 0 when a ramp or drift opens the timeline."""
+        if not self.speed:
+            self._append(np.full(1, speed_kmh), True)
+
     def _steps(self, duration_s: float) -> int:
         return max(1, round(duration_s * GRID_HZ))
 
     def hold(self, duration_s: float, speed_kmh: float, engine: bool) -> None:
-        self._append(np.full(self._steps(duration_s), float(speed_kmh)), engine)
+        # The very first piece also provides the sample at t = 0.
+        extra = 0 if self.speed else 1
+        self._append(np.full(self._steps(duration_s) + extra, float(speed_kmh)), engine)
 
     def ramp(self, duration_s: float, to_kmh: float) -> None:
         """Smooth (raised-cosine) change of speed, engine on."""
         n = self._steps(duration_s)
         x = np.arange(1, n + 1) / n
+        self._start(0.0)
         start = self.last
         self._append(start + (to_kmh - start) * 0.5 * (1.0 - np.cos(math.pi * x)), True)
 
@@ -128,6 +136,7 @@ class _Timeline:
         wave = np.sin(2 * math.pi * freqs[:, None] * t + phases[:, None])
         wave = (amps @ (wave - np.sin(phases)[:, None])) / (2.0 * amps.sum())
         mid = min(max(self.last, lo), hi)
+        self._start(mid)
         half = 0.95 * min(mid - lo, hi - mid, 0.5 * (hi - lo))
         # Around mid, within the largest symmetric band that the range allows.
         self._append(mid + half * np.clip(wave, -1.0, 1.0), True)
@@ -189,8 +198,7 @@ def _moving_throughout(
 ) -> MotionProfile:
     tl = _Timeline(seconds)
     start = float(rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)))
-    tl.speed = [np.full(1, start)]
-    tl.engine = [np.ones(1, np.bool_)]
+    tl.hold(0.0, start, True)
     tl.wander(seconds, lo, hi, rng)
     return tl.build()
 
