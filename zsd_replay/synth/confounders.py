@@ -158,10 +158,13 @@ class ConfounderRenderer:
 
         rng = stream[Confounder.VEHICLES]
         self.car_w, self.car_h = int(0.6 * w), int(0.3 * h)
+        car_speed = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.9, 1.6) * w)
+        crossing_s = (w + self.car_w) / abs(car_speed)
         self.car_pass = _Pass(
-            t0=float(rng.uniform(0.0, 0.2)),
+            # The first car is already entering at t = 0, so even a short clip shows one.
+            t0=-float(rng.uniform(0.2, 0.4)) * crossing_s,
             period=float(rng.uniform(3.0, 5.0)),
-            speed=float(rng.choice([-1.0, 1.0]) * rng.uniform(0.9, 1.6) * w),
+            speed=car_speed,
             y=int(rng.uniform(0.05, 0.2) * h),
         )
         self.car_sprite, self.car_alpha = self._car_sprite(rng)
@@ -397,7 +400,7 @@ class ConfounderRenderer:
             crop += mask * (lens - crop)
         sh, sw = h // 2, w // 2
         streaks = np.zeros((sh, sw), np.float32)
-        n = int(0.0008 * sh * sw)
+        n = int(0.002 * sh * sw)
         xs = rng.uniform(0, sw, n)
         ys = rng.uniform(0, sh, n)
         lengths = rng.uniform(0.03, 0.08, n) * sh
@@ -409,7 +412,7 @@ class ConfounderRenderer:
         streaks = cv2.resize(
             cv2.GaussianBlur(streaks, (3, 3), 0), (w, h), interpolation=cv2.INTER_LINEAR
         )
-        img += 22.0 * (streaks[:, :, None] if img.ndim == 3 else streaks)
+        img += 40.0 * (streaks[:, :, None] if img.ndim == 3 else streaks)
 
     def sensor(self) -> SensorModel:
         """Return the sensor's noise model: at night the gain is high and so is the noise."""
