@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -62,7 +64,7 @@ def test_stop_and_go_has_transitions(seed: int) -> None:
     s = states("stop_and_go", seed=seed, seconds=6.0)
     assert s[0] is MotionState.STATIC
     assert {MotionState.STATIC, MotionState.MOVING, MotionState.VIBRATION} <= set(s)
-    changes = sum(1 for a, b in zip(s, s[1:], strict=False) if a is not b)
+    changes = sum(1 for a, b in itertools.pairwise(s) if a is not b)
     assert changes >= 3
 
 

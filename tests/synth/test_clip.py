@@ -1,0 +1,45 @@
+from __future__ import annotations
+
+import pytest
+
+from zsd_replay.errors import ConfigError
+from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate, generate_clip
+
+
+def test_benchmark_covers_every_scenario_and_confounder() -> None:
+    specs = benchmark_set(seconds=3.0, size=(704, 576))
+    assert 24 <= len(specs) <= 60
+    assert {s.scenario for s in specs} == set(SCENARIOS)
+    assert {c for s in specs for c in s.confounders} == set(Confounder)
+    assert all(s.seconds == 3.0 and s.size == (704, 576) for s in specs)
+    assert len({s.name for s in specs}) == len(specs)  # ids are unique
+
+
+def test_generate_clip_matches_generate() -> None:
+    spec = ClipSpec("creep", seed=3, seconds=0.4, size=(96, 80), confounders=(Confounder.OSD,))
+    a = generate_clip(spec)
+    b = generate("creep", seed=3, seconds=0.4, size=(96, 80), confounders=["osd"])
+    assert a.spec == b.spec
+    assert a.labels == b.labels and a.signals == b.signals
+    assert [f.image.tobytes() for f in a.frames()] == [f.image.tobytes() for f in b.frames()]
+    assert spec.name == "creep-s3-osd"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"seconds": 0.0}, "seconds"),
+        ({"fps": 0.0}, "fps"),
+        ({"size": (8, 8)}, "size"),
+        ({"seed": -1}, "seed"),
+    ],
+)
+def test_bad_parameters_are_config_errors(kwargs: dict[str, object], key: str) -> None:
+    with pytest.raises(ConfigError, match=key):
+        generate("idle", **kwargs)  # type: ignore[arg-type]
+
+
+def test_frame_index_out_of_range_is_a_config_error() -> None:
+    rec = generate("idle", seconds=0.4, size=(64, 64))
+    with pytest.raises(ConfigError, match="frame index"):
+        rec.render(10)
