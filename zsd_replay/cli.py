@@ -10,9 +10,11 @@ os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 import contextlib
+import dataclasses
+import enum
 import json
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from functools import wraps
 from pathlib import Path
 from typing import Any, BinaryIO, TextIO, TypeVar, cast
@@ -25,9 +27,21 @@ from zsd_replay.config import PROFILES, DetectorConfig, load_config, load_profil
 from zsd_replay.detect import detect_video
 from zsd_replay.detector import ZeroSpeedDetector
 from zsd_replay.errors import RecordingError, ZsdError
+from zsd_replay.evaluation import evaluate
+from zsd_replay.evaluation.report import format_tables, write_report
 from zsd_replay.formatting import format_bench, format_summary
-from zsd_replay.recording import RecordingReader, topics
+from zsd_replay.recording import (
+    RecordingInfo,
+    RecordingReader,
+    RecoverOutcome,
+    recording_info,
+    recover,
+    topics,
+)
 from zsd_replay.replay import ReplayOptions, ReplayReport, run_replay
+from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
+from zsd_replay.synth.confounders import parse_confounders
+from zsd_replay.synth.record import SynthWriteReport, write_synth_recording
 from zsd_replay.timespec import parse_time
 from zsd_replay.video import VideoSource
 
@@ -170,11 +184,8 @@ def bench(frames: int, profiles: tuple[str, ...], as_json: bool) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def _open_reader(path: Path, stream: Any) -> Any:
+def _open_reader(path: Path, stream: BinaryIO) -> RecordingReader:
     """Open a ``RecordingReader`` on ``stream``; errors name ``path``."""
-    from zsd_replay.errors import RecordingError
-    from zsd_replay.recording import RecordingReader
-
     try:
         return RecordingReader(stream)
     except RecordingError as err:
@@ -183,10 +194,6 @@ def _open_reader(path: Path, stream: Any) -> Any:
 
 def _jsonable(value: Any) -> Any:
     """Plain JSON types of dataclasses, enums, mappings and tuples."""
-    import dataclasses
-    import enum
-    from collections.abc import Mapping
-
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: _jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, enum.Enum):
@@ -202,7 +209,7 @@ def _ns(value: int | None) -> str:
     return "-" if value is None else f"{value / 1e9:.6f} s"
 
 
-def _format_info(path: Path, result: Any) -> list[str]:
+def _format_info(path: Path, result: RecordingInfo) -> list[str]:
     """Human-readable lines of a ``RecordingInfo``."""
     lines = [f"recording: {path}"]
     report = result.report
@@ -253,10 +260,6 @@ def _format_info(path: Path, result: Any) -> list[str]:
 @handle_errors
 def info(recording: Path, as_json: bool) -> None:
     """Show the topics, rates, gaps, camera-to-CAN offset and metadata of RECORDING."""
-    import json
-
-    from zsd_replay.recording import recording_info
-
     with recording.open("rb") as stream:
         result = recording_info(_open_reader(recording, stream))
     if as_json:
@@ -280,9 +283,6 @@ def recover_command(broken: Path, output: Path) -> None:
 
     Exit 0 when nothing was lost, 3 when some data was lost, 1 when nothing could be read.
     """
-    from zsd_replay.errors import RecordingError
-    from zsd_replay.recording import RecoverOutcome, recover
-
     if output.exists() and output.resolve() == broken.resolve():
         raise RecordingError(f"{output}: the output must not be the damaged file itself")
     with broken.open("rb") as src:
@@ -459,3 +459,171 @@ def _open_binary(path: Path, mode: str) -> BinaryIO:
         raise ZsdError(f"{path}: is a directory") from err
     except OSError as err:
         raise ZsdError(f"{path}: cannot open: {err.strerror or err}") from err
+
+
+# --- synth and eval ---------------------------------------------------------------------
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError as err:
+        raise click.BadParameter(f"{text!r}: expected WIDTHxHEIGHT, e.g. 704x576") from err
+    if not (32 <= w <= 4096 and 32 <= h <= 4096):
+        raise click.BadParameter(f"{text!r}: width and height must be 32..4096")
+    return w, h
+
+
+def _write_synth(spec: ClipSpec, path: Path, quality: int) -> SynthWriteReport:
+    with _open_binary(path, "wb") as stream:
+        return write_synth_recording(generate_clip(spec), stream, jpeg_quality=quality)
+
+
+@main.command()
+@click.argument("scenario", type=click.Choice(sorted(SCENARIOS)))
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="The recording to write (.mcap).",
+)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option(
+    "--seconds", type=click.FloatRange(min=0.2, max=3600), default=10.0, show_default=True
+)
+@click.option("--size", default="704x576", show_default=True, help="WIDTHxHEIGHT.")
+@click.option("--fps", type=click.FloatRange(min=1, max=120), default=25.0, show_default=True)
+@click.option(
+    "--confounder",
+    "confounders",
+    multiple=True,
+    type=click.Choice([c.value for c in Confounder]),
+    help="Add a confounder (repeatable).",
+)
+@click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@handle_errors
+def synth(
+    scenario: str,
+    output: Path,
+    seed: int,
+    seconds: float,
+    size: str,
+    fps: float,
+    confounders: tuple[str, ...],
+    jpeg_quality: int,
+) -> None:
+    """Simulate SCENARIO (camera over a road plane, truck-like CAN, labels) into a recording.
+
+    The same seed gives the same recording, byte for byte.
+    """
+    spec = ClipSpec(scenario, seed, seconds, _size(size), fps, parse_confounders(confounders))
+    report = _write_synth(spec, output, jpeg_quality)
+    click.echo(
+        f"{output}: {spec.name}, {report.frames} frames, {report.can_frames} CAN frames, "
+        f"{report.brake_events} brake demands ({report.false_braking_events} false)"
+    )
+
+
+@main.command(name="synth-set")
+@click.option(
+    "-o",
+    "--output",
+    "outdir",
+    required=True,
+    type=click.Path(path_type=Path, file_okay=False),
+    help="Directory to write into.",
+)
+@click.option(
+    "--seconds",
+    type=click.FloatRange(min=0.5, max=600),
+    default=4.0,
+    show_default=True,
+    help="Length of each clip.",
+)
+@click.option("--size", default="704x576", show_default=True, help="WIDTHxHEIGHT.")
+@click.option("--seeds", default="0,1", show_default=True, help="Comma-separated seeds.")
+@click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@handle_errors
+def synth_set(outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality: int) -> None:
+    """Write the whole benchmark set: every scenario, every confounder, some combinations."""
+    try:
+        seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
+    except ValueError as err:
+        raise click.BadParameter(f"{seeds!r}: expected integers like 0,1") from err
+    specs = benchmark_set(seconds=seconds, size=_size(size), seeds=seed_list or (0,))
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ZsdError(f"{outdir}: cannot create: {err.strerror or err}") from err
+    with _frame_progress(len(specs), "simulating") as progress:
+        for spec in specs:
+            _write_synth(spec, outdir / f"{spec.name}.mcap", jpeg_quality)
+            progress(spec)
+    click.echo(f"{outdir}: {len(specs)} recordings")
+
+
+def _recording_paths(items: tuple[Path, ...]) -> list[Path]:
+    paths: list[Path] = []
+    for item in items:
+        if item.is_dir():
+            paths += sorted(item.glob("*.mcap"))
+        elif item.exists():
+            paths.append(item)
+        else:
+            raise ZsdError(f"{item}: no such file or directory")
+    if not paths:
+        raise ZsdError("no .mcap recordings found in " + ", ".join(map(str, items)))
+    return paths
+
+
+@main.command(name="eval")
+@click.argument("recordings", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option(
+    "--profile",
+    "profiles",
+    multiple=True,
+    type=click.Choice(PROFILES),
+    help="Profile to score (repeatable; default: paper and default side by side).",
+)
+@click.option(
+    "--config",
+    "config_paths",
+    multiple=True,
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Also score this configuration TOML (repeatable).",
+)
+@click.option(
+    "--report",
+    "report_dir",
+    type=click.Path(path_type=Path, file_okay=False),
+    help="Write a Markdown report with confusion-matrix PNGs here.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the scores as JSON.")
+@handle_errors
+def eval_command(
+    recordings: tuple[Path, ...],
+    profiles: tuple[str, ...],
+    config_paths: tuple[Path, ...],
+    report_dir: Path | None,
+    as_json: bool,
+) -> None:
+    """Score profiles on labelled RECORDINGS (files or directories), side by side.
+
+    Three- and two-class precision, recall and F1 laid out like the paper's tables 3 and 4,
+    confusion matrices, the unknown rate, the unsafe rate (moving frames called static or
+    vibration) by true speed band, and latency at the recordings' resolution (table 5).
+    """
+    paths = _recording_paths(recordings)
+    configs = [load_profile(p) for p in (profiles or (() if config_paths else PROFILES))]
+    configs += [load_config(p) for p in config_paths]
+    total = len(paths) * len(configs)
+    with _frame_progress(total, "evaluating") as progress:
+        run = evaluate(paths, configs, on_progress=lambda name, path: progress(path))
+    if report_dir is not None:
+        written = write_report(run, report_dir)
+        click.echo(f"report: {written}", err=True)
+    if as_json:
+        click.echo(json.dumps(run.to_json(), indent=2))
+    else:
+        click.echo(format_tables(run))

@@ -169,6 +169,9 @@ class DecisionConfig:
     # Ours: thresholds hold at reference_width px; scaled by frame width / reference_width.
     # 0 disables scaling (thresholds in raw pixels, as the paper).
     reference_width: int = field(default=0, metadata=_range(0, 100_000))
+    # Ours: the mean threshold holds at reference_fps; at another frame rate it is scaled by
+    # the window's real duration over (window - 1) / reference_fps. 0 disables it.
+    reference_fps: float = field(default=0.0, metadata=_range(0.0, 1000.0))
     # Ours: a jump of the ROI's mean brightness larger than this (0..255) between frames
     # makes the next window frames unknown. 0 disables it.
     light_jump: float = field(default=0.0, metadata=_range(0.0, 255.0))

@@ -73,6 +73,7 @@ class ZeroSpeedDetector:
         self._prev: Features | None = None
         self._profile: str | None = None
         self._motions: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
+        self._times: deque[int] = deque(maxlen=self.config.tracks.window)
         self._last_brightness: float | None = None
         self._light_hold = 0
         self._adapter.reset()
@@ -174,11 +175,13 @@ class ZeroSpeedDetector:
         shake = shake_rms(list(self._motions))
         t6 = time.perf_counter_ns()
 
+        self._times.append(log_time)
         k = width / d.reference_width if d.reference_width > 0 else 1.0
+        k_time = self._time_scale()
         state = decide(
             stats.mean_displacement,
             stats.sigma,
-            mean_threshold=d.mean_threshold_px * k,
+            mean_threshold=d.mean_threshold_px * k * k_time,
             sigma_threshold=d.sigma_threshold_px * k,
             shake=shake,
             shake_threshold=d.shake_threshold_px * k,
@@ -225,6 +228,15 @@ class ZeroSpeedDetector:
         self._frame += 1
         self._since_reset += 1
         return result
+
+    def _time_scale(self) -> float:
+        """The window's duration over its duration at ``reference_fps`` (1 when off)."""
+        fps = self.config.decision.reference_fps
+        times = self._times
+        if fps <= 0.0 or len(times) < 2:
+            return 1.0
+        span = (times[-1] - times[0]) / (len(times) - 1)  # mean frame period, ns
+        return span * fps / 1e9 if span > 0 else 1.0
 
     def _unknown_reason(
         self, crop: npt.NDArray[np.uint8], blank: bool, keypoints: int, full: int

@@ -1,0 +1,79 @@
+"""Evaluate profiles on labelled recordings: replay each, join the labels, score."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from zsd_replay.config import DetectorConfig
+from zsd_replay.errors import RecordingError
+from zsd_replay.evaluation.labels import join_labels, read_labels
+from zsd_replay.evaluation.metrics import EvalScores, LabelledResult, score
+from zsd_replay.recording import RecordingReader
+from zsd_replay.replay import run_replay
+
+__all__ = ["EvalRun", "evaluate", "evaluate_recording"]
+
+
+@dataclass(slots=True)
+class EvalRun:
+    """Scores per profile over the same recordings, and what was left out."""
+
+    recordings: list[str] = field(default_factory=list)
+    scores: dict[str, EvalScores] = field(default_factory=dict)
+    unlabelled: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON form."""
+        return {
+            "recordings": self.recordings,
+            "unlabelled": self.unlabelled,
+            "profiles": {name: s.to_json() for name, s in self.scores.items()},
+        }
+
+
+def evaluate_recording(path: Path, config: DetectorConfig) -> list[LabelledResult]:
+    """Replay one recording with ``config`` and pair each labelled frame with its result."""
+    try:
+        with path.open("rb") as stream:
+            reader = RecordingReader(stream)
+            labels = read_labels(reader)
+            if not labels:
+                return []
+            meta = reader.metadata()
+            report = run_replay(reader, config, keep_results=True)
+    except RecordingError as err:
+        raise RecordingError(f"{path}: {err}") from err
+    except OSError as err:
+        raise RecordingError(f"{path}: cannot read: {err.strerror or err}") from err
+    size = (meta.width, meta.height) if meta is not None else (0, 0)
+    return join_labels(report.results, labels, size=size)
+
+
+def evaluate(
+    paths: Sequence[Path],
+    configs: Sequence[DetectorConfig],
+    *,
+    fps: float = 25.0,
+    on_progress: Callable[[str, Path], None] | None = None,
+) -> EvalRun:
+    """Every profile over every recording, side by side; recordings without labels are noted."""
+    run = EvalRun(recordings=[str(p) for p in paths])
+    items: dict[str, list[LabelledResult]] = {c.name: [] for c in configs}
+    for path in paths:
+        for cfg in configs:
+            if on_progress is not None:
+                on_progress(cfg.name, path)
+            got = evaluate_recording(path, cfg)
+            if not got:
+                if str(path) not in run.unlabelled:
+                    run.unlabelled.append(str(path))
+                continue
+            items[cfg.name].extend(got)
+    cores = os.cpu_count() or 1
+    for name, labelled in items.items():
+        run.scores[name] = score(labelled, fps=fps, cores=cores)
+    return run

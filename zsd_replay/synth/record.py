@@ -1,0 +1,180 @@
+"""A synthetic clip written as a recording: the same topics as one made on a truck.
+
+Frames go out as JPEG ``foxglove.CompressedImage``; the CAN model's signals as the raw
+frames a truck would carry (J1939 CCVS1, AEBS1 and XBR; OBD-II PID 0x0D requests and
+answers) and, decoded from those very frames, as speed, AEB state and brake requests; the
+truth per frame on the label topic; the clip's spec and its brake events as metadata.
+"""
+
+from __future__ import annotations
+
+import heapq
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import BinaryIO
+
+import can
+import cv2
+
+from zsd_replay.errors import RecordingError
+from zsd_replay.recording import RecordingMetadata, RecordingWriter
+from zsd_replay.recording.convert import motion_state_to_proto
+from zsd_replay.recording.messages import GroundTruthLabel
+from zsd_replay.synth.can_model import AebsSample, Signal, SpeedSample, SpeedSource
+from zsd_replay.synth.clip import SynthFrame, SynthRecording
+from zsd_replay.vehicle import j1939, obd2
+from zsd_replay.vehicle.decode import CanDecoder
+from zsd_replay.vehicle_map import can_frame_to_proto, vehicle_record_to_protos
+
+__all__ = ["SYNTH_EPOCH_NS", "TRUTH_ATTACHMENT", "SynthWriteReport", "write_synth_recording"]
+
+SYNTH_EPOCH_NS = 1_781_000_000 * 1_000_000_000
+"""Where a synthetic recording's clock starts (2026-06-09 10:13:20 UTC), the same each time."""
+TRUTH_ATTACHMENT = "synth_truth.json"
+"""Attachment with the clip's spec and its brake events (absolute log times)."""
+
+_TRUCK_SA = 0x00  # engine ECU, sends CCVS1
+_AEB_SA = 0x2A  # AEB controller, sends AEBS1 and XBR
+_BRAKES_DA = 0x0B  # brake controller, the XBR's destination
+_OBD_REQUEST_LEAD_NS = 5_000_000  # a request goes out this long before its answer
+
+
+@dataclass(frozen=True, slots=True)
+class SynthWriteReport:
+    """What was written."""
+
+    frames: int
+    can_frames: int
+    brake_events: int
+    false_braking_events: int
+
+
+def _frames_for(signal: Signal) -> list[can.Message]:
+    """The raw CAN frames that carry one signal sample."""
+    if isinstance(signal, SpeedSample):
+        if signal.source is SpeedSource.CCVS1:
+            data = j1939.encode_ccvs1(signal.speed_kmh if signal.valid else None)
+            cid = j1939.build_id(j1939.CCVS1_PGN, _TRUCK_SA, priority=6)
+            return [can.Message(arbitration_id=cid, data=data, is_extended_id=True)]
+        kmh = max(0, min(255, int(signal.speed_kmh)))
+        return [obd2.build_speed_request(), obd2.build_speed_response(kmh)]
+    if isinstance(signal, AebsSample):
+        data = j1939.encode_aebs1(j1939.AebsState(signal.system_state, signal.warning_level))
+        cid = j1939.build_id(j1939.AEBS1_PGN, _AEB_SA, priority=6)
+        return [can.Message(arbitration_id=cid, data=data, is_extended_id=True)]
+    cid = j1939.build_id(j1939.XBR_PGN, _AEB_SA, priority=3, destination_address=_BRAKES_DA)
+    data = j1939.encode_xbr(signal.accel_mps2, can_id=cid)
+    return [can.Message(arbitration_id=cid, data=data, is_extended_id=True)]
+
+
+def _timed_can(signals: tuple[Signal, ...], start: int) -> Iterator[tuple[int, can.Message]]:
+    for signal in signals:
+        t = start + signal.log_time
+        frames = _frames_for(signal)
+        if len(frames) == 2:  # OBD-II: the request, then the answer
+            yield max(start, t - _OBD_REQUEST_LEAD_NS), frames[0]
+            yield t, frames[1]
+        else:
+            yield t, frames[0]
+
+
+def _truth_json(rec: SynthRecording, start: int) -> bytes:
+    spec = rec.spec
+    events = [
+        {
+            "start_ns": start + e.start_ns,
+            "end_ns": start + e.end_ns,
+            "system_state": e.system_state,
+            "false_braking": e.false_braking,
+            "max_true_speed_kmh": e.max_true_speed_kmh,
+        }
+        for e in rec.brake_events
+    ]
+    body = {
+        "clip": spec.name,
+        "scenario": spec.scenario,
+        "seed": spec.seed,
+        "seconds": spec.seconds,
+        "size": list(spec.size),
+        "fps": spec.fps,
+        "confounders": [c.value for c in spec.confounders],
+        "brake_events": events,
+    }
+    return json.dumps(body, indent=1, sort_keys=True).encode()
+
+
+def write_synth_recording(
+    rec: SynthRecording,
+    stream: BinaryIO,
+    *,
+    jpeg_quality: int = 85,
+    start_time: int = SYNTH_EPOCH_NS,
+    config_toml: str | None = None,
+) -> SynthWriteReport:
+    """Write ``rec`` as a recording to ``stream``, in log-time order; deterministic."""
+    if not 1 <= jpeg_quality <= 100:
+        raise RecordingError(f"jpeg_quality {jpeg_quality!r}: must be in [1, 100]")
+    spec = rec.spec
+    meta = RecordingMetadata(
+        vehicle_id="synthetic",
+        camera_name="blind_spot_sim",
+        width=spec.size[0],
+        height=spec.size[1],
+        roi_profile="default",
+        recording_id=spec.name,
+    )
+    decoder = CanDecoder()
+    can_frames = 0
+    frames = 0
+    with RecordingWriter(
+        stream, metadata=meta, config_toml=config_toml, start_time=start_time
+    ) as out:
+        out.add_attachment(
+            TRUTH_ATTACHMENT,
+            _truth_json(rec, start_time),
+            media_type="application/json",
+            log_time=start_time,
+        )
+        camera: Iterator[tuple[int, int, SynthFrame | None, can.Message | None]] = (
+            (start_time + f.log_time, 1, f, None) for f in rec.frames()
+        )
+        bus: Iterator[tuple[int, int, SynthFrame | None, can.Message | None]] = (
+            (t, 0, None, m) for t, m in _timed_can(rec.signals, start_time)
+        )
+        # CAN before a frame at the same time: the frame then sees it, as on the truck.
+        for t, _order, frame, msg in heapq.merge(bus, camera, key=lambda x: (x[0], x[1])):
+            if msg is not None:
+                msg.timestamp = t / 1e9
+                out.write_can_frame(can_frame_to_proto(msg, timestamp=t), log_time=t)
+                for record in decoder.decode(msg):
+                    for tm in vehicle_record_to_protos(
+                        record, timestamp=t, arbitration_id=msg.arbitration_id, data=bytes(msg.data)
+                    ):
+                        out.write(tm.topic, tm.message, log_time=t, publish_time=t)
+                can_frames += 1
+                continue
+            assert frame is not None
+            ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
+            if not ok:  # pragma: no cover - OpenCV encodes any uint8 BGR image
+                raise RecordingError(f"frame {frame.frame_index}: JPEG encoding failed")
+            out.write_image(jpeg.tobytes(), log_time=t, publish_time=t)
+            label = frame.label
+            out.write_ground_truth(
+                GroundTruthLabel(
+                    timestamp=t,
+                    state=motion_state_to_proto(label.state),
+                    speed_kmh=label.speed_kmh,
+                    scenario=label.scenario,
+                    confounders=[c.value for c in label.confounders],
+                    frame=label.frame_index,
+                ),
+                log_time=t,
+            )
+            frames += 1
+    return SynthWriteReport(
+        frames=frames,
+        can_frames=can_frames,
+        brake_events=len(rec.brake_events),
+        false_braking_events=sum(e.false_braking for e in rec.brake_events),
+    )
