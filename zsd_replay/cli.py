@@ -303,3 +303,227 @@ def recover_command(broken: Path, output: Path) -> None:
             f"{read.chunks_lost} chunks lost, {read.bytes_unread} bytes unreadable"
         )
     sys.exit(result.outcome.exit_code)
+
+
+# ---------------------------------------------------------------------------------------------
+# Recorder and import: `record`, `import`, `bench-recorder` (zsd_replay.recorder, .importer).
+# ---------------------------------------------------------------------------------------------
+
+
+def _can_id(value: str | None) -> int | None:
+    """Parse a CAN identifier given in decimal or 0x-hex."""
+    from zsd_replay.errors import ConfigError
+
+    if value is None:
+        return None
+    try:
+        return int(value, 0)
+    except ValueError as err:
+        raise ConfigError(f"--trigger-can-id {value!r} is not a CAN identifier") from err
+
+
+@main.command()
+@click.option("--camera", "camera_source", required=True, help="Device index, URL or file.")
+@click.option("--camera-name", default="camera", show_default=True)
+@click.option("--can-interface", help="python-can interface (socketcan, pcan, virtual...).")
+@click.option("--can-channel", help="CAN channel, e.g. can0 (needed with --can-interface).")
+@click.option("--can-bitrate", type=click.IntRange(min=1), help="CAN bitrate in bit/s.")
+@click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
+@click.option("--obd-poll-hz", type=click.FloatRange(0, 100), default=0.0, show_default=True)
+@click.option(
+    "-o", "--output", "output_dir", required=True, type=click.Path(path_type=Path, file_okay=False)
+)
+@click.option("--segment-seconds", type=click.FloatRange(min=0.1), default=60.0, show_default=True)
+@click.option("--segment-bytes", type=click.IntRange(min=0), default=0, help="0: no limit.")
+@click.option("--min-free-mb", type=click.FloatRange(min=0), default=0.0, help="Disk floor.")
+@click.option("--snapshot-before", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
+@click.option("--snapshot-after", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
+@click.option("--trigger-can-id", help="A CAN id (0x.. or decimal) that triggers a snapshot.")
+@click.option("--detect", is_flag=True, help="Run the detector live (/detector/live_result).")
+@_config_option
+@_profile_option
+@click.option("--vehicle-id", default="vehicle", show_default=True)
+@click.option("--duration", type=click.FloatRange(min=0, min_open=True), help="Stop after S s.")
+@click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@click.option("--simulate-ecu-kmh", type=float, hidden=True, help="Test aid: ECU sim (virtual).")
+@click.option("--json", "as_json", is_flag=True, help="Print the totals as JSON.")
+@handle_errors
+def record(
+    camera_source: str,
+    camera_name: str,
+    can_interface: str | None,
+    can_channel: str | None,
+    can_bitrate: int | None,
+    dbc: Path | None,
+    obd_poll_hz: float,
+    output_dir: Path,
+    segment_seconds: float,
+    segment_bytes: int,
+    min_free_mb: float,
+    snapshot_before: float,
+    snapshot_after: float,
+    trigger_can_id: str | None,
+    detect: bool,
+    config_path: Path | None,
+    profile: str,
+    vehicle_id: str,
+    duration: float | None,
+    jpeg_quality: int,
+    simulate_ecu_kmh: float | None,
+    as_json: bool,
+) -> None:
+    """Record a camera and a CAN bus, synchronized, into MCAP segments under OUTPUT.
+
+    Segments are cut every --segment-seconds (or --segment-bytes); the open one ends in
+    '.open' and a crash-left one is recovered on the next start. With --snapshot-before/after
+    only events are written: AEBS1 brake demand, SIGUSR1 or --trigger-can-id. SIGINT/SIGTERM
+    stop cleanly. --simulate-ecu-kmh (hidden, tests and benchmarks) runs a simulated truck
+    ECU on the same virtual bus.
+    """
+    import signal
+    import threading
+
+    from zsd_replay.config import config_to_toml
+    from zsd_replay.errors import ConfigError
+    from zsd_replay.recorder import CvCamera, Recorder, RecorderConfig
+    from zsd_replay.vehicle import CanDecoder, SimulatedTruckEcu, load_dbc, open_bus
+
+    if can_interface is not None and can_channel is None:
+        raise ConfigError("--can-interface needs --can-channel")
+    if simulate_ecu_kmh is not None and can_interface != "virtual":
+        raise ConfigError("--simulate-ecu-kmh needs --can-interface virtual")
+    cfg = _detector_config(config_path, profile)
+    db = load_dbc(dbc) if dbc is not None else None
+    attachments = []
+    if dbc is not None:
+        attachments.append((dbc.name, dbc.read_bytes(), "application/x-dbc"))
+    rec_cfg = RecorderConfig(
+        output_dir=output_dir,
+        vehicle_id=vehicle_id,
+        camera_name=camera_name,
+        roi_profile=cfg.name,
+        segment_seconds=segment_seconds,
+        segment_bytes=segment_bytes,
+        min_free_bytes=round(min_free_mb * 1024 * 1024),
+        snapshot_before_s=snapshot_before,
+        snapshot_after_s=snapshot_after,
+        trigger_can_id=_can_id(trigger_can_id),
+        jpeg_quality=jpeg_quality,
+        obd_poll_hz=obd_poll_hz,
+        can_channel=can_channel or "",
+        config_toml=config_to_toml(cfg),
+        duration_s=duration,
+    )
+    bus = ecu_bus = ecu = None
+    if can_interface is not None:
+        assert can_channel is not None
+        bus = open_bus(can_interface, can_channel, can_bitrate)
+    detector = ZeroSpeedDetector(cfg) if detect else None
+    recorder = Recorder(
+        rec_cfg,
+        camera=lambda: CvCamera(camera_source),
+        bus=bus,
+        decoder=CanDecoder(db),
+        detector=detector,
+        attachments=attachments,
+    )
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    if hasattr(signal, "SIGUSR1"):
+        signal.signal(signal.SIGUSR1, lambda *_: recorder.trigger_snapshot())
+    try:
+        if simulate_ecu_kmh is not None:
+            assert can_channel is not None
+            ecu_bus = open_bus("virtual", can_channel)
+            speed = simulate_ecu_kmh
+            ecu = SimulatedTruckEcu(ecu_bus, lambda _t: speed)
+            ecu.start()
+        result = recorder.run(stop)
+    finally:
+        if ecu is not None:
+            ecu.stop()
+        for b in (bus, ecu_bus):
+            if b is not None:
+                b.shutdown()
+    s = result.stats
+    if as_json:
+        payload = {
+            "segments": [str(p) for p in result.segments],
+            "recovered": [str(r.path) for r in result.recovered],
+            "deleted": [str(p) for p in result.deleted],
+            "stats": _jsonable(s),
+        }
+        click.echo(json.dumps(payload, indent=2))
+        return
+    for seg in result.recovered:
+        click.echo(f"recovered {seg.open_path} -> {seg.path} ({seg.messages} messages)")
+    click.echo(
+        f"{len(result.segments)} segments in {output_dir}: {s.frames_recorded} frames recorded "
+        f"of {s.frames_captured} captured ({s.frames_dropped} dropped), {s.can_recorded} CAN "
+        f"frames ({s.can_dropped} messages dropped, {s.can_errors} errors), "
+        f"{s.detector_results} detector results ({s.detector_skipped} skipped), "
+        f"{s.bytes_written} bytes, {s.files_deleted} old segments deleted"
+    )
+
+
+@main.command(name="import")
+@click.argument("video", type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--can", "can_log", type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--labels", type=click.Path(path_type=Path, dir_okay=False), help="frame,state CSV")
+@click.option("--can-offset", type=float, default=0.0, show_default=True, help="Seconds.")
+@click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
+@click.option("--vehicle-id", default="imported", show_default=True)
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False))
+@handle_errors
+def import_command(
+    video: Path,
+    can_log: Path | None,
+    labels: Path | None,
+    can_offset: float,
+    dbc: Path | None,
+    vehicle_id: str,
+    output: Path,
+) -> None:
+    """Turn VIDEO, a CAN log (ASC, BLF, .log, TRC, CSV) and labels into one recording.
+
+    Frame times come from the video's frame rate, CAN times from the log's timestamps
+    relative to its first frame, shifted by --can-offset seconds.
+    """
+    from zsd_replay.errors import RecordingError, SourceError
+    from zsd_replay.importer import import_recording, read_labels
+    from zsd_replay.vehicle import load_dbc
+
+    if not video.is_file():
+        raise SourceError(f"{video}: no such file")
+    parsed = None
+    if labels is not None:
+        try:
+            with labels.open(encoding="utf-8", newline="") as stream:
+                parsed = read_labels(stream, source=str(labels))
+        except (OSError, UnicodeDecodeError) as err:
+            raise SourceError(f"{labels}: cannot read labels: {err}") from err
+    db = load_dbc(dbc) if dbc is not None else None
+    try:
+        out = output.open("wb")
+    except OSError as err:
+        raise RecordingError(f"{output}: cannot write: {err}") from err
+    try:
+        with out:
+            report = import_recording(
+                str(video),
+                out,
+                can_log=str(can_log) if can_log is not None else None,
+                labels=parsed,
+                can_offset_s=can_offset,
+                dbc=db,
+                vehicle_id=vehicle_id,
+            )
+    except BaseException:
+        output.unlink(missing_ok=True)
+        raise
+    click.echo(
+        f"{output}: {report.frames} frames ({report.width}x{report.height} at "
+        f"{report.fps:g} fps), {report.can_frames} CAN frames, {report.vehicle_messages} "
+        f"vehicle messages, {report.labels} labels"
+    )

@@ -1,0 +1,231 @@
+"""Import a video file, a CAN log and per-frame labels into a recording with the usual topics."""
+
+from __future__ import annotations
+
+import csv
+import heapq
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import BinaryIO, TextIO
+
+import can
+import cantools.database
+
+from zsd_replay.detector.result import MotionState
+from zsd_replay.errors import SourceError
+from zsd_replay.recorder.camera import encode_jpeg
+from zsd_replay.recorder.snapshot import Envelope
+from zsd_replay.recording import RecordingMetadata, RecordingWriter, topics
+from zsd_replay.recording import messages as pb
+from zsd_replay.recording.convert import motion_state_to_proto
+from zsd_replay.vehicle.decode import CanDecoder
+from zsd_replay.vehicle.sources import read_log
+from zsd_replay.vehicle_map import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
+from zsd_replay.video import VideoSource
+
+__all__ = ["FrameLabel", "ImportReport", "import_recording", "read_labels"]
+
+_NS = 1_000_000_000
+
+
+@dataclass(frozen=True, slots=True)
+class FrameLabel:
+    """The true state of one video frame, and optionally the true speed."""
+
+    frame: int
+    state: MotionState
+    speed_kmh: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class ImportReport:
+    """What an import wrote."""
+
+    frames: int
+    fps: float
+    width: int
+    height: int
+    can_frames: int
+    vehicle_messages: int
+    labels: int
+    start_time: int
+    end_time: int
+
+
+def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameLabel]:
+    """Parse a labels CSV with columns ``frame,state`` and optionally ``speed_kmh``.
+
+    ``state`` is one of static, vibration, moving, unknown. Raises ``SourceError`` naming
+    ``source``, the line and the value on a missing column or a bad value.
+    """
+    reader = csv.DictReader(stream)
+    columns = [c.strip() for c in reader.fieldnames or []]
+    missing = [c for c in ("frame", "state") if c not in columns]
+    if missing:
+        raise SourceError(
+            f"{source}: labels CSV lacks column(s) {missing!r} (has {columns!r}; "
+            f"needs frame,state and optionally speed_kmh)"
+        )
+    allowed = [s.value for s in MotionState]
+    labels: dict[int, FrameLabel] = {}
+    for row in reader:
+        line = reader.line_num
+        cells = {k.strip(): (v or "").strip() for k, v in row.items() if k is not None}
+        try:
+            frame = int(cells["frame"])
+        except ValueError as err:
+            raise SourceError(
+                f"{source}:{line}: frame {cells['frame']!r} is not an integer"
+            ) from err
+        if frame < 0:
+            raise SourceError(f"{source}:{line}: frame {frame!r} must be >= 0")
+        try:
+            state = MotionState(cells["state"].lower())
+        except ValueError as err:
+            raise SourceError(
+                f"{source}:{line}: state {cells['state']!r} is not one of {allowed!r}"
+            ) from err
+        speed: float | None = None
+        text = cells.get("speed_kmh", "")
+        if text:
+            try:
+                speed = float(text)
+            except ValueError as err:
+                raise SourceError(f"{source}:{line}: speed_kmh {text!r} is not a number") from err
+            if not math.isfinite(speed) or speed < 0:
+                raise SourceError(f"{source}:{line}: speed_kmh {text!r} must be >= 0")
+        if frame in labels:
+            raise SourceError(f"{source}:{line}: frame {frame} is labelled twice")
+        labels[frame] = FrameLabel(frame, state, speed)
+    return labels
+
+
+def _can_envelopes(
+    messages: Iterator[can.Message], decoder: CanDecoder, origin_ns: int, counts: list[int]
+) -> Iterator[Envelope]:
+    first: float | None = None
+    for msg in messages:
+        if first is None:
+            first = float(msg.timestamp)
+        log_time = origin_ns + round((float(msg.timestamp) - first) * _NS)
+        if log_time < 0:
+            continue
+        device = device_time_ns(msg, log_time)
+        frame = can_frame_to_proto(msg, timestamp=device)
+        counts[0] += 1
+        yield Envelope(topics.CAN_RAW, frame, log_time, device)
+        for record in decoder.decode(msg):
+            for item in vehicle_record_to_protos(
+                record, timestamp=device, arbitration_id=msg.arbitration_id, data=bytes(msg.data)
+            ):
+                counts[1] += 1
+                yield Envelope(item.topic, item.message, log_time, device)
+
+
+def _video_envelopes(
+    video: VideoSource,
+    labels: Mapping[int, FrameLabel],
+    *,
+    camera_name: str,
+    quality: int,
+    counts: list[int],
+) -> Iterator[Envelope]:
+    for frame in video.frames():
+        image = pb.CompressedImage(
+            frame_id=camera_name, data=encode_jpeg(frame.image, quality), format="jpeg"
+        )
+        image.timestamp.FromNanoseconds(frame.publish_time)
+        counts[0] += 1
+        yield Envelope(topics.CAMERA_IMAGE, image, frame.log_time, frame.publish_time)
+        label = labels.get(frame.index)
+        if label is not None:
+            message = pb.GroundTruthLabel(
+                timestamp=frame.publish_time,
+                state=motion_state_to_proto(label.state),
+                speed_kmh=label.speed_kmh if label.speed_kmh is not None else 0.0,
+                frame=frame.index,
+            )
+            counts[1] += 1
+            yield Envelope(topics.GROUND_TRUTH_LABEL, message, frame.log_time, frame.publish_time)
+
+
+def import_recording(
+    video_path: str,
+    out: BinaryIO,
+    *,
+    can_log: str | None = None,
+    labels: Mapping[int, FrameLabel] | None = None,
+    can_offset_s: float = 0.0,
+    dbc: cantools.database.Database | None = None,
+    vehicle_id: str = "imported",
+    camera_name: str = "camera",
+    roi_profile: str = "default",
+    config_toml: str | None = None,
+    jpeg_quality: int = 90,
+    compression: str = "zstd",
+) -> ImportReport:
+    """Write ``video_path`` (and ``can_log``, ``labels``) to ``out`` as one recording.
+
+    Frame ``i`` is at ``i / fps`` after the video start; a CAN frame at its log timestamp
+    minus the log's first one, plus ``can_offset_s``. The timeline starts at 0 at the
+    earlier of the two (a negative offset puts CAN before the video). Labels naming a
+    frame the video does not have are an error (``SourceError``).
+    """
+    if not math.isfinite(can_offset_s):
+        raise SourceError(f"CAN offset {can_offset_s!r} s is not a finite number")
+    offset_ns = round(can_offset_s * _NS)
+    video_start = max(0, -offset_ns)
+    can_start = video_start + offset_ns
+    labels = labels or {}
+    can_stream: Iterator[Envelope] = iter(())
+    can_counts = [0, 0]
+    if can_log is not None:
+        # Opened here, not lazily, so a missing or unknown log fails before anything is written.
+        can_stream = _can_envelopes(read_log(can_log), CanDecoder(dbc), can_start, can_counts)
+    video = VideoSource(video_path, start_time=video_start)
+    metadata = RecordingMetadata(
+        vehicle_id=vehicle_id,
+        camera_name=camera_name,
+        width=video.width,
+        height=video.height,
+        roi_profile=roi_profile,
+        recording_id=f"import-{vehicle_id}",
+    )
+    video_counts = [0, 0]
+    frames = _video_envelopes(
+        video, labels, camera_name=camera_name, quality=jpeg_quality, counts=video_counts
+    )
+    start: int | None = None
+    end = 0
+    with RecordingWriter(
+        out,
+        metadata=metadata,
+        config_toml=config_toml,
+        compression=compression,
+        start_time=min(video_start, can_start),
+    ) as writer:
+        for item in heapq.merge(frames, can_stream, key=lambda e: e.log_time):
+            writer.write(
+                item.topic, item.message, log_time=item.log_time, publish_time=item.publish_time
+            )
+            start = item.log_time if start is None else min(start, item.log_time)
+            end = max(end, item.log_time)
+    n_frames = video_counts[0]
+    beyond = sorted(f for f in labels if f >= n_frames)
+    if beyond:
+        raise SourceError(
+            f"labels name frame {beyond[0]!r} but {video_path!r} has {n_frames} frames "
+            f"(0..{n_frames - 1})"
+        )
+    return ImportReport(
+        frames=n_frames,
+        fps=video.fps,
+        width=video.width,
+        height=video.height,
+        can_frames=can_counts[0],
+        vehicle_messages=can_counts[1],
+        labels=video_counts[1],
+        start_time=start if start is not None else 0,
+        end_time=end,
+    )

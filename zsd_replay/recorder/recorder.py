@@ -1,0 +1,811 @@
+"""The recorder: camera and CAN on one clock into MCAP segments, with threads that never stall.
+
+Threads: the camera reader, the CAN reader, an optional detector fed from a one-frame slot,
+and one writer that owns the open segment and takes everything from a bounded queue. A slow
+disk fills the queue and costs counted drops, never a blocked camera or bus; a slow detector
+skips frames (counted), never recorded ones.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Protocol
+
+import can
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from zsd_replay.detector.result import DetectorResult, VehicleSignals
+from zsd_replay.errors import ConfigError, RecordingError, SourceError, ZsdError
+from zsd_replay.recorder.camera import Camera, CameraFrame, CameraOpener, encode_jpeg
+from zsd_replay.recorder.clock import RecorderClock
+from zsd_replay.recorder.segments import (
+    DiskGuard,
+    RecoveredSegment,
+    SegmentFile,
+    disk_free_bytes,
+    recover_open_segments,
+)
+from zsd_replay.recorder.snapshot import Envelope, MessageRing, SnapshotWindow, Trigger
+from zsd_replay.recording import RecordingMetadata, topics
+from zsd_replay.recording import messages as pb
+from zsd_replay.recording.convert import detector_result_to_proto
+from zsd_replay.vehicle.decode import CanDecoder
+from zsd_replay.vehicle.obd2 import build_speed_request
+from zsd_replay.vehicle_map import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
+
+__all__ = [
+    "CanBus",
+    "FrameDetector",
+    "RecordResult",
+    "Recorder",
+    "RecorderConfig",
+    "RecorderStats",
+]
+
+Kind = pb.RecorderStatus.Kind
+_NS = 1_000_000_000
+_SPEED_SOURCES = {
+    pb.SpeedSource.SPEED_SOURCE_CCVS1: "ccvs1",
+    pb.SpeedSource.SPEED_SOURCE_OBD2: "obd2",
+    pb.SpeedSource.SPEED_SOURCE_DBC: "dbc",
+}
+
+
+class CanBus(Protocol):
+    """A CAN bus the recorder can read from and (to poll OBD-II) send on; any ``can.BusABC``."""
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """Return the next frame, or None if none came within ``timeout`` seconds."""
+        ...
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        """Transmit ``msg``."""
+        ...
+
+
+class FrameDetector(Protocol):
+    """What ``record --detect`` runs on frames; ``ZeroSpeedDetector`` is one."""
+
+    def process(
+        self, frame: npt.NDArray[Any], log_time: int, signals: VehicleSignals | None = None
+    ) -> DetectorResult:
+        """Classify one frame."""
+        ...
+
+
+def _positive(name: str, value: float, *, allow_zero: bool = True) -> None:
+    ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        limit = ">= 0" if allow_zero else "> 0"
+        raise ConfigError(f"recorder {name} must be {limit}, got {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class RecorderConfig:
+    """How the recorder runs: where, how segments are cut, snapshot mode and rates.
+
+    ``segment_bytes`` 0 and ``min_free_bytes`` 0 switch those limits off; snapshot mode is
+    on when ``snapshot_before_s`` or ``snapshot_after_s`` is above 0.
+    """
+
+    output_dir: Path
+    vehicle_id: str = "vehicle"
+    camera_name: str = "camera"
+    roi_profile: str = "default"
+    segment_seconds: float = 60.0
+    segment_bytes: int = 0
+    min_free_bytes: int = 0
+    snapshot_before_s: float = 0.0
+    snapshot_after_s: float = 0.0
+    trigger_can_id: int | None = None
+    jpeg_quality: int = 85
+    obd_poll_hz: float = 0.0
+    can_channel: str = ""
+    compression: str = "zstd"
+    config_toml: str | None = None
+    flush_interval_s: float = 1.0
+    queue_size: int = 4096
+    can_silence_s: float = 1.0
+    camera_retry_max_s: float = 4.0
+    duration_s: float | None = None
+
+    def __post_init__(self) -> None:
+        _positive("segment_seconds", self.segment_seconds, allow_zero=False)
+        for name in ("snapshot_before_s", "snapshot_after_s", "obd_poll_hz"):
+            _positive(name, getattr(self, name))
+        for name in ("flush_interval_s", "can_silence_s", "camera_retry_max_s"):
+            _positive(name, getattr(self, name), allow_zero=False)
+        if self.segment_bytes < 0 or self.min_free_bytes < 0:
+            raise ConfigError(
+                f"recorder segment_bytes and min_free_bytes must be >= 0, got "
+                f"{self.segment_bytes!r} and {self.min_free_bytes!r}"
+            )
+        if not 1 <= self.jpeg_quality <= 100:
+            raise ConfigError(f"recorder jpeg_quality must be 1..100, got {self.jpeg_quality!r}")
+        if self.obd_poll_hz > 100:
+            raise ConfigError(f"recorder obd_poll_hz must be at most 100, got {self.obd_poll_hz!r}")
+        if self.queue_size < 1:
+            raise ConfigError(f"recorder queue_size must be >= 1, got {self.queue_size!r}")
+        if self.trigger_can_id is not None and not 0 <= self.trigger_can_id <= 0x1FFFFFFF:
+            raise ConfigError(f"trigger_can_id {self.trigger_can_id!r} is not a CAN identifier")
+        if self.duration_s is not None:
+            _positive("duration_s", self.duration_s, allow_zero=False)
+
+    @property
+    def snapshot_mode(self) -> bool:
+        """Whether only triggered snapshots are written (else the recording is continuous)."""
+        return self.snapshot_before_s > 0 or self.snapshot_after_s > 0
+
+
+@dataclass(frozen=True, slots=True)
+class RecorderStats:
+    """Running totals of a recorder."""
+
+    frames_captured: int = 0
+    frames_recorded: int = 0
+    frames_dropped: int = 0
+    camera_losses: int = 0
+    can_received: int = 0
+    can_recorded: int = 0
+    can_dropped: int = 0
+    can_errors: int = 0
+    can_sent: int = 0
+    detector_results: int = 0
+    detector_skipped: int = 0
+    segments: int = 0
+    event_segments: int = 0
+    bytes_written: int = 0
+    files_deleted: int = 0
+
+    def to_proto(self) -> pb.RecorderCounters:
+        """The ``zsd.RecorderCounters`` of these totals."""
+        return pb.RecorderCounters(
+            frames=self.frames_recorded,
+            frames_dropped=self.frames_dropped,
+            can_frames=self.can_recorded,
+            can_errors=self.can_errors,
+            detector_results=self.detector_results,
+            detector_skipped=self.detector_skipped,
+            segments=self.segments,
+            bytes_written=self.bytes_written,
+            files_deleted=self.files_deleted,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class RecordResult:
+    """What a run produced: closed segments, segments recovered and deleted, totals."""
+
+    segments: tuple[Path, ...]
+    recovered: tuple[RecoveredSegment, ...]
+    deleted: tuple[Path, ...]
+    stats: RecorderStats
+
+
+@dataclass(slots=True)
+class _Counters:
+    """Mutable totals; each field is written by one thread only."""
+
+    frames_captured: int = 0
+    frames_recorded: int = 0
+    frames_dropped: int = 0
+    camera_losses: int = 0
+    can_received: int = 0
+    can_recorded: int = 0
+    can_dropped: int = 0
+    can_errors: int = 0
+    can_sent: int = 0
+    detector_results: int = 0
+    detector_skipped: int = 0
+    segments: int = 0
+    event_segments: int = 0
+    bytes_closed: int = 0
+    bytes_open: int = 0
+    files_deleted: int = 0
+
+    def snapshot(self) -> RecorderStats:
+        return RecorderStats(
+            frames_captured=self.frames_captured,
+            frames_recorded=self.frames_recorded,
+            frames_dropped=self.frames_dropped,
+            camera_losses=self.camera_losses,
+            can_received=self.can_received,
+            can_recorded=self.can_recorded,
+            can_dropped=self.can_dropped,
+            can_errors=self.can_errors,
+            can_sent=self.can_sent,
+            detector_results=self.detector_results,
+            detector_skipped=self.detector_skipped,
+            segments=self.segments,
+            event_segments=self.event_segments,
+            bytes_written=self.bytes_closed + self.bytes_open,
+            files_deleted=self.files_deleted,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class _Pending:
+    """A frame waiting for the detector."""
+
+    frame: CameraFrame
+    index: int
+    log_time: int
+    publish_time: int
+
+
+class _LatestSlot:
+    """A one-place mailbox: a new frame replaces an untaken one (counted as skipped)."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._item: _Pending | None = None
+
+    def put(self, item: _Pending) -> bool:
+        """Store ``item``; True if it replaced one the detector never took."""
+        with self._cond:
+            replaced = self._item is not None
+            self._item = item
+            self._cond.notify()
+            return replaced
+
+    def take(self, timeout: float) -> _Pending | None:
+        with self._cond:
+            if self._item is None:
+                self._cond.wait(timeout)
+            item, self._item = self._item, None
+            return item
+
+
+@dataclass(frozen=True, slots=True)
+class _Control:
+    """A trigger request for the writer."""
+
+    reason: Trigger
+    log_time: int
+
+
+_STOP = object()
+
+
+@dataclass(slots=True)
+class _Reported:
+    """What the last periodic status said, so the next says only what changed."""
+
+    frames_dropped: int = 0
+    can_dropped: int = 0
+    detector_skipped: int = 0
+
+
+class Recorder:
+    """Records a camera and a CAN bus, synchronized, into MCAP segments under one directory.
+
+    ``camera`` opens the camera and is called again to reopen it after a loss; ``bus`` is
+    any python-can bus (or None for camera only); ``detector`` enables live detection.
+    ``free_bytes`` tells the disk guard the free space (injectable for tests). Call
+    :meth:`run` with an event that stops it; :meth:`trigger_snapshot` may be called from
+    any thread or a signal handler.
+    """
+
+    def __init__(
+        self,
+        config: RecorderConfig,
+        *,
+        camera: CameraOpener,
+        bus: CanBus | None = None,
+        decoder: CanDecoder | None = None,
+        detector: FrameDetector | None = None,
+        attachments: Iterable[tuple[str, bytes, str]] = (),
+        free_bytes: Callable[[Path], int] = disk_free_bytes,
+        clock: RecorderClock | None = None,
+    ) -> None:
+        self.config = config
+        self._open_camera = camera
+        self._bus = bus
+        self._decoder = decoder if decoder is not None else CanDecoder()
+        self._detector = detector
+        self._attachments = tuple(attachments)
+        self._guard = DiskGuard(config.output_dir, config.min_free_bytes, free_bytes=free_bytes)
+        self.clock = clock if clock is not None else RecorderClock()
+        self._queue: queue.Queue[object] = queue.Queue(maxsize=config.queue_size)
+        self._controls: deque[_Control] = deque()
+        self._statuses: deque[Envelope] = deque()
+        self._status_lock = threading.Lock()
+        self._slot = _LatestSlot()
+        self._counters = _Counters()
+        self._stop = threading.Event()
+        self._speed: tuple[float, str] | None = None
+        self._errors: list[BaseException] = []
+        self._metadata: RecordingMetadata | None = None
+        self._closed: list[Path] = []
+        self._deleted: list[Path] = []
+
+    # --- public -----------------------------------------------------------------------------
+
+    def stats(self) -> RecorderStats:
+        """The totals so far."""
+        return self._counters.snapshot()
+
+    def trigger_snapshot(self, reason: Trigger = Trigger.SIGNAL) -> None:
+        """Ask for a snapshot now (snapshot mode); safe from a signal handler."""
+        self._controls.append(_Control(reason, self.clock.now()))
+
+    def run(self, stop: threading.Event) -> RecordResult:
+        """Record until ``stop`` is set (or ``duration_s`` passes); close segments cleanly.
+
+        Raises ``SourceError`` when the camera cannot be opened at all at start, and
+        ``RecordingError`` when segments cannot be written.
+        """
+        cfg = self.config
+        try:
+            cfg.output_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise RecordingError(f"{cfg.output_dir}: cannot create directory: {err}") from err
+        recovered = recover_open_segments(cfg.output_dir)
+        camera = self._open_camera()
+        self._metadata = RecordingMetadata(
+            vehicle_id=cfg.vehicle_id,
+            camera_name=cfg.camera_name,
+            width=camera.width,
+            height=camera.height,
+            roi_profile=cfg.roi_profile,
+            recording_id=f"{cfg.vehicle_id}-{self.clock.anchor_ns}",
+        )
+        mode = "snapshot" if cfg.snapshot_mode else "continuous"
+        self._status(Kind.KIND_STARTED, f"recording {camera.name!r} ({mode})")
+        for seg in recovered:
+            self._status(
+                Kind.KIND_STARTED,
+                f"recovered crash-left segment {seg.open_path.name!r} -> {seg.path.name!r}: "
+                f"{seg.messages} messages, {seg.outcome.name.lower().replace('_', ' ')}",
+            )
+        threads = [threading.Thread(target=self._camera_loop, args=(camera,), name="rec-camera")]
+        if self._bus is not None:
+            threads.append(threading.Thread(target=self._can_loop, name="rec-can"))
+        if self._detector is not None:
+            threads.append(threading.Thread(target=self._detector_loop, name="rec-detector"))
+        writer = threading.Thread(target=self._writer_loop, name="rec-writer")
+        writer.start()
+        for thread in threads:
+            thread.start()
+        deadline = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
+        while not stop.is_set() and writer.is_alive():
+            remaining = None if deadline is None else deadline - time.monotonic()
+            if remaining is not None and remaining <= 0:
+                break
+            stop.wait(0.1 if remaining is None else min(0.1, remaining))
+        self._stop.set()
+        for thread in threads:
+            thread.join()
+        self._status(Kind.KIND_STOPPED, "stopped")
+        if writer.is_alive():
+            self._queue.put(_STOP)
+        writer.join()
+        if self._errors:
+            failure = self._errors[0]
+            if isinstance(failure, ZsdError):
+                raise failure
+            raise RecordingError(f"recorder writer failed: {failure!r}") from failure
+        return RecordResult(
+            segments=tuple(self._closed),
+            recovered=tuple(recovered),
+            deleted=tuple(self._deleted),
+            stats=self.stats(),
+        )
+
+    # --- producers --------------------------------------------------------------------------
+
+    def _status(self, kind: pb.RecorderStatus.Kind, message: str) -> None:
+        with self._status_lock:
+            now = self.clock.now()
+            status = pb.RecorderStatus(
+                timestamp=now, kind=kind, message=message, counters=self.stats().to_proto()
+            )
+            self._statuses.append(Envelope(topics.RECORDER_STATUS, status, now, now))
+
+    def _offer(self, item: Envelope) -> bool:
+        try:
+            self._queue.put_nowait(item)
+        except queue.Full:
+            return False
+        return True
+
+    def _camera_loop(self, camera: Camera | None) -> None:
+        cfg = self.config
+        counters = self._counters
+        backoff = 0.1
+        index = 0
+        while not self._stop.is_set():
+            if camera is None:
+                try:
+                    camera = self._open_camera()
+                except SourceError:
+                    # Said once by the CAMERA_LOST status; retried with exponential back-off.
+                    self._stop.wait(backoff)
+                    backoff = min(backoff * 2, cfg.camera_retry_max_s)
+                    continue
+                self._status(Kind.KIND_CAMERA_REOPENED, f"camera {camera.name!r} reopened")
+                backoff = 0.1
+            try:
+                frame = camera.read()
+            except cv2.error as err:
+                self._status(Kind.KIND_CAMERA_LOST, f"camera {camera.name!r} failed: {err}")
+                frame = None
+            if frame is None:
+                counters.camera_losses += 1
+                self._status(Kind.KIND_CAMERA_LOST, f"camera {camera.name!r} gave no frame")
+                camera.close()
+                camera = None
+                continue
+            log_time = self.clock.now()
+            publish_time = frame.device_time if frame.device_time is not None else log_time
+            counters.frames_captured += 1
+            try:
+                jpeg = frame.jpeg
+                if jpeg is None:
+                    assert frame.image is not None
+                    jpeg = encode_jpeg(frame.image, cfg.jpeg_quality)
+            except SourceError as err:
+                self._status(Kind.KIND_FRAME_DROPPED, str(err))
+                counters.frames_dropped += 1
+                continue
+            image = pb.CompressedImage(frame_id=cfg.camera_name, data=jpeg, format="jpeg")
+            image.timestamp.FromNanoseconds(publish_time)
+            if not self._offer(Envelope(topics.CAMERA_IMAGE, image, log_time, publish_time)):
+                counters.frames_dropped += 1
+            if self._detector is not None:
+                pending = _Pending(frame, index, log_time, publish_time)
+                if self._slot.put(pending):
+                    counters.detector_skipped += 1
+            index += 1
+        if camera is not None:
+            camera.close()
+
+    def _can_loop(self) -> None:
+        cfg = self.config
+        bus = self._bus
+        assert bus is not None
+        counters = self._counters
+        silence_ns = round(cfg.can_silence_s * _NS)
+        last_rx = self.clock.now()
+        silent = False
+        last_error_status = 0
+        poll_ns = round(_NS / cfg.obd_poll_hz) if cfg.obd_poll_hz > 0 else 0
+        next_poll = self.clock.now()
+        request = build_speed_request()
+        while not self._stop.is_set():
+            if poll_ns and self.clock.now() >= next_poll:
+                next_poll += poll_ns
+                self._poll(bus, request)
+            timeout = 0.1
+            if poll_ns:
+                timeout = max(0.0, min(timeout, (next_poll - self.clock.now()) / _NS))
+            try:
+                msg = bus.recv(timeout=timeout)
+            except (can.CanError, OSError) as err:
+                counters.can_errors += 1
+                now = self.clock.now()
+                if now - last_error_status >= _NS:
+                    last_error_status = now
+                    self._status(Kind.KIND_CAN_ERROR, f"CAN receive failed: {err}")
+                self._stop.wait(0.2)
+                continue
+            now = self.clock.now()
+            if msg is None:
+                if not silent and now - last_rx > silence_ns:
+                    silent = True
+                    self._status(
+                        Kind.KIND_CAN_SILENT,
+                        f"no CAN frame for more than {cfg.can_silence_s:g} s",
+                    )
+                continue
+            if silent:
+                silent = False
+                self._status(Kind.KIND_CAN_RECOVERED, "CAN frames again")
+            last_rx = now
+            counters.can_received += 1
+            self._record_can(msg, now, rx=True)
+
+    def _poll(self, bus: CanBus, request: can.Message) -> None:
+        try:
+            bus.send(request)
+        except (can.CanError, OSError) as err:
+            self._counters.can_errors += 1
+            self._status(Kind.KIND_CAN_ERROR, f"OBD-II request failed: {err}")
+            return
+        self._counters.can_sent += 1
+        now = self.clock.now()
+        sent = can.Message(
+            timestamp=now / _NS,
+            arbitration_id=request.arbitration_id,
+            is_extended_id=request.is_extended_id,
+            data=request.data,
+            is_rx=False,
+        )
+        self._record_can(sent, now, rx=False)
+
+    def _record_can(self, msg: can.Message, now: int, *, rx: bool) -> None:
+        counters = self._counters
+        device = device_time_ns(msg, now)
+        frame = can_frame_to_proto(msg, timestamp=device, channel=self.config.can_channel)
+        if not self._offer(Envelope(topics.CAN_RAW, frame, now, device)):
+            counters.can_dropped += 1
+        if not rx:
+            return
+        for record in self._decoder.decode(msg):
+            for item in vehicle_record_to_protos(
+                record, timestamp=device, arbitration_id=msg.arbitration_id, data=bytes(msg.data)
+            ):
+                if isinstance(item.message, pb.VehicleSpeed) and item.message.valid:
+                    source = _SPEED_SOURCES.get(item.message.source, "can")
+                    self._speed = (item.message.speed_kmh, source)
+                if not self._offer(Envelope(item.topic, item.message, now, device)):
+                    counters.can_dropped += 1
+        trigger_id = self.config.trigger_can_id
+        if trigger_id is not None and msg.arbitration_id == trigger_id:
+            self._controls.append(_Control(Trigger.CAN_FRAME, now))
+
+    def _detector_loop(self) -> None:
+        detector = self._detector
+        assert detector is not None
+        counters = self._counters
+        while not self._stop.is_set():
+            pending = self._slot.take(0.2)
+            if pending is None:
+                continue
+            image = pending.frame.image
+            if image is None:
+                assert pending.frame.jpeg is not None
+                decoded = cv2.imdecode(
+                    np.frombuffer(pending.frame.jpeg, np.uint8), cv2.IMREAD_COLOR
+                )
+                if decoded is None:
+                    counters.detector_skipped += 1
+                    continue
+                image = np.asarray(decoded, np.uint8)
+            speed = self._speed
+            signals = (
+                VehicleSignals(speed_kmh=speed[0], speed_source=speed[1])
+                if speed is not None
+                else VehicleSignals()
+            )
+            try:
+                result = detector.process(image, pending.log_time, signals=signals)
+            except (ZsdError, cv2.error, ValueError) as err:
+                counters.detector_skipped += 1
+                self._status(Kind.KIND_DETECTOR_SKIPPED, f"detector failed on a frame: {err}")
+                continue
+            result = _with_frame(result, pending.index)
+            message = detector_result_to_proto(result, timestamp=pending.publish_time)
+            counters.detector_results += 1
+            self._offer(
+                Envelope(
+                    topics.DETECTOR_LIVE_RESULT, message, self.clock.now(), pending.publish_time
+                )
+            )
+
+    # --- the writer -------------------------------------------------------------------------
+
+    def _writer_loop(self) -> None:
+        try:
+            _Writer(self).run()
+        except BaseException as err:
+            self._errors.append(err)
+            self._stop.set()
+
+
+def _with_frame(result: DetectorResult, index: int) -> DetectorResult:
+    return result if result.frame == index else replace(result, frame=index)
+
+
+class _Writer:
+    """The writer thread's state: the open segment, the snapshot ring and the periodic work."""
+
+    def __init__(self, rec: Recorder) -> None:
+        self.rec = rec
+        self.cfg = rec.config
+        self.segment: SegmentFile | None = None
+        self.index = 0
+        self.ring = MessageRing(round(self.cfg.snapshot_before_s * _NS))
+        self.window: SnapshotWindow | None = None
+        self.reported = _Reported()
+        self.segment_ns = round(self.cfg.segment_seconds * _NS)
+        self.after_ns = round(self.cfg.snapshot_after_s * _NS)
+
+    def run(self) -> None:
+        rec = self.rec
+        flush_s = self.cfg.flush_interval_s
+        next_tick = time.monotonic() + flush_s
+        try:
+            while True:
+                self._drain_side()
+                try:
+                    item = rec._queue.get(timeout=0.05)
+                except queue.Empty:
+                    item = None
+                if item is _STOP:
+                    break
+                if isinstance(item, Envelope):
+                    self._handle(item)
+                if time.monotonic() >= next_tick:
+                    next_tick = time.monotonic() + flush_s
+                    self._tick()
+            while True:
+                try:
+                    item = rec._queue.get_nowait()
+                except queue.Empty:
+                    break
+                if isinstance(item, Envelope):
+                    self._handle(item)
+            self._report_losses()
+            self._drain_side()
+        finally:
+            self._close()
+
+    def _drain_side(self) -> None:
+        rec = self.rec
+        while rec._controls:
+            control = rec._controls.popleft()
+            self._trigger(control.reason, control.log_time)
+        while rec._statuses:
+            self._handle(rec._statuses.popleft())
+
+    def _tick(self) -> None:
+        rec = self.rec
+        now = rec.clock.now()
+        self._report_losses()
+        if self.segment is not None:
+            if not self.segment.event and now - self.segment.start_ns >= self.segment_ns:
+                self._rotate(now)
+            elif self.window is not None and now > self.window.end_ns + _NS:
+                self._end_snapshot()
+            else:
+                self.segment.flush()
+                rec._counters.bytes_open = self.segment.size
+        self._guard()
+
+    def _report_losses(self) -> None:
+        c = self.rec._counters
+        r = self.reported
+        if c.frames_dropped > r.frames_dropped or c.can_dropped > r.can_dropped:
+            self.rec._status(
+                Kind.KIND_FRAME_DROPPED,
+                f"writer queue full: {c.frames_dropped - r.frames_dropped} camera frames and "
+                f"{c.can_dropped - r.can_dropped} CAN messages dropped "
+                f"(totals {c.frames_dropped}, {c.can_dropped})",
+            )
+            r.frames_dropped, r.can_dropped = c.frames_dropped, c.can_dropped
+        if c.detector_skipped > r.detector_skipped:
+            self.rec._status(
+                Kind.KIND_DETECTOR_SKIPPED,
+                f"detector skipped {c.detector_skipped - r.detector_skipped} frames "
+                f"(total {c.detector_skipped})",
+            )
+            r.detector_skipped = c.detector_skipped
+
+    def _guard(self) -> None:
+        rec = self.rec
+        keep = [self.segment.path] if self.segment is not None else []
+        deleted = rec._guard.enforce(keep)
+        if deleted:
+            rec._deleted.extend(deleted)
+            rec._counters.files_deleted += len(deleted)
+            names = ", ".join(p.name for p in deleted)
+            rec._status(
+                Kind.KIND_DISK_GUARD_DELETED,
+                f"free space below {self.cfg.min_free_bytes} bytes: deleted {names}",
+            )
+
+    def _open(self, start_ns: int, *, event: bool) -> SegmentFile:
+        rec = self.rec
+        assert rec._metadata is not None
+        segment = SegmentFile(
+            self.cfg.output_dir,
+            metadata=replace(rec._metadata, segment_index=self.index),
+            start_ns=start_ns,
+            index=self.index,
+            event=event,
+            config_toml=self.cfg.config_toml,
+            compression=self.cfg.compression,
+            attachments=rec._attachments,
+        )
+        self.index += 1
+        rec._counters.segments += 1
+        if event:
+            rec._counters.event_segments += 1
+        self.segment = segment
+        return segment
+
+    def _close(self) -> None:
+        segment, self.segment = self.segment, None
+        if segment is None:
+            return
+        rec = self.rec
+        path = segment.close()
+        rec._closed.append(path)
+        rec._counters.bytes_closed += path.stat().st_size
+        rec._counters.bytes_open = 0
+
+    def _rotate(self, start_ns: int) -> None:
+        self._close()
+        self._guard()
+        self._open(start_ns, event=False)
+        self.rec._status(Kind.KIND_SEGMENT_STARTED, f"segment {self.index - 1} started")
+        self._drain_side()
+
+    def _write(self, item: Envelope) -> None:
+        segment = self.segment
+        assert segment is not None
+        segment.writer.write(
+            item.topic, item.message, log_time=item.log_time, publish_time=item.publish_time
+        )
+        c = self.rec._counters
+        if item.topic == topics.CAMERA_IMAGE:
+            c.frames_recorded += 1
+        elif item.topic == topics.CAN_RAW:
+            c.can_recorded += 1
+
+    def _handle(self, item: Envelope) -> None:
+        if self.cfg.snapshot_mode:
+            self._handle_snapshot(item)
+            return
+        if self.segment is None:
+            self._open(item.log_time, event=False)
+        elif item.log_time - self.segment.start_ns >= self.segment_ns:
+            self._rotate(item.log_time)
+        self._write(item)
+        limit = self.cfg.segment_bytes
+        if limit and self.segment is not None and self.segment.size >= limit:
+            self._rotate(item.log_time)
+
+    def _is_trigger(self, item: Envelope) -> bool:
+        message = item.message
+        if isinstance(message, pb.AebState):
+            return bool(message.brake_demand)
+        return False
+
+    def _handle_snapshot(self, item: Envelope) -> None:
+        window = self.window
+        if (
+            window is not None
+            and item.log_time > window.end_ns
+            and item.topic != topics.RECORDER_STATUS
+        ):
+            self._end_snapshot()
+        if self.window is None:
+            self.ring.push(item)
+        else:
+            self._write(item)
+        if self._is_trigger(item):
+            self._trigger(Trigger.AEB_BRAKE_DEMAND, item.log_time)
+
+    def _trigger(self, reason: Trigger, log_time: int) -> None:
+        if not self.cfg.snapshot_mode:
+            return
+        if self.window is not None:
+            self.window.extend(log_time, self.after_ns)
+            return
+        items = list(self.ring.drain())
+        start = items[0].log_time if items else log_time
+        self._open(start, event=True)
+        self.window = SnapshotWindow(log_time + self.after_ns, reason)
+        for old in items:
+            self._write(old)
+        before, after = self.cfg.snapshot_before_s, self.cfg.snapshot_after_s
+        self.rec._status(
+            Kind.KIND_SNAPSHOT,
+            f"snapshot on {reason.value}: {before:g} s before, {after:g} s after",
+        )
+
+    def _end_snapshot(self) -> None:
+        self.window = None
+        self._close()
+        self._guard()

@@ -1,0 +1,213 @@
+"""Segment files: naming, the open marker, crash recovery at start and the disk guard."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+from zsd_replay.errors import RecordingError
+from zsd_replay.recording import RecordingMetadata, RecordingWriter, RecoverOutcome, recover
+
+__all__ = [
+    "BROKEN_SUFFIX",
+    "EVENT_TAG",
+    "OPEN_SUFFIX",
+    "DiskGuard",
+    "RecoveredSegment",
+    "SegmentFile",
+    "closed_segments",
+    "disk_free_bytes",
+    "is_event_segment",
+    "recover_open_segments",
+    "segment_name",
+]
+
+OPEN_SUFFIX = ".open"
+"""Appended to a segment's name while it is written; removed by the rename on close."""
+BROKEN_SUFFIX = ".broken"
+"""Appended to a crash-left segment nothing could be read from."""
+EVENT_TAG = "_event"
+"""Marks a snapshot (event) segment's name; the disk guard never deletes these."""
+
+_SAFE = re.compile(r"[^A-Za-z0-9.-]+")
+
+
+def segment_name(vehicle_id: str, start_ns: int, index: int, *, event: bool = False) -> str:
+    """``<vehicle>_<UTC start>_<index>[_event].mcap``; sorts by start time per vehicle."""
+    stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime(start_ns // 1_000_000_000))
+    millis = (start_ns // 1_000_000) % 1000
+    vehicle = _SAFE.sub("-", vehicle_id) or "vehicle"
+    tag = EVENT_TAG if event else ""
+    return f"{vehicle}_{stamp}.{millis:03d}Z_{index:04d}{tag}.mcap"
+
+
+def is_event_segment(path: Path) -> bool:
+    """Whether ``path`` names an event (snapshot) segment."""
+    name = path.name.removesuffix(OPEN_SUFFIX)
+    return name.removesuffix(".mcap").endswith(EVENT_TAG)
+
+
+def closed_segments(directory: Path) -> list[Path]:
+    """The finished segments in ``directory``, oldest first (by name: start time, index)."""
+    return sorted(p for p in directory.glob("*.mcap") if p.is_file())
+
+
+def disk_free_bytes(directory: Path) -> int:
+    """Free bytes on the file system holding ``directory``."""
+    return shutil.disk_usage(directory).free
+
+
+@dataclass(frozen=True, slots=True)
+class RecoveredSegment:
+    """A segment a crash had left open, and what became of it."""
+
+    open_path: Path
+    path: Path
+    outcome: RecoverOutcome
+    messages: int
+    problems: tuple[str, ...]
+
+
+def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
+    """Rewrite every ``*.mcap.open`` in ``directory`` into its closed ``*.mcap`` name.
+
+    What is readable is copied by :func:`zsd_replay.recording.recover`; a file from which
+    nothing could be read is renamed ``*.mcap.open.broken`` and kept for a person to look at.
+    """
+    done = []
+    for open_path in sorted(directory.glob(f"*.mcap{OPEN_SUFFIX}")):
+        target = open_path.with_name(open_path.name.removesuffix(OPEN_SUFFIX))
+        tmp = target.with_name(target.name + ".tmp")
+        try:
+            with open_path.open("rb") as src, tmp.open("wb") as dst:
+                report = recover(src, dst)
+        except (RecordingError, OSError) as err:
+            tmp.unlink(missing_ok=True)
+            broken = open_path.with_name(open_path.name + BROKEN_SUFFIX)
+            open_path.rename(broken)
+            done.append(
+                RecoveredSegment(open_path, broken, RecoverOutcome.NOTHING_READ, 0, (str(err),))
+            )
+            continue
+        if report.outcome is RecoverOutcome.NOTHING_READ:
+            tmp.unlink(missing_ok=True)
+            path = open_path.with_name(open_path.name + BROKEN_SUFFIX)
+            open_path.rename(path)
+        else:
+            os.replace(tmp, target)
+            open_path.unlink()
+            path = target
+        done.append(
+            RecoveredSegment(
+                open_path, path, report.outcome, report.messages_written, report.read.problems
+            )
+        )
+    return done
+
+
+class DiskGuard:
+    """Keeps free space above a floor by deleting the oldest closed, non-event segments.
+
+    ``free_bytes`` is injectable so the policy can be exercised without filling a disk.
+    """
+
+    def __init__(
+        self,
+        directory: Path,
+        min_free_bytes: int,
+        *,
+        free_bytes: Callable[[Path], int] = disk_free_bytes,
+    ) -> None:
+        self.directory = directory
+        self.min_free_bytes = min_free_bytes
+        self._free = free_bytes
+
+    def below_floor(self) -> bool:
+        """Whether free space is under the floor."""
+        return self.min_free_bytes > 0 and self._free(self.directory) < self.min_free_bytes
+
+    def enforce(self, keep: Iterable[Path] = ()) -> list[Path]:
+        """Delete oldest deletable segments until free space is at the floor; return them."""
+        deleted: list[Path] = []
+        if not self.below_floor():
+            return deleted
+        keep_set = {p.resolve() for p in keep}
+        for path in closed_segments(self.directory):
+            if is_event_segment(path) or path.resolve() in keep_set:
+                continue
+            path.unlink(missing_ok=True)
+            deleted.append(path)
+            if not self.below_floor():
+                break
+        return deleted
+
+
+class SegmentFile:
+    """One segment being written: ``<name>.open`` on disk until ``close()`` renames it."""
+
+    def __init__(
+        self,
+        directory: Path,
+        *,
+        metadata: RecordingMetadata,
+        start_ns: int,
+        index: int,
+        event: bool = False,
+        config_toml: str | None = None,
+        compression: str = "zstd",
+        attachments: Iterable[tuple[str, bytes, str]] = (),
+    ) -> None:
+        self.path = directory / segment_name(metadata.vehicle_id, start_ns, index, event=event)
+        self.open_path = self.path.with_name(self.path.name + OPEN_SUFFIX)
+        self.start_ns = start_ns
+        self.index = index
+        self.event = event
+        try:
+            self._stream: BinaryIO = self.open_path.open("wb")
+        except OSError as err:
+            raise RecordingError(f"{self.open_path}: cannot create segment: {err}") from err
+        try:
+            self.writer = RecordingWriter(
+                self._stream,
+                metadata=metadata,
+                config_toml=config_toml,
+                compression=compression,
+                start_time=start_ns,
+            )
+            for name, data, media_type in attachments:
+                self.writer.add_attachment(name, data, media_type=media_type, log_time=start_ns)
+        except RecordingError:
+            self._stream.close()
+            raise
+
+    @property
+    def size(self) -> int:
+        """Bytes written so far (buffered included)."""
+        return self._stream.tell()
+
+    def flush(self) -> None:
+        """Close the chunk in progress and push it to the operating system."""
+        self.writer.flush()
+        try:
+            self._stream.flush()
+        except OSError as err:
+            raise RecordingError(f"{self.open_path}: cannot flush: {err}") from err
+
+    def close(self) -> Path:
+        """Finish (summary, footer), fsync, rename to the closed name; return that path."""
+        try:
+            self.writer.finish()
+            self._stream.flush()
+            os.fsync(self._stream.fileno())
+        except OSError as err:
+            raise RecordingError(f"{self.open_path}: cannot finish segment: {err}") from err
+        finally:
+            self._stream.close()
+        os.replace(self.open_path, self.path)
+        return self.path
