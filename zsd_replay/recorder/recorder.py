@@ -625,6 +625,7 @@ class _Writer:
         flush_s = self.cfg.flush_interval_s
         next_tick = time.monotonic() + flush_s
         try:
+            self._guard()  # make room before the first segment, not only at rotations
             while True:
                 self._drain_side()
                 try:
@@ -744,7 +745,7 @@ class _Writer:
     def _write(self, item: Envelope) -> None:
         segment = self.segment
         assert segment is not None
-        segment.writer.write(
+        segment.write(
             item.topic, item.message, log_time=item.log_time, publish_time=item.publish_time
         )
         c = self.rec._counters

@@ -13,6 +13,7 @@ from typing import BinaryIO
 
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, RecoverOutcome, recover
+from zsd_replay.recording.messages import ProtoMessage
 
 __all__ = [
     "BROKEN_SUFFIX",
@@ -35,6 +36,7 @@ BROKEN_SUFFIX = ".broken"
 EVENT_TAG = "_event"
 """Marks a snapshot (event) segment's name; the disk guard never deletes these."""
 
+_MESSAGE_OVERHEAD = 31  # MCAP message record header: opcode, length, channel, sequence, times
 _SAFE = re.compile(r"[^A-Za-z0-9.-]+")
 
 
@@ -168,6 +170,7 @@ class SegmentFile:
         self.start_ns = start_ns
         self.index = index
         self.event = event
+        self._pending = 0
         try:
             self._stream: BinaryIO = self.open_path.open("wb")
         except OSError as err:
@@ -188,12 +191,18 @@ class SegmentFile:
 
     @property
     def size(self) -> int:
-        """Bytes written so far (buffered included)."""
-        return self._stream.tell()
+        """Bytes written so far, counting the open chunk's messages uncompressed."""
+        return self._stream.tell() + self._pending
+
+    def write(self, topic: str, message: ProtoMessage, *, log_time: int, publish_time: int) -> None:
+        """Append one message (see ``RecordingWriter.write``)."""
+        self.writer.write(topic, message, log_time=log_time, publish_time=publish_time)
+        self._pending += message.ByteSize() + _MESSAGE_OVERHEAD
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to the operating system."""
         self.writer.flush()
+        self._pending = 0
         try:
             self._stream.flush()
         except OSError as err:

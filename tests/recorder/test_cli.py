@@ -1,0 +1,73 @@
+"""Bad input to ``record`` and ``info``: one line on stderr, a non-zero exit, no hang."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _cli(*args: str, timeout: float = 30) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, "-m", "zsd_replay", *args],
+        env=env, capture_output=True, text=True, timeout=timeout, check=False,
+    )  # fmt: skip
+
+
+def _one_error_line(result: subprocess.CompletedProcess[str], *needles: str) -> None:
+    assert result.returncode != 0
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("zsd-replay: error:"), result.stderr
+    for needle in needles:
+        assert needle in lines[0]
+
+
+@pytest.mark.parametrize(
+    "camera",
+    ["/no/such/camera.mp4", "rtsp://127.0.0.1:9/none", "http://127.0.0.1:9/none.mjpg"],
+)
+def test_unknown_camera_fails_fast(tmp_path: Path, camera: str) -> None:
+    result = _cli("record", "--camera", camera, "-o", str(tmp_path / "o"), "--duration", "5")
+    _one_error_line(result, camera)
+
+
+def test_not_a_video_as_camera(tmp_path: Path) -> None:
+    text = tmp_path / "notes.txt"
+    text.write_text("not a video\n")
+    result = _cli("record", "--camera", str(text), "-o", str(tmp_path / "o"), "--duration", "5")
+    _one_error_line(result, str(text))
+
+
+def test_unknown_can_interface(tmp_path: Path, clip: Path) -> None:
+    result = _cli(
+        "record", "--camera", str(clip), "--can-interface", "nosuchbus", "--can-channel", "0",
+        "-o", str(tmp_path / "o"), "--duration", "5",
+    )  # fmt: skip
+    _one_error_line(result, "nosuchbus")
+
+
+def test_info_on_a_file_that_is_not_mcap(tmp_path: Path) -> None:
+    bogus = tmp_path / "bogus.mcap"
+    bogus.write_bytes(b"GIF89a" + bytes(100))
+    _one_error_line(_cli("info", str(bogus)), str(bogus))
+
+
+def test_record_cli_runs_and_reports(tmp_path: Path, clip: Path) -> None:
+    result = _cli(
+        "record", "--camera", str(clip), "--can-interface", "virtual", "--can-channel", "cli",
+        "--simulate-ecu-kmh", "12", "--obd-poll-hz", "5", "-o", str(tmp_path / "o"),
+        "--duration", "1", "--json",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    import json
+
+    payload = json.loads(result.stdout)
+    [segment] = payload["segments"]
+    assert Path(segment).is_file() and payload["stats"]["frames_recorded"] > 0
+    assert payload["stats"]["can_recorded"] > 0

@@ -1,0 +1,88 @@
+"""kill -9 of a real ``zsd-replay record`` process mid-segment: every flushed chunk comes back."""
+
+from __future__ import annotations
+
+import io
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from click.testing import CliRunner
+
+from tests.recorder.conftest import GeneratedCamera
+from tests.recording.test_recover import _rerun, rerun_env  # noqa: F401  (fixture)
+from zsd_replay.cli import main
+from zsd_replay.recorder import Recorder, RecorderConfig
+from zsd_replay.recording import RecordingReader, topics
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _chunks(path: Path) -> int:
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return 0
+    if len(data) < 64:
+        return 0
+    return RecordingReader(io.BytesIO(data), scan=True).report.chunks_read
+
+
+def test_kill_9_mid_segment_loses_at_most_the_open_chunk(
+    tmp_path: Path,
+    clip: Path,
+    rerun_env: dict[str, str],  # noqa: F811
+) -> None:
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "zsd_replay", "record", "--camera", str(clip),
+         "--can-interface", "virtual", "--can-channel", "kill9", "--simulate-ecu-kmh", "25",
+         "--vehicle-id", "k9", "-o", str(out)],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30
+        while True:
+            opened = list(out.glob("*.mcap.open"))
+            if opened and _chunks(opened[0]) >= 3:
+                break
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the recorder wrote no chunks"
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+    finally:
+        proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+    left = opened[0]
+    scan = RecordingReader(left.open("rb"), scan=True).report
+    assert not scan.complete and not scan.data_section_closed
+    assert scan.chunks_read >= 3 and scan.chunks_lost <= 1  # only the chunk being written
+
+    fixed = tmp_path / "fixed.mcap"
+    cli = CliRunner().invoke(main, ["recover", str(left), "-o", str(fixed)])
+    assert cli.exit_code in (0, 3), cli.output
+    reader = RecordingReader(fixed.open("rb"))
+    assert reader.report.complete
+    counts = {t.topic: t.message_count for t in reader.summary().topics}
+    assert sum(counts.values()) == scan.messages_recovered
+    assert counts[topics.CAMERA_IMAGE] > 0 and counts[topics.CAN_RAW] > 0
+    assert counts[topics.VEHICLE_SPEED] > 0
+    speeds = {m.message.speed_kmh for m in reader.messages([topics.VEHICLE_SPEED])}
+    assert speeds == {25.0}
+    check = _rerun(rerun_env, "mcap", "check", str(fixed))
+    assert check.returncode == 0, check.stdout + check.stderr
+
+    # The next start finishes the crash-left segment itself.
+    result = Recorder(
+        RecorderConfig(out, vehicle_id="k9", duration_s=0.3), camera=GeneratedCamera
+    ).run(threading.Event())
+    assert not list(out.glob("*.open"))
+    [note] = result.recovered
+    assert note.open_path == left and note.path.name == left.name.removesuffix(".open")
+    assert note.messages == scan.messages_recovered

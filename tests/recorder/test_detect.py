@@ -1,0 +1,70 @@
+"""``--detect``: live results on /detector/live_result; a slow detector skips, never drops."""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+from tests.recorder.conftest import GeneratedCamera, read_all
+from zsd_replay.config import load_profile
+from zsd_replay.detector import ZeroSpeedDetector
+from zsd_replay.detector.result import DetectorResult, VehicleSignals
+from zsd_replay.recorder import Recorder, RecorderConfig
+from zsd_replay.recording import messages as pb
+from zsd_replay.recording import topics
+
+
+class SlowDetector:
+    """The real detector with an added delay per frame."""
+
+    def __init__(self, delay_s: float) -> None:
+        self.inner = ZeroSpeedDetector(load_profile("default"))
+        self.delay_s = delay_s
+
+    def process(
+        self, frame: Any, log_time: int, signals: VehicleSignals | None = None
+    ) -> DetectorResult:
+        time.sleep(self.delay_s)
+        return self.inner.process(frame, log_time, signals)
+
+
+def _by_topic(path):
+    out: dict[str, list] = {}
+    for m in read_all(path):
+        out.setdefault(m.topic, []).append(m)
+    return out
+
+
+def test_live_results_follow_recorded_frames(tmp_path) -> None:
+    cfg = RecorderConfig(tmp_path, duration_s=1.2)
+    detector = ZeroSpeedDetector(load_profile("default"))
+    result = Recorder(cfg, camera=GeneratedCamera, detector=detector).run(threading.Event())
+    topics_ = _by_topic(result.segments[0])
+    images = {m.log_time: m.publish_time for m in topics_[topics.CAMERA_IMAGE]}
+    live = [m.message for m in topics_[topics.DETECTOR_LIVE_RESULT]]
+    assert len(live) == result.stats.detector_results > 0
+    assert all(images[r.log_time] == r.timestamp for r in live)  # each result names its frame
+    frames = [r.frame for r in live]
+    assert frames == sorted(frames) and len(set(frames)) == len(frames)
+    assert {r.state for r in live} <= set(pb.MotionState.values())
+
+
+def test_slow_detector_skips_frames_but_none_is_dropped(tmp_path) -> None:
+    cfg = RecorderConfig(tmp_path, duration_s=1.5)
+    rec = Recorder(cfg, camera=GeneratedCamera, detector=SlowDetector(0.25))
+    result = rec.run(threading.Event())
+    s = result.stats
+    assert s.frames_dropped == 0 and s.frames_recorded == s.frames_captured
+    assert s.detector_skipped > 0 and s.detector_results > 0
+    assert s.detector_results + s.detector_skipped <= s.frames_captured
+    assert s.frames_captured - (s.detector_results + s.detector_skipped) <= 2  # in flight
+    topics_ = _by_topic(result.segments[0])
+    assert len(topics_[topics.CAMERA_IMAGE]) == s.frames_captured
+    skipped = [
+        m.message
+        for m in topics_[topics.RECORDER_STATUS]
+        if m.message.kind == pb.RecorderStatus.KIND_DETECTOR_SKIPPED
+    ]
+    assert skipped and skipped[-1].counters.detector_skipped <= s.detector_skipped
+    assert sum(int(m.message.split()[2]) for m in skipped) == s.detector_skipped

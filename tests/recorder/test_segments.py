@@ -1,0 +1,107 @@
+"""Segment rotation, the open marker, crash-left segments recovered on start, the disk guard."""
+
+from __future__ import annotations
+
+import io
+import threading
+from pathlib import Path
+
+from tests.recorder.conftest import GeneratedCamera, read_all
+from zsd_replay.recorder import Recorder, RecorderConfig, segment_name
+from zsd_replay.recording import RecordingMetadata, RecordingReader, RecordingWriter, topics
+from zsd_replay.recording import messages as pb
+
+Kind = pb.RecorderStatus.Kind
+META = RecordingMetadata("old", "camera", 160, 120, "default")
+
+
+def _run(cfg: RecorderConfig, **kwargs):
+    return Recorder(cfg, camera=GeneratedCamera, **kwargs).run(threading.Event())
+
+
+def _statuses(paths) -> list[pb.RecorderStatus]:
+    return [m.message for p in paths for m in read_all(p) if m.topic == topics.RECORDER_STATUS]
+
+
+def test_segments_rotate_by_seconds(tmp_path: Path) -> None:
+    cfg = RecorderConfig(tmp_path, vehicle_id="t/1", segment_seconds=0.4, duration_s=1.5)
+    result = _run(cfg)
+    assert len(result.segments) >= 3
+    assert sorted(tmp_path.iterdir()) == sorted(result.segments)  # nothing left .open
+    assert [p.name.split("_")[0] for p in result.segments] == ["t-1"] * len(result.segments)
+    indexes = [int(p.stem.split("_")[-1]) for p in result.segments]
+    assert indexes == list(range(len(indexes)))
+    frames = 0
+    for path in result.segments:
+        reader = RecordingReader(path.open("rb"))
+        assert reader.report.complete
+        meta = reader.metadata()
+        assert meta is not None and meta.segment_index == int(path.stem.split("_")[-1])
+        times = [m.log_time for m in reader.messages([topics.CAMERA_IMAGE])]
+        frames += len(times)
+        assert times and max(times) - min(times) < 0.4e9 + 0.05e9
+    assert frames == result.stats.frames_recorded == result.stats.frames_captured
+    kinds = [s.kind for s in _statuses(result.segments)]
+    assert kinds.count(Kind.KIND_SEGMENT_STARTED) == len(result.segments) - 1
+
+
+def test_segments_rotate_by_bytes(tmp_path: Path) -> None:
+    limit = 60_000
+    cfg = RecorderConfig(tmp_path, segment_bytes=limit, duration_s=1.2, jpeg_quality=95)
+    result = _run(cfg)
+    sizes = [p.stat().st_size for p in result.segments]
+    assert len(sizes) >= 3
+    assert all(0.8 * limit <= s < limit + 40_000 for s in sizes[:-1]), sizes
+    assert sum(len(read_all(p)) for p in result.segments) > 0
+
+
+def _old_segment(directory: Path, start_s: int, index: int, size: int, *, event: bool) -> Path:
+    path = directory / segment_name("old", start_s * 10**9, index, event=event)
+    with path.open("wb") as stream, RecordingWriter(stream, metadata=META) as writer:
+        writer.add_attachment("pad", bytes(size), media_type="application/octet-stream", log_time=0)
+    return path
+
+
+def test_disk_guard_deletes_oldest_non_event_segments(tmp_path: Path) -> None:
+    mb = 1_000_000
+    event = _old_segment(tmp_path, 1_000_000_000, 0, mb, event=True)  # the oldest of all
+    regular = [_old_segment(tmp_path, 1_000_000_100 + i, i, mb, event=False) for i in range(3)]
+    capacity = 10 * mb
+    floor = capacity - int(2.5 * mb)  # needs two of the four old files gone
+
+    def free_bytes(directory: Path) -> int:
+        return capacity - sum(p.stat().st_size for p in directory.iterdir())
+
+    cfg = RecorderConfig(tmp_path, min_free_bytes=floor, duration_s=0.5)
+    result = _run(cfg, free_bytes=free_bytes)
+    assert list(result.deleted) == regular[:2]
+    assert event.exists() and regular[2].exists()
+    assert result.stats.files_deleted == 2
+    guard = [s for s in _statuses(result.segments) if s.kind == Kind.KIND_DISK_GUARD_DELETED]
+    assert len(guard) == 1 and regular[0].name in guard[0].message
+    assert regular[1].name in guard[0].message and event.name not in guard[0].message
+
+
+def test_crash_left_open_segment_is_recovered_on_start(tmp_path: Path) -> None:
+    buf = io.BytesIO()
+    writer = RecordingWriter(buf, metadata=META, chunk_size=2048)
+    for i in range(200):
+        frame = pb.CanFrame(timestamp=i, arbitration_id=0x100, data=bytes(8))
+        writer.write_can_frame(frame, log_time=10**18 + i * 10**6)
+    writer.flush()
+    torn = buf.getvalue()
+    torn = torn[: len(torn) * 3 // 5]  # the writer died in the middle of a chunk
+    left = tmp_path / (segment_name("old", 10**18, 0) + ".open")
+    left.write_bytes(torn)
+
+    result = _run(RecorderConfig(tmp_path, duration_s=0.3))
+    assert not left.exists()
+    closed = left.with_name(left.name.removesuffix(".open"))
+    assert [r.path for r in result.recovered] == [closed]
+    reader = RecordingReader(closed.open("rb"))
+    assert reader.report.complete
+    recovered = list(reader.messages())
+    assert 0 < len(recovered) == result.recovered[0].messages < 200
+    assert [m.message.timestamp for m in recovered] == list(range(len(recovered)))
+    notes = [s.message for s in _statuses(result.segments) if s.kind == Kind.KIND_STARTED]
+    assert any(left.name in note and "recovered" in note for note in notes)

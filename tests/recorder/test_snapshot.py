@@ -1,0 +1,69 @@
+"""Snapshot mode: N seconds before and M after an AEBS1 brake demand, a signal or a CAN id."""
+
+from __future__ import annotations
+
+import can
+
+from tests.recorder.conftest import GeneratedCamera, Running, read_all
+from zsd_replay.recorder import Recorder, RecorderConfig, Trigger, is_event_segment
+from zsd_replay.recording import messages as pb
+from zsd_replay.recording import topics
+from zsd_replay.vehicle import AebsState, SimulatedTruckEcu
+
+BEFORE, AFTER = 0.6, 0.5
+BRAKE_FROM, BRAKE_TO = 1.0, 1.2
+
+
+def _aebs(t: float) -> AebsState:
+    braking = BRAKE_FROM <= t < BRAKE_TO
+    return AebsState(system_state=7 if braking else 3, warning_level=3 if braking else 0)
+
+
+def test_brake_demand_writes_an_event_segment(tmp_path, buses) -> None:
+    rec_bus, ecu_bus = buses
+    cfg = RecorderConfig(tmp_path, snapshot_before_s=BEFORE, snapshot_after_s=AFTER)
+    recorder = Recorder(cfg, camera=GeneratedCamera, bus=rec_bus)
+    running = Running(recorder)
+    running.wait_for(lambda: recorder.stats().frames_captured > 0)
+    with SimulatedTruckEcu(ecu_bus, lambda t: 0.0, aebs_at=_aebs):
+        running.wait_for(lambda: recorder.stats().segments == 1)
+        running.wait_for(lambda: recorder.stats().can_received > 2.5 / 0.02)
+    result = running.stop()
+
+    assert len(result.segments) == 1 and is_event_segment(result.segments[0])
+    messages = read_all(result.segments[0])
+    demands = [
+        m.log_time for m in messages if m.topic == topics.AEB_STATE and m.message.brake_demand
+    ]
+    assert len(demands) == round((BRAKE_TO - BRAKE_FROM) / 0.05)
+    images = [m.log_time for m in messages if m.topic == topics.CAMERA_IMAGE]
+    frame = 1e9 / 20
+    assert demands[0] - BEFORE * 1e9 <= images[0] <= demands[0] - BEFORE * 1e9 + 2 * frame
+    assert demands[-1] + AFTER * 1e9 - 2 * frame <= images[-1] <= demands[-1] + AFTER * 1e9
+    assert len(images) >= (BEFORE + AFTER + BRAKE_TO - BRAKE_FROM) * 20 - 4
+    snap = [m.message for m in messages if m.topic == topics.RECORDER_STATUS
+            and m.message.kind == pb.RecorderStatus.KIND_SNAPSHOT]  # fmt: skip
+    assert len(snap) == 1 and Trigger.AEB_BRAKE_DEMAND.value in snap[0].message
+
+
+def test_signal_and_can_trigger_frame(tmp_path, buses) -> None:
+    rec_bus, ecu_bus = buses
+    cfg = RecorderConfig(
+        tmp_path, snapshot_before_s=0.2, snapshot_after_s=0.2, trigger_can_id=0x123
+    )
+    recorder = Recorder(cfg, camera=GeneratedCamera, bus=rec_bus)
+    running = Running(recorder)
+    running.wait_for(lambda: recorder.stats().frames_captured > 5)
+    recorder.trigger_snapshot()
+    running.wait_for(lambda: len(list(tmp_path.glob("*_event.mcap"))) == 1)
+    ecu_bus.send(can.Message(arbitration_id=0x123, is_extended_id=False, data=b"\x01"))
+    running.wait_for(lambda: len(list(tmp_path.glob("*_event.mcap"))) == 2)
+    result = running.stop()
+    assert result.stats.event_segments == 2 and all(map(is_event_segment, result.segments))
+    reasons = [
+        m.message.message
+        for p in result.segments
+        for m in read_all(p)
+        if m.topic == topics.RECORDER_STATUS and m.message.kind == pb.RecorderStatus.KIND_SNAPSHOT
+    ]
+    assert Trigger.SIGNAL.value in reasons[0] and Trigger.CAN_FRAME.value in reasons[1]

@@ -1,0 +1,100 @@
+"""A recorder against a real UDP video stream (ffmpeg) and a simulated ECU on a virtual bus."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+from pathlib import Path
+
+from tests.recorder.conftest import FFMPEG, Running, raw_in_write_order, read_all
+from zsd_replay.recorder import CvCamera, Recorder, RecorderConfig
+from zsd_replay.recording import messages as pb
+from zsd_replay.recording import topics
+from zsd_replay.vehicle import SimulatedTruckEcu
+
+SECONDS, FPS = 3, 25
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _speed(t: float) -> float:
+    return 20.0 + 10.0 * t
+
+
+def test_udp_stream_and_simulated_ecu_on_one_clock(tmp_path: Path, buses) -> None:
+    rec_bus, ecu_bus = buses
+    port = _free_udp_port()
+    url = f"udp://127.0.0.1:{port}?overrun_nonfatal=1&fifo_size=5000000"
+    cfg = RecorderConfig(tmp_path / "out", vehicle_id="truck-1", obd_poll_hz=10)
+    opened: list[CvCamera] = []
+
+    def open_camera() -> CvCamera:
+        # The first open waits for ffmpeg to start; reopens after the end give up quickly.
+        camera = CvCamera(url, open_timeout_s=1.0 if opened else 10.0, read_timeout_s=1.0)
+        opened.append(camera)
+        return camera
+
+    recorder = Recorder(cfg, camera=open_camera, bus=rec_bus)
+    running = Running(recorder)
+    sender = subprocess.Popen(
+        [FFMPEG, "-loglevel", "error", "-re", "-f", "lavfi", "-i",
+         f"testsrc2=size=320x240:rate={FPS}", "-t", str(SECONDS), "-c:v", "mpeg1video",
+         "-f", "mpegts", f"udp://127.0.0.1:{port}?pkt_size=1316"],
+    )  # fmt: skip
+    ecu = SimulatedTruckEcu(ecu_bus, _speed)
+    try:
+        running.wait_for(lambda: recorder.stats().frames_captured > 0)
+        ecu.start()
+        assert sender.wait(30) == 0
+        running.wait_for(lambda: recorder.stats().camera_losses > 0)
+    finally:
+        ecu.stop()
+        sender.kill()
+    result = running.stop()
+
+    assert len(result.segments) == 1 and not list((tmp_path / "out").glob("*.open"))
+    path = result.segments[0]
+    messages = read_all(path)
+    by_topic: dict[str, list] = {}
+    for m in messages:
+        by_topic.setdefault(m.topic, []).append(m)
+    images = by_topic[topics.CAMERA_IMAGE]
+    assert SECONDS * FPS // 2 <= len(images) <= SECONDS * FPS
+    assert result.stats.frames_recorded == len(images) and result.stats.frames_dropped == 0
+    # The stream's presentation times, frame after frame.
+    pts = [m.publish_time for m in images]
+    assert pts == sorted(pts) and len(set(pts)) == len(pts)
+
+    speeds = by_topic[topics.VEHICLE_SPEED]
+    ccvs1 = [m.message for m in speeds if m.message.source == pb.SpeedSource.SPEED_SOURCE_CCVS1]
+    sent = ecu.stats
+    assert len(ccvs1) == sent.ccvs1
+    expected = [round(ecu.wheel_speed_kmh(k * 0.020) * 256) / 256 for k in range(sent.ccvs1)]
+    assert [s.speed_kmh for s in ccvs1] == expected
+    obd = [m.message for m in speeds if m.message.source == pb.SpeedSource.SPEED_SOURCE_OBD2]
+    assert len(obd) == sent.obd_answers > 0
+    values = [s.speed_kmh for s in obd]
+    assert values == sorted(values) and all(v == int(v) for v in values)
+    assert 20 <= values[0] and values[-1] <= _speed(SECONDS + 2)
+    requests = [m for m in by_topic[topics.CAN_RAW] if m.message.direction == 2]
+    assert (
+        len(requests) == result.stats.can_sent > 0 and requests[0].message.arbitration_id == 0x7DF
+    )
+    assert len(by_topic[topics.AEB_STATE]) == sent.aebs1
+
+    # One clock: camera and CAN interleave in one span, each topic in order as written.
+    cam = [m.log_time for m in images]
+    can_times = [m.log_time for m in by_topic[topics.CAN_RAW]]
+    assert min(can_times) < max(cam) and min(cam) < max(can_times)
+    assert sum(1 for t in can_times if min(cam) <= t <= max(cam)) > len(can_times) // 2
+    for topic, raws in raw_in_write_order(path).items():
+        times = [r.log_time for r in raws]
+        assert times == sorted(times), topic
+    kinds = [m.message.kind for m in by_topic[topics.RECORDER_STATUS]]
+    assert kinds[0] == pb.RecorderStatus.KIND_STARTED
+    assert kinds[-1] == pb.RecorderStatus.KIND_STOPPED
+    assert pb.RecorderStatus.KIND_CAMERA_LOST in kinds  # the stream ended before the stop
