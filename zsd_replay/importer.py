@@ -108,7 +108,9 @@ def _can_envelopes(
     for msg in messages:
         if first is None:
             first = float(msg.timestamp)
-        log_time = origin_ns + round((float(msg.timestamp) - first) * _NS)
+        # Logs keep microseconds at best; a float of epoch seconds holds ~0.2 us, so the
+        # difference is rounded to whole microseconds rather than carrying float noise.
+        log_time = origin_ns + round((float(msg.timestamp) - first) * 1e6) * 1000
         if log_time < 0:
             continue
         device = device_time_ns(msg, log_time)

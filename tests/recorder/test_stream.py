@@ -79,7 +79,7 @@ def test_udp_stream_and_simulated_ecu_on_one_clock(tmp_path: Path, buses) -> Non
     assert len(obd) == sent.obd_answers > 0
     values = [s.speed_kmh for s in obd]
     assert values == sorted(values) and all(v == int(v) for v in values)
-    assert 20 <= values[0] and values[-1] <= _speed(SECONDS + 2)
+    assert values[0] >= 20 and values[-1] <= _speed(SECONDS + 2)
     requests = [m for m in by_topic[topics.CAN_RAW] if m.message.direction == 2]
     assert (
         len(requests) == result.stats.can_sent > 0 and requests[0].message.arbitration_id == 0x7DF

@@ -1,0 +1,165 @@
+"""``zsd-replay import``: video + CAN log + labels into one recording; bad input in one line."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import can
+import pytest
+from click.testing import CliRunner
+
+from tests.recording.test_recover import _rerun, rerun_env  # noqa: F401  (fixture)
+from zsd_replay.cli import main
+from zsd_replay.recording import RecordingReader, topics
+from zsd_replay.recording import messages as pb
+from zsd_replay.vehicle.j1939 import AEBS1_PGN, CCVS1_PGN, AebsState, build_id
+from zsd_replay.vehicle.j1939 import encode_aebs1, encode_ccvs1
+
+FFMPEG = "/usr/bin/ffmpeg"
+FPS, FRAMES = 10, 12
+LOG_T0 = 1_700_000_000.0  # the log's own (absolute) time of its first frame
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("import") / "clip.mp4"
+    subprocess.run(
+        [FFMPEG, "-loglevel", "error", "-y", "-f", "lavfi", "-i",
+         f"testsrc2=size=160x120:rate={FPS}", "-frames:v", str(FRAMES), "-c:v", "mpeg4",
+         str(path)],
+        check=True,
+    )  # fmt: skip
+    return path
+
+
+def _write_log(path: Path) -> list[float]:
+    speeds = [10.0 + 0.5 * k for k in range(20)]
+    with can.Logger(str(path)) as log:
+        for k, speed in enumerate(speeds):
+            log.on_message_received(
+                can.Message(
+                    timestamp=LOG_T0 + k * 0.05,
+                    arbitration_id=build_id(CCVS1_PGN, 0, priority=6),
+                    is_extended_id=True,
+                    data=encode_ccvs1(speed),
+                )
+            )
+        log.on_message_received(
+            can.Message(
+                timestamp=LOG_T0 + 0.5,
+                arbitration_id=build_id(AEBS1_PGN, 0x2A, priority=3),
+                is_extended_id=True,
+                data=encode_aebs1(AebsState(7, 3)),
+            )
+        )
+    return speeds
+
+
+@pytest.mark.parametrize("suffix", [".blf", ".asc", ".log"])
+def test_import_video_can_log_and_labels(tmp_path: Path, video: Path, suffix: str) -> None:
+    log = tmp_path / f"bus{suffix}"
+    speeds = _write_log(log)
+    labels = tmp_path / "labels.csv"
+    labels.write_text("frame,state,speed_kmh\n0,static,0\n3,moving,12.5\n11,vibration,\n")
+    out = tmp_path / "rec.mcap"
+    result = CliRunner().invoke(
+        main,
+        ["import", str(video), "--can", str(log), "--labels", str(labels),
+         "--can-offset", "0.25", "-o", str(out)],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    reader = RecordingReader(out.open("rb"))
+    assert reader.report.complete
+    msgs = list(reader.messages())
+    images = [m for m in msgs if m.topic == topics.CAMERA_IMAGE]
+    assert [m.log_time for m in images] == [round(i * 1e9 / FPS) for i in range(FRAMES)]
+    can_times = [m.log_time for m in msgs if m.topic == topics.CAN_RAW]
+    assert can_times[:3] == [250_000_000, 300_000_000, 350_000_000]
+    got = [m.message for m in msgs if m.topic == topics.VEHICLE_SPEED]
+    assert [s.speed_kmh for s in got] == speeds
+    assert all(s.source == pb.SpeedSource.SPEED_SOURCE_CCVS1 for s in got)
+    if suffix != ".asc":  # ASC stores times relative to its start, not absolute
+        assert got[0].timestamp == pytest.approx(LOG_T0 * 1e9, abs=1e3)
+    [aeb] = [m for m in msgs if m.topic == topics.AEB_STATE]
+    assert aeb.log_time == 750_000_000 and aeb.message.brake_demand
+    gt = [m for m in msgs if m.topic == topics.GROUND_TRUTH_LABEL]
+    assert [(m.message.frame, m.message.state) for m in gt] == [
+        (0, pb.MotionState.MOTION_STATE_STATIC),
+        (3, pb.MotionState.MOTION_STATE_MOVING),
+        (11, pb.MotionState.MOTION_STATE_VIBRATION),
+    ]
+    assert gt[1].log_time == images[3].log_time and gt[1].message.speed_kmh == 12.5
+
+
+def test_negative_offset_puts_can_before_the_video(tmp_path: Path, video: Path) -> None:
+    log = tmp_path / "bus.blf"
+    _write_log(log)
+    out = tmp_path / "rec.mcap"
+    args = ["import", str(video), "--can", str(log), "--can-offset", "-0.5", "-o", str(out)]
+    assert CliRunner().invoke(main, args).exit_code == 0
+    msgs = list(RecordingReader(out.open("rb")).messages())
+    assert next(m for m in msgs if m.topic == topics.CAN_RAW).log_time == 0
+    assert next(m for m in msgs if m.topic == topics.CAMERA_IMAGE).log_time == 500_000_000
+
+
+def test_rerun_converts_an_imported_recording_to_images(
+    tmp_path: Path,
+    video: Path,
+    rerun_env: dict[str, str],  # noqa: F811
+) -> None:
+    out = tmp_path / "rec.mcap"
+    assert CliRunner().invoke(main, ["import", str(video), "-o", str(out)]).exit_code == 0
+    rrd = tmp_path / "rec.rrd"
+    converted = _rerun(rerun_env, "mcap", "convert", str(out), "-o", str(rrd))
+    assert converted.returncode == 0, converted.stderr
+    printed = _rerun(rerun_env, "rrd", "print", str(rrd))
+    rows = [
+        line
+        for line in printed.stdout.splitlines()
+        if f"- {topics.CAMERA_IMAGE} -" in line and "EncodedImage:blob" in line
+    ]
+    assert sum(int(line.split(" with ")[1].split()[0]) for line in rows) == FRAMES
+
+
+BAD_LABELS = {
+    "bad_state": ("frame,state\n0,flying\n", "'flying'"),
+    "missing_column": ("frame,speed_kmh\n0,3\n", "'state'"),
+    "bad_frame": ("frame,state\nx,static\n", "'x'"),
+    "beyond_the_video": ("frame,state\n99,static\n", "frame 99"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_LABELS))
+def test_bad_labels_fail_in_one_line(tmp_path: Path, video: Path, case: str) -> None:
+    text, needle = BAD_LABELS[case]
+    labels = tmp_path / "labels.csv"
+    labels.write_text(text)
+    out = tmp_path / "rec.mcap"
+    result = CliRunner().invoke(
+        main, ["import", str(video), "--labels", str(labels), "-o", str(out)]
+    )
+    assert result.exit_code == 1
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], result.output
+    assert not out.exists()
+
+
+def test_bad_inputs_fail_in_one_line(tmp_path: Path, video: Path) -> None:
+    unknown = tmp_path / "bus.xyz"
+    unknown.write_text("1 2 3\n")
+    notvideo = tmp_path / "notes.mp4"
+    notvideo.write_text("not a video")
+    out = tmp_path / "rec.mcap"
+    cases = [
+        (["import", str(video), "--can", str(unknown)], "unsupported CAN log format"),
+        (["import", str(video), "--can", str(tmp_path / "none.blf")], "none.blf"),
+        (["import", str(tmp_path / "none.mp4")], "none.mp4"),
+        (["import", str(notvideo)], "notes.mp4"),
+    ]
+    for args, needle in cases:
+        result = CliRunner().invoke(main, [*args, "-o", str(out)])
+        assert result.exit_code == 1, (args, result.output)
+        lines = result.output.strip().splitlines()
+        assert len(lines) == 1 and needle in lines[0], (args, result.output)
+        assert not out.exists()
