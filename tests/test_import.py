@@ -13,8 +13,14 @@ from tests.recording.test_recover import _rerun, rerun_env  # noqa: F401  (fixtu
 from zsd_replay.cli import main
 from zsd_replay.recording import RecordingReader, topics
 from zsd_replay.recording import messages as pb
-from zsd_replay.vehicle.j1939 import AEBS1_PGN, CCVS1_PGN, AebsState, build_id
-from zsd_replay.vehicle.j1939 import encode_aebs1, encode_ccvs1
+from zsd_replay.vehicle.j1939 import (
+    AEBS1_PGN,
+    CCVS1_PGN,
+    AebsState,
+    build_id,
+    encode_aebs1,
+    encode_ccvs1,
+)
 
 FFMPEG = "/usr/bin/ffmpeg"
 FPS, FRAMES = 10, 12

@@ -527,3 +527,37 @@ def import_command(
         f"{report.fps:g} fps), {report.can_frames} CAN frames, {report.vehicle_messages} "
         f"vehicle messages, {report.labels} labels"
     )
+
+
+@main.command(name="bench-recorder")
+@click.option("--seconds", type=click.FloatRange(min=1), default=60.0, show_default=True)
+@click.option("--fps", type=click.FloatRange(min=1, max=120), default=30.0, show_default=True)
+@click.option("--width", type=click.IntRange(min=16), default=1280, show_default=True)
+@click.option("--height", type=click.IntRange(min=16), default=720, show_default=True)
+@click.option("--can-rate", type=click.FloatRange(min=0), default=2000.0, show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
+@handle_errors
+def bench_recorder(
+    seconds: float, fps: float, width: int, height: int, can_rate: float, as_json: bool
+) -> None:
+    """Run the recorder on generated frames and a simulated ECU; report drops, CPU, bytes."""
+    from zsd_replay.bench_recorder import run_recorder_bench
+
+    r = run_recorder_bench(
+        seconds=seconds, width=width, height=height, fps=fps, can_rate_hz=can_rate
+    )
+    if as_json:
+        click.echo(json.dumps({**_jsonable(r), "cpu_cores": r.cpu_cores}, indent=2))
+        return
+    click.echo(
+        f"recorder, {r.width}x{r.height} at {r.fps:g} fps + {r.can_rate_hz:g} CAN frames/s "
+        f"for {r.wall_s:.1f} s\n"
+        f"  camera: {r.frames_captured} captured, {r.frames_recorded} recorded, "
+        f"{r.frames_dropped} dropped\n"
+        f"  CAN:    {r.can_sent} sent, {r.can_received} received, {r.can_recorded} recorded, "
+        f"{r.can_dropped} messages dropped\n"
+        f"  CPU:    {r.cpu_s:.1f} s over {r.wall_s:.1f} s = {r.cpu_cores:.2f} cores "
+        f"(recorder and ECU sim)\n"
+        f"  disk:   {r.bytes_written} bytes in {r.segments} segments "
+        f"({r.bytes_written / r.wall_s / 1e6:.2f} MB/s)"
+    )
