@@ -98,3 +98,23 @@ def test_udp_stream_and_simulated_ecu_on_one_clock(tmp_path: Path, buses) -> Non
     assert kinds[0] == pb.RecorderStatus.KIND_STARTED
     assert kinds[-1] == pb.RecorderStatus.KIND_STOPPED
     assert pb.RecorderStatus.KIND_CAMERA_LOST in kinds  # the stream ended before the stop
+
+
+def test_can_silence_and_recovery_are_recorded(tmp_path: Path, buses) -> None:
+    import can
+
+    from tests.recorder.conftest import GeneratedCamera
+
+    rec_bus, other = buses
+    cfg = RecorderConfig(tmp_path, can_silence_s=0.3)
+    recorder = Recorder(cfg, camera=GeneratedCamera, bus=rec_bus)
+    running = Running(recorder)
+    running.wait_for(lambda: recorder.stats().frames_captured > 10)  # > 0.5 s without CAN
+    other.send(can.Message(arbitration_id=0x10, is_extended_id=False, data=b"\x00"))
+    running.wait_for(lambda: recorder.stats().can_received == 1)
+    result = running.stop()
+    kinds = [
+        m.message.kind for m in read_all(result.segments[0]) if m.topic == topics.RECORDER_STATUS
+    ]
+    silent, back = pb.RecorderStatus.KIND_CAN_SILENT, pb.RecorderStatus.KIND_CAN_RECOVERED
+    assert silent in kinds and back in kinds and kinds.index(silent) < kinds.index(back)
