@@ -35,6 +35,8 @@ __all__ = [
     "RoiProfile",
     "RoiRule",
     "TracksConfig",
+    "check_float",
+    "check_int",
     "config_digest",
     "config_to_toml",
     "load_config",
@@ -219,6 +221,16 @@ def _check_number(key: str, value: Any, tp: type, meta: Any) -> Any:
         hi_text = "inf" if hi is None else f"{hi:g}"
         raise ConfigError(f"{key} = {value!r}: must be in {left}{lo_text}, {hi_text}]")
     return number
+
+
+def check_int(key: str, value: object, lo: int, hi: int) -> None:
+    """Reject ``value`` unless it is an integer in ``[lo, hi]``, naming ``key``."""
+    _check_number(key, value, int, _range(lo, hi))
+
+
+def check_float(key: str, value: object, lo: float, hi: float) -> None:
+    """Reject ``value`` unless it is a finite number in ``[lo, hi]``, naming ``key``."""
+    _check_number(key, value, float, _range(lo, hi))
 
 
 def _convert(key: str, value: Any, tp: Any, meta: Any) -> Any:

@@ -27,6 +27,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
+from zsd_replay.config import check_float, check_int
 from zsd_replay.detector.result import DetectorResult, MotionState, UnknownReason
 from zsd_replay.errors import ConfigError
 from zsd_replay.gate import (
@@ -66,22 +67,6 @@ _FRAME_KINDS = (
 )
 
 
-def _check_int(key: str, value: object, lo: int, hi: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(f"{key} = {value!r}: must be an integer")
-    if not lo <= value <= hi:
-        raise ConfigError(f"{key} = {value!r}: must be in [{lo}, {hi}]")
-
-
-def _check_float(key: str, value: object, lo: float, hi: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{key} = {value!r}: must be a number")
-    if not math.isfinite(value):
-        raise ConfigError(f"{key} = {value!r}: must be a finite number")
-    if not lo <= value <= hi:
-        raise ConfigError(f"{key} = {value!r}: must be in [{lo}, {hi}]")
-
-
 @dataclass(frozen=True, slots=True)
 class EventConfig:
     """Thresholds of :func:`find_events`; see the module docstring for how they are used."""
@@ -96,18 +81,18 @@ class EventConfig:
     include_warmup: bool = False
 
     def __post_init__(self) -> None:
-        _check_float("events.near_zero_kmh", self.near_zero_kmh, 0.0, 250.0)
-        _check_float("events.moving_kmh", self.moving_kmh, 0.0, 250.0)
+        check_float("events.near_zero_kmh", self.near_zero_kmh, 0.0, 250.0)
+        check_float("events.moving_kmh", self.moving_kmh, 0.0, 250.0)
         if self.moving_kmh <= self.near_zero_kmh:
             raise ConfigError(
                 f"events.moving_kmh = {self.moving_kmh!r}: must be above "
                 f"events.near_zero_kmh = {self.near_zero_kmh!r}"
             )
-        _check_int("events.min_duration_ns", self.min_duration_ns, 0, 60_000 * _MS)
-        _check_int("events.long_unknown_ns", self.long_unknown_ns, 0, 3_600_000 * _MS)
-        _check_int("events.merge_gap_ns", self.merge_gap_ns, 0, 60_000 * _MS)
-        _check_int("events.stale_ns", self.stale_ns, 1, 10_000 * _MS)
-        _check_int("events.speed_stale_ns", self.speed_stale_ns, 1, 60_000 * _MS)
+        check_int("events.min_duration_ns", self.min_duration_ns, 0, 60_000 * _MS)
+        check_int("events.long_unknown_ns", self.long_unknown_ns, 0, 3_600_000 * _MS)
+        check_int("events.merge_gap_ns", self.merge_gap_ns, 0, 60_000 * _MS)
+        check_int("events.stale_ns", self.stale_ns, 1, 10_000 * _MS)
+        check_int("events.speed_stale_ns", self.speed_stale_ns, 1, 60_000 * _MS)
         if not isinstance(self.include_warmup, bool):
             raise ConfigError(f"events.include_warmup = {self.include_warmup!r}: must be a bool")
 

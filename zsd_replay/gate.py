@@ -44,6 +44,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, fields, replace
 from typing import Any, Literal, TypeVar
 
+from zsd_replay.config import check_float, check_int
 from zsd_replay.detector.result import DetectorResult, MotionState
 from zsd_replay.errors import ConfigError
 from zsd_replay.vehicle.j1939 import AebsState, WheelSpeed, XbrRequest
@@ -80,22 +81,6 @@ def is_standing(result: DetectorResult) -> bool:
 # --- configuration ------------------------------------------------------------------------------
 
 
-def _check_int(key: str, value: object, lo: int, hi: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(f"{key} = {value!r}: must be an integer")
-    if not lo <= value <= hi:
-        raise ConfigError(f"{key} = {value!r}: must be in [{lo}, {hi}]")
-
-
-def _check_float(key: str, value: object, lo: float, hi: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{key} = {value!r}: must be a number")
-    if not math.isfinite(value):
-        raise ConfigError(f"{key} = {value!r}: must be a finite number")
-    if not lo <= value <= hi:
-        raise ConfigError(f"{key} = {value!r}: must be in [{lo}, {hi}]")
-
-
 @dataclass(frozen=True, slots=True)
 class GateConfig:
     """When the gate may suppress; see the module docstring for the rule."""
@@ -108,10 +93,10 @@ class GateConfig:
 
     def __post_init__(self) -> None:
         # confirm_ns > 0 so that a single frame can never confirm a stop.
-        _check_int("gate.confirm_ns", self.confirm_ns, 1, 60_000 * _MS)
-        _check_int("gate.stale_ns", self.stale_ns, 1, 10_000 * _MS)
-        _check_int("gate.release_frames", self.release_frames, 1, 50)
-        _check_float("gate.max_can_speed_kmh", self.max_can_speed_kmh, 0.0, 250.0)
+        check_int("gate.confirm_ns", self.confirm_ns, 1, 60_000 * _MS)
+        check_int("gate.stale_ns", self.stale_ns, 1, 10_000 * _MS)
+        check_int("gate.release_frames", self.release_frames, 1, 50)
+        check_float("gate.max_can_speed_kmh", self.max_can_speed_kmh, 0.0, 250.0)
 
     @classmethod
     def from_mapping(cls, table: Mapping[str, Any]) -> GateConfig:

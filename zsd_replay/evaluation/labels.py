@@ -13,8 +13,9 @@ from zsd_replay.recording.convert import motion_state_from_proto
 
 __all__ = ["Truth", "join_labels", "read_labels"]
 
-UNTEXTURED = frozenset({"low_texture"})
-"""Confounders that make a scene count as not textured for the ``unknown`` target."""
+UNTEXTURED = frozenset({"low_texture", "night"})
+"""Confounders under which the road shows no usable texture (a flat road; noise-drowned
+night): such scenes do not count toward the ``unknown`` target on textured scenes."""
 
 
 @dataclass(frozen=True, slots=True)

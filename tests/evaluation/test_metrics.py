@@ -1,0 +1,99 @@
+"""Scores of a stub detector fed known answers: every figure is known by hand."""
+
+from __future__ import annotations
+
+import pytest
+
+from zsd_replay.detector.result import (
+    DetectorResult,
+    Latency,
+    MotionState,
+    Roi,
+    UnknownReason,
+)
+from zsd_replay.evaluation.metrics import LabelledResult, score
+from zsd_replay.evaluation.report import confusion_png, format_tables
+
+S, V, M, U = (MotionState.STATIC, MotionState.VIBRATION, MotionState.MOVING,
+              MotionState.UNKNOWN)
+
+
+def stub(state: MotionState, *, reason=UnknownReason.NONE, latency=10.0) -> DetectorResult:
+    """What a detector that answers ``state`` would return."""
+    if state is U and reason is UnknownReason.NONE:
+        reason = UnknownReason.FEW_TRACKS
+    return DetectorResult(
+        frame=0, log_time=0, state=state, valid=state is not U, reason=reason,
+        mean_displacement_px=0.0, sigma_x_px=0.0, sigma_y_px=0.0, sigma_px=0.0, keypoints=0,
+        matches=0, inliers=0, tracks=0, full_tracks=0, roi_px=Roi(0, 0, 1, 1),
+        roi_profile="default", roi_switched=False, clahe_clip=2.0, contrast_threshold=0.04,
+        edge_threshold=15.0, latency=Latency(total=latency),
+    )
+
+
+def items(truth, pred, speed=0.0, n=1, **kw):
+    return [LabelledResult(truth, speed, stub(pred, **kw), size=(704, 576)) for _ in range(n)]
+
+
+@pytest.fixture
+def scored():
+    data = (
+        items(S, S, n=8) + items(S, V, n=2)  # static: 8 right, 2 called vibration
+        + items(V, V, n=6) + items(V, S, n=3) + items(V, U, n=1)  # one unknown
+        + items(M, M, speed=5.0, n=9) + items(M, V, speed=0.5, n=1)  # one unsafe at 0.5
+        + items(M, S, speed=0.1, n=1)  # unsafe, but below 0.3 km/h
+        + items(S, U, reason=UnknownReason.WARMUP, n=4)  # warm-up: left out of everything
+    )
+    return score(data, fps=25.0, cores=2)
+
+
+def test_three_class_scores_by_hand(scored):
+    s = scored.three_class
+    assert scored.frames == 31 and scored.warmup_frames == 4
+    # static: TP 8, predicted 8 + 3 (vib) + 1 (moving) = 12, actual decided 10
+    assert s["static"].precision == pytest.approx(8 / 12)
+    assert s["static"].recall == pytest.approx(8 / 10)
+    assert s["static"].f1 == pytest.approx(2 * (8 / 12) * 0.8 / (8 / 12 + 0.8))
+    # vibration: TP 6, predicted 6 + 2 + 1 = 9, actual decided 9 (the unknown is left out)
+    assert s["vibration"].precision == pytest.approx(6 / 9)
+    assert s["vibration"].recall == pytest.approx(6 / 9)
+    # moving: TP 9, predicted 9, actual 11
+    assert s["moving"].precision == 1.0
+    assert s["moving"].recall == pytest.approx(9 / 11)
+
+
+def test_two_class_merges_static_and_vibration(scored):
+    s = scored.two_class
+    # unmoving: TP 8+2+6+3 = 19, predicted 19 + 2 (moving called unmoving), actual 19
+    assert s["unmoving"].precision == pytest.approx(19 / 21)
+    assert s["unmoving"].recall == 1.0
+    assert s["moving"].recall == pytest.approx(9 / 11)
+
+
+def test_unknown_and_unsafe_rates(scored):
+    assert scored.unknown_rate == pytest.approx(1 / 31)
+    assert scored.unsafe_by_band["0-0.3"] == (1, 1)
+    assert scored.unsafe_by_band["0.3-1"] == (1, 1)
+    assert scored.unsafe_by_band["3-15"] == (0, 9)
+    assert scored.unsafe_rate(0.3) == pytest.approx(1 / 10)
+    assert scored.unsafe_rate(0.0) == pytest.approx(2 / 11)
+
+
+def test_confusion_and_latency(scored):
+    c = scored.confusion3
+    assert c.cols == ("static", "vibration", "moving", "unknown")
+    assert c.counts[1] == (3, 6, 0, 1)
+    lat = scored.latency[0]
+    assert (lat.width, lat.height) == (704, 576)
+    assert lat.mean_ms == pytest.approx(10.0)
+    assert lat.cpu_percent == pytest.approx(10.0 * 25 / 1000 / 2 * 100)
+
+
+def test_confusion_png_and_tables_render(scored):
+    png = confusion_png(scored.confusion3, "test")
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    from zsd_replay.evaluation.run import EvalRun
+
+    text = format_tables(EvalRun(recordings=["x"], scores={"stub": scored}))
+    assert "| static     |  0.667 |  0.800 |" in text
+    assert "published" in text
