@@ -150,3 +150,34 @@ def test_overlay_carries_keypoints_inliers_and_tracks():
 def test_default_config_object_runs_without_a_file():
     results = run(clip(lambda i: (0.0, 0.0), frames=6), config=DetectorConfig())
     assert results[-1].state is MotionState.STATIC
+
+
+def _cab_shake(i: int) -> tuple[float, float]:
+    """A rigid cab shake: 12 Hz and 15 Hz at 25 fps, under a pixel."""
+    return (0.6 * np.sin(2 * np.pi * 12 * i / 25), 0.4 * np.cos(2 * np.pi * 15 * i / 25))
+
+
+def test_rigid_cab_shake_is_vibration_for_default_but_static_for_the_paper():
+    """Every feature moves together: the paper's spread cannot see it, our shake measure can."""
+    frames = list(clip(_cab_shake, frames=14))
+    paper = run(frames, "paper")
+    default = run(frames, "default")
+    assert states_after_warmup(paper) == {MotionState.STATIC}
+    assert states_after_warmup(default) == {MotionState.VIBRATION}
+    assert min(r.shake_px for r in default[WINDOW:]) > 0.2
+    assert max(r.sigma_px for r in paper[WINDOW:]) < 0.23
+
+
+def test_thresholds_follow_the_frame_rate_in_default():
+    """The same speed filmed at 50 fps moves half as far per window: still moving."""
+    cfg = load_profile("default")
+    # 0.175 px per frame at 50 fps = 0.35 px per frame at 25 fps; at 352 px wide the
+    # threshold is 2.05 / 2 = 1.025 px per 25-fps window, 0.51 px per 50-fps window
+    frames = list(clip(lambda i: (0.175 * i, 0.0), frames=12))
+    det = ZeroSpeedDetector(cfg)
+    at50 = [det.process(f, i * 20_000_000) for i, f in enumerate(frames)]
+    assert states_after_warmup(at50) == {MotionState.MOVING}
+    off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, reference_fps=0.0))
+    det = ZeroSpeedDetector(off)
+    unscaled = [det.process(f, i * 20_000_000) for i, f in enumerate(frames)]
+    assert MotionState.MOVING not in states_after_warmup(unscaled)

@@ -14,8 +14,7 @@ from zsd_replay.detector.result import (
 from zsd_replay.evaluation.metrics import LabelledResult, score
 from zsd_replay.evaluation.report import confusion_png, format_tables
 
-S, V, M, U = (MotionState.STATIC, MotionState.VIBRATION, MotionState.MOVING,
-              MotionState.UNKNOWN)
+S, V, M, U = (MotionState.STATIC, MotionState.VIBRATION, MotionState.MOVING, MotionState.UNKNOWN)
 
 
 def stub(state: MotionState, *, reason=UnknownReason.NONE, latency=10.0) -> DetectorResult:
@@ -23,11 +22,27 @@ def stub(state: MotionState, *, reason=UnknownReason.NONE, latency=10.0) -> Dete
     if state is U and reason is UnknownReason.NONE:
         reason = UnknownReason.FEW_TRACKS
     return DetectorResult(
-        frame=0, log_time=0, state=state, valid=state is not U, reason=reason,
-        mean_displacement_px=0.0, sigma_x_px=0.0, sigma_y_px=0.0, sigma_px=0.0, keypoints=0,
-        matches=0, inliers=0, tracks=0, full_tracks=0, roi_px=Roi(0, 0, 1, 1),
-        roi_profile="default", roi_switched=False, clahe_clip=2.0, contrast_threshold=0.04,
-        edge_threshold=15.0, latency=Latency(total=latency),
+        frame=0,
+        log_time=0,
+        state=state,
+        valid=state is not U,
+        reason=reason,
+        mean_displacement_px=0.0,
+        sigma_x_px=0.0,
+        sigma_y_px=0.0,
+        sigma_px=0.0,
+        keypoints=0,
+        matches=0,
+        inliers=0,
+        tracks=0,
+        full_tracks=0,
+        roi_px=Roi(0, 0, 1, 1),
+        roi_profile="default",
+        roi_switched=False,
+        clahe_clip=2.0,
+        contrast_threshold=0.04,
+        edge_threshold=15.0,
+        latency=Latency(total=latency),
     )
 
 
@@ -38,9 +53,13 @@ def items(truth, pred, speed=0.0, n=1, **kw):
 @pytest.fixture
 def scored():
     data = (
-        items(S, S, n=8) + items(S, V, n=2)  # static: 8 right, 2 called vibration
-        + items(V, V, n=6) + items(V, S, n=3) + items(V, U, n=1)  # one unknown
-        + items(M, M, speed=5.0, n=9) + items(M, V, speed=0.5, n=1)  # one unsafe at 0.5
+        items(S, S, n=8)
+        + items(S, V, n=2)  # static: 8 right, 2 called vibration
+        + items(V, V, n=6)
+        + items(V, S, n=3)
+        + items(V, U, n=1)  # one unknown
+        + items(M, M, speed=5.0, n=9)
+        + items(M, V, speed=0.5, n=1)  # one unsafe at 0.5
         + items(M, S, speed=0.1, n=1)  # unsafe, but below 0.3 km/h
         + items(S, U, reason=UnknownReason.WARMUP, n=4)  # warm-up: left out of everything
     )

@@ -43,8 +43,11 @@ def test_raw_frames_decode_to_the_recorded_speeds(idle_bytes):
     decoder = CanDecoder()
     decoded = []
     for m in reader.messages([t.CAN_RAW]):
-        msg = can.Message(arbitration_id=m.message.arbitration_id, data=m.message.data,
-                          is_extended_id=m.message.is_extended)
+        msg = can.Message(
+            arbitration_id=m.message.arbitration_id,
+            data=m.message.data,
+            is_extended_id=m.message.is_extended,
+        )
         decoded += [r.speed_kmh for r in decoder.decode(msg) if isinstance(r, WheelSpeed)]
     speeds = [m.message for m in reader.messages([t.VEHICLE_SPEED])]
     ccvs1 = [s.speed_kmh for s in speeds if s.source == 1]
