@@ -168,8 +168,9 @@ class DecisionConfig:
     # RMS of the frame-to-frame global motion about its mean over the window, in px, above
     # shake_threshold_px is vibration. 0 disables it.
     shake_threshold_px: float = field(default=0.0, metadata=_range(0.0))
-    # Ours: thresholds hold at reference_width px; scaled by frame width / reference_width.
-    # 0 disables scaling (thresholds in raw pixels, as the paper).
+    # Ours: the motion thresholds (mean, shake) hold at reference_width px and scale with
+    # frame width / reference_width; the spread threshold does not, as it sits on the
+    # localisation noise floor. 0 disables scaling (thresholds in raw pixels, as the paper).
     reference_width: int = field(default=0, metadata=_range(0, 100_000))
     # Ours: the mean threshold holds at reference_fps; at another frame rate it is scaled by
     # the window's real duration over (window - 1) / reference_fps. 0 disables it.

@@ -182,7 +182,9 @@ class ZeroSpeedDetector:
             stats.mean_displacement,
             stats.sigma,
             mean_threshold=d.mean_threshold_px * k * k_time,
-            sigma_threshold=d.sigma_threshold_px * k,
+            # The spread is mostly localisation noise, a floor in pixels at any resolution,
+            # so it is not scaled with the width as the motion thresholds are.
+            sigma_threshold=d.sigma_threshold_px,
             shake=shake,
             shake_threshold=d.shake_threshold_px * k,
         )
