@@ -1,0 +1,402 @@
+"""Fleet batch replay: many recordings through one configuration, on a process pool or Ray.
+
+Each recording is replayed by ``replay_one`` in a worker of its own (a local process pool
+started with ``spawn`` by default, or Ray tasks on a local or existing cluster) into
+``OUTDIR/NAME.results.mcap`` and ``OUTDIR/NAME.jsonl``; the worker returns a small picklable
+``BatchRow``. A recording that fails is reported in its row and the others go on. The results
+are those of a single ``replay`` of the same file: the digests match.
+
+Workers open their own files, as they must in another process; the driver only writes the
+tables. Nothing here prints.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import enum
+import logging
+import os
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from zsd_replay.config import DetectorConfig, config_digest
+from zsd_replay.detector.result import MotionState
+from zsd_replay.errors import ConfigError, ZsdError
+
+__all__ = [
+    "CSV_NAME",
+    "PARQUET_NAME",
+    "BatchEngine",
+    "BatchReport",
+    "BatchRow",
+    "TableFormat",
+    "batch_replay",
+    "replay_one",
+]
+
+CSV_NAME = "batch.csv"
+PARQUET_NAME = "batch.parquet"
+STATES = tuple(s.value for s in MotionState)
+
+
+class BatchEngine(str, enum.Enum):
+    """Where the recordings are replayed."""
+
+    POOL = "pool"
+    RAY = "ray"
+
+
+class TableFormat(str, enum.Enum):
+    """The table written beside the CSV (which is always written)."""
+
+    CSV = "csv"
+    PARQUET = "parquet"
+
+
+@dataclass(frozen=True, slots=True)
+class BatchRow:
+    """What replaying one recording gave: counts and digests, or the error that stopped it."""
+
+    name: str
+    path: str
+    frames: int = 0
+    states: dict[str, int] = field(default_factory=dict)
+    spans: int = 0
+    digest: str = ""
+    config_digest: str = ""
+    seconds: float = 0.0
+    error: str | None = None
+    input_complete: bool = True
+    results_path: str = ""
+    jsonl_path: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """Whether the recording was replayed."""
+        return self.error is None
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON form (also the table row, states flattened)."""
+        return {
+            "name": self.name,
+            "path": self.path,
+            "frames": self.frames,
+            **{s: self.states.get(s, 0) for s in STATES},
+            "spans": self.spans,
+            "digest": self.digest,
+            "config_digest": self.config_digest,
+            "seconds": round(self.seconds, 6),
+            "error": self.error or "",
+            "input_complete": self.input_complete,
+            "results_path": self.results_path,
+            "jsonl_path": self.jsonl_path,
+        }
+
+
+TABLE_COLUMNS = tuple(BatchRow(name="", path="").to_json())
+"""The columns of ``batch.csv``, in order."""
+
+
+@dataclass(frozen=True, slots=True)
+class BatchReport:
+    """Every row of a batch (in the order the recordings were given) and the totals."""
+
+    rows: tuple[BatchRow, ...]
+    outdir: str
+    engine: BatchEngine
+    workers: int
+    seconds: float
+    config_name: str
+    config_digest: str
+    csv_path: str
+    parquet_path: str | None = None
+
+    @property
+    def failed(self) -> tuple[BatchRow, ...]:
+        """The rows of recordings that could not be replayed."""
+        return tuple(r for r in self.rows if not r.ok)
+
+    @property
+    def frames(self) -> int:
+        """Frames replayed over every recording."""
+        return sum(r.frames for r in self.rows)
+
+    @property
+    def frames_per_second(self) -> float:
+        """Frames replayed per second of wall time over the whole batch."""
+        return self.frames / self.seconds if self.seconds > 0 else 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON form."""
+        states = {s: sum(r.states.get(s, 0) for r in self.rows) for s in STATES}
+        return {
+            "outdir": self.outdir,
+            "engine": self.engine.value,
+            "workers": self.workers,
+            "profile": self.config_name,
+            "config_digest": self.config_digest,
+            "recordings": len(self.rows),
+            "succeeded": len(self.rows) - len(self.failed),
+            "failed": len(self.failed),
+            "frames": self.frames,
+            "states": states,
+            "seconds": round(self.seconds, 6),
+            "frames_per_second": round(self.frames_per_second, 3),
+            "csv": self.csv_path,
+            "parquet": self.parquet_path,
+            "rows": [r.to_json() for r in self.rows],
+        }
+
+
+def _remove(*paths: Path) -> None:
+    for p in paths:
+        with contextlib.suppress(OSError):
+            p.unlink()
+
+
+def replay_one(path: str, outdir: str, config: DetectorConfig, cv_threads: int = 0) -> BatchRow:
+    """Replay one recording into ``outdir``; the per-recording task of every engine.
+
+    Expected failures (a missing, unreadable or corrupt recording) come back in the row's
+    ``error`` and leave no partial output; ``cv_threads`` > 0 caps OpenCV's threads so that
+    parallel workers do not oversubscribe the cores (results do not depend on it).
+    """
+    import cv2
+
+    from zsd_replay.recording import RecordingReader
+    from zsd_replay.replay.session import run_replay
+
+    if cv_threads > 0:
+        cv2.setNumThreads(cv_threads)
+    src = Path(path)
+    name = src.stem
+    out = Path(outdir)
+    results_path = out / f"{name}.results.mcap"
+    jsonl_path = out / f"{name}.jsonl"
+    start = time.perf_counter()
+    try:
+        with (
+            src.open("rb") as stream,
+            results_path.open("wb") as res,
+            jsonl_path.open("w", encoding="utf-8") as lines,
+        ):
+            report = run_replay(RecordingReader(stream), config, results=res, jsonl=lines)
+    except (ZsdError, OSError) as err:
+        _remove(results_path, jsonl_path)
+        message = str(err) if isinstance(err, ZsdError) else (err.strerror or str(err))
+        return BatchRow(
+            name=name, path=path, seconds=time.perf_counter() - start, error=f"{path}: {message}"
+        )
+    summary = report.summary
+    return BatchRow(
+        name=name,
+        path=path,
+        frames=summary.frames,
+        states={s: summary.states.get(s, 0) for s in STATES},
+        spans=len(summary.spans),
+        digest=report.digest,
+        config_digest=report.config_digest,
+        seconds=time.perf_counter() - start,
+        input_complete=report.input_complete,
+        results_path=str(results_path),
+        jsonl_path=str(jsonl_path),
+    )
+
+
+def _crashed(path: str, err: BaseException) -> BatchRow:
+    """The row of a task that died of something unexpected (a bug, a killed worker)."""
+    return BatchRow(name=Path(path).stem, path=path, error=f"{path}: {type(err).__name__}: {err}")
+
+
+Task = tuple[int, str]
+Done = Callable[[BatchRow], None]
+
+
+def _run_pool(
+    tasks: Sequence[Task], outdir: str, config: DetectorConfig, workers: int, cv: int, done: Done
+) -> Iterator[tuple[int, BatchRow]]:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        pending: dict[Future[BatchRow], Task] = {
+            pool.submit(replay_one, path, outdir, config, cv): (i, path) for i, path in tasks
+        }
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                i, path = pending.pop(fut)
+                try:
+                    row = fut.result()
+                except Exception as err:  # a crashed worker must not stop the batch
+                    row = _crashed(path, err)
+                done(row)
+                yield i, row
+
+
+@contextlib.contextmanager
+def _ray_session(address: str | None, workers: int) -> Iterator[Any]:
+    """Ray, connected to ``address`` or to a quiet local cluster that is shut down after."""
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # never phone home
+    try:
+        import ray
+    except ImportError as err:  # pragma: no cover - ray is a dependency
+        raise ConfigError(f"engine 'ray': ray is not importable ({err})") from err
+    started = False
+    if not ray.is_initialized():
+        quiet: dict[str, Any] = {
+            "include_dashboard": False,
+            "log_to_driver": False,
+            "logging_level": logging.WARNING,
+            "configure_logging": True,
+        }
+        try:
+            if address in (None, "", "local"):
+                ray.init(num_cpus=workers, _node_ip_address="127.0.0.1", **quiet)
+            else:
+                ray.init(address=address, **quiet)
+        except (ConnectionError, RuntimeError, ValueError) as err:
+            raise ConfigError(f"ray address {address!r}: cannot connect: {err}") from err
+        started = True
+    try:
+        yield ray
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _run_ray(
+    tasks: Sequence[Task],
+    outdir: str,
+    config: DetectorConfig,
+    workers: int,
+    cv: int,
+    done: Done,
+    address: str | None,
+) -> Iterator[tuple[int, BatchRow]]:
+    with _ray_session(address, workers) as ray:
+        remote = ray.remote(num_cpus=1, max_retries=0)(replay_one)
+        config_ref = ray.put(config)
+        pending = {remote.remote(path, outdir, config_ref, cv): (i, path) for i, path in tasks}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                i, path = pending.pop(ref)
+                try:
+                    row = ray.get(ref)
+                except Exception as err:  # a crashed task must not stop the batch
+                    row = _crashed(path, err)
+                done(row)
+                yield i, row
+
+
+def _write_csv(path: Path, rows: Sequence[BatchRow]) -> None:
+    try:
+        with path.open("w", encoding="utf-8", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=TABLE_COLUMNS)
+            writer.writeheader()
+            for row in rows:
+                writer.writerow(row.to_json())
+    except OSError as err:
+        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+
+
+def _parquet() -> tuple[Any, Any]:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError as err:
+        raise ConfigError(
+            f"format 'parquet' needs pyarrow, which is not importable: {err}"
+        ) from err
+    return pa, pq
+
+
+def _write_parquet(path: Path, rows: Sequence[BatchRow]) -> None:
+    pa, pq = _parquet()
+    columns = {c: [r.to_json()[c] for r in rows] for c in TABLE_COLUMNS}
+    try:
+        pq.write_table(pa.table(columns), str(path))
+    except OSError as err:
+        raise ZsdError(f"{path}: cannot write: {err}") from err
+
+
+def batch_replay(
+    paths: Sequence[Path],
+    outdir: Path,
+    *,
+    config: DetectorConfig,
+    workers: int = 1,
+    engine: BatchEngine | str = BatchEngine.POOL,
+    ray_address: str | None = None,
+    on_done: Callable[[BatchRow], None] | None = None,
+    table_format: TableFormat | str = TableFormat.CSV,
+) -> BatchReport:
+    """Replay every recording of ``paths`` into ``outdir`` with ``workers`` in parallel.
+
+    ``engine`` ``pool`` runs a local spawn-started process pool; ``ray`` runs Ray tasks on a
+    local cluster of ``workers`` CPUs (``ray_address`` ``None`` or ``"local"``) or on the
+    cluster at ``ray_address`` (``"auto"`` or ``host:port``). ``on_done`` sees each row as
+    its recording finishes. Writes ``outdir/batch.csv`` (and ``batch.parquet`` with
+    ``table_format="parquet"``); rows keep the order of ``paths``.
+    """
+    try:
+        kind = BatchEngine(engine)
+    except ValueError as err:
+        allowed = ", ".join(e.value for e in BatchEngine)
+        raise ConfigError(f"engine {engine!r}: unknown (known: {allowed})") from err
+    try:
+        fmt = TableFormat(table_format)
+    except ValueError as err:
+        allowed = ", ".join(f.value for f in TableFormat)
+        raise ConfigError(f"format {table_format!r}: unknown (known: {allowed})") from err
+    if workers < 1:
+        raise ConfigError(f"workers {workers!r}: expected at least 1")
+    if fmt is TableFormat.PARQUET:
+        _parquet()  # before any work: a missing pyarrow fails at once
+    seen: dict[str, Path] = {}
+    for p in paths:
+        other = seen.setdefault(p.stem, p)
+        if other != p:
+            raise ZsdError(
+                f"{p}: has the same name as {other}; their outputs in {outdir} would collide"
+            )
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ZsdError(f"{outdir}: cannot create: {err.strerror or err}") from err
+    tasks = [(i, str(p)) for i, p in enumerate(paths)]
+    cv = max(1, (os.cpu_count() or 1) // min(workers, max(1, len(tasks))))
+    done = on_done or (lambda _row: None)
+    rows: list[BatchRow | None] = [None] * len(tasks)
+    start = time.perf_counter()
+    if tasks:
+        runs = (
+            _run_pool(tasks, str(outdir), config, workers, cv, done)
+            if kind is BatchEngine.POOL
+            else _run_ray(tasks, str(outdir), config, workers, cv, done, ray_address)
+        )
+        for i, row in runs:
+            rows[i] = row
+    seconds = time.perf_counter() - start
+    final = tuple(r for r in rows if r is not None)
+    csv_path = outdir / CSV_NAME
+    _write_csv(csv_path, final)
+    parquet_path = None
+    if fmt is TableFormat.PARQUET:
+        parquet_path = outdir / PARQUET_NAME
+        _write_parquet(parquet_path, final)
+    return BatchReport(
+        rows=final,
+        outdir=str(outdir),
+        engine=kind,
+        workers=workers,
+        seconds=seconds,
+        config_name=config.name,
+        config_digest=config_digest(config),
+        csv_path=str(csv_path),
+        parquet_path=None if parquet_path is None else str(parquet_path),
+    )
