@@ -459,3 +459,279 @@ def _open_binary(path: Path, mode: str) -> BinaryIO:
         raise ZsdError(f"{path}: is a directory") from err
     except OSError as err:
         raise ZsdError(f"{path}: cannot open: {err.strerror or err}") from err
+
+
+# ---------------------------------------------------------------------------------------------
+# Regression checks and fleet batch: `check`, `batch`, `bench-replay` (zsd_replay.replay).
+# ---------------------------------------------------------------------------------------------
+
+
+def _check_configs(
+    recording: Path, config: DetectorConfig | None, profiles: tuple[str, ...], update: bool
+) -> list[DetectorConfig]:
+    """The configurations to check ``recording`` with (see ``check``)."""
+    from zsd_replay.replay.regression import expected_profiles
+
+    if config is not None:
+        return [config]
+    names = list(profiles) or [p for p in expected_profiles(recording) if p in PROFILES]
+    if not names:
+        names = list(PROFILES) if update else []
+    return [load_profile(n) for n in names]
+
+
+def _read_expected(path: Path) -> Any:
+    """The parsed expected output at ``path``, or ``None`` when there is none yet."""
+    from zsd_replay.replay.regression import parse_expected
+
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return None
+    except UnicodeDecodeError as err:
+        raise RecordingError(f"{path}: not UTF-8 text: {err}") from err
+    except OSError as err:
+        raise RecordingError(f"{path}: cannot read: {err.strerror or err}") from err
+    return parse_expected(text, source=str(path))
+
+
+@main.command()
+@click.argument("recordings", nargs=-1, type=click.Path(path_type=Path))
+@click.option(
+    "--profile",
+    "profiles",
+    type=click.Choice(PROFILES),
+    multiple=True,
+    help="Check with this profile (repeatable; default: each with an expected file).",
+)
+@_config_option
+@click.option(
+    "--update",
+    is_flag=True,
+    help="Write the actual outputs as the new expected ones (after the report; exit 0).",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the reports as JSON.")
+@handle_errors
+def check(
+    recordings: tuple[Path, ...],
+    profiles: tuple[str, ...],
+    config_path: Path | None,
+    update: bool,
+    as_json: bool,
+) -> None:
+    """Replay regression RECORDINGS and compare with their expected outputs.
+
+    RECORDINGS are .mcap files or directories of them (default: recordings/). The expected
+    output of NAME.mcap with profile P is NAME.P.expected.tsv beside it; each recording is
+    checked with every profile that has one (--update with none yet: paper and default).
+    A --config file is checked against the expected output named after its `name`.
+    Exit 0 when everything matches, 1 on any difference or missing expected output.
+    """
+    from zsd_replay.replay.regression import (
+        ExpectedOutput,
+        compare,
+        expected_path,
+        find_recordings,
+        format_diff,
+        format_expected,
+    )
+
+    roots = recordings or (Path("recordings"),)
+    for root in roots:
+        if not root.exists():
+            raise ZsdError(f"{root}: no such file or directory")
+    paths = find_recordings(roots)
+    if not paths:
+        raise ZsdError(f"no .mcap recordings in {', '.join(str(r) for r in roots)}")
+    custom = load_config(config_path) if config_path is not None else None
+    failed = False
+    checks: list[dict[str, Any]] = []
+    for recording in paths:
+        configs = _check_configs(recording, custom, profiles, update)
+        if not configs:
+            failed = True
+            message = f"{recording}: no expected output (make one with --update)"
+            checks.append({"recording": str(recording), "status": "missing", "error": message})
+            if not as_json:
+                click.echo(message)
+            continue
+        for cfg in configs:
+            target = expected_path(recording, cfg.name)
+            expected = _read_expected(target)
+            with _open_binary(recording, "rb") as stream:
+                reader = _open_reader(recording, stream)
+                label = f"{recording.name} [{cfg.name}]"
+                with _frame_progress(_camera_count(reader, None), label) as progress:
+                    try:
+                        report = run_replay(reader, cfg, keep_results=True, on_frame=progress)
+                    except RecordingError as err:
+                        raise RecordingError(f"{recording}: {err}") from err
+            actual = ExpectedOutput.from_report(report, recording=recording.name)
+            entry: dict[str, Any] = {
+                "recording": str(recording),
+                "profile": cfg.name,
+                "expected_file": str(target),
+            }
+            if expected is None:
+                entry["status"] = "missing"
+                text = f"{recording.name} [{cfg.name}]: no expected output {target}"
+                failed = failed or not update
+            else:
+                diff = compare(expected, actual)
+                entry["status"] = "ok" if diff.passed else "differs"
+                entry["diff"] = diff.to_json()
+                text = format_diff(diff, origin=report.recording_start)
+                failed = failed or not diff.passed
+            if update:
+                new_text = format_expected(actual)
+                old_text = target.read_text(encoding="utf-8") if expected is not None else None
+                entry["updated"] = new_text != old_text
+                if entry["updated"]:
+                    try:
+                        target.write_text(new_text, encoding="utf-8")
+                    except OSError as err:
+                        raise ZsdError(f"{target}: cannot write: {err.strerror or err}") from err
+                    text += f"\n  updated {target}"
+            checks.append(entry)
+            if not as_json:
+                click.echo(text)
+    if as_json:
+        click.echo(json.dumps({"passed": not failed, "checks": checks}, indent=2))
+    sys.exit(0 if update or not failed else 1)
+
+
+def _batch_progress(total: int) -> contextlib.AbstractContextManager[Callable[[Any], None]]:
+    """Recordings done / total with frames per second on a terminal; nothing elsewhere."""
+    import time
+
+    @contextlib.contextmanager
+    def bar() -> Iterator[Callable[[Any], None]]:
+        if not _progress_enabled():
+            yield lambda _row: None
+            return
+        start = time.perf_counter()
+        frames = 0
+
+        def show(_row: Any) -> str:
+            elapsed = max(time.perf_counter() - start, 1e-9)
+            return f"{frames / elapsed:.1f} frames/s"
+
+        with click.progressbar(
+            length=total, label="replaying", file=sys.stderr, show_pos=True, item_show_func=show
+        ) as progress:
+
+            def done(row: Any) -> None:
+                nonlocal frames
+                frames += row.frames
+                progress.update(1, row)
+
+            yield done
+
+    return bar()
+
+
+def format_batch(report: Any) -> str:
+    """The batch summary for a terminal: one line per recording, then the totals."""
+    lines = []
+    width = max((len(r.name) for r in report.rows), default=4)
+    for r in report.rows:
+        if r.ok:
+            counts = " ".join(f"{s} {n}" for s, n in r.states.items())
+            damaged = "" if r.input_complete else " (input damaged)"
+            lines.append(
+                f"{r.name:<{width}}  {r.frames:>6} frames  {r.seconds:>7.2f} s  "
+                f"{r.digest[:16]}  {counts}{damaged}"
+            )
+        else:
+            lines.append(f"{r.name:<{width}}  FAILED: {r.error}")
+    j = report.to_json()
+    lines.append(
+        f"{j['recordings']} recordings, {j['succeeded']} replayed, {j['failed']} failed; "
+        f"{j['frames']} frames in {report.seconds:.2f} s ({report.frames_per_second:.1f} "
+        f"frames/s) on {report.workers} {report.engine.value} workers, profile {j['profile']}"
+    )
+    lines.append(
+        f"table: {report.csv_path}" + (f", {report.parquet_path}" * bool(report.parquet_path))
+    )
+    return "\n".join(lines)
+
+
+@main.command()
+@click.argument("recordings", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option(
+    "-o",
+    "--outdir",
+    required=True,
+    type=click.Path(path_type=Path, file_okay=False),
+    help="Where NAME.results.mcap, NAME.jsonl and batch.csv go.",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=lambda: os.cpu_count() or 1,
+    show_default="the CPU count",
+    help="Recordings replayed in parallel.",
+)
+@click.option(
+    "--ray",
+    "ray_address",
+    is_flag=False,
+    flag_value="local",
+    default=None,
+    metavar="[ADDRESS]",
+    help="Run on Ray: alone or 'local' starts a local cluster; 'auto' or HOST:PORT joins one.",
+)
+@_config_option
+@_profile_option
+@click.option(
+    "--format",
+    "table_format",
+    type=click.Choice(["csv", "parquet"]),
+    default="csv",
+    show_default=True,
+    help="Also write batch.parquet (needs pyarrow); batch.csv is always written.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@handle_errors
+def batch(
+    recordings: tuple[Path, ...],
+    outdir: Path,
+    workers: int,
+    ray_address: str | None,
+    config_path: Path | None,
+    profile: str,
+    table_format: str,
+    as_json: bool,
+) -> None:
+    """Replay many RECORDINGS (.mcap files or directories) in parallel into OUTDIR.
+
+    A local process pool by default, Ray with --ray. Each recording gives the same results
+    and digest as `replay`; one that fails is reported and the others go on. Exit 0 when
+    every recording was replayed, 3 when some (or all) failed.
+    """
+    from zsd_replay.replay.batch import BatchEngine, batch_replay
+    from zsd_replay.replay.regression import find_recordings
+
+    for root in recordings:
+        if not root.exists():
+            raise ZsdError(f"{root}: no such file or directory")
+    paths = find_recordings(recordings)
+    if not paths:
+        raise ZsdError(f"no .mcap recordings in {', '.join(str(r) for r in recordings)}")
+    cfg = _detector_config(config_path, profile)
+    with _batch_progress(len(paths)) as progress:
+        report = batch_replay(
+            paths,
+            outdir,
+            config=cfg,
+            workers=workers,
+            engine=BatchEngine.POOL if ray_address is None else BatchEngine.RAY,
+            ray_address=ray_address,
+            on_done=progress,
+            table_format=table_format,
+        )
+    if as_json:
+        click.echo(json.dumps(report.to_json(), indent=2))
+    else:
+        click.echo(format_batch(report))
+    sys.exit(3 if report.failed else 0)

@@ -356,7 +356,7 @@ def parse_expected(text: str, *, source: str) -> ExpectedOutput:
             continue
         cells = line.split("\t")
         if len(cells) != len(COLUMNS):
-            raise fail(n, f"{len(cells)} cells, want {len(COLUMNS)} ({' '.join(COLUMNS)})")
+            raise fail(n, f"{len(cells)} tab-separated cells, want {len(COLUMNS)}")
         values: dict[str, Any] = {}
         for column, cell in zip(COLUMNS, cells, strict=True):
             try:
