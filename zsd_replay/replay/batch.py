@@ -37,6 +37,7 @@ __all__ = [
     "BatchRow",
     "TableFormat",
     "batch_replay",
+    "ray_session",
     "replay_one",
 ]
 
@@ -238,8 +239,14 @@ def _run_pool(
 
 
 @contextlib.contextmanager
-def _ray_session(address: str | None, workers: int) -> Iterator[Any]:
-    """Ray, connected to ``address`` or to a quiet local cluster that is shut down after."""
+def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
+    """The ``ray`` module, initialized: on ``address`` or a quiet local cluster.
+
+    ``None`` or ``"local"`` starts a local cluster of ``workers`` CPUs on the loopback
+    address, without dashboard, usage stats or worker logs; ``"auto"`` or ``HOST:PORT``
+    joins an existing one. What this starts it shuts down; an already initialized Ray is
+    used as it is and left running.
+    """
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # never phone home
     try:
         import ray
@@ -277,7 +284,7 @@ def _run_ray(
     done: Done,
     address: str | None,
 ) -> Iterator[tuple[int, BatchRow]]:
-    with _ray_session(address, workers) as ray:
+    with ray_session(address, workers) as ray:
         remote = ray.remote(num_cpus=1, max_retries=0)(replay_one)
         config_ref = ray.put(config)
         pending = {remote.remote(path, outdir, config_ref, cv): (i, path) for i, path in tasks}

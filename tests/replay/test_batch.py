@@ -1,0 +1,149 @@
+"""Fleet batch: many recordings on a process pool or Ray give the digests of single replays."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from tests.framegen import clip
+from tests.recgen import write_recording
+from zsd_replay.cli import main
+from zsd_replay.config import load_profile
+from zsd_replay.errors import ZsdError
+from zsd_replay.recording import RecordingReader
+from zsd_replay.recording import topics as t
+from zsd_replay.replay import run_replay
+from zsd_replay.replay.batch import CSV_NAME, TABLE_COLUMNS, batch_replay, ray_session
+
+GOOD = {
+    "parked": lambda i: (0.0, 0.0),
+    "creeping": lambda i: (0.3 * i, 0.0),
+    "driving": lambda i: (2.0 * i, 0.5 * i),
+}
+BAD = ("garbage", "truncated")
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory) -> Path:
+    """Three good recordings, one that is not MCAP and one cut short."""
+    folder = tmp_path_factory.mktemp("fleet")
+    for seed, (name, motion) in enumerate(GOOD.items()):
+        write_recording(
+            folder / f"{name}.mcap", clip(motion, frames=12, seed=seed), speed=lambda i: 0.0
+        )
+    (folder / "garbage.mcap").write_bytes(b"this is not a recording\n" * 40)
+    whole = (folder / "driving.mcap").read_bytes()
+    (folder / "truncated.mcap").write_bytes(whole[: len(whole) // 2])
+    return folder
+
+
+@pytest.fixture(scope="module")
+def single_digests(fleet) -> dict[str, str]:
+    cfg = load_profile("default")
+    out = {}
+    for name in GOOD:
+        with (fleet / f"{name}.mcap").open("rb") as f:
+            out[name] = run_replay(RecordingReader(f), cfg).digest
+    return out
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    with path.open(encoding="utf-8", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _assert_batch(report: dict, outdir: Path, single: dict[str, str]) -> None:
+    rows = {r["name"]: r for r in report["rows"]}
+    assert sorted(rows) == sorted([*GOOD, *BAD])
+    for name, digest in single.items():
+        row = rows[name]
+        assert row["error"] == ""
+        assert row["digest"] == digest
+        assert row["frames"] == 12
+        with (outdir / f"{name}.results.mcap").open("rb") as f:
+            results = list(RecordingReader(f).messages([t.DETECTOR_RESULT]))
+        assert len(results) == 12
+        lines = (outdir / f"{name}.jsonl").read_text(encoding="utf-8").splitlines()
+        assert [json.loads(ln)["frame"] for ln in lines] == list(range(12))
+    for name in BAD:
+        assert f"{name}.mcap" in rows[name]["error"]
+        assert rows[name]["frames"] == 0
+        assert not (outdir / f"{name}.results.mcap").exists()
+        assert not (outdir / f"{name}.jsonl").exists()
+    assert report["recordings"] == 5 and report["failed"] == 2 and report["succeeded"] == 3
+    assert report["frames"] == 36
+    table = _csv(outdir / CSV_NAME)
+    assert tuple(table[0]) == TABLE_COLUMNS
+    assert sorted(r["name"] for r in table) == sorted(rows)
+    assert {r["name"]: r["digest"] for r in table if not r["error"]} == single
+
+
+def test_pool_batch_matches_single_replays_and_reports_bad_recordings(
+    fleet, single_digests, tmp_path
+):
+    outdir = tmp_path / "out"
+    result = CliRunner().invoke(
+        main, ["batch", str(fleet), "-o", str(outdir), "--workers", "2", "--json"]
+    )
+    assert result.exit_code == 3, result.output
+    report = json.loads(result.stdout)
+    assert report["engine"] == "pool" and report["workers"] == 2
+    _assert_batch(report, outdir, single_digests)
+
+
+def test_an_all_good_batch_exits_0_and_writes_parquet(fleet, single_digests, tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    outdir = tmp_path / "out"
+    files = [str(fleet / f"{name}.mcap") for name in GOOD]
+    result = CliRunner().invoke(
+        main, ["batch", *files, "-o", str(outdir), "--workers", "2", "--format", "parquet"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "3 recordings, 3 replayed, 0 failed" in result.output
+    table = pq.read_table(outdir / "batch.parquet").to_pylist()
+    assert [r["name"] for r in table] == list(GOOD)  # the order given
+    assert {r["name"]: r["digest"] for r in table} == single_digests
+    assert len(_csv(outdir / CSV_NAME)) == 3
+
+
+def test_recordings_with_one_name_are_refused_before_any_work(fleet, tmp_path):
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    (other / "parked.mcap").write_bytes((fleet / "parked.mcap").read_bytes())
+    with pytest.raises(ZsdError, match="same name"):
+        batch_replay(
+            [fleet / "parked.mcap", other / "parked.mcap"],
+            tmp_path / "out",
+            config=load_profile("default"),
+        )
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """One local Ray cluster of 2 CPUs for the module, started and stopped by ray_session."""
+    with ray_session("local", 2) as ray:
+        yield ray
+    assert not ray.is_initialized()
+
+
+@pytest.mark.slow
+def test_ray_batch_gives_the_same_digests_as_the_pool(local_ray, fleet, single_digests, tmp_path):
+    outdir = tmp_path / "out"
+    seen = []
+    report = batch_replay(
+        sorted(fleet.glob("*.mcap")),
+        outdir,
+        config=load_profile("default"),
+        workers=2,
+        engine="ray",
+        on_done=lambda row: seen.append(row.name),
+    )
+    assert local_ray.is_initialized()  # a cluster we did not start is left running
+    assert sorted(seen) == sorted([*GOOD, *BAD])
+    assert report.engine.value == "ray"
+    _assert_batch(report.to_json(), outdir, single_digests)
