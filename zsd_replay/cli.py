@@ -735,3 +735,53 @@ def batch(
     else:
         click.echo(format_batch(report))
     sys.exit(3 if report.failed else 0)
+
+
+@main.command(name="bench-replay")
+@click.option(
+    "--seconds",
+    type=click.FloatRange(min=1.0, max=600.0),
+    default=4.0,
+    show_default=True,
+    help="Length of each synthetic 25 fps recording.",
+)
+@click.option(
+    "--recordings",
+    type=click.IntRange(min=2, max=64),
+    default=4,
+    show_default=True,
+    help="Recordings in the batch-scaling cases.",
+)
+@click.option("--size", default="704x576", show_default=True, help="Frame size WIDTHxHEIGHT.")
+@_profile_option
+@click.option("--no-ray", is_flag=True, help="Leave out the Ray cases.")
+@click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
+@handle_errors
+def bench_replay(
+    seconds: float, recordings: int, size: str, profile: str, no_ray: bool, as_json: bool
+) -> None:
+    """Time replay throughput (frames/s, x real time): in process, parallel, pool vs Ray."""
+    from zsd_replay.bench_replay import format_replay_bench, run_replay_bench
+    from zsd_replay.errors import ConfigError
+
+    try:
+        w, h = (int(v) for v in size.lower().split("x"))
+    except ValueError as err:
+        raise ConfigError(f"--size {size!r}: want WIDTHxHEIGHT, e.g. 704x576") from err
+
+    def on_case(name: str) -> None:
+        if _progress_enabled():
+            click.echo(f"{name}...", err=True)
+
+    report = run_replay_bench(
+        seconds=seconds,
+        size=(w, h),
+        recordings=recordings,
+        profile=profile,
+        engines=("pool",) if no_ray else ("pool", "ray"),
+        on_case=on_case,
+    )
+    if as_json:
+        click.echo(json.dumps(report.to_json(), indent=2))
+    else:
+        click.echo(format_replay_bench(report))

@@ -17,6 +17,7 @@ import csv
 import enum
 import logging
 import os
+import socket
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -238,6 +239,17 @@ def _run_pool(
                 yield i, row
 
 
+def _reachable(address: str, timeout: float = 5.0) -> None:
+    """Fail at once on a ``HOST:PORT`` nobody listens on (``ray.init`` would retry for long)."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        return  # "auto" and other forms are Ray's to resolve
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as err:
+        raise ConfigError(f"ray address {address!r}: cannot connect: {err}") from err
+
+
 @contextlib.contextmanager
 def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
     """The ``ray`` module, initialized: on ``address`` or a quiet local cluster.
@@ -264,6 +276,7 @@ def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
             if address in (None, "", "local"):
                 ray.init(num_cpus=workers, _node_ip_address="127.0.0.1", **quiet)
             else:
+                _reachable(address)
                 ray.init(address=address, **quiet)
         except (ConnectionError, RuntimeError, ValueError) as err:
             raise ConfigError(f"ray address {address!r}: cannot connect: {err}") from err
