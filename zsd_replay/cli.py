@@ -650,9 +650,9 @@ def format_batch(report: Any) -> str:
         f"{j['frames']} frames in {report.seconds:.2f} s ({report.frames_per_second:.1f} "
         f"frames/s) on {report.workers} {report.engine.value} workers, profile {j['profile']}"
     )
-    lines.append(
-        f"table: {report.csv_path}" + (f", {report.parquet_path}" * bool(report.parquet_path))
-    )
+    tables = [report.csv_path] + ([report.parquet_path] if report.parquet_path else [])
+    lines.append("table: " + ", ".join(tables))
+
     return "\n".join(lines)
 
 
