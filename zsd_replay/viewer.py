@@ -1,0 +1,560 @@
+"""The recording in rerun, laid out for a false-braking investigation (the only rerun importer).
+
+One rerun recording per review (:mod:`zsd_replay.replay.review`): the camera frame as the
+encoded JPEG it was recorded as, with the ROI, the keypoints (matched ones green when RANSAC
+kept them, red when not) and the live trajectories; the detector's statistics against the
+thresholds they were decided on; tracks and inliers; CAN speed per source; AEBS1 state, XBR
+demands, brake requests and gate decisions; the detected and the true state, the AEB state
+and the events as lanes of a state timeline; and a text log of events, state changes and gate
+decisions. Everything is on two timelines: ``recording_time`` (timestamps: the messages'
+MCAP ``log_time``, the recording's clock) and ``frame`` (the detector's frame number;
+non-frame data carries the newest frame at or before it, as the replay joins them).
+
+rerun 0.41 has no bookmarks: an event is a ``TextLog`` entry at its start (select it to jump
+there) and a span on the ``state/events`` lane, from its start to its end.
+"""
+
+from __future__ import annotations
+
+import bisect
+import enum
+import subprocess
+import sys
+from collections import deque
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from zsd_replay.config import DetectorConfig
+from zsd_replay.detector.result import DetectorResult, MotionState
+from zsd_replay.errors import ZsdError
+from zsd_replay.events import EventKind
+from zsd_replay.gate import GateConfig
+from zsd_replay.recording import RecordingReader
+from zsd_replay.replay.engine import FrameStep, ReplayOptions
+from zsd_replay.replay.review import Review, clock_time, review_recording
+
+__all__ = [
+    "APPLICATION_ID",
+    "ENTITY_PATHS",
+    "FRAME_ENTITIES",
+    "FRAME_TIMELINE",
+    "LOG_TIMELINE",
+    "ViewMode",
+    "blueprint",
+    "rerun_command",
+    "serve_web",
+    "view_recording",
+    "web_viewer_url",
+]
+
+APPLICATION_ID = "zsd-replay"
+LOG_TIMELINE = "recording_time"
+"""The recording's clock: each message's MCAP ``log_time`` (timestamps, ns).
+
+Not called ``log_time``: rerun has a timeline of its own by that name (the wall clock when
+the SDK logged), which this module turns off so that the same input gives the same data.
+"""
+FRAME_TIMELINE = "frame"
+"""The detector's frame number."""
+
+IMAGE = "camera/image"
+ROI = "camera/image/roi"
+KEYPOINTS = "camera/image/keypoints"
+MATCHES = "camera/image/matches"
+TRACKS = "camera/image/tracks"
+MEAN = "displacement/mean"
+MEAN_THRESHOLD = "displacement/threshold"
+SIGMA = "spread/sigma"
+SIGMA_THRESHOLD = "spread/threshold"
+TRACK_COUNT = "tracks/tracks"
+FULL_TRACKS = "tracks/full_tracks"
+INLIERS = "tracks/inliers"
+MATCH_COUNT = "tracks/matches"
+SPEED = "can/speed"  # + "/<source>": ccvs1, obd2, ...
+XBR_DEMAND = "aeb/xbr_demand"
+AEBS_STATE = "aeb/aebs_system_state"
+REQUESTS = "aeb/request"  # + "/aebs", "/xbr"
+GATE_PASSED = "aeb/gate/passed"
+GATE_SUPPRESSED = "aeb/gate/suppressed"
+STATE_DETECTED = "state/detected"
+STATE_TRUTH = "state/ground_truth"
+STATE_AEB = "state/aeb"
+STATE_EVENTS = "state/events"
+LOG_EVENTS = "log/events"
+LOG_DETECTOR = "log/detector"
+LOG_GATE = "log/gate"
+
+FRAME_ENTITIES = (
+    IMAGE,
+    ROI,
+    KEYPOINTS,
+    MATCHES,
+    TRACKS,
+    MEAN,
+    MEAN_THRESHOLD,
+    SIGMA,
+    SIGMA_THRESHOLD,
+    TRACK_COUNT,
+    FULL_TRACKS,
+    INLIERS,
+    MATCH_COUNT,
+    STATE_DETECTED,
+)
+"""Entities logged once per frame (the image ones only where the frame has an image)."""
+ENTITY_PATHS = (
+    *FRAME_ENTITIES,
+    f"{SPEED}/ccvs1",
+    f"{SPEED}/obd2",
+    XBR_DEMAND,
+    AEBS_STATE,
+    f"{REQUESTS}/aebs",
+    f"{REQUESTS}/xbr",
+    GATE_PASSED,
+    GATE_SUPPRESSED,
+    STATE_TRUTH,
+    STATE_AEB,
+    STATE_EVENTS,
+    LOG_EVENTS,
+    LOG_DETECTOR,
+    LOG_GATE,
+)
+"""Every entity the viewer may log (those without data in a recording are left out)."""
+
+_GREEN = (25, 230, 51, 255)
+_RED = (242, 51, 51, 255)
+_GREY = (160, 160, 160, 200)
+_BLUE = (51, 153, 255, 255)
+_YELLOW = (255, 217, 0, 255)
+_ORANGE = (255, 140, 0, 255)
+_STATE_COLOURS = {
+    MotionState.STATIC.value: 0x3F7FBFFF,
+    MotionState.VIBRATION.value: 0x8E6CC8FF,
+    MotionState.MOVING.value: 0x2EAD4BFF,
+    MotionState.UNKNOWN.value: 0x8A8A8AFF,
+}
+_EVENT_COLOURS = {
+    EventKind.CAN_ZERO_CAMERA_MOVING.value: 0xE0A030FF,
+    EventKind.CAN_MOVING_CAMERA_STANDING.value: 0xE07030FF,
+    EventKind.BRAKE_AT_STANDSTILL.value: 0xE03030FF,
+    EventKind.GATE_SUPPRESSION.value: 0xB040B0FF,
+    EventKind.LONG_UNKNOWN.value: 0x909090FF,
+}
+_AEBS_NAMES = {
+    0: "off",
+    1: "passive",
+    2: "passive",
+    3: "ready",
+    4: "override",
+    5: "collision warning",
+    6: "warning with braking",
+    7: "emergency braking",
+    14: "error",
+    15: "not available",
+}
+
+
+class ViewMode(str, enum.Enum):
+    """Where the rerun data goes."""
+
+    SAVE = "save"  # an .rrd file
+    SPAWN = "spawn"  # a native viewer spawned by rerun
+
+
+def blueprint() -> rrb.Blueprint:
+    """The layout: camera and logs on the left, plots and the state timeline on the right."""
+    state_view = rrb.StateTimelineView(
+        origin="state", name="state: detected / truth / AEB / events"
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial2DView(origin="camera", name="camera"),
+                rrb.TextLogView(origin=LOG_EVENTS, name="events"),
+                rrb.TextLogView(
+                    origin="log", contents=[LOG_DETECTOR, LOG_GATE], name="detector and gate"
+                ),
+                row_shares=[4, 1, 1],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="displacement", name="mean displacement vs threshold"),
+                rrb.TimeSeriesView(origin="spread", name="sigma vs threshold"),
+                rrb.TimeSeriesView(origin="tracks", name="tracks and inliers"),
+                rrb.TimeSeriesView(origin="can", name="CAN speed (km/h)"),
+                rrb.TimeSeriesView(origin="aeb", name="AEB: XBR demand, requests, gate"),
+                state_view,
+                row_shares=[1, 1, 1, 1, 1, 2],
+            ),
+            column_shares=[5, 6],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline=LOG_TIMELINE, state="expanded"),
+    )
+
+
+def _thresholds(config: DetectorConfig, width: int, times: Sequence[int]) -> tuple[float, float]:
+    """The mean and sigma thresholds a frame was decided on, scaled as the detector scales them.
+
+    Mirrors ``ZeroSpeedDetector``: by frame width over ``reference_width`` and, for the mean,
+    by the window's mean frame period times ``reference_fps``.
+    """
+    d = config.decision
+    k = width / d.reference_width if d.reference_width > 0 and width > 0 else 1.0
+    k_time = 1.0
+    if d.reference_fps > 0.0 and len(times) >= 2:
+        span = (times[-1] - times[0]) / (len(times) - 1)
+        k_time = span * d.reference_fps / 1e9 if span > 0 else 1.0
+    return d.mean_threshold_px * k * k_time, d.sigma_threshold_px * k
+
+
+def _jpeg_width(data: bytes) -> int:
+    """The width from a JPEG's SOF header, 0 when there is none (no decoding needed)."""
+    i = 2
+    while i + 9 < len(data):
+        if data[i] != 0xFF:
+            return 0
+        marker = data[i + 1]
+        length = int.from_bytes(data[i + 2 : i + 4], "big")
+        if marker in (0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE):
+            return int.from_bytes(data[i + 7 : i + 9], "big")
+        i += 2 + length
+    return 0
+
+
+def _why(result: DetectorResult, mean_thr: float, sigma_thr: float) -> str:
+    if not result.valid:
+        return f"unknown ({result.reason.value or 'invalid'})"
+    mean = result.mean_displacement_px
+    sigma = result.sigma_px
+    if result.state is MotionState.MOVING:
+        return f"moving: mean displacement {mean:.2f} px > {mean_thr:.2f}"
+    rel = ">" if sigma > sigma_thr else "<="
+    return (
+        f"{result.state.value}: mean {mean:.2f} px <= {mean_thr:.2f}, "
+        f"sigma {sigma:.3f} px {rel} {sigma_thr:.3f}"
+    )
+
+
+class _Logger:
+    """Logs frames as they come and the rest of a review at its end."""
+
+    def __init__(self, rec: rr.RecordingStream, config: DetectorConfig) -> None:
+        self.rec = rec
+        self.config = config
+        self.width = 0
+        self.times: deque[int] = deque(maxlen=config.tracks.window)
+        self.last_state: str | None = None
+        self.frame_times: list[int] = []
+        self.frame_numbers: list[int] = []
+        self._styles()
+
+    def _styles(self) -> None:
+        log = self.rec.log
+        log(MEAN, rr.SeriesLines(names="mean displacement (px)", colors=_BLUE), static=True)
+        log(MEAN_THRESHOLD, rr.SeriesLines(names="threshold", colors=_RED, widths=1), static=True)
+        log(SIGMA, rr.SeriesLines(names="sigma (px)", colors=_BLUE), static=True)
+        log(SIGMA_THRESHOLD, rr.SeriesLines(names="threshold", colors=_RED, widths=1), static=True)
+        for path, name, colour in (
+            (TRACK_COUNT, "tracks", _BLUE),
+            (FULL_TRACKS, "full tracks", _YELLOW),
+            (INLIERS, "inliers", _GREEN),
+            (MATCH_COUNT, "matches", _GREY),
+        ):
+            log(path, rr.SeriesLines(names=name, colors=colour), static=True)
+        log(XBR_DEMAND, rr.SeriesLines(names="XBR demand (m/s^2)", colors=_RED), static=True)
+        log(AEBS_STATE, rr.SeriesLines(names="AEBS1 system state", colors=_ORANGE), static=True)
+        log(
+            f"{REQUESTS}/aebs",
+            rr.SeriesPoints(names="request: AEBS1", colors=_ORANGE, markers="up", marker_sizes=6),
+            static=True,
+        )
+        log(
+            f"{REQUESTS}/xbr",
+            rr.SeriesPoints(names="request: XBR", colors=_RED, markers="down", marker_sizes=6),
+            static=True,
+        )
+        log(
+            GATE_PASSED,
+            rr.SeriesPoints(names="gate: pass", colors=_GREEN, markers="circle", marker_sizes=5),
+            static=True,
+        )
+        log(
+            GATE_SUPPRESSED,
+            rr.SeriesPoints(names="gate: suppress", colors=_BLUE, markers="cross", marker_sizes=7),
+            static=True,
+        )
+        states = list(_STATE_COLOURS)
+        for path in (STATE_DETECTED, STATE_TRUTH):
+            log(
+                path,
+                rr.StateConfiguration(
+                    values=states, colors=np.array(list(_STATE_COLOURS.values()), np.uint32)
+                ),
+                static=True,
+            )
+        log(
+            STATE_EVENTS,
+            rr.StateConfiguration(
+                values=list(_EVENT_COLOURS),
+                colors=np.array(list(_EVENT_COLOURS.values()), np.uint32),
+            ),
+            static=True,
+        )
+
+    def _at_frame(self, log_time: int, frame: int) -> None:
+        self.rec.set_time(LOG_TIMELINE, timestamp=np.datetime64(log_time, "ns"))
+        self.rec.set_time(FRAME_TIMELINE, sequence=frame)
+
+    def _at(self, log_time: int) -> None:
+        """Set both timelines for data between frames: the newest frame at or before it."""
+        self.rec.set_time(LOG_TIMELINE, timestamp=np.datetime64(log_time, "ns"))
+        i = bisect.bisect_right(self.frame_times, log_time)
+        if i:
+            self.rec.set_time(FRAME_TIMELINE, sequence=self.frame_numbers[i - 1])
+        else:
+            self.rec.disable_timeline(FRAME_TIMELINE)
+
+    def frame(self, step: FrameStep) -> None:
+        """One replayed frame: the image with its overlay, the statistics, the state."""
+        r = step.result
+        log = self.rec.log
+        self._at_frame(step.log_time, r.frame)
+        self.frame_times.append(step.log_time)
+        self.frame_numbers.append(r.frame)
+        self.times.append(step.log_time)
+        if step.jpeg:
+            if not self.width:
+                self.width = _jpeg_width(step.jpeg)
+            media = "image/png" if step.image_format.lower() == "png" else "image/jpeg"
+            log(IMAGE, rr.EncodedImage(contents=step.jpeg, media_type=media))
+            roi = r.roi_px
+            log(
+                ROI,
+                rr.Boxes2D(
+                    array=[roi.x0, roi.y0, roi.x1, roi.y1],
+                    array_format=rr.Box2DFormat.XYXY,
+                    colors=_YELLOW,
+                    labels=f"ROI {r.roi_profile}",
+                ),
+            )
+            ov = r.overlay
+            if ov is not None:
+                log(KEYPOINTS, rr.Points2D(ov.keypoints, colors=_GREY, radii=1.0))
+                colours = np.where(ov.inlier[:, None], _GREEN, _RED).astype(np.uint8)
+                log(MATCHES, rr.Points2D(ov.matched, colors=colours, radii=2.0))
+                strips = [p for p in ov.track_points if len(p) >= 2]
+                log(TRACKS, rr.LineStrips2D(strips, colors=_BLUE, radii=0.5))
+        mean_thr, sigma_thr = _thresholds(self.config, self.width, self.times)
+        log(MEAN, rr.Scalars(r.mean_displacement_px))
+        log(MEAN_THRESHOLD, rr.Scalars(mean_thr))
+        log(SIGMA, rr.Scalars(r.sigma_px))
+        log(SIGMA_THRESHOLD, rr.Scalars(sigma_thr))
+        log(TRACK_COUNT, rr.Scalars(r.tracks))
+        log(FULL_TRACKS, rr.Scalars(r.full_tracks))
+        log(INLIERS, rr.Scalars(r.inliers))
+        log(MATCH_COUNT, rr.Scalars(r.matches))
+        if r.state.value != self.last_state:
+            log(STATE_DETECTED, rr.StateChange(state=r.state.value))
+            log(
+                LOG_DETECTOR,
+                rr.TextLog(f"frame {r.frame}: {_why(r, mean_thr, sigma_thr)}", level="INFO"),
+            )
+            self.last_state = r.state.value
+
+    def finish(self, review: Review) -> None:
+        """CAN, AEB, gate, ground truth and events: known once the review is complete."""
+        log = self.rec.log
+        sources: set[str] = set()
+        for s in review.speeds:
+            if s.speed_kmh is None:
+                continue
+            path = f"{SPEED}/{s.source}"
+            if s.source not in sources:
+                log(path, rr.SeriesLines(names=f"{s.source} (km/h)"), static=True)
+                sources.add(s.source)
+            self._at(s.log_time)
+            log(path, rr.Scalars(s.speed_kmh))
+        previous_aeb: str | None = None
+        for a in review.aeb:
+            self._at(a.log_time)
+            log(AEBS_STATE, rr.Scalars(a.system_state))
+            name = _AEBS_NAMES.get(a.system_state, f"state {a.system_state}")
+            if name != previous_aeb:
+                log(STATE_AEB, rr.StateChange(state=name))
+                previous_aeb = name
+        for x in review.xbr:
+            self._at(x.log_time)
+            log(XBR_DEMAND, rr.Scalars(x.accel_mps2))
+        for q in review.requests:
+            self._at(q.log_time)
+            log(f"{REQUESTS}/{q.kind}", rr.Scalars(0.0))
+        for d in review.decisions:
+            self._at(d.log_time)
+            log(GATE_SUPPRESSED if d.suppressed else GATE_PASSED, rr.Scalars(1.0))
+            state = d.detector_state.value if d.detector_state is not None else "no result"
+            can = "unknown" if d.can_speed_kmh is None else f"{d.can_speed_kmh:.1f} km/h"
+            log(
+                LOG_GATE,
+                rr.TextLog(
+                    f"{d.request_kind or 'request'}: {d.action.value} ({d.reason.value}); "
+                    f"camera {state}, CAN {can}",
+                    level="WARN" if d.suppressed else "DEBUG",
+                ),
+            )
+        frame_of = dict(zip(self.frame_times, self.frame_numbers, strict=True))
+        previous_truth: str | None = None
+        for log_time, truth in sorted(review.labels.items()):
+            if log_time not in frame_of or truth.state == previous_truth:
+                continue
+            self._at_frame(log_time, frame_of[log_time])
+            log(STATE_TRUTH, rr.StateChange(state=truth.state))
+            previous_truth = truth.state
+        self._events(review)
+
+    def _events(self, review: Review) -> None:
+        log = self.rec.log
+        origin = review.recording_start
+        # A lane of spans: each event from its start; the lane clears at its end, unless
+        # another event has started by then.
+        marks: list[tuple[int, int, str]] = []
+        for e in review.events:
+            marks.append((e.start_ns, 1, e.kind.value))
+            marks.append((max(e.end_ns, e.start_ns + 1), 0, e.kind.value))
+        active: list[str] = []
+        for when, opens, kind in sorted(marks, key=lambda m: (m[0], m[1])):
+            if opens:
+                active.append(kind)
+            else:
+                active.remove(kind)
+            self._at(when)
+            if active:
+                log(STATE_EVENTS, rr.StateChange(state=active[-1]))
+            else:
+                log(STATE_EVENTS, rr.StateChange.from_fields(clear_unset=True))
+        for e in review.events:
+            self._at(e.start_ns)
+            level = "ERROR" if e.kind is EventKind.BRAKE_AT_STANDSTILL else "WARN"
+            log(
+                LOG_EVENTS,
+                rr.TextLog(f"{clock_time(e.start_ns)} UTC  {e.summary(origin)}", level=level),
+            )
+
+
+def view_recording(
+    reader: RecordingReader,
+    config: DetectorConfig,
+    options: ReplayOptions | None = None,
+    *,
+    mode: ViewMode = ViewMode.SAVE,
+    rrd_path: Path | None = None,
+    use_results: bool | None = None,
+    on_frame: Callable[[FrameStep], None] | None = None,
+    gate_config: GateConfig | None = None,
+    recording_id: str | None = None,
+) -> Review:
+    """Review ``reader``'s recording (see ``review_recording``) and log it to rerun.
+
+    ``ViewMode.SAVE`` writes ``rrd_path`` (rerun's file sink writes the file itself);
+    ``ViewMode.SPAWN`` starts a native viewer and streams to it while replaying.
+    ``recording_id`` defaults to the recording's start time, so the same input gives the
+    same rerun recording id.
+    """
+    if mode is ViewMode.SAVE and rrd_path is None:
+        raise ZsdError("view: saving needs a path for the .rrd file")
+    start = reader.summary().start_time or 0
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or f"zsd-{start}")
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    layout = blueprint()
+    try:
+        if mode is ViewMode.SAVE:
+            assert rrd_path is not None
+            rec.save(rrd_path, default_blueprint=layout)
+        else:
+            rerun = Path(sys.executable).parent / "rerun"
+            rr.spawn(
+                recording=rec,
+                default_blueprint=layout,
+                executable_path=str(rerun) if rerun.exists() else None,
+            )
+    except (OSError, RuntimeError) as err:
+        raise ZsdError(f"rerun: cannot {mode.value}: {err}") from err
+    rec.send_recording_start_time_nanos(start)
+    logger = _Logger(rec, config)
+
+    def frame(step: FrameStep) -> None:
+        logger.frame(step)
+        if on_frame is not None:
+            on_frame(step)
+
+    try:
+        review = review_recording(
+            reader,
+            config,
+            options,
+            use_results=use_results,
+            on_frame=frame,
+            gate_config=gate_config,
+        )
+        logger.config = review.config
+        logger.finish(review)
+    finally:
+        rec.flush()
+        rec.disconnect()
+    return review
+
+
+def web_viewer_url(web_port: int, grpc_port: int) -> str:
+    """The address of the web viewer served by :func:`serve_web`, on the loopback interface."""
+    return f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
+
+
+def rerun_command(rrd_path: Path, *, web_port: int, grpc_port: int) -> list[str]:
+    """The rerun CLI command that serves ``rrd_path`` to a web viewer on 127.0.0.1 only."""
+    return [
+        sys.executable,
+        "-m",
+        "rerun",
+        str(rrd_path),
+        "--web-viewer",
+        "--bind",
+        "127.0.0.1",
+        "--web-viewer-port",
+        str(web_port),
+        "--port",
+        str(grpc_port),
+    ]
+
+
+def serve_web(
+    rrd_path: Path,
+    *,
+    web_port: int = 9090,
+    grpc_port: int = 9876,
+    on_ready: Callable[[str], None] | None = None,
+) -> int:
+    """Serve ``rrd_path`` to the web viewer on 127.0.0.1 until Ctrl-C; the CLI's exit code.
+
+    Runs rerun's own CLI (``rerun FILE --web-viewer --bind 127.0.0.1``): the SDK's
+    ``serve_grpc`` cannot choose its bind address and would listen on every interface.
+    """
+    cmd = rerun_command(rrd_path, web_port=web_port, grpc_port=grpc_port)
+    try:
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+    except OSError as err:
+        raise ZsdError(f"rerun: cannot start {cmd[0]!r}: {err}") from err
+    if on_ready is not None:
+        on_ready(web_viewer_url(web_port, grpc_port))
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        proc.terminate()
+        try:
+            return proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            return proc.wait()
