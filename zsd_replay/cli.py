@@ -15,6 +15,7 @@ import enum
 import json
 import signal
 import sys
+import tempfile
 import threading
 from collections.abc import Callable, Iterator, Mapping
 from functools import wraps
@@ -44,12 +45,20 @@ from zsd_replay.recording import (
     topics,
 )
 from zsd_replay.replay import ReplayOptions, ReplayReport, run_replay
+from zsd_replay.replay.review import (
+    Review,
+    ReviewSource,
+    clock_time,
+    event_record,
+    review_recording,
+)
 from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
 from zsd_replay.synth.confounders import parse_confounders
 from zsd_replay.synth.record import SynthWriteReport, write_synth_recording
 from zsd_replay.timespec import parse_time
 from zsd_replay.vehicle import CanDecoder, SimulatedTruckEcu, load_dbc, open_bus
 from zsd_replay.video import VideoSource
+from zsd_replay.viewer import ViewMode, serve_web, view_recording
 
 __all__ = ["main"]
 
@@ -875,3 +884,184 @@ def bench_recorder(
         f"  disk:   {r.bytes_written} bytes in {r.segments} segments "
         f"({r.bytes_written / r.wall_s / 1e6:.2f} MB/s)"
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# At the desk: `events` and `view` (zsd_replay.replay.review, zsd_replay.viewer).
+# ---------------------------------------------------------------------------------------------
+
+
+def _window(reader: RecordingReader, start: str | None, end: str | None) -> ReplayOptions:
+    first = reader.summary().start_time or 0
+    return ReplayOptions(
+        start=parse_time(start, first) if start else None,
+        end=parse_time(end, first) if end else None,
+    )
+
+
+def format_events(review: Review, source: Path) -> str:
+    """The events of a review for a terminal: seconds into the recording and UTC clock time."""
+    origin = review.recording_start
+    how = (
+        "read back from its results"
+        if review.source is ReviewSource.RESULTS
+        else f"replayed with profile {review.config.name!r}"
+    )
+    lines = [
+        f"{source}: {len(review.events)} events in {review.frames} frames ({how}); "
+        f"recording starts {clock_time(origin)} UTC"
+    ]
+    for e in review.events:
+        lines.append(f"  {clock_time(e.start_ns)}-{clock_time(e.end_ns)} UTC  {e.summary(origin)}")
+    return "\n".join(lines)
+
+
+_start_option = click.option(
+    "--start",
+    help="From this time: seconds into the recording, HH:MM[:SS] UTC, or a log time with 'ns'.",
+)
+_end_option = click.option("--end", help="Up to this time (same forms as --start).")
+_replay_option = click.option(
+    "--replay/--use-results",
+    "force_replay",
+    default=None,
+    help="Replay even when the file carries results and inputs (default: use them), "
+    "or insist on the results.",
+)
+
+
+def _use_results(force_replay: bool | None) -> bool | None:
+    return None if force_replay is None else not force_replay
+
+
+@main.command()
+@click.argument("recording", type=click.Path(path_type=Path, dir_okay=False))
+@_config_option
+@_profile_option
+@_start_option
+@_end_option
+@_replay_option
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@handle_errors
+def events(
+    recording: Path,
+    config_path: Path | None,
+    profile: str,
+    start: str | None,
+    end: str | None,
+    force_replay: bool | None,
+    as_json: bool,
+) -> None:
+    """List the moments worth a look in RECORDING, sorted by time, with their evidence.
+
+    Where CAN and the camera disagree about moving, where a brake request met a standing
+    truck, where the gate held one back, where the camera could not tell. RECORDING is a
+    recording (replayed now) or a results file written by 'replay --copy-inputs' (read
+    back without replaying).
+    """
+    cfg = _detector_config(config_path, profile)
+    with _open_binary(recording, "rb") as stream:
+        reader = _open_reader(recording, stream)
+        options = _window(reader, start, end)
+        with _frame_progress(_camera_count(reader, None), "replaying") as progress:
+            try:
+                review = review_recording(
+                    reader,
+                    cfg,
+                    options,
+                    use_results=_use_results(force_replay),
+                    overlay=False,
+                    on_frame=progress,
+                )
+            except RecordingError as err:
+                raise RecordingError(f"{recording}: {err}") from err
+    if as_json:
+        origin = review.recording_start
+        payload = {
+            "recording": str(recording),
+            "source": review.source.value,
+            "profile": review.config.name,
+            "recording_start": origin,
+            "recording_start_utc": clock_time(origin),
+            "frames": review.frames,
+            "events": [event_record(e, origin) for e in review.events],
+        }
+        click.echo(json.dumps(payload, indent=2))
+    else:
+        click.echo(format_events(review, recording))
+
+
+@main.command()
+@click.argument("recording", type=click.Path(path_type=Path, dir_okay=False))
+@click.option(
+    "--save",
+    "save_path",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Write an .rrd file here (CI artefacts, offline viewing) instead of spawning a viewer.",
+)
+@click.option("--web", is_flag=True, help="Serve the web viewer on 127.0.0.1 until Ctrl-C.")
+@click.option("--web-port", type=click.IntRange(1, 65535), default=9090, show_default=True)
+@click.option(
+    "--grpc-port",
+    type=click.IntRange(1, 65535),
+    default=9876,
+    show_default=True,
+    help="Port of the data server the web viewer reads from.",
+)
+@_config_option
+@_profile_option
+@_start_option
+@_end_option
+@_replay_option
+@handle_errors
+def view(
+    recording: Path,
+    save_path: Path | None,
+    web: bool,
+    web_port: int,
+    grpc_port: int,
+    config_path: Path | None,
+    profile: str,
+    start: str | None,
+    end: str | None,
+    force_replay: bool | None,
+) -> None:
+    """Open RECORDING in rerun: frames, keypoints, statistics, CAN, brakes, events.
+
+    Replays it (or reads back the results of 'replay --copy-inputs') and spawns a rerun
+    viewer; --save writes an .rrd instead; --web serves the web viewer on 127.0.0.1. The
+    events are listed here too, with their times, to jump to.
+    """
+    cfg = _detector_config(config_path, profile)
+    with contextlib.ExitStack() as stack:
+        if web and save_path is None:
+            tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="zsd-view-")))
+            save_path = tmp / f"{recording.stem}.rrd"
+        stream = stack.enter_context(_open_binary(recording, "rb"))
+        reader = _open_reader(recording, stream)
+        options = _window(reader, start, end)
+        progress = stack.enter_context(_frame_progress(_camera_count(reader, None), "viewing"))
+        try:
+            review = view_recording(
+                reader,
+                cfg,
+                options,
+                mode=ViewMode.SAVE if save_path is not None else ViewMode.SPAWN,
+                rrd_path=save_path,
+                use_results=_use_results(force_replay),
+                on_frame=progress,
+            )
+        except RecordingError as err:
+            raise RecordingError(f"{recording}: {err}") from err
+        click.echo(format_events(review, recording))
+        if save_path is not None and not web:
+            click.echo(f"rerun: {save_path}")
+        if web:
+            assert save_path is not None
+            stream.close()
+            serve_web(
+                save_path,
+                web_port=web_port,
+                grpc_port=grpc_port,
+                on_ready=lambda url: click.echo(f"web viewer: {url} (Ctrl-C to stop)"),
+            )

@@ -16,6 +16,7 @@ import datetime as dt
 import enum
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
+from typing import Any, TypeVar
 
 import numpy as np
 from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
@@ -40,11 +41,13 @@ __all__ = [
     "XbrSample",
     "carries_results",
     "clock_time",
+    "event_record",
     "overlay_from_annotations",
     "review_recording",
 ]
 
 _NS = 1_000_000_000
+_T = TypeVar("_T", SpeedSample, BrakeRequestEvent, GateDecision)
 
 
 class ReviewSource(str, enum.Enum):
@@ -100,6 +103,18 @@ def clock_time(log_time: int) -> str:
     """``HH:MM:SS.mmm`` UTC of a log time, the clock a complaint is given in."""
     moment = dt.datetime.fromtimestamp(log_time // _NS, tz=dt.timezone.utc)
     return f"{moment:%H:%M:%S}.{(log_time % _NS) // 1_000_000:03d}"
+
+
+def event_record(event: Event, origin: int) -> dict[str, Any]:
+    """An event's JSON with its times as seconds since ``origin`` and as UTC clock time."""
+    return {
+        **event.to_json(),
+        "start_s": round((event.start_ns - origin) / _NS, 6),
+        "end_s": round((event.end_ns - origin) / _NS, 6),
+        "start_utc": clock_time(event.start_ns),
+        "end_utc": clock_time(event.end_ns),
+        "summary": event.summary(origin),
+    }
 
 
 def carries_results(reader: RecordingReader) -> bool:
@@ -158,22 +173,58 @@ def _results_config(reader: RecordingReader, fallback: DetectorConfig) -> Detect
     return fallback if text is None else parse_config(text, source="attached config.toml")
 
 
+def _gate_from_results(
+    reader: RecordingReader, options: ReplayOptions, gate_config: GateConfig | None
+) -> GateRun:
+    """The gate over a results file's results and CAN inputs, from the file's start.
+
+    From the start, not the window's: the results were made from the start, so the gate
+    that saw them had confirmed a stop already before the window opened.
+    """
+    names = {ti.topic for ti in reader.summary().topics}
+    wanted = [
+        x for x in (t.DETECTOR_RESULT, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST) if x in names
+    ]
+    gate = GateRun(gate_config)
+    for msg in reader.messages(wanted, None, options.end):
+        if msg.topic == t.DETECTOR_RESULT and msg.schema_name == "zsd.DetectorResult":
+            gate.observe(detector_result_from_proto(msg.message))
+        else:
+            gate.message(msg)
+    return gate
+
+
+def _in_window(items: list[_T], start: int | None) -> list[_T]:
+    return [x for x in items if start is None or x.log_time >= start]
+
+
+class _SpeedJoin:
+    """The newest valid speed at or before a time, for queries in non-decreasing time."""
+
+    def __init__(self, speeds: list[SpeedSample]) -> None:
+        self._valid = [s for s in speeds if s.speed_kmh is not None]
+        self._i = 0
+
+    def __call__(self, log_time: int) -> SpeedSample | None:
+        while self._i < len(self._valid) and self._valid[self._i].log_time <= log_time:
+            self._i += 1
+        return self._valid[self._i - 1] if self._i else None
+
+
 def _steps_from_results(
-    reader: RecordingReader,
-    camera: str,
-    options: ReplayOptions,
-    gate: GateRun,
+    reader: RecordingReader, camera: str, options: ReplayOptions, speeds: list[SpeedSample]
 ) -> Iterator[FrameStep]:
     """Frames of a results file: image, result and overlay joined on their log time.
 
     A replay writes the image, then the result, then its annotations, all at the frame's
     log time; a frame is complete when its annotations come or a later message does.
     """
-    speed: SpeedSample | None = None
+    speed_at = _SpeedJoin(speeds)
+    wanted = [camera, t.CAMERA_ANNOTATIONS, t.DETECTOR_RESULT]
     image: RecordedMessage | None = None
     pending: FrameStep | None = None
     index = 0
-    for msg in reader.messages(None, options.start, options.end):
+    for msg in reader.messages(wanted, options.start, options.end):
         if pending is not None and msg.log_time > pending.log_time:
             yield pending
             pending = None
@@ -186,8 +237,9 @@ def _steps_from_results(
                 pending = None
         elif msg.topic == t.DETECTOR_RESULT and msg.schema_name == "zsd.DetectorResult":
             result = detector_result_from_proto(msg.message)
-            gate.observe(result)
-            fresh = speed is not None and msg.log_time - speed.log_time <= options.speed_stale_ns
+            speed = speed_at(msg.log_time)
+            if speed is not None and msg.log_time - speed.log_time > options.speed_stale_ns:
+                speed = None
             frame = image if image is not None and image.log_time == msg.log_time else None
             pending = FrameStep(
                 index=index,
@@ -197,16 +249,13 @@ def _steps_from_results(
                 image_format=str(frame.message.format or "jpeg") if frame is not None else "",
                 signals=(
                     VehicleSignals(speed_kmh=speed.speed_kmh, speed_source=speed.source)
-                    if fresh and speed is not None
+                    if speed is not None
                     else VehicleSignals()
                 ),
-                speed=speed if fresh else None,
+                speed=speed,
                 result=result,
             )
             index += 1
-        else:
-            gate.message(msg)
-            speed = gate.speed
     if pending is not None:
         yield pending
 
@@ -251,9 +300,10 @@ def review_recording(
     }
     if from_results:
         camera = resolve_camera_topic(reader, options.camera_topic)
-        gate = GateRun(gate_config)
+        gate = _gate_from_results(reader, options, gate_config)
+        speeds = _in_window(gate.speeds, options.start)
         results: list[DetectorResult] = []
-        for step in _steps_from_results(reader, camera, options, gate):
+        for step in _steps_from_results(reader, camera, options, gate.speeds):
             results.append(replace(step.result, overlay=None))
             if on_frame is not None:
                 on_frame(step)
@@ -263,9 +313,9 @@ def review_recording(
             recording_start=recording_start,
             config=_results_config(reader, config),
             results=results,
-            speeds=gate.speeds,
-            requests=gate.requests,
-            decisions=gate.decisions,
+            speeds=speeds,
+            requests=_in_window(gate.requests, options.start),
+            decisions=_in_window(gate.decisions, options.start),
         )
     else:
         report = run_replay(
