@@ -1,0 +1,144 @@
+from __future__ import annotations
+
+import os
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from tests.desk_data import DeskData, desk_data, invoke
+from tests.recording.test_recover import _rerun, rerun_env  # noqa: F401  (fixture)
+from zsd_replay import viewer
+
+FRAMES = 75
+
+
+@pytest.fixture(scope="module")
+def data() -> DeskData:
+    return desk_data()
+
+
+@pytest.fixture(scope="module")
+def saved(data: DeskData, rerun_env: dict[str, str]) -> tuple[Path, Path]:  # noqa: F811
+    # rerun's SDK reads its config (analytics) from HOME too.
+    old = {k: os.environ.get(k) for k in ("HOME", "XDG_CONFIG_HOME")}
+    os.environ.update({k: rerun_env[k] for k in old})
+    try:
+        replayed = data.root / "replayed.rrd"
+        out = invoke("view", str(data.idle), "--save", str(replayed))
+        assert out.exit_code == 0, out.output
+        assert f"rerun: {replayed}" in out.output
+        assert "brake_at_standstill" in out.output
+        from_results = data.root / "from_results.rrd"
+        out = invoke("view", str(data.results), "--save", str(from_results))
+        assert out.exit_code == 0, out.output
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return replayed, from_results
+
+
+def _rows(path: Path) -> tuple[Counter[str], dict[str, set[str]]]:
+    from rerun.chunk import RrdReader
+
+    rows: Counter[str] = Counter()
+    timelines: dict[str, set[str]] = {}
+    for chunk in RrdReader(path).stream():
+        if chunk.is_static:
+            continue
+        name = chunk.entity_path.lstrip("/")
+        rows[name] += chunk.num_rows
+        timelines.setdefault(name, set()).update(chunk.timeline_names)
+    return rows, timelines
+
+
+def test_rerun_verifies_the_saved_file(
+    saved: tuple[Path, Path],
+    rerun_env: dict[str, str],  # noqa: F811
+) -> None:
+    for path in saved:
+        checked = _rerun(rerun_env, "rrd", "verify", str(path))
+        assert checked.returncode == 0, checked.stderr
+        assert "verified without error" in checked.stdout + checked.stderr
+
+
+def test_every_frame_entity_has_one_row_per_frame(saved: tuple[Path, Path]) -> None:
+    rows, timelines = _rows(saved[0])
+    for entity in viewer.FRAME_ENTITIES:
+        if entity == viewer.STATE_DETECTED:
+            continue  # logged on state changes only
+        assert rows[entity] == FRAMES, entity
+        assert timelines[entity] == {viewer.LOG_TIMELINE, viewer.FRAME_TIMELINE}, entity
+    assert set(rows) <= set(viewer.ENTITY_PATHS)
+
+
+def test_can_aeb_gate_states_and_events_are_logged(saved: tuple[Path, Path]) -> None:
+    rows, timelines = _rows(saved[0])
+    assert rows[f"{viewer.SPEED}/ccvs1"] > 0 and rows[f"{viewer.SPEED}/obd2"] > 0
+    assert rows[viewer.AEBS_STATE] > 0 and rows[viewer.XBR_DEMAND] > 0
+    assert rows[f"{viewer.REQUESTS}/aebs"] == 1  # one rising edge of the AEBS1 brake demand
+    assert rows[viewer.GATE_SUPPRESSED] > 0
+    assert rows[viewer.STATE_DETECTED] == 2  # unknown while warming up, then vibration
+    assert rows[viewer.STATE_TRUTH] == 1  # vibration all along
+    assert rows[viewer.LOG_EVENTS] == 2  # brake at standstill + gate suppression
+    assert rows[viewer.STATE_EVENTS] == 4  # each event opens and closes a span
+    assert timelines[viewer.LOG_EVENTS] == {viewer.LOG_TIMELINE, viewer.FRAME_TIMELINE}
+
+
+def test_images_are_the_recorded_jpegs(saved: tuple[Path, Path]) -> None:
+    from rerun.chunk import RrdReader
+
+    blobs: list[bytes] = []
+    media: set[str] = set()
+    for chunk in RrdReader(saved[0]).stream():
+        if chunk.entity_path != f"/{viewer.IMAGE}":
+            continue
+        batch = chunk.to_record_batch().to_pydict()
+        blobs += [bytes(cell[0]) for cell in batch["EncodedImage:blob"]]
+        media |= {cell[0] for cell in batch["EncodedImage:media_type"]}
+    assert len(blobs) == FRAMES
+    assert media == {"image/jpeg"}
+    assert all(b[:2] == b"\xff\xd8" for b in blobs)  # JPEG, not decoded pixels
+
+
+def test_keypoints_carry_inlier_and_outlier_colours(saved: tuple[Path, Path]) -> None:
+    from rerun.chunk import RrdReader
+
+    colours: Counter[int] = Counter()
+    for chunk in RrdReader(saved[0]).stream():
+        if chunk.entity_path == f"/{viewer.MATCHES}":
+            for cell in chunk.to_record_batch().to_pydict()["Points2D:colors"]:
+                colours.update(cell)
+    green, red = 0x19E633FF, 0xF23333FF
+    assert set(colours) == {green, red}
+    assert colours[green] > colours[red]  # RANSAC keeps most matches on a standing truck
+
+
+def test_a_results_file_gives_the_same_view_without_replaying(saved: tuple[Path, Path]) -> None:
+    replayed, _ = _rows(saved[0])
+    read_back, _ = _rows(saved[1])
+    assert read_back == replayed
+
+
+def test_a_blueprint_is_saved_with_the_recording(saved: tuple[Path, Path]) -> None:
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(saved[0])
+    assert [r.application_id for r in reader.recordings()] == [viewer.APPLICATION_ID]
+    assert len(reader.blueprints()) == 1
+
+
+def test_web_command_binds_to_loopback_only(tmp_path: Path) -> None:
+    cmd = viewer.rerun_command(tmp_path / "x.rrd", web_port=9100, grpc_port=9200)
+    assert cmd[cmd.index("--bind") + 1] == "127.0.0.1"
+    url = viewer.web_viewer_url(9100, 9200)
+    assert url.startswith("http://127.0.0.1:9100/") and "127.0.0.1%3A9200" in url
+
+
+def test_view_of_a_missing_file_is_one_error_line(tmp_path: Path) -> None:
+    out = invoke("view", str(tmp_path / "nope.mcap"), "--save", str(tmp_path / "x.rrd"))
+    assert out.exit_code == 1
+    assert "no such file" in out.output
