@@ -186,7 +186,7 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="can", name="CAN speed (km/h)"),
                 rrb.TimeSeriesView(origin="aeb", name="AEB: XBR demand, requests, gate"),
                 state_view,
-                row_shares=[1, 1, 1, 1, 1, 2],
+                row_shares=[1, 1, 1, 1, 1, 2.6],
             ),
             column_shares=[5, 6],
         ),
