@@ -1,14 +1,34 @@
 #!/usr/bin/env bash
-# The main job on the bundled samples: the detector over a real clip, the state timeline.
+# The main job on the bundled sample recordings: replay, results, events, evaluation, .rrd.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/_venv.sh
 out=${OUT:-out/demo}
 mkdir -p "$out"
-echo "== detect: real dashcam clip (tests/data), both profiles"
-for profile in paper default; do
-  zsd-replay detect tests/data/dashcam_highway_1280x720.mp4 --profile "$profile" \
-    --jsonl "$out/dashcam_$profile.jsonl"
+
+echo "== replay: every sample recording through the default profile"
+for rec in recordings/*.mcap; do
+  name=$(basename "$rec" .mcap)
+  zsd-replay replay "$rec" -o "$out/$name.results.mcap" --jsonl "$out/$name.jsonl" --copy-inputs
   echo
 done
-echo "results in $out/"
+
+echo "== events: what a safety engineer looks at first"
+for rec in recordings/*.mcap; do
+  zsd-replay events "$rec"
+done
+echo
+
+echo "== eval: the paper's profile and ours side by side (report in $out/eval)"
+zsd-replay eval recordings/ --report "$out/eval"
+echo
+
+echo "== view: the false braking at a standstill, as a rerun recording"
+zsd-replay view recordings/idle_false_brake.mcap --save "$out/idle_false_brake.rrd"
+echo
+
+echo "== check: the replays match the expected outputs kept beside the recordings"
+zsd-replay check recordings/
+echo
+echo "results in $out/: *.results.mcap and *.jsonl per recording, eval/report.md,"
+echo "idle_false_brake.rrd (open it with: .venv/bin/rerun $out/idle_false_brake.rrd)"

@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zsd_replay.detector.result import DetectorResult, MotionState, Roi, UnknownReason
+from tests.factories import make_result
+from zsd_replay.detector.result import DetectorResult, MotionState, UnknownReason
 from zsd_replay.errors import ConfigError
 from zsd_replay.events import Event, EventConfig, EventKind, Evidence, find_events
 from zsd_replay.gate import BrakeRequestEvent, SpeedSample, run_gate
@@ -24,31 +25,7 @@ CODE = {"s": S, "v": V, "m": M, "u": U, "w": U}  # w: unknown because of warm-up
 def result(
     log_time: int, state: MotionState, reason: UnknownReason | None = None
 ) -> DetectorResult:
-    valid = state is not U
-    if reason is None:
-        reason = UnknownReason.NONE if valid else UnknownReason.FEW_TRACKS
-    return DetectorResult(
-        frame=(log_time - T0) // FRAME,
-        log_time=log_time,
-        state=state,
-        valid=valid,
-        reason=reason,
-        mean_displacement_px={S: 0.05, V: 0.4, M: 3.0, U: 0.0}[state],
-        sigma_x_px=0.1,
-        sigma_y_px=0.1,
-        sigma_px=0.14,
-        keypoints=500,
-        matches=300,
-        inliers=250,
-        tracks=200,
-        full_tracks=150,
-        roi_px=Roi(48, 12, 275, 216),
-        roi_profile="default",
-        roi_switched=False,
-        clahe_clip=2.0,
-        contrast_threshold=0.04,
-        edge_threshold=15.0,
-    )
+    return make_result(state, log_time, reason=reason, frame=(log_time - T0) // FRAME)
 
 
 def drive(*segments: tuple[str, float | None]) -> tuple[list[DetectorResult], list[SpeedSample]]:

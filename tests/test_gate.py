@@ -11,7 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zsd_replay.detector.result import DetectorResult, MotionState, Roi, UnknownReason
+from tests.factories import make_result
+from zsd_replay.detector.result import DetectorResult, MotionState
 from zsd_replay.errors import ConfigError
 from zsd_replay.gate import (
     AebGate,
@@ -34,29 +35,8 @@ S, V, M, U = MotionState.STATIC, MotionState.VIBRATION, MotionState.MOVING, Moti
 
 
 def result(log_time: int, state: MotionState, valid: bool | None = None) -> DetectorResult:
-    if valid is None:
-        valid = state is not U
-    return DetectorResult(
-        frame=log_time // FRAME,
-        log_time=log_time,
-        state=state,
-        valid=valid,
-        reason=UnknownReason.NONE if valid else UnknownReason.FEW_TRACKS,
-        mean_displacement_px=2.0 if state is M else 0.05,
-        sigma_x_px=0.1,
-        sigma_y_px=0.1,
-        sigma_px=0.14,
-        keypoints=500,
-        matches=300,
-        inliers=250,
-        tracks=200,
-        full_tracks=150,
-        roi_px=Roi(48, 12, 275, 216),
-        roi_profile="default",
-        roi_switched=False,
-        clahe_clip=2.0,
-        contrast_threshold=0.04,
-        edge_threshold=15.0,
+    return make_result(
+        state, log_time, valid=valid, mean_displacement_px=2.0 if state is M else 0.05
     )
 
 

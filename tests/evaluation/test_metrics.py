@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+from tests.factories import make_result
 from zsd_replay.detector.result import (
     DetectorResult,
-    Latency,
     MotionState,
-    Roi,
     UnknownReason,
 )
 from zsd_replay.evaluation.metrics import LabelledResult, score
@@ -17,33 +16,9 @@ from zsd_replay.evaluation.report import confusion_png, format_tables
 S, V, M, U = (MotionState.STATIC, MotionState.VIBRATION, MotionState.MOVING, MotionState.UNKNOWN)
 
 
-def stub(state: MotionState, *, reason=UnknownReason.NONE, latency=10.0) -> DetectorResult:
+def stub(state: MotionState, *, reason=None, latency=10.0) -> DetectorResult:
     """What a detector that answers ``state`` would return."""
-    if state is U and reason is UnknownReason.NONE:
-        reason = UnknownReason.FEW_TRACKS
-    return DetectorResult(
-        frame=0,
-        log_time=0,
-        state=state,
-        valid=state is not U,
-        reason=reason,
-        mean_displacement_px=0.0,
-        sigma_x_px=0.0,
-        sigma_y_px=0.0,
-        sigma_px=0.0,
-        keypoints=0,
-        matches=0,
-        inliers=0,
-        tracks=0,
-        full_tracks=0,
-        roi_px=Roi(0, 0, 1, 1),
-        roi_profile="default",
-        roi_switched=False,
-        clahe_clip=2.0,
-        contrast_threshold=0.04,
-        edge_threshold=15.0,
-        latency=Latency(total=latency),
-    )
+    return make_result(state, reason=reason, latency_ms=latency)
 
 
 def items(truth, pred, speed=0.0, n=1, **kw):
