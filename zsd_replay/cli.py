@@ -78,7 +78,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def handle_errors(func: F) -> F:
-    """Turn a ``ZsdError`` into one line on stderr and exit code 1."""
+    """Turn a ``ZsdError`` into one line on stderr and exit code 1 (Ctrl-C: 130)."""
 
     @wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -87,6 +87,9 @@ def handle_errors(func: F) -> F:
         except ZsdError as err:
             click.echo(f"zsd-replay: error: {err}", err=True)
             sys.exit(1)
+        except KeyboardInterrupt:
+            click.echo("zsd-replay: interrupted", err=True)
+            sys.exit(130)
 
     return wrapper  # type: ignore[return-value]
 
