@@ -86,3 +86,35 @@ def test_kill_9_mid_segment_loses_at_most_the_open_chunk(
     [note] = result.recovered
     assert note.open_path == left and note.path.name == left.name.removesuffix(".open")
     assert note.messages == scan.messages_recovered
+
+
+def test_sigterm_and_sigint_close_the_segment_cleanly(tmp_path: Path, clip: Path) -> None:
+    """A stop signal finishes the open segment: summary written, marker gone, exit 0."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        out = tmp_path / sig.name
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "zsd_replay", "record", "--camera", str(clip),
+             "--can-interface", "virtual", "--can-channel", f"stop-{sig.name}",
+             "--simulate-ecu-kmh", "12", "--vehicle-id", "stop", "-o", str(out)],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        )  # fmt: skip
+        try:
+            deadline = time.monotonic() + 30
+            while not any(_chunks(p) >= 1 for p in out.glob("*.mcap.open")):
+                assert proc.poll() is None, proc.communicate()
+                assert time.monotonic() < deadline, "the recorder wrote no chunks"
+                time.sleep(0.05)
+            proc.send_signal(sig)
+            _, err = proc.communicate(timeout=20)
+        finally:
+            proc.kill()
+        assert proc.returncode == 0, err
+        assert b"Traceback" not in err
+        assert not list(out.glob("*.open")), "the open marker must be gone"
+        segments = sorted(out.glob("*.mcap"))
+        assert segments
+        reader = RecordingReader(segments[-1].open("rb"))
+        assert reader.report.complete  # finished: summary and footer
+        counts = {t.topic: t.message_count for t in reader.summary().topics}
+        assert counts[topics.CAMERA_IMAGE] > 0 and counts[topics.VEHICLE_SPEED] > 0
