@@ -118,3 +118,44 @@ def test_sigterm_and_sigint_close_the_segment_cleanly(tmp_path: Path, clip: Path
         assert reader.report.complete  # finished: summary and footer
         counts = {t.topic: t.message_count for t in reader.summary().topics}
         assert counts[topics.CAMERA_IMAGE] > 0 and counts[topics.VEHICLE_SPEED] > 0
+
+
+def test_sigusr1_to_a_real_record_process_writes_an_event_segment(
+    tmp_path: Path, clip: Path
+) -> None:
+    """Snapshot mode: nothing is written until SIGUSR1; then the last seconds and the next."""
+    out = tmp_path / "snap"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "zsd_replay", "record", "--camera", str(clip),
+         "--can-interface", "virtual", "--can-channel", "usr1", "--simulate-ecu-kmh", "5",
+         "--snapshot-before", "0.6", "--snapshot-after", "0.3", "--vehicle-id", "usr1",
+         "-o", str(out)],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30
+        while not out.exists():  # the handlers are in place before the output is made
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the recorder did not start"
+            time.sleep(0.05)
+        time.sleep(1.0)  # let the ring buffer fill with the last 0.6 s
+        assert not list(out.glob("*.mcap")), "snapshot mode writes nothing before a trigger"
+        proc.send_signal(signal.SIGUSR1)
+        while not [p for p in out.glob("*_event.mcap")]:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no event segment after SIGUSR1"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    (event,) = out.glob("*_event.mcap")
+    reader = RecordingReader(event.open("rb"))
+    assert reader.report.complete
+    times = reader.log_times()
+    frames = times[topics.CAMERA_IMAGE]
+    assert len(frames) >= 10  # about 0.9 s at 25 fps
+    span_s = (int(frames[-1]) - int(frames[0])) / 1e9
+    assert 0.5 <= span_s <= 1.5
