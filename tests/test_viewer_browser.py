@@ -15,7 +15,7 @@ import pytest
 
 from tests.desk_data import DeskData, desk_data, invoke
 from tests.recording.test_recover import rerun_env  # noqa: F401  (fixture)
-from zsd_replay.viewer import rerun_command, web_viewer_url
+from zsd_replay.viewer import start_web_server, stop_web_server, web_viewer_url
 
 CHROMIUM = Path("/usr/bin/chromium")
 ARGS = [
@@ -69,9 +69,15 @@ def test_web_viewer_shows_the_camera_with_keypoints_and_roi(
     assert out.exit_code == 0, out.output
 
     web_port, grpc_port = _free_port(), _free_port()
-    cmd = rerun_command(rrd, web_port=web_port, grpc_port=grpc_port)
     log = (tmp_path / "rerun.log").open("w")
-    proc = subprocess.Popen(cmd, env=rerun_env, stdout=log, stderr=subprocess.STDOUT)
+    proc = start_web_server(
+        rrd,
+        web_port=web_port,
+        grpc_port=grpc_port,
+        env=rerun_env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     shot = tmp_path / "viewer.png"
     try:
         with sync_api.sync_playwright() as pw:
@@ -97,12 +103,7 @@ def test_web_viewer_shows_the_camera_with_keypoints_and_roi(
             finally:
                 browser.close()
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_web_server(proc)  # the whole group: python -m rerun starts the server as a child
         log.close()
     assert shot.exists()
     assert drawn, f"no camera view with keypoints and ROI in {shot}; rerun log {log.name}"

@@ -18,11 +18,14 @@ from __future__ import annotations
 
 import bisect
 import enum
+import os
+import signal
 import subprocess
 import sys
 from collections import deque
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -47,6 +50,8 @@ __all__ = [
     "blueprint",
     "rerun_command",
     "serve_web",
+    "start_web_server",
+    "stop_web_server",
     "view_recording",
     "web_viewer_url",
 ]
@@ -530,6 +535,38 @@ def rerun_command(rrd_path: Path, *, web_port: int, grpc_port: int) -> list[str]
     ]
 
 
+def start_web_server(
+    rrd_path: Path, *, web_port: int, grpc_port: int, **popen: Any
+) -> subprocess.Popen[bytes]:
+    """Start rerun's web viewer server for ``rrd_path`` on 127.0.0.1, in its own process group.
+
+    ``python -m rerun`` runs the viewer binary as a child of its own; stopping only the
+    wrapper would leave the server running, so :func:`stop_web_server` stops the group.
+    """
+    cmd = rerun_command(rrd_path, web_port=web_port, grpc_port=grpc_port)
+    try:
+        proc: subprocess.Popen[bytes] = subprocess.Popen(
+            cmd, stdin=subprocess.DEVNULL, start_new_session=True, **popen
+        )
+        return proc
+    except OSError as err:
+        raise ZsdError(f"rerun: cannot start {cmd[0]!r}: {err}") from err
+
+
+def stop_web_server(proc: subprocess.Popen[bytes], *, timeout: float = 10.0) -> int:
+    """Stop a server from :func:`start_web_server` and every process it started."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            return proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            continue
+    return proc.wait()
+
+
 def serve_web(
     rrd_path: Path,
     *,
@@ -542,19 +579,13 @@ def serve_web(
     Runs rerun's own CLI (``rerun FILE --web-viewer --bind 127.0.0.1``): the SDK's
     ``serve_grpc`` cannot choose its bind address and would listen on every interface.
     """
-    cmd = rerun_command(rrd_path, web_port=web_port, grpc_port=grpc_port)
-    try:
-        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
-    except OSError as err:
-        raise ZsdError(f"rerun: cannot start {cmd[0]!r}: {err}") from err
+    proc = start_web_server(rrd_path, web_port=web_port, grpc_port=grpc_port)
     if on_ready is not None:
         on_ready(web_viewer_url(web_port, grpc_port))
     try:
         return proc.wait()
     except KeyboardInterrupt:
-        proc.terminate()
-        try:
-            return proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            return proc.wait()
+        return stop_web_server(proc)
+    finally:
+        if proc.poll() is None:
+            stop_web_server(proc)
