@@ -185,7 +185,7 @@ def _gate_from_results(
     wanted = [
         x for x in (t.DETECTOR_RESULT, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST) if x in names
     ]
-    gate = GateRun(gate_config)
+    gate = GateRun(gate_config, speed_stale_ns=options.speed_stale_ns)
     for msg in reader.messages(wanted, None, options.end):
         if msg.topic == t.DETECTOR_RESULT and msg.schema_name == "zsd.DetectorResult":
             gate.observe(detector_result_from_proto(msg.message))

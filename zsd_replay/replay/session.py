@@ -73,11 +73,15 @@ class GateRun:
 
     An AEBS1 brake demand is a request where it rises; an XBR message demanding a
     deceleration is a request every time it is sent. Each is decided with the results seen
-    so far and the newest valid CAN speed: causal, as on the truck.
+    so far and the newest valid CAN speed no older than ``speed_stale_ns`` (the replay's own
+    limit for the speed join): causal, as on the truck.
     """
 
-    def __init__(self, config: GateConfig | None = None) -> None:
+    def __init__(
+        self, config: GateConfig | None = None, *, speed_stale_ns: int = 1_000_000_000
+    ) -> None:
         self.gate = AebGate(config)
+        self.speed_stale_ns = speed_stale_ns
         self.speed: SpeedSample | None = None
         self.speeds: list[SpeedSample] = []
         self.requests: list[BrakeRequestEvent] = []
@@ -111,7 +115,7 @@ class GateRun:
         if request is None:
             return None
         speed = self.speed
-        stale = speed is None or msg.log_time - speed.log_time > self.gate.config.stale_ns * 5
+        stale = speed is None or msg.log_time - speed.log_time > self.speed_stale_ns
         can = None if stale or speed is None else speed.speed_kmh
         decision = replace(self.gate.decide(msg.log_time, can), request_kind=request.kind)
         self.requests.append(request)
@@ -236,7 +240,7 @@ def run_replay(
     lines = JsonlSink(jsonl) if jsonl is not None else None
     builder = SummaryBuilder()
     undecodable = 0
-    gate = GateRun(gate_config)
+    gate = GateRun(gate_config, speed_stale_ns=options.speed_stale_ns)
     kept: list[DetectorResult] = []
 
     def on_message(msg: RecordedMessage) -> None:
