@@ -163,11 +163,26 @@ class DecisionConfig:
     # Ours: "robust" uses the median displacement and 1.4826 * MAD instead of mean and std.
     statistics: str = field(default="paper", metadata=_choices("paper", "robust"))
     min_tracks: int = field(default=10, metadata=_range(1, 100_000))
+    # Ours: with fewer than min_tracks full trajectories, a window whose frame-to-frame
+    # global motions each exceed mean_threshold_px / (window - 1), all one way, and sum to
+    # more than mean_threshold_px is moving rather than unknown (moving is the safe side).
+    steady_without_tracks: bool = False
     min_keypoints: int = field(default=30, metadata=_range(0, 100_000))
     # Ours: rigid cab shake moves all features together, which the spread cannot see. The
     # RMS of the frame-to-frame global motion about its mean over the window, in px, above
     # shake_threshold_px is vibration. 0 disables it.
     shake_threshold_px: float = field(default=0.0, metadata=_range(0.0))
+    # Ours: motion onset. The image's position (the frame-to-frame global motions summed)
+    # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
+    # latest motion above the mean threshold's per-interval share (mean_threshold_px /
+    # (window - 1)) that carries the image past the envelope by more than onset_margin of
+    # that share, and by more than onset_envelope_share of the envelope's own extent (a
+    # shake growing in amplitude pushes its envelope out a little each swing), is moving,
+    # before the window's mean catches up. The rule waits for a full history (after a start
+    # or a lost frame). 0 frames disables it.
+    onset_history: int = field(default=0, metadata=_range(0, 1000))
+    onset_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
+    onset_envelope_share: float = field(default=0.4, metadata=_range(0.0, 100.0))
     # Ours: the motion thresholds (mean, shake) hold at reference_width px and scale with
     # frame width / reference_width; the spread threshold does not, as it sits on the
     # localisation noise floor. 0 disables scaling (thresholds in raw pixels, as the paper).

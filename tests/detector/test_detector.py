@@ -181,3 +181,52 @@ def test_thresholds_follow_the_frame_rate_in_default():
     det = ZeroSpeedDetector(off)
     unscaled = [det.process(f, i * 20_000_000) for i, f in enumerate(frames)]
     assert MotionState.MOVING not in states_after_warmup(unscaled)
+
+
+def test_pulling_away_is_moving_on_the_first_frame_that_moves_for_default():
+    """Standing 9 frames, then 0.4 px per frame: the window's mean is 0.4 px on the first
+    moving frame and 0.8 px on the second, below its threshold (1.025 px at 352 px wide);
+    the onset rule (0.26 px per interval, 0.13 px past the envelope) says moving at once;
+    without it, not moving."""
+    start = 9
+    frames = list(clip(lambda i: (0.4 * max(0, i - start + 1), 0.0), frames=13))
+    cfg = load_profile("default")
+    default = run(frames, config=cfg)
+    assert [r.state for r in default[WINDOW - 1 : start]] == [MotionState.STATIC] * (
+        start - WINDOW + 1
+    )
+    assert {r.state for r in default[start:]} == {MotionState.MOVING}
+    assert default[start].mean_displacement_px < 1.025 / 2
+    assert default[start].last_motion_px == pytest.approx(0.4, abs=0.05)
+    assert default[start].onset_excess_px == pytest.approx(0.4, abs=0.05)
+    off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, onset_history=0))
+    without = run(frames, config=off)
+    assert MotionState.MOVING not in {r.state for r in without[start : start + 2]}
+    assert run(frames, "paper")[start].state is not MotionState.MOVING
+
+
+@pytest.mark.parametrize(
+    ("motion", "steady", "expected"),
+    [
+        (lambda i: (3.0 * i, 0.0), True, MotionState.MOVING),
+        (lambda i: (3.0 * i, 0.0), False, MotionState.UNKNOWN),
+        (lambda i: (0.0, 0.0), True, MotionState.UNKNOWN),
+        (_cab_shake, True, MotionState.UNKNOWN),
+    ],
+)
+def test_steady_global_motion_is_moving_without_full_trajectories(motion, steady, expected):
+    """No window has the 100,000 full trajectories asked for: only a steady one-way motion
+    of the whole image (3 px per frame) may still be called, and only moving."""
+    cfg = load_profile("default")
+    few = dataclasses.replace(
+        cfg,
+        decision=dataclasses.replace(
+            cfg.decision, min_tracks=100_000, steady_without_tracks=steady
+        ),
+    )
+    results = run(clip(motion, frames=10), config=few)
+    assert states_after_warmup(results) == {expected}
+    if expected is MotionState.MOVING:
+        assert min(r.window_motion_px for r in results[WINDOW - 1 :]) > 11.0
+    else:
+        assert {r.reason for r in results[WINDOW - 1 :]} == {UnknownReason.FEW_TRACKS}

@@ -5,15 +5,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.factories import make_result
 from tests.framegen import quantize, shifted, texture
-from zsd_replay.config import RoiConfig, RoiProfile, RoiRule
-from zsd_replay.detector.decision import decide
+from zsd_replay.config import RoiConfig, RoiProfile, RoiRule, load_profile
+from zsd_replay.detector.decision import decide, explain, frame_thresholds
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
 from zsd_replay.detector.features import ThresholdAdapter, detect_sift
 from zsd_replay.detector.matching import knn_ratio_match, match_frames
 from zsd_replay.detector.result import MotionState, VehicleSignals
 from zsd_replay.detector.roi import roi_pixels, select_profile
-from zsd_replay.detector.statistics import displacement_stats, shake_rms
+from zsd_replay.detector.statistics import (
+    displacement_stats,
+    onset_excess,
+    shake_rms,
+    steady_motion,
+)
 from zsd_replay.detector.tracks import TrackManager
 
 SIZE = (352, 288)
@@ -289,3 +295,109 @@ def test_shake_term_makes_vibration_only_when_enabled():
     assert decide(0.1, 0.05, shake=0.5, shake_threshold=0.0) is MotionState.STATIC
     assert decide(0.1, 0.05, shake=0.5, shake_threshold=0.3) is MotionState.VIBRATION
     assert decide(0.1, 0.05, shake=0.3, shake_threshold=0.3) is MotionState.STATIC
+
+
+def _positions(motions):
+    return [tuple(p) for p in np.cumsum([(0.0, 0.0), *motions], axis=0)]
+
+
+def test_onset_excess_is_how_far_the_latest_motion_leaves_the_envelope():
+    assert onset_excess([]) == (0.0, 0.0, 0.0)
+    assert onset_excess([(1.0, 1.0)]) == (0.0, 0.0, 0.0)
+    assert onset_excess([(1.0, 1.0), (1.0, 1.0)]) == (0.0, 0.0, 0.0)  # no motion at all
+    # standing, then 1 px: the whole motion is past the envelope
+    last, excess, envelope = onset_excess(
+        _positions([(0.01, 0.0), (-0.01, 0.0), (0.0, 0.0), (1.0, 0.0)])
+    )
+    assert (last, excess, envelope) == pytest.approx((1.0, 0.99, 0.01))
+    # a shake of +-0.5 px: swinging back across the envelope it drew leaves nothing past it
+    shake = [(0.5, 0.0), (-1.0, 0.0), (1.0, 0.0), (-1.0, 0.0), (1.0, 0.0)]
+    assert onset_excess(_positions(shake)) == pytest.approx((1.0, 0.0, 1.0))
+    # pulling away out of that shake: 1.2 px from its far side is 1.2 px past the envelope,
+    # from its near side 0.2 px
+    assert onset_excess(_positions([*shake, (1.2, 0.0)]))[1] == pytest.approx(1.2)
+    assert onset_excess(_positions([*shake[:-1], (1.2, 0.0)]))[1] == pytest.approx(0.2)
+    # measured along the latest motion
+    _, excess, envelope = onset_excess(_positions([(0.0, 0.3), (0.0, -0.3), (0.8, 0.0)]))
+    assert (excess, envelope) == pytest.approx((0.8, 0.0))
+
+
+@pytest.mark.parametrize(
+    ("onset", "excess_threshold", "expected"),
+    [
+        ((1.0, 1.0, 0.0), 0.0, MotionState.STATIC),  # rule off: the paper's matrix
+        ((1.0, 1.0, 0.0), 0.25, MotionState.MOVING),  # pulling away
+        ((1.0, 0.25, 0.0), 0.25, MotionState.STATIC),  # on the margin: not past it
+        ((1.0, 0.26, 0.0), 0.25, MotionState.MOVING),
+        ((0.5, 0.5, 0.0), 0.25, MotionState.STATIC),  # on the per-interval threshold
+        ((0.51, 0.5, 0.0), 0.25, MotionState.MOVING),
+        ((1.0, 0.5, 1.0), 0.25, MotionState.MOVING),  # out of a 1 px shake by half of it
+        ((1.0, 0.4, 1.0), 0.25, MotionState.STATIC),  # a shake growing by 40 %
+    ],
+)
+def test_onset_rule_on_its_boundaries(onset, excess_threshold, expected):
+    got = decide(
+        0.5,
+        0.05,
+        mean_threshold=2.05,
+        onset=onset,
+        onset_threshold=0.5,
+        onset_excess=excess_threshold,
+        onset_envelope_share=0.4,
+    )
+    assert got is expected
+
+
+def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():
+    d = load_profile("default").decision
+    at25 = [i * 40_000_000 for i in range(5)]
+    th = frame_thresholds(d, 5, 352, at25)
+    assert th.mean == pytest.approx(2.05 / 2)
+    assert th.onset == pytest.approx(2.05 / 2 / 4)
+    assert th.shake == pytest.approx(0.12 / 2)
+    assert th.sigma == pytest.approx(0.30)  # the localisation noise floor: not scaled
+    assert th.onset_excess == pytest.approx(0.5 * th.onset)
+    at50 = frame_thresholds(d, 5, 352, [i * 20_000_000 for i in range(5)])
+    assert at50.mean == pytest.approx(th.mean / 2)
+    assert at50.onset == pytest.approx(th.onset / 2)
+    paper = frame_thresholds(load_profile("paper").decision, 5, 352, at25)
+    assert (paper.mean, paper.sigma, paper.shake, paper.onset_excess) == (2.05, 0.23, 0.0, 0.0)
+
+
+def test_explain_names_the_rule_that_decided():
+    th = frame_thresholds(load_profile("default").decision, 5, 704, [0, 40_000_000])
+    onset = make_result(
+        MotionState.MOVING,
+        mean_displacement_px=0.9,
+        last_motion_px=1.0,
+        onset_excess_px=0.8,
+        onset_envelope_px=1.5,
+    )
+    assert explain(onset, th) == (
+        "moving: onset, 1.00 px per frame > 0.51, 0.80 px past the envelope > max(0.26, 0.4 x 1.50)"
+    )
+    assert explain(make_result(MotionState.MOVING, mean_displacement_px=3.0), th).startswith(
+        "moving: mean displacement 3.00 px > 2.05"
+    )
+    shaking = make_result(MotionState.VIBRATION, sigma_px=0.1, shake_px=0.2)
+    assert explain(shaking, th).endswith("shake 0.200 px > 0.120")
+    still = make_result(MotionState.STATIC, sigma_px=0.1, shake_px=0.05)
+    assert explain(still, th).endswith("shake 0.050 px <= 0.120")
+    steady = make_result(
+        MotionState.MOVING, mean_displacement_px=0.0, full_tracks=2, window_motion_px=9.0
+    )
+    assert explain(steady, th) == (
+        "moving: 2 full tracks < 4, but the image moved steadily 9.00 px over the window > 2.05"
+    )
+    assert explain(make_result(MotionState.UNKNOWN), th) == "unknown (few_tracks)"
+
+
+def test_steady_motion_needs_every_interval_to_move_one_way():
+    assert steady_motion([], 0.5) == 0.0
+    assert steady_motion([(1.0, 0.0)] * 4, 0.5) == pytest.approx(4.0)
+    assert steady_motion([(0.6, 0.0), (0.6, 0.3), (0.6, -0.3), (0.7, 0.0)], 0.5) == pytest.approx(
+        2.5
+    )
+    assert steady_motion([(1.0, 0.0), (1.0, 0.0), (0.4, 0.0), (1.0, 0.0)], 0.5) == 0.0  # a pause
+    assert steady_motion([(1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 0.0)], 0.5) == 0.0  # 76 deg
+    assert steady_motion([(1.0, 0.0), (-1.0, 0.0)] * 2, 0.5) == 0.0  # a shake

@@ -2,9 +2,55 @@
 
 from __future__ import annotations
 
-from zsd_replay.detector.result import MotionState
+from collections.abc import Sequence
+from dataclasses import dataclass
 
-__all__ = ["decide"]
+from zsd_replay.config import DecisionConfig
+from zsd_replay.detector.result import DetectorResult, MotionState
+
+__all__ = ["Thresholds", "decide", "explain", "frame_thresholds"]
+
+
+@dataclass(frozen=True, slots=True)
+class Thresholds:
+    """The thresholds one frame is decided on, in px at the frame's size and rate."""
+
+    mean: float
+    sigma: float
+    shake: float  # 0: the shake term is off
+    onset: float  # per frame-to-frame interval
+    onset_excess: float  # past the envelope; 0: the onset rule is off
+    onset_envelope_share: float  # and past this share of the envelope's extent
+    min_tracks: int  # fewer full trajectories: unknown, or moving on steady global motion
+
+
+def frame_thresholds(
+    decision: DecisionConfig, window: int, width: int, times: Sequence[int]
+) -> Thresholds:
+    """Scale the configured thresholds to a frame ``width`` px wide and the window's rate.
+
+    The motion thresholds (mean, shake, onset) scale with ``width / reference_width``; the
+    mean and onset ones also with the window's mean frame period times ``reference_fps``
+    (``times``: the log times of the window's frames, ns). The spread is mostly
+    localisation noise, a floor in pixels at any resolution, so it is not scaled.
+    """
+    d = decision
+    k = width / d.reference_width if d.reference_width > 0 and width > 0 else 1.0
+    k_time = 1.0
+    if d.reference_fps > 0.0 and len(times) >= 2:
+        span = (times[-1] - times[0]) / (len(times) - 1)  # mean frame period, ns
+        k_time = span * d.reference_fps / 1e9 if span > 0 else 1.0
+    mean = d.mean_threshold_px * k * k_time
+    onset = mean / max(1, window - 1)
+    return Thresholds(
+        mean=mean,
+        sigma=d.sigma_threshold_px,
+        shake=d.shake_threshold_px * k,
+        onset=onset,
+        onset_excess=d.onset_margin * onset if d.onset_history > 0 else 0.0,
+        onset_envelope_share=d.onset_envelope_share,
+        min_tracks=d.min_tracks,
+    )
 
 
 def decide(
@@ -15,17 +61,60 @@ def decide(
     sigma_threshold: float = 0.23,  # paper 3.4: kSdThresh = 0.23 px
     shake: float = 0.0,
     shake_threshold: float = 0.0,
+    onset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    onset_threshold: float = 0.0,
+    onset_excess: float = 0.0,
+    onset_envelope_share: float = 0.0,
 ) -> MotionState:
     """Moving above the mean threshold; else vibration above the spread (or shake) one.
 
     Paper: moving if mean > 2.05 px; vibration if mean <= 2.05 px and sigma > 0.23 px;
     static if mean <= 2.05 px and sigma <= 0.23 px. A ``shake_threshold`` of 0 leaves the
     shake term out, which is the paper's matrix.
+
+    ``onset`` is (latest frame-to-frame motion, how far it carried the image past where it
+    has been, the extent of where it has been; see ``statistics.onset_excess``): a motion
+    above ``onset_threshold`` with an excess above ``onset_excess`` and above
+    ``onset_envelope_share`` times the envelope is a truck pulling away, moving before the
+    window's mean says so. An ``onset_excess`` of 0 leaves the rule out (the paper's).
     """
     if mean_displacement > mean_threshold:
+        return MotionState.MOVING
+    last, excess, envelope = onset
+    past = max(onset_excess, onset_envelope_share * envelope)
+    if onset_excess > 0.0 and last > onset_threshold and excess > past:
         return MotionState.MOVING
     if sigma > sigma_threshold:
         return MotionState.VIBRATION
     if shake_threshold > 0.0 and shake > shake_threshold:
         return MotionState.VIBRATION
     return MotionState.STATIC
+
+
+def explain(result: DetectorResult, th: Thresholds) -> str:
+    """One line: the state of ``result`` and the rule of :func:`decide` that gave it."""
+    if not result.valid:
+        return f"unknown ({result.reason.value or 'invalid'})"
+    mean, sigma, shake = result.mean_displacement_px, result.sigma_px, result.shake_px
+    if mean > th.mean:
+        return f"moving: mean displacement {mean:.2f} px > {th.mean:.2f}"
+    if result.state is MotionState.MOVING and result.full_tracks < th.min_tracks:
+        return (
+            f"moving: {result.full_tracks} full tracks < {th.min_tracks}, but the image moved "
+            f"steadily {result.window_motion_px:.2f} px over the window > {th.mean:.2f}"
+        )
+    if result.state is MotionState.MOVING:
+        return (
+            f"moving: onset, {result.last_motion_px:.2f} px per frame > {th.onset:.2f}, "
+            f"{result.onset_excess_px:.2f} px past the envelope "
+            f"> max({th.onset_excess:.2f}, {th.onset_envelope_share:g} x "
+            f"{result.onset_envelope_px:.2f})"
+        )
+    head = f"{result.state.value}: mean {mean:.2f} px <= {th.mean:.2f}"
+    if sigma > th.sigma:
+        return f"{head}, sigma {sigma:.3f} px > {th.sigma:.3f}"
+    head = f"{head}, sigma {sigma:.3f} px <= {th.sigma:.3f}"
+    if th.shake <= 0.0:
+        return head
+    rel = ">" if shake > th.shake else "<="
+    return f"{head}, shake {shake:.3f} px {rel} {th.shake:.3f}"

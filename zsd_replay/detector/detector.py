@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.config import DetectorConfig
-from zsd_replay.detector.decision import decide
+from zsd_replay.detector.decision import decide, frame_thresholds
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
 from zsd_replay.detector.matching import MatchResult, match_frames
@@ -24,7 +24,13 @@ from zsd_replay.detector.result import (
     VehicleSignals,
 )
 from zsd_replay.detector.roi import roi_pixels, select_profile
-from zsd_replay.detector.statistics import displacement_stats, global_motion, shake_rms
+from zsd_replay.detector.statistics import (
+    displacement_stats,
+    global_motion,
+    onset_excess,
+    shake_rms,
+    steady_motion,
+)
 from zsd_replay.detector.tracks import TrackManager
 
 __all__ = ["ZeroSpeedDetector"]
@@ -73,6 +79,10 @@ class ZeroSpeedDetector:
         self._prev: Features | None = None
         self._profile: str | None = None
         self._motions: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
+        # The image's position (global motions summed) over the onset history, newest last.
+        self._positions: deque[tuple[float, float]] = deque(
+            maxlen=self.config.decision.onset_history + 1
+        )
         self._times: deque[int] = deque(maxlen=self.config.tracks.window)
         self._last_brightness: float | None = None
         self._light_hold = 0
@@ -157,14 +167,18 @@ class ZeroSpeedDetector:
             pi = match.prev_idx[match.inlier]
             ci = match.cur_idx[match.inlier]
             self._tracks.update(prev.points, feats.points, pi, ci, match.model)
-            self._motions.append(
-                global_motion(
-                    prev.points[pi].astype(np.float64), feats.points[ci].astype(np.float64)
-                )
+            motion = global_motion(
+                prev.points[pi].astype(np.float64), feats.points[ci].astype(np.float64)
             )
+            self._motions.append(motion)
+            x, y = self._positions[-1] if self._positions else (0.0, 0.0)
+            if not self._positions:
+                self._positions.append((x, y))
+            self._positions.append((x + motion[0], y + motion[1]))
         else:
             self._tracks.miss_all()
             self._motions.clear()
+            self._positions.clear()
         self._prev = feats
         t5 = time.perf_counter_ns()
 
@@ -172,24 +186,38 @@ class ZeroSpeedDetector:
         stats = displacement_stats(
             self._tracks.displacements(), method=d.statistics, combine=d.sigma_combine
         )
-        shake = shake_rms(list(self._motions))
+        motions = list(self._motions)
+        shake = shake_rms(motions)
         t6 = time.perf_counter_ns()
 
         self._times.append(log_time)
-        k = width / d.reference_width if d.reference_width > 0 else 1.0
-        k_time = self._time_scale()
+        th = frame_thresholds(d, cfg.tracks.window, width, self._times)
+        # The envelope means something once it has its whole history: a shake that has
+        # only begun has not yet drawn its full swing.
+        ready = d.onset_history > 0 and len(self._positions) > d.onset_history
+        onset = onset_excess(self._positions) if ready else (0.0, 0.0, 0.0)
         state = decide(
             stats.mean_displacement,
             stats.sigma,
-            mean_threshold=d.mean_threshold_px * k * k_time,
-            # The spread is mostly localisation noise, a floor in pixels at any resolution,
-            # so it is not scaled with the width as the motion thresholds are.
-            sigma_threshold=d.sigma_threshold_px,
+            mean_threshold=th.mean,
+            sigma_threshold=th.sigma,
             shake=shake,
-            shake_threshold=d.shake_threshold_px * k,
+            shake_threshold=th.shake,
+            onset=onset,
+            onset_threshold=th.onset,
+            onset_excess=th.onset_excess,
+            onset_envelope_share=th.onset_envelope_share,
         )
+        window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0
         reason = self._unknown_reason(crop, blank, len(feats), stats.n)
-        if reason is not UnknownReason.NONE:
+        if (
+            reason is UnknownReason.FEW_TRACKS
+            and d.steady_without_tracks
+            and len(motions) == cfg.tracks.window - 1
+            and steady_motion(motions, th.onset) > th.mean
+        ):
+            state, reason = MotionState.MOVING, UnknownReason.NONE
+        elif reason is not UnknownReason.NONE:
             state = MotionState.UNKNOWN
         t7 = time.perf_counter_ns()
 
@@ -215,6 +243,10 @@ class ZeroSpeedDetector:
             contrast_threshold=contrast,
             edge_threshold=edge,
             shake_px=shake,
+            last_motion_px=float(np.hypot(*motions[-1])) if motions else 0.0,
+            onset_excess_px=onset[1],
+            onset_envelope_px=onset[2],
+            window_motion_px=window_motion,
             latency=Latency(
                 enhance=_ms(t1, t2),
                 roi=_ms(t0, t1),
@@ -230,15 +262,6 @@ class ZeroSpeedDetector:
         self._frame += 1
         self._since_reset += 1
         return result
-
-    def _time_scale(self) -> float:
-        """The window's duration over its duration at ``reference_fps`` (1 when off)."""
-        fps = self.config.decision.reference_fps
-        times = self._times
-        if fps <= 0.0 or len(times) < 2:
-            return 1.0
-        span = (times[-1] - times[0]) / (len(times) - 1)  # mean frame period, ns
-        return span * fps / 1e9 if span > 0 else 1.0
 
     def _unknown_reason(
         self, crop: npt.NDArray[np.uint8], blank: bool, keypoints: int, full: int

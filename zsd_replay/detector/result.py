@@ -141,6 +141,10 @@ class DetectorResult:
     contrast_threshold: float
     edge_threshold: float
     shake_px: float = 0.0
+    last_motion_px: float = 0.0
+    onset_excess_px: float = 0.0
+    onset_envelope_px: float = 0.0
+    window_motion_px: float = 0.0
     latency: Latency = field(default_factory=Latency, compare=False)
     overlay: Overlay | None = field(default=None, compare=False, repr=False)
 
@@ -157,6 +161,10 @@ class DetectorResult:
             "sigma_y_px": self.sigma_y_px,
             "sigma_px": self.sigma_px,
             "shake_px": self.shake_px,
+            "last_motion_px": self.last_motion_px,
+            "onset_excess_px": self.onset_excess_px,
+            "onset_envelope_px": self.onset_envelope_px,
+            "window_motion_px": self.window_motion_px,
             "keypoints": self.keypoints,
             "matches": self.matches,
             "inliers": self.inliers,

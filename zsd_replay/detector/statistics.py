@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["WindowStats", "displacement_stats", "global_motion", "shake_rms"]
+__all__ = [
+    "WindowStats",
+    "displacement_stats",
+    "global_motion",
+    "onset_excess",
+    "shake_rms",
+    "steady_motion",
+]
 
 F64Array = npt.NDArray[np.float64]
 
@@ -73,3 +81,48 @@ def shake_rms(motions: list[tuple[float, float]]) -> float:
     m = np.array(motions, np.float64)
     dev = m - m.mean(axis=0)
     return float(math.sqrt(float((dev**2).sum(axis=1).mean())))
+
+
+def onset_excess(positions: Sequence[tuple[float, float]]) -> tuple[float, float, float]:
+    """The latest frame-to-frame motion and how far it carried the image past its history.
+
+    ``positions``: the image's position (the global motions summed, px), oldest first, the
+    newest last. Returns, in px: the length of the latest motion; the excess, how much
+    further the newest position lies along that motion than any earlier position did; and
+    the envelope, the extent of the earlier positions along it. A cab shake swings back
+    and forth inside the envelope it has already drawn, so its excess stays small beside
+    the envelope; a truck pulling away leaves it at once, even out of a strong shake, a
+    frame or more before the window's start-to-end mean says so. All 0 with fewer than
+    two positions or no latest motion.
+    """
+    if len(positions) < 2:
+        return (0.0, 0.0, 0.0)
+    p = np.array(positions, np.float64)
+    motion = p[-1] - p[-2]
+    length = float(math.hypot(motion[0], motion[1]))
+    if length == 0.0:
+        return (0.0, 0.0, 0.0)
+    along = p @ (motion / length)
+    before = along[:-1]
+    return (length, float(along[-1] - before.max()), float(before.max() - before.min()))
+
+
+def steady_motion(motions: Sequence[tuple[float, float]], per_interval: float) -> float:
+    """The image's motion over the window when it moved steadily one way, else 0, in px.
+
+    Steady: every frame-to-frame global motion is longer than ``per_interval`` and within
+    60 degrees of their sum. The length of the sum is then how far the image moved. This
+    needs no trajectory to last the whole window, so it still sees a truck creeping
+    through a picture (heavy JPEG, say) where features live a frame or two; noise and
+    shake point every which way and give 0.
+    """
+    if not motions:
+        return 0.0
+    m = np.array(motions, np.float64)
+    total = m.sum(axis=0)
+    size = float(math.hypot(total[0], total[1]))
+    lengths = np.hypot(m[:, 0], m[:, 1])
+    if size == 0.0 or not bool((lengths > per_interval).all()):
+        return 0.0
+    cosines = (m @ total) / (lengths * size)
+    return size if bool((cosines > 0.5).all()) else 0.0
