@@ -23,7 +23,7 @@ import signal
 import subprocess
 import sys
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +32,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from zsd_replay.config import DetectorConfig
-from zsd_replay.detector.result import DetectorResult, MotionState
+from zsd_replay.detector.decision import explain, frame_thresholds
+from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ZsdError
 from zsd_replay.events import EventKind
 from zsd_replay.gate import GateConfig
@@ -46,6 +47,7 @@ __all__ = [
     "FRAME_ENTITIES",
     "FRAME_TIMELINE",
     "LOG_TIMELINE",
+    "MOTION_ENTITIES",
     "ViewMode",
     "blueprint",
     "rerun_command",
@@ -75,6 +77,10 @@ MEAN = "displacement/mean"
 MEAN_THRESHOLD = "displacement/threshold"
 SIGMA = "spread/sigma"
 SIGMA_THRESHOLD = "spread/threshold"
+SHAKE = "motion/shake"
+SHAKE_THRESHOLD = "motion/shake_threshold"
+ONSET = "motion/onset"
+ONSET_THRESHOLD = "motion/onset_threshold"
 TRACK_COUNT = "tracks/tracks"
 FULL_TRACKS = "tracks/full_tracks"
 INLIERS = "tracks/inliers"
@@ -110,8 +116,11 @@ FRAME_ENTITIES = (
     STATE_DETECTED,
 )
 """Entities logged once per frame (the image ones only where the frame has an image)."""
+MOTION_ENTITIES = (SHAKE, SHAKE_THRESHOLD, ONSET, ONSET_THRESHOLD)
+"""Logged once per frame when the profile has the shake term and the onset rule (default)."""
 ENTITY_PATHS = (
     *FRAME_ENTITIES,
+    *MOTION_ENTITIES,
     f"{SPEED}/ccvs1",
     f"{SPEED}/obd2",
     XBR_DEMAND,
@@ -187,11 +196,12 @@ def blueprint() -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="displacement", name="mean displacement vs threshold"),
                 rrb.TimeSeriesView(origin="spread", name="sigma vs threshold"),
+                rrb.TimeSeriesView(origin="motion", name="shake and onset vs thresholds"),
                 rrb.TimeSeriesView(origin="tracks", name="tracks and inliers"),
                 rrb.TimeSeriesView(origin="can", name="CAN speed (km/h)"),
                 rrb.TimeSeriesView(origin="aeb", name="AEB: XBR demand, requests, gate"),
                 state_view,
-                row_shares=[1, 1, 1, 1, 1, 2.6],
+                row_shares=[1, 1, 1, 1, 1, 1, 2.6],
             ),
             column_shares=[5, 6],
         ),
@@ -199,21 +209,6 @@ def blueprint() -> rrb.Blueprint:
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(timeline=LOG_TIMELINE, state="expanded"),
     )
-
-
-def _thresholds(config: DetectorConfig, width: int, times: Sequence[int]) -> tuple[float, float]:
-    """The mean and sigma thresholds a frame was decided on, scaled as the detector scales them.
-
-    Mirrors ``ZeroSpeedDetector``: by frame width over ``reference_width`` and, for the mean,
-    by the window's mean frame period times ``reference_fps``.
-    """
-    d = config.decision
-    k = width / d.reference_width if d.reference_width > 0 and width > 0 else 1.0
-    k_time = 1.0
-    if d.reference_fps > 0.0 and len(times) >= 2:
-        span = (times[-1] - times[0]) / (len(times) - 1)
-        k_time = span * d.reference_fps / 1e9 if span > 0 else 1.0
-    return d.mean_threshold_px * k * k_time, d.sigma_threshold_px * k
 
 
 def _jpeg_width(data: bytes) -> int:
@@ -228,20 +223,6 @@ def _jpeg_width(data: bytes) -> int:
             return int.from_bytes(data[i + 7 : i + 9], "big")
         i += 2 + length
     return 0
-
-
-def _why(result: DetectorResult, mean_thr: float, sigma_thr: float) -> str:
-    if not result.valid:
-        return f"unknown ({result.reason.value or 'invalid'})"
-    mean = result.mean_displacement_px
-    sigma = result.sigma_px
-    if result.state is MotionState.MOVING:
-        return f"moving: mean displacement {mean:.2f} px > {mean_thr:.2f}"
-    rel = ">" if sigma > sigma_thr else "<="
-    return (
-        f"{result.state.value}: mean {mean:.2f} px <= {mean_thr:.2f}, "
-        f"sigma {sigma:.3f} px {rel} {sigma_thr:.3f}"
-    )
 
 
 class _Logger:
@@ -263,6 +244,13 @@ class _Logger:
         log(MEAN_THRESHOLD, rr.SeriesLines(names="threshold", colors=_RED, widths=1), static=True)
         log(SIGMA, rr.SeriesLines(names="sigma (px)", colors=_BLUE), static=True)
         log(SIGMA_THRESHOLD, rr.SeriesLines(names="threshold", colors=_RED, widths=1), static=True)
+        for path, name, colour, width in (
+            (SHAKE, "shake (px)", _BLUE, 2),
+            (SHAKE_THRESHOLD, "shake threshold", _RED, 1),
+            (ONSET, "onset: past the envelope (px)", _GREEN, 2),
+            (ONSET_THRESHOLD, "onset threshold", _YELLOW, 1),
+        ):
+            log(path, rr.SeriesLines(names=name, colors=colour, widths=width), static=True)
         for path, name, colour in (
             (TRACK_COUNT, "tracks", _BLUE),
             (FULL_TRACKS, "full tracks", _YELLOW),
@@ -353,11 +341,19 @@ class _Logger:
                 log(MATCHES, rr.Points2D(ov.matched, colors=colours, radii=2.0))
                 strips = [p for p in ov.track_points if len(p) >= 2]
                 log(TRACKS, rr.LineStrips2D(strips, colors=_BLUE, radii=0.5))
-        mean_thr, sigma_thr = _thresholds(self.config, self.width, self.times)
+        th = frame_thresholds(
+            self.config.decision, self.config.tracks.window, self.width, self.times
+        )
         log(MEAN, rr.Scalars(r.mean_displacement_px))
-        log(MEAN_THRESHOLD, rr.Scalars(mean_thr))
+        log(MEAN_THRESHOLD, rr.Scalars(th.mean))
         log(SIGMA, rr.Scalars(r.sigma_px))
-        log(SIGMA_THRESHOLD, rr.Scalars(sigma_thr))
+        log(SIGMA_THRESHOLD, rr.Scalars(th.sigma))
+        if th.shake > 0.0:
+            log(SHAKE, rr.Scalars(r.shake_px))
+            log(SHAKE_THRESHOLD, rr.Scalars(th.shake))
+        if th.onset_excess > 0.0:
+            log(ONSET, rr.Scalars(r.onset_excess_px))
+            log(ONSET_THRESHOLD, rr.Scalars(th.onset_excess))
         log(TRACK_COUNT, rr.Scalars(r.tracks))
         log(FULL_TRACKS, rr.Scalars(r.full_tracks))
         log(INLIERS, rr.Scalars(r.inliers))
@@ -366,7 +362,7 @@ class _Logger:
             log(STATE_DETECTED, rr.StateChange(state=r.state.value))
             log(
                 LOG_DETECTOR,
-                rr.TextLog(f"frame {r.frame}: {_why(r, mean_thr, sigma_thr)}", level="INFO"),
+                rr.TextLog(f"frame {r.frame}: {explain(r, th)}", level="INFO"),
             )
             self.last_state = r.state.value
 
