@@ -16,9 +16,10 @@ import pytest
 RECORDINGS = Path(__file__).parents[2] / "recordings"
 
 FLOORS = {
-    # profile: {class: 3-class F1 floor}, 2-class unmoving F1 floor, unknown rate ceiling
-    "default": ({"static": 0.95, "vibration": 0.88, "moving": 0.90}, 0.93, 0.02),
-    "paper": ({"static": 0.70, "vibration": 0.75, "moving": 0.90}, 0.93, 0.02),
+    # profile: {class: 3-class F1 floor}, 2-class unmoving F1 floor, unknown rate ceiling,
+    # ceiling of the unsafe rate (moving at 0.3 km/h and above called static or vibration)
+    "default": ({"static": 0.95, "vibration": 0.88, "moving": 0.90}, 0.93, 0.02, 0.0),
+    "paper": ({"static": 0.70, "vibration": 0.75, "moving": 0.90}, 0.93, 0.02, 0.05),
 }
 
 
@@ -50,11 +51,12 @@ def scores(tmp_path_factory) -> dict:
 @pytest.mark.parametrize("profile", sorted(FLOORS))
 def test_profile_meets_its_floors(scores, profile):
     s = scores["profiles"][profile]
-    f1_floors, unmoving_floor, unknown_ceiling = FLOORS[profile]
+    f1_floors, unmoving_floor, unknown_ceiling, unsafe_ceiling = FLOORS[profile]
     for cls, floor in f1_floors.items():
         assert s["three_class"][cls]["f1"] >= floor, (profile, cls, s["three_class"][cls])
     assert s["two_class"]["unmoving"]["f1"] >= unmoving_floor
     assert s["unknown_rate"] <= unknown_ceiling
+    assert s["unsafe_rate_from_0_3_kmh"] <= unsafe_ceiling, s["unsafe_by_band"]
     assert s["frames"] == 4 * (45 - 4)  # four recordings of 45 frames, warm-up left out
 
 
