@@ -43,3 +43,16 @@ def test_frame_index_out_of_range_is_a_config_error() -> None:
     rec = generate("idle", seconds=0.4, size=(64, 64))
     with pytest.raises(ConfigError, match="frame index"):
         rec.render(10)
+
+
+def test_benchmark_idle_shake_spans_the_issue_range() -> None:
+    """Idling swings the image 0.2-1.5 px: the default draws the low part, STRONG_SHAKE the top."""
+    peaks = {}
+    for spec in benchmark_set(seconds=3.0, seeds=(0, 1, 2)):
+        if spec.scenario == "idle" and not spec.confounders:
+            peaks[spec.name] = max(label.shake_px for label in generate_clip(spec).labels)
+    strong = [v for k, v in peaks.items() if "shake" in k]
+    default = [v for k, v in peaks.items() if "shake" not in k]
+    assert len(strong) == len(default) == 3
+    assert min(strong) >= 0.9 and max(strong) <= 1.6
+    assert min(default) >= 0.15 and max(default) <= 0.7

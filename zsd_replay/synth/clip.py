@@ -84,7 +84,10 @@ class ClipSpec:
     def name(self) -> str:
         """A file-name-safe id, e.g. ``idle-s3-night+osd``."""
         tail = "+".join(c.value for c in self.confounders)
-        return f"{self.scenario}-s{self.seed}" + (f"-{tail}" if tail else "")
+        name = f"{self.scenario}-s{self.seed}" + (f"-{tail}" if tail else "")
+        if self.shake != ShakeSpec():
+            name += f"-shake{self.shake.min_px:g}-{self.shake.max_px:g}"
+        return name
 
 
 @dataclass(frozen=True, slots=True)
@@ -254,6 +257,11 @@ _COMBOS = (
 )
 
 
+STRONG_SHAKE = ShakeSpec(min_px=1.9, max_px=2.5, roll_min_px=0.3, roll_max_px=0.5)
+"""Idle cab shake at the high end, a rough idle on soft cab mounts: the image at the ROI
+centre swings up to 1-1.5 px (the default draws give 0.2-0.6 px)."""
+
+
 def benchmark_set(
     *,
     seconds: float = 4.0,
@@ -261,10 +269,11 @@ def benchmark_set(
     fps: float = 25.0,
     seeds: tuple[int, ...] = (0, 1),
 ) -> tuple[ClipSpec, ...]:
-    """List the standard benchmark clips (39 with the default two seeds).
+    """List the standard benchmark clips (43 with the default two seeds).
 
     Every scenario clean per seed, every confounder on one standing and one moving scenario,
-    and a few combinations of confounders.
+    a few combinations of confounders, and idling and stop-and-go with the strongest cab
+    shake per seed.
     """
     specs: list[ClipSpec] = []
 
@@ -280,4 +289,9 @@ def benchmark_set(
         add(_MOVING[k % 4], seed, (single.value,))
     for k, (name, combo) in enumerate(_COMBOS):
         add(name, seeds[k % len(seeds)], combo)
+    # The default shake swings the image 0.2-0.6 px; the top of the range, standing and
+    # pulling away, per seed.
+    for seed in seeds:
+        for name in ("idle", "stop_and_go"):
+            specs.append(ClipSpec(name, seed, seconds, size, fps, (), shake=STRONG_SHAKE))
     return tuple(specs)
