@@ -174,13 +174,15 @@ class DecisionConfig:
     shake_threshold_px: float = field(default=0.0, metadata=_range(0.0))
     # Ours: motion onset. The image's position (the frame-to-frame global motions summed)
     # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
-    # latest motion above the mean threshold's per-interval share (mean_threshold_px /
-    # (window - 1)) that carries the image past the envelope by more than onset_margin of
-    # that share, and by more than onset_envelope_share of the envelope's own extent (a
+    # latest motion above onset_rate times the mean threshold's per-interval share
+    # (mean_threshold_px / (window - 1)) that carries the image past the envelope by more
+    # than onset_margin of that, and by more than onset_envelope_share of the envelope's own
+    # extent (a
     # shake growing in amplitude pushes its envelope out a little each swing), is moving,
     # before the window's mean catches up. The rule waits for a full history (after a start
     # or a lost frame). 0 frames disables it.
     onset_history: int = field(default=0, metadata=_range(0, 1000))
+    onset_rate: float = field(default=1.0, metadata=_range(0.0, 100.0))
     onset_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
     onset_envelope_share: float = field(default=0.4, metadata=_range(0.0, 100.0))
     # Ours: the motion thresholds (mean, shake) hold at reference_width px and scale with

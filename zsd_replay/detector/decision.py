@@ -18,7 +18,8 @@ class Thresholds:
     mean: float
     sigma: float
     shake: float  # 0: the shake term is off
-    onset: float  # per frame-to-frame interval
+    per_interval: float  # the mean threshold's share of one frame-to-frame interval
+    onset: float  # the onset rule's threshold on the latest interval
     onset_excess: float  # past the envelope; 0: the onset rule is off
     onset_envelope_share: float  # and past this share of the envelope's extent
     min_tracks: int  # fewer full trajectories: unknown, or moving on steady global motion
@@ -41,11 +42,13 @@ def frame_thresholds(
         span = (times[-1] - times[0]) / (len(times) - 1)  # mean frame period, ns
         k_time = span * d.reference_fps / 1e9 if span > 0 else 1.0
     mean = d.mean_threshold_px * k * k_time
-    onset = mean / max(1, window - 1)
+    per_interval = mean / max(1, window - 1)
+    onset = d.onset_rate * per_interval
     return Thresholds(
         mean=mean,
         sigma=d.sigma_threshold_px,
         shake=d.shake_threshold_px * k,
+        per_interval=per_interval,
         onset=onset,
         onset_excess=d.onset_margin * onset if d.onset_history > 0 else 0.0,
         onset_envelope_share=d.onset_envelope_share,

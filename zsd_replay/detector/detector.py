@@ -214,7 +214,7 @@ class ZeroSpeedDetector:
             reason is UnknownReason.FEW_TRACKS
             and d.steady_without_tracks
             and len(motions) == cfg.tracks.window - 1
-            and steady_motion(motions, th.onset) > th.mean
+            and steady_motion(motions, th.per_interval) > th.mean
         ):
             state, reason = MotionState.MOVING, UnknownReason.NONE
         elif reason is not UnknownReason.NONE:
