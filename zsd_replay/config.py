@@ -176,7 +176,7 @@ class DecisionConfig:
     # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
     # latest motion above onset_rate times the mean threshold's per-interval share
     # (mean_threshold_px / (window - 1)) that carries the image past the envelope by more
-    # than onset_margin of that, and by more than onset_envelope_share of the envelope's own
+    # than onset_margin times that share, and by more than onset_envelope_share of its own
     # extent (a
     # shake growing in amplitude pushes its envelope out a little each swing), is moving,
     # before the window's mean catches up. The rule waits for a full history (after a start

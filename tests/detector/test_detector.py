@@ -186,7 +186,7 @@ def test_thresholds_follow_the_frame_rate_in_default():
 def test_pulling_away_is_moving_on_the_first_frame_that_moves_for_default():
     """Standing 9 frames, then 0.4 px per frame: the window's mean is 0.4 px on the first
     moving frame and 0.8 px on the second, below its threshold (1.025 px at 352 px wide);
-    the onset rule (0.13 px per interval, 0.064 px past the envelope) says moving at once;
+    the onset rule (0.13 px per interval, 0.13 px past the envelope) says moving at once;
     without it, not moving."""
     start = 9
     frames = list(clip(lambda i: (0.4 * max(0, i - start + 1), 0.0), frames=13))

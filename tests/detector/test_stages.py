@@ -357,7 +357,7 @@ def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():
     assert th.onset == pytest.approx(0.5 * th.per_interval)
     assert th.shake == pytest.approx(0.12 / 2)
     assert th.sigma == pytest.approx(0.30)  # the localisation noise floor: not scaled
-    assert th.onset_excess == pytest.approx(0.5 * th.onset)
+    assert th.onset_excess == pytest.approx(0.5 * th.per_interval)
     at50 = frame_thresholds(d, 5, 352, [i * 20_000_000 for i in range(5)])
     assert at50.mean == pytest.approx(th.mean / 2)
     assert at50.onset == pytest.approx(th.onset / 2)
@@ -375,7 +375,7 @@ def test_explain_names_the_rule_that_decided():
         onset_envelope_px=1.5,
     )
     assert explain(onset, th) == (
-        "moving: onset, 1.00 px per frame > 0.26, 0.80 px past the envelope > max(0.13, 0.4 x 1.50)"
+        "moving: onset, 1.00 px per frame > 0.26, 0.80 px past the envelope > max(0.26, 0.4 x 1.50)"
     )
     assert explain(make_result(MotionState.MOVING, mean_displacement_px=3.0), th).startswith(
         "moving: mean displacement 3.00 px > 2.05"

@@ -50,7 +50,7 @@ def frame_thresholds(
         shake=d.shake_threshold_px * k,
         per_interval=per_interval,
         onset=onset,
-        onset_excess=d.onset_margin * onset if d.onset_history > 0 else 0.0,
+        onset_excess=d.onset_margin * per_interval if d.onset_history > 0 else 0.0,
         onset_envelope_share=d.onset_envelope_share,
         min_tracks=d.min_tracks,
     )
