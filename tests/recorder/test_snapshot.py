@@ -5,7 +5,13 @@ from __future__ import annotations
 import can
 
 from tests.recorder.conftest import GeneratedCamera, Running, read_all
-from zsd_replay.recorder import Recorder, RecorderConfig, Trigger, is_event_segment
+from zsd_replay.recorder import (
+    Recorder,
+    RecorderConfig,
+    Trigger,
+    closed_segments,
+    is_event_segment,
+)
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording import topics
 from zsd_replay.vehicle import AebsState, SimulatedTruckEcu
@@ -27,7 +33,9 @@ def test_brake_demand_writes_an_event_segment(tmp_path, buses) -> None:
     running.wait_for(lambda: recorder.stats().frames_captured > 0)
     with SimulatedTruckEcu(ecu_bus, lambda t: 0.0, aebs_at=_aebs):
         running.wait_for(lambda: recorder.stats().segments == 1)
-        running.wait_for(lambda: recorder.stats().can_received > 2.5 / 0.02)
+        # The event segment closes once a message past the after-window arrives: wait for
+        # that, not for a CAN count, which a loaded machine reaches before the window ends.
+        running.wait_for(lambda: len(closed_segments(tmp_path)) == 1)
     result = running.stop()
 
     assert len(result.segments) == 1 and is_event_segment(result.segments[0])
