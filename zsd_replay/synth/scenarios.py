@@ -13,14 +13,15 @@ from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError
 
 __all__ = [
+    "CREEP",
+    "FAST",
     "SCENARIOS",
-    "CreepScenario",
-    "FastScenario",
+    "SLOW",
+    "DrivingScenario",
     "IdleScenario",
     "MixedScenario",
     "MotionProfile",
     "Scenario",
-    "SlowScenario",
     "StaticScenario",
     "StopAndGoScenario",
     "scenario",
@@ -153,7 +154,10 @@ class _Timeline:
 class Scenario(Protocol):
     """A named scenario: draws its motion profile for a clip length from a seeded generator."""
 
-    name: ClassVar[str]
+    @property
+    def name(self) -> str:
+        """The scenario's id, as ``synth`` takes it."""
+        ...
 
     def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
         """Draw the truck's true motion over ``seconds``."""
@@ -193,56 +197,31 @@ class IdleScenario:
         return tl.build()
 
 
-def _moving_throughout(
-    seconds: float, rng: np.random.Generator, lo: float, hi: float
-) -> MotionProfile:
-    tl = _Timeline(seconds)
-    start = float(rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)))
-    tl.hold(0.0, start, True)
-    tl.wander(seconds, lo, hi, rng)
-    return tl.build()
-
-
 @dataclass(frozen=True, slots=True)
-class CreepScenario:
-    """Creeping: moving all the time at 0.1-3 km/h, where wheel-speed sensors read 0."""
+class DrivingScenario:
+    """Moving all the time, the speed drifting inside ``min_kmh``..``max_kmh``."""
 
-    name: ClassVar[str] = "creep"
-    min_kmh: float = 0.1
-    max_kmh: float = 3.0
+    name: str
+    min_kmh: float
+    max_kmh: float
 
     def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
         """Speed drifting inside the range for the whole clip."""
-        _check_range(self.name, self.min_kmh, self.max_kmh)
-        return _moving_throughout(seconds, rng, self.min_kmh, self.max_kmh)
+        lo, hi = self.min_kmh, self.max_kmh
+        _check_range(self.name, lo, hi)
+        tl = _Timeline(seconds)
+        start = float(rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)))
+        tl.hold(0.0, start, True)
+        tl.wander(seconds, lo, hi, rng)
+        return tl.build()
 
 
-@dataclass(frozen=True, slots=True)
-class SlowScenario:
-    """Slow driving at 3-15 km/h (yard, queue, manoeuvring)."""
-
-    name: ClassVar[str] = "slow"
-    min_kmh: float = 3.0
-    max_kmh: float = 15.0
-
-    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
-        """Speed drifting inside the range for the whole clip."""
-        _check_range(self.name, self.min_kmh, self.max_kmh)
-        return _moving_throughout(seconds, rng, self.min_kmh, self.max_kmh)
-
-
-@dataclass(frozen=True, slots=True)
-class FastScenario:
-    """Driving at 15-40 km/h (town traffic)."""
-
-    name: ClassVar[str] = "fast"
-    min_kmh: float = 15.0
-    max_kmh: float = 40.0
-
-    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
-        """Speed drifting inside the range for the whole clip."""
-        _check_range(self.name, self.min_kmh, self.max_kmh)
-        return _moving_throughout(seconds, rng, self.min_kmh, self.max_kmh)
+CREEP = DrivingScenario("creep", 0.1, 3.0)
+"""Creeping at 0.1-3 km/h, where wheel-speed sensors read 0."""
+SLOW = DrivingScenario("slow", 3.0, 15.0)
+"""Slow driving at 3-15 km/h (yard, queue, manoeuvring)."""
+FAST = DrivingScenario("fast", 15.0, 40.0)
+"""Driving at 15-40 km/h (town traffic)."""
 
 
 def _time_scale(seconds: float) -> float:
@@ -316,9 +295,9 @@ SCENARIOS: dict[str, Scenario] = {
     for s in (
         StaticScenario(),
         IdleScenario(),
-        CreepScenario(),
-        SlowScenario(),
-        FastScenario(),
+        CREEP,
+        SLOW,
+        FAST,
         StopAndGoScenario(),
         MixedScenario(),
     )
