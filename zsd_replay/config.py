@@ -177,9 +177,8 @@ class DecisionConfig:
     # latest motion above onset_rate times the mean threshold's per-interval share
     # (mean_threshold_px / (window - 1)) that carries the image past the envelope by more
     # than onset_margin times that share, and by more than onset_envelope_share of its own
-    # extent (a
-    # shake growing in amplitude pushes its envelope out a little each swing), is moving,
-    # before the window's mean catches up. The rule waits for a full history (after a start
+    # extent (a shake growing in amplitude pushes its envelope out a little each swing), is
+    # moving, before the window's mean catches up. The rule waits for a full history (after a start
     # or a lost frame). 0 frames disables it.
     onset_history: int = field(default=0, metadata=_range(0, 1000))
     onset_rate: float = field(default=1.0, metadata=_range(0.0, 100.0))

@@ -171,9 +171,9 @@ class ZeroSpeedDetector:
                 prev.points[pi].astype(np.float64), feats.points[ci].astype(np.float64)
             )
             self._motions.append(motion)
-            x, y = self._positions[-1] if self._positions else (0.0, 0.0)
             if not self._positions:
-                self._positions.append((x, y))
+                self._positions.append((0.0, 0.0))
+            x, y = self._positions[-1]
             self._positions.append((x + motion[0], y + motion[1]))
         else:
             self._tracks.miss_all()
