@@ -353,7 +353,7 @@ class _Logger:
             log(SHAKE_THRESHOLD, rr.Scalars(th.shake))
         if th.onset_excess > 0.0:
             log(ONSET, rr.Scalars(r.onset_excess_px))
-            log(ONSET_THRESHOLD, rr.Scalars(th.onset_excess))
+            log(ONSET_THRESHOLD, rr.Scalars(th.onset_bar(r.onset_envelope_px)))
         log(TRACK_COUNT, rr.Scalars(r.tracks))
         log(FULL_TRACKS, rr.Scalars(r.full_tracks))
         log(INLIERS, rr.Scalars(r.inliers))

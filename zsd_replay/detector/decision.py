@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from zsd_replay.config import DecisionConfig
 from zsd_replay.detector.result import DetectorResult, MotionState
 
-__all__ = ["Thresholds", "decide", "explain", "frame_thresholds"]
+__all__ = ["Thresholds", "decide", "explain", "frame_thresholds", "onset_bar"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -23,6 +23,15 @@ class Thresholds:
     onset_excess: float  # past the envelope; 0: the onset rule is off
     onset_envelope_share: float  # and past this share of the envelope's extent
     min_tracks: int  # fewer full trajectories: unknown, or moving on steady global motion
+
+    def onset_bar(self, envelope: float) -> float:
+        """How far past an envelope of this extent (px) the onset rule asks the image to go."""
+        return onset_bar(self.onset_excess, self.onset_envelope_share, envelope)
+
+
+def onset_bar(onset_excess: float, envelope_share: float, envelope: float) -> float:
+    """The onset rule's bar: the fixed margin, or the share of the envelope when larger."""
+    return max(onset_excess, envelope_share * envelope)
 
 
 def frame_thresholds(
@@ -84,8 +93,11 @@ def decide(
     if mean_displacement > mean_threshold:
         return MotionState.MOVING
     last, excess, envelope = onset
-    past = max(onset_excess, onset_envelope_share * envelope)
-    if onset_excess > 0.0 and last > onset_threshold and excess > past:
+    if (
+        onset_excess > 0.0
+        and last > onset_threshold
+        and excess > onset_bar(onset_excess, onset_envelope_share, envelope)
+    ):
         return MotionState.MOVING
     if sigma > sigma_threshold:
         return MotionState.VIBRATION
