@@ -576,7 +576,11 @@ def synth(
 @click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
 @handle_errors
 def synth_set(outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality: int) -> None:
-    """Write the whole benchmark set: every scenario, every confounder, some combinations."""
+    """Write the whole benchmark set: every scenario, every confounder, some combinations.
+
+    Per seed also idling and stop-and-go under the strongest cab shake (the image swings
+    1-1.5 px; the default draws give 0.2-0.6 px).
+    """
     try:
         seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
     except ValueError as err:
