@@ -80,6 +80,11 @@ BAD = [
     ("[roi]\ndefault_profile = 'nope'", "roi.default_profile = 'nope'", "no such profile"),
     ("[[roi.rules]]\nprofile = 'nope'", "roi.rules[0].profile = 'nope'", "no such profile"),
     ("[[roi.rules]]\nspeed_max_kmh = 3.0", "roi.rules[0].profile: missing", ""),
+    (
+        "[decision]\nreturn_history = 8\nreturn_recent = 8",
+        "decision.return_recent = 8 must be less than decision.return_history = 8",
+        "",
+    ),
     ("[decision\n", "not valid TOML", ""),
 ]
 

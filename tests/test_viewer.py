@@ -72,7 +72,7 @@ def test_every_frame_entity_has_one_row_per_frame(saved: tuple[Path, Path]) -> N
             continue  # logged on state changes only
         assert rows[entity] == FRAMES, entity
         assert timelines[entity] == {viewer.LOG_TIMELINE, viewer.FRAME_TIMELINE}, entity
-    for entity in viewer.MOTION_ENTITIES:  # the default profile has shake and onset
+    for entity in viewer.MOTION_ENTITIES:  # the default profile has shake, onset and return
         assert rows[entity] == FRAMES, entity
     assert set(rows) <= set(viewer.ENTITY_PATHS)
 

@@ -184,6 +184,18 @@ class DecisionConfig:
     onset_rate: float = field(default=1.0, metadata=_range(0.0, 100.0))
     onset_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
     onset_envelope_share: float = field(default=0.4, metadata=_range(0.0, 100.0))
+    # Ours: a shake that has come back. A strong cab shake (1-1.5 px) carries the image
+    # more than mean_threshold_px between the window's ends, so the mean rule reads
+    # idling as moving. When the window's frame-to-frame motions reverse (one of them
+    # points against their sum) and the image now lies, along that sum, no further than
+    # return_margin times the per-interval share past every position it had between
+    # return_history and return_recent frames ago, it has been here before: not moving
+    # by the mean rule (the onset rule may still say moving). A truck at 0.3 km/h
+    # (about 0.8 px per frame at 704 px) is 6 px past where it was 8 frames ago, more than
+    # a 1.5 px shake can take back. 0 frames disables it.
+    return_history: int = field(default=0, metadata=_range(0, 1000))
+    return_recent: int = field(default=8, metadata=_range(1, 1000))
+    return_margin: float = field(default=1.0, metadata=_range(0.0, 100.0))
     # Ours: the motion thresholds (mean, shake) hold at reference_width px and scale with
     # frame width / reference_width; the spread threshold does not, as it sits on the
     # localisation noise floor. 0 disables scaling (thresholds in raw pixels, as the paper).
@@ -346,6 +358,12 @@ def _validate(cfg: DetectorConfig) -> None:
         raise ConfigError(
             f"features.target_min = {f.target_min!r} must not exceed "
             f"features.max_features = {f.max_features!r}"
+        )
+    d = cfg.decision
+    if d.return_history > 0 and d.return_recent >= d.return_history:
+        raise ConfigError(
+            f"decision.return_recent = {d.return_recent!r} must be less than "
+            f"decision.return_history = {d.return_history!r}"
         )
 
 

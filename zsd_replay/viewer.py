@@ -75,6 +75,8 @@ MATCHES = "camera/image/matches"
 TRACKS = "camera/image/tracks"
 MEAN = "displacement/mean"
 MEAN_THRESHOLD = "displacement/threshold"
+RETURN_GAP = "displacement/return_gap"
+RETURN_MARGIN = "displacement/return_margin"
 SIGMA = "spread/sigma"
 SIGMA_THRESHOLD = "spread/threshold"
 SHAKE = "motion/shake"
@@ -116,8 +118,9 @@ FRAME_ENTITIES = (
     STATE_DETECTED,
 )
 """Entities logged once per frame (the image ones only where the frame has an image)."""
-MOTION_ENTITIES = (SHAKE, SHAKE_THRESHOLD, ONSET, ONSET_THRESHOLD)
-"""Logged once per frame when the profile has the shake term and the onset rule (default)."""
+MOTION_ENTITIES = (SHAKE, SHAKE_THRESHOLD, ONSET, ONSET_THRESHOLD, RETURN_GAP, RETURN_MARGIN)
+"""Logged once per frame when the profile has the shake term, the onset and the return rule
+(default)."""
 ENTITY_PATHS = (
     *FRAME_ENTITIES,
     *MOTION_ENTITIES,
@@ -194,7 +197,9 @@ def blueprint() -> rrb.Blueprint:
                 row_shares=[4, 1, 1],
             ),
             rrb.Vertical(
-                rrb.TimeSeriesView(origin="displacement", name="mean displacement vs threshold"),
+                rrb.TimeSeriesView(
+                    origin="displacement", name="mean displacement and return gap vs thresholds"
+                ),
                 rrb.TimeSeriesView(origin="spread", name="sigma vs threshold"),
                 rrb.TimeSeriesView(origin="motion", name="shake and onset vs thresholds"),
                 rrb.TimeSeriesView(origin="tracks", name="tracks and inliers"),
@@ -242,6 +247,16 @@ class _Logger:
         log = self.rec.log
         log(MEAN, rr.SeriesLines(names="mean displacement (px)", colors=_BLUE), static=True)
         log(MEAN_THRESHOLD, rr.SeriesLines(names="threshold", colors=_RED, widths=1), static=True)
+        log(
+            RETURN_GAP,
+            rr.SeriesLines(names="return: past older positions (px)", colors=_GREEN),
+            static=True,
+        )
+        log(
+            RETURN_MARGIN,
+            rr.SeriesLines(names="return margin", colors=_YELLOW, widths=1),
+            static=True,
+        )
         log(SIGMA, rr.SeriesLines(names="sigma (px)", colors=_BLUE), static=True)
         log(SIGMA_THRESHOLD, rr.SeriesLines(names="threshold", colors=_RED, widths=1), static=True)
         for path, name, colour, width in (
@@ -346,6 +361,9 @@ class _Logger:
         )
         log(MEAN, rr.Scalars(r.mean_displacement_px))
         log(MEAN_THRESHOLD, rr.Scalars(th.mean))
+        if th.return_margin is not None:
+            log(RETURN_GAP, rr.Scalars(r.return_gap_px))
+            log(RETURN_MARGIN, rr.Scalars(th.return_margin))
         log(SIGMA, rr.Scalars(r.sigma_px))
         log(SIGMA_THRESHOLD, rr.Scalars(th.sigma))
         if th.shake > 0.0:

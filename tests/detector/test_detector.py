@@ -230,3 +230,41 @@ def test_steady_global_motion_is_moving_without_full_trajectories(motion, steady
         assert min(r.window_motion_px for r in results[WINDOW - 1 :]) > 11.0
     else:
         assert {r.reason for r in results[WINDOW - 1 :]} == {UnknownReason.FEW_TRACKS}
+
+
+def _strong_shake(i: int) -> tuple[float, float]:
+    """A rigid cab shake at the top of the range: 0.8 px at 352 px wide (1.6 px at 704)."""
+    return (0.8 * np.sin(2 * np.pi * 10 * i / 25), 0.25 * np.cos(2 * np.pi * 13 * i / 25))
+
+
+RETURN_HISTORY = 16  # default.toml: frames of position the return rule looks back over
+
+
+def test_a_strong_shake_that_keeps_coming_back_is_vibration_not_moving_for_default():
+    """The window's ends lie up to 1.4 px apart, over the mean threshold (1.025 px at 352
+    px wide): without the return rule, moving every few frames; with it, once the
+    position history is full, vibration throughout."""
+    frames = list(clip(_strong_shake, frames=40))
+    cfg = load_profile("default")
+    default = run(frames, config=cfg)
+    full = default[RETURN_HISTORY:]
+    assert {r.state for r in full} == {MotionState.VIBRATION}
+    assert any(r.returned and r.mean_displacement_px > 1.025 for r in full)
+    off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, return_history=0))
+    without = run(frames, config=off)
+    assert MotionState.MOVING in {r.state for r in without[RETURN_HISTORY:]}
+    assert not any(r.returned for r in without)
+
+
+@pytest.mark.parametrize("drift", [0.3, 0.4])
+def test_the_return_rule_leaves_a_truck_creeping_under_that_shake_alone(drift):
+    """0.3 and 0.4 px per frame at 352 px wide (0.6 and 0.8 px at 704, 0.22 and 0.3 km/h
+    on the benchmark's camera) under the same shake: the image is 2.4 px or more past
+    where it was 8 frames ago, and the rule changes no state."""
+    frames = list(clip(lambda i: (_strong_shake(i)[0] + drift * i, _strong_shake(i)[1]), frames=40))
+    cfg = load_profile("default")
+    default = run(frames, config=cfg)
+    assert not any(r.returned for r in default)
+    assert MotionState.MOVING in {r.state for r in default[RETURN_HISTORY:]}
+    off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, return_history=0))
+    assert [r.state for r in run(frames, config=off)] == [r.state for r in default]

@@ -17,6 +17,7 @@ from zsd_replay.detector.roi import roi_pixels, select_profile
 from zsd_replay.detector.statistics import (
     displacement_stats,
     onset_excess,
+    return_gap,
     shake_rms,
     steady_motion,
 )
@@ -348,6 +349,48 @@ def test_onset_rule_on_its_boundaries(onset, excess_threshold, expected):
     assert got is expected
 
 
+def test_return_gap_is_how_far_past_its_older_positions_the_image_now_lies():
+    shake = [(1.5, 0.0), (-1.5, 0.0)] * 6  # +-0.75 px about a fixed point
+    # too short a history, or no net motion: nothing to say
+    assert return_gap(_positions(shake[:3]), shake[:3], 8) == (0.0, False)
+    assert return_gap(_positions(shake), shake[-4:], 8) == (0.0, False)  # sums to 0
+    # a shake whose window ends 1.3 px apart, yet 0.2 px short of where it has swung before
+    swing = [*shake, (0.8, 0.0), (0.8, 0.0), (-0.6, 0.0), (0.3, 0.0)]
+    gap, reverses = return_gap(_positions(swing), swing[-4:], 8)
+    assert gap == pytest.approx(-0.2) and reverses
+    # a steady 0.8 px per frame is 8 x 0.8 px past where it was 8 frames ago: no reversal
+    steady = [(0.8, 0.0)] * 16
+    assert return_gap(_positions(steady), steady[-4:], 8) == pytest.approx((6.4, False))
+    # the same motion under that shake: still 7 px past
+    both = [(0.8 + dx, dy) for dx, dy in swing]
+    assert return_gap(_positions(both), both[-4:], 8)[0] == pytest.approx(7.0)
+    # measured along the window's net motion: sideways travel before it does not count
+    turn = [(0.0, 0.8)] * 12 + [(1.0, 0.0), (-0.5, 0.0), (1.0, 0.0), (-0.5, 0.0)]
+    assert return_gap(_positions(turn), turn[-4:], 8) == pytest.approx((1.0, True))
+
+
+@pytest.mark.parametrize(
+    ("mean", "returned", "onset", "expected"),
+    [
+        (3.0, False, (0.0, 0.0, 0.0), MotionState.MOVING),
+        (3.0, True, (0.0, 0.0, 0.0), MotionState.VIBRATION),  # a shake come back
+        (3.0, True, (1.0, 1.0, 0.0), MotionState.MOVING),  # the onset rule still counts
+    ],
+)
+def test_a_returned_window_withholds_only_the_mean_rule(mean, returned, onset, expected):
+    got = decide(
+        mean,
+        0.5,
+        mean_threshold=2.05,
+        sigma_threshold=0.3,
+        onset=onset,
+        onset_threshold=0.5,
+        onset_excess=0.25,
+        returned=returned,
+    )
+    assert got is expected
+
+
 def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():
     d = load_profile("default").decision
     at25 = [i * 40_000_000 for i in range(5)]
@@ -358,11 +401,13 @@ def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():
     assert th.shake == pytest.approx(0.12 / 2)
     assert th.sigma == pytest.approx(0.30)  # the localisation noise floor: not scaled
     assert th.onset_excess == pytest.approx(0.5 * th.per_interval)
+    assert th.return_margin == pytest.approx(1.0 * th.per_interval)
     at50 = frame_thresholds(d, 5, 352, [i * 20_000_000 for i in range(5)])
     assert at50.mean == pytest.approx(th.mean / 2)
     assert at50.onset == pytest.approx(th.onset / 2)
     paper = frame_thresholds(load_profile("paper").decision, 5, 352, at25)
     assert (paper.mean, paper.sigma, paper.shake, paper.onset_excess) == (2.05, 0.23, 0.0, 0.0)
+    assert paper.return_margin is None
 
 
 def test_explain_names_the_rule_that_decided():
@@ -389,6 +434,13 @@ def test_explain_names_the_rule_that_decided():
     )
     assert explain(steady, th) == (
         "moving: 2 full tracks < 4, but the image moved steadily 9.00 px over the window > 2.05"
+    )
+    back = make_result(
+        MotionState.VIBRATION, mean_displacement_px=2.4, returned=True, return_gap_px=0.1
+    )
+    assert explain(back, th).startswith(
+        "vibration: mean 2.40 px > 2.05, but the window's motions reverse and the image is "
+        "back, 0.10 px past where it was <= 0.51"
     )
     assert explain(make_result(MotionState.UNKNOWN), th) == "unknown (few_tracks)"
 

@@ -134,3 +134,28 @@ def test_detector_result_converts_to_proto_and_back() -> None:
     # the proto mirrors every scalar of to_json()
     fields = set(pb.DetectorResult.DESCRIPTOR.fields_by_name)
     assert set(result.to_json()) <= fields
+
+
+def test_a_detector_result_survives_its_proto_with_every_field() -> None:
+    """Each field set away from its default comes back, so none is left out of convert."""
+    from tests.factories import make_result
+    from zsd_replay.detector import MotionState
+    from zsd_replay.recording.convert import (
+        detector_result_from_proto,
+        detector_result_to_proto,
+    )
+
+    result = make_result(
+        MotionState.VIBRATION,
+        40_000_000,
+        shake_px=0.31,
+        last_motion_px=1.2,
+        onset_excess_px=-0.4,
+        onset_envelope_px=2.5,
+        window_motion_px=2.2,
+        return_gap_px=-0.15,
+        returned=True,
+        roi_switched=True,
+    )
+    back = detector_result_from_proto(detector_result_to_proto(result, timestamp=1))
+    assert back == result

@@ -22,6 +22,7 @@ class Thresholds:
     onset: float  # the onset rule's threshold on the latest interval
     onset_excess: float  # past the envelope; 0: the onset rule is off
     onset_envelope_share: float  # and past this share of the envelope's extent
+    return_margin: float | None  # a reversing window no further than this past: None, off
     min_tracks: int  # fewer full trajectories: unknown, or moving on steady global motion
 
     def onset_bar(self, envelope: float) -> float:
@@ -39,8 +40,8 @@ def frame_thresholds(
 ) -> Thresholds:
     """Scale the configured thresholds to a frame ``width`` px wide and the window's rate.
 
-    The motion thresholds (mean, shake, onset) scale with ``width / reference_width``; the
-    mean and onset ones also with the window's mean frame period times ``reference_fps``
+    The motion thresholds (mean, shake, onset, return) scale with ``width / reference_width``; the
+    mean, onset and return ones also with the window's mean frame period times ``reference_fps``
     (``times``: the log times of the window's frames, ns). The spread is mostly
     localisation noise, a floor in pixels at any resolution, so it is not scaled.
     """
@@ -61,6 +62,7 @@ def frame_thresholds(
         onset=onset,
         onset_excess=d.onset_margin * per_interval if d.onset_history > 0 else 0.0,
         onset_envelope_share=d.onset_envelope_share,
+        return_margin=d.return_margin * per_interval if d.return_history > 0 else None,
         min_tracks=d.min_tracks,
     )
 
@@ -77,6 +79,7 @@ def decide(
     onset_threshold: float = 0.0,
     onset_excess: float = 0.0,
     onset_envelope_share: float = 0.0,
+    returned: bool = False,
 ) -> MotionState:
     """Moving above the mean threshold; else vibration above the spread (or shake) one.
 
@@ -89,8 +92,12 @@ def decide(
     above ``onset_threshold`` with an excess above ``onset_excess`` and above
     ``onset_envelope_share`` times the envelope is a truck pulling away, moving before the
     window's mean says so. An ``onset_excess`` of 0 leaves the rule out (the paper's).
+
+    ``returned``: the window's motions reverse and the image is back where it was some
+    frames ago (see ``statistics.return_gap``): a shake, so the mean rule does not say
+    moving, whatever the window's ends show. False is the paper's matrix.
     """
-    if mean_displacement > mean_threshold:
+    if mean_displacement > mean_threshold and not returned:
         return MotionState.MOVING
     last, excess, envelope = onset
     if (
@@ -111,7 +118,7 @@ def explain(result: DetectorResult, th: Thresholds) -> str:
     if not result.valid:
         return f"unknown ({result.reason.value or 'invalid'})"
     mean, sigma, shake = result.mean_displacement_px, result.sigma_px, result.shake_px
-    if mean > th.mean:
+    if mean > th.mean and not result.returned:
         return f"moving: mean displacement {mean:.2f} px > {th.mean:.2f}"
     if result.state is MotionState.MOVING and result.full_tracks < th.min_tracks:
         return (
@@ -125,7 +132,14 @@ def explain(result: DetectorResult, th: Thresholds) -> str:
             f"> max({th.onset_excess:.2f}, {th.onset_envelope_share:g} x "
             f"{result.onset_envelope_px:.2f})"
         )
-    head = f"{result.state.value}: mean {mean:.2f} px <= {th.mean:.2f}"
+    if result.returned:
+        head = (
+            f"{result.state.value}: mean {mean:.2f} px > {th.mean:.2f}, but the window's motions "
+            f"reverse and the image is back, {result.return_gap_px:.2f} px past where it was "
+            f"<= {th.return_margin or 0.0:.2f}"
+        )
+    else:
+        head = f"{result.state.value}: mean {mean:.2f} px <= {th.mean:.2f}"
     if sigma > th.sigma:
         return f"{head}, sigma {sigma:.3f} px > {th.sigma:.3f}"
     head = f"{head}, sigma {sigma:.3f} px <= {th.sigma:.3f}"

@@ -28,6 +28,7 @@ from zsd_replay.detector.statistics import (
     displacement_stats,
     global_motion,
     onset_excess,
+    return_gap,
     shake_rms,
     steady_motion,
 )
@@ -79,9 +80,11 @@ class ZeroSpeedDetector:
         self._prev: Features | None = None
         self._profile: str | None = None
         self._motions: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
-        # The image's position (global motions summed) over the onset history, newest last.
+        # The image's position (global motions summed) over the onset and return
+        # histories, newest last.
+        d = self.config.decision
         self._positions: deque[tuple[float, float]] = deque(
-            maxlen=self.config.decision.onset_history + 1
+            maxlen=max(d.onset_history, d.return_history) + 1
         )
         self._times: deque[int] = deque(maxlen=self.config.tracks.window)
         self._last_brightness: float | None = None
@@ -194,8 +197,18 @@ class ZeroSpeedDetector:
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
         # The envelope means something once it has its whole history: a shake that has
         # only begun has not yet drawn its full swing.
-        ready = d.onset_history > 0 and len(self._positions) > d.onset_history
-        onset = onset_excess(self._positions) if ready else (0.0, 0.0, 0.0)
+        positions = list(self._positions)
+        ready = d.onset_history > 0 and len(positions) > d.onset_history
+        onset = onset_excess(positions[-d.onset_history - 1 :]) if ready else (0.0, 0.0, 0.0)
+        gap, reverses = (0.0, False)
+        if th.return_margin is not None and len(positions) > d.return_history:
+            gap, reverses = return_gap(positions[-d.return_history - 1 :], motions, d.return_recent)
+        returned = (
+            th.return_margin is not None
+            and reverses
+            and gap <= th.return_margin
+            and stats.mean_displacement > th.mean
+        )
         state = decide(
             stats.mean_displacement,
             stats.sigma,
@@ -207,6 +220,7 @@ class ZeroSpeedDetector:
             onset_threshold=th.onset,
             onset_excess=th.onset_excess,
             onset_envelope_share=th.onset_envelope_share,
+            returned=returned,
         )
         window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0
         reason = self._unknown_reason(crop, blank, len(feats), stats.n)
@@ -247,6 +261,8 @@ class ZeroSpeedDetector:
             onset_excess_px=onset[1],
             onset_envelope_px=onset[2],
             window_motion_px=window_motion,
+            return_gap_px=gap,
+            returned=returned and state is not MotionState.UNKNOWN,
             latency=Latency(
                 enhance=_ms(t1, t2),
                 roi=_ms(t0, t1),

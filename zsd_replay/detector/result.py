@@ -145,6 +145,8 @@ class DetectorResult:
     onset_excess_px: float = 0.0
     onset_envelope_px: float = 0.0
     window_motion_px: float = 0.0
+    return_gap_px: float = 0.0
+    returned: bool = False
     latency: Latency = field(default_factory=Latency, compare=False)
     overlay: Overlay | None = field(default=None, compare=False, repr=False)
 
@@ -165,6 +167,8 @@ class DetectorResult:
             "onset_excess_px": self.onset_excess_px,
             "onset_envelope_px": self.onset_envelope_px,
             "window_motion_px": self.window_motion_px,
+            "return_gap_px": self.return_gap_px,
+            "returned": self.returned,
             "keypoints": self.keypoints,
             "matches": self.matches,
             "inliers": self.inliers,
