@@ -8,6 +8,7 @@ import pytest
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError
 from zsd_replay.synth import SCENARIOS, generate
+from zsd_replay.synth.scenarios import BRAKE_MS2, GRID_HZ, KMH, LAUNCH_MS2, launch_reach_kmh
 
 SIZE = (320, 256)
 
@@ -59,9 +60,27 @@ def test_creep_at_lowest_speed_moves_less_than_the_detector_threshold() -> None:
     assert 0.3 < disp < 2.05
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_stop_and_go_has_transitions(seed: int) -> None:
-    s = states("stop_and_go", seed=seed, seconds=6.0)
+@pytest.mark.parametrize("seconds", [4.0, 10.0])
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_no_scenario_speeds_up_or_slows_down_faster_than_a_truck(name: str, seconds: float) -> None:
+    """Launches within 1.5 m/s^2 and stops within 2.5 m/s^2, short clips included (their
+    phases are squeezed, not their physics)."""
+    for seed in range(6):
+        profile = SCENARIOS[name].profile(seconds, np.random.default_rng(seed))
+        accel = np.diff(profile.speed_kmh) * KMH * GRID_HZ
+        assert accel.max(initial=0.0) <= LAUNCH_MS2 * 1.001, (name, seed)
+        assert -accel.min(initial=0.0) <= BRAKE_MS2 * 1.001, (name, seed)
+
+
+def test_launch_reach_is_the_speed_a_raised_cosine_ramp_gets_to():
+    # dv = 2 / pi x a x T: 1.5 m/s^2 for 1 s is 0.955 m/s, 3.44 km/h
+    assert launch_reach_kmh(1.0) == pytest.approx(2 / np.pi * 1.5 * 3.6)
+    assert launch_reach_kmh(0.0) == 0.0
+
+
+@pytest.mark.parametrize(("seed", "seconds"), [(0, 6.0), (1, 6.0), (2, 6.0), (0, 4.0), (1, 4.0)])
+def test_stop_and_go_has_transitions(seed: int, seconds: float) -> None:
+    s = states("stop_and_go", seed=seed, seconds=seconds)
     assert s[0] is MotionState.STATIC
     assert {MotionState.STATIC, MotionState.MOVING, MotionState.VIBRATION} <= set(s)
     changes = sum(1 for a, b in itertools.pairwise(s) if a is not b)

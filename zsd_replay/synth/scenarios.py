@@ -13,8 +13,10 @@ from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError
 
 __all__ = [
+    "BRAKE_MS2",
     "CREEP",
     "FAST",
+    "LAUNCH_MS2",
     "SCENARIOS",
     "SLOW",
     "DrivingScenario",
@@ -34,6 +36,18 @@ BoolArray = npt.NDArray[np.bool_]
 # The profile is sampled on a 1 kHz grid: fine enough for 50 Hz CAN and any frame rate.
 GRID_HZ = 1000
 KMH = 1.0 / 3.6  # m/s per km/h
+LAUNCH_MS2 = 1.5
+"""A truck's brisk launch, m/s^2 (a loaded one manages 0.5-1): no ramp speeds up faster."""
+BRAKE_MS2 = 2.5
+"""Firm service braking, m/s^2 (AEB's emergency braking, 4-6, is not simulated)."""
+
+
+def launch_reach_kmh(duration_s: float) -> float:
+    """The speed a launch at :data:`LAUNCH_MS2` peak reaches from standing in ``duration_s``.
+
+    A raised-cosine ramp by dv over T peaks at pi / 2 x dv / T.
+    """
+    return 2.0 / math.pi * LAUNCH_MS2 * duration_s / KMH
 
 
 def true_state(speed_kmh: float, engine_on: bool) -> MotionState:
@@ -119,13 +133,22 @@ class _Timeline:
         extra = 0 if self.speed else 1
         self._append(np.full(self._steps(duration_s) + extra, float(speed_kmh)), engine)
 
-    def ramp(self, duration_s: float, to_kmh: float) -> None:
-        """Smooth (raised-cosine) change of speed, engine on."""
-        n = self._steps(duration_s)
-        x = np.arange(1, n + 1) / n
+    def ramp(self, duration_s: float, to_kmh: float) -> float:
+        """Smooth (raised-cosine) change of speed, engine on, over ``duration_s`` or longer.
+
+        The ramp takes as long as a truck needs: its peak acceleration stays within
+        :data:`LAUNCH_MS2` speeding up and :data:`BRAKE_MS2` slowing down. Returns the
+        time it took, s.
+        """
         self._start(0.0)
         start = self.last
+        dv = (to_kmh - start) * KMH
+        limit = LAUNCH_MS2 if dv > 0.0 else BRAKE_MS2
+        shortest = math.ceil(math.pi / 2.0 * abs(dv) / limit * GRID_HZ - 1e-9)
+        n = max(self._steps(duration_s), shortest)
+        x = np.arange(1, n + 1) / n
         self._append(start + (to_kmh - start) * 0.5 * (1.0 - np.cos(math.pi * x)), True)
+        return n / GRID_HZ
 
     def wander(self, duration_s: float, lo: float, hi: float, rng: np.random.Generator) -> None:
         """Speed drifting smoothly inside ``[lo, hi]`` around its current value, engine on."""
@@ -136,6 +159,8 @@ class _Timeline:
         phases = rng.uniform(0.0, 2 * math.pi, 3)
         wave = np.sin(2 * math.pi * freqs[:, None] * t + phases[:, None])
         wave = (amps @ (wave - np.sin(phases)[:, None])) / (2.0 * amps.sum())
+        if self.speed:  # carry on from the speed reached, though it be outside the band
+            lo, hi = min(lo, self.last), max(hi, self.last)
         mid = min(max(self.last, lo), hi)
         self._start(mid)
         half = 0.95 * min(mid - lo, hi - mid, 0.5 * (hi - lo))
@@ -238,14 +263,19 @@ class StopAndGoScenario:
     max_kmh: float = 12.0
 
     def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
-        """Stand 1-2 s engine off, then move (ramp up, cruise, ramp down) and idle in turn."""
+        """Stand 1-2 s engine off, then move (ramp up, cruise, ramp down) and idle in turn.
+
+        The cruise speed is drawn from the range, or is what a truck's launch reaches in the
+        ramp's time when that is less: in a queue, and in a short clip, it creeps.
+        """
         _check_range(self.name, self.min_kmh, self.max_kmh)
         k = _time_scale(seconds)
         tl = _Timeline(seconds)
         tl.hold(k * rng.uniform(1.0, 2.0), 0.0, False)
         while not tl.full:
             move = k * rng.uniform(2.5, 4.0)
-            tl.ramp(0.3 * move, float(rng.uniform(self.min_kmh, self.max_kmh)))
+            cruise = float(rng.uniform(self.min_kmh, self.max_kmh))
+            tl.ramp(0.3 * move, min(cruise, launch_reach_kmh(0.3 * move)))
             tl.wander(0.4 * move, self.min_kmh, self.max_kmh, rng)
             tl.ramp(0.3 * move, 0.0)
             tl.hold(k * rng.uniform(1.0, 2.0), 0.0, True)
@@ -285,8 +315,10 @@ class MixedScenario:
             else:
                 lo, hi = bands[kind]
                 target = float(rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)))
-                tl.ramp(0.3 * duration, target)
-                tl.wander(0.7 * duration, lo, hi, rng)
+                # No faster than a truck reaches within the phase; the ramp may take it all.
+                took = tl.ramp(0.3 * duration, min(target, tl.last + launch_reach_kmh(duration)))
+                if duration - took > 0.5 / GRID_HZ:
+                    tl.wander(duration - took, lo, hi, rng)
         return tl.build()
 
 
