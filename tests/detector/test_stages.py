@@ -8,7 +8,7 @@ import pytest
 from tests.factories import make_result
 from tests.framegen import quantize, shifted, texture
 from zsd_replay.config import RoiConfig, RoiProfile, RoiRule, load_profile
-from zsd_replay.detector.decision import decide, explain, frame_thresholds
+from zsd_replay.detector.decision import came_back, decide, explain, frame_thresholds
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
 from zsd_replay.detector.features import ThresholdAdapter, detect_sift
 from zsd_replay.detector.matching import knn_ratio_match, match_frames
@@ -389,6 +389,25 @@ def test_a_returned_window_withholds_only_the_mean_rule(mean, returned, onset, e
         returned=returned,
     )
     assert got is expected
+
+
+@pytest.mark.parametrize(
+    ("mean", "gap", "reverses", "excess", "expected"),
+    [
+        (2.4, 0.1, True, 0.0, True),  # a shake come back
+        (2.0, 0.1, True, 0.0, False),  # the mean rule would not say moving anyway
+        (2.4, 0.1, False, 0.0, False),  # a steady motion never comes back
+        (2.4, 0.51, True, 0.0, True),  # on the margin (2.05 / 4 at 704 px)
+        (2.4, 0.52, True, 0.0, False),  # further on than the shake has been
+        (2.4, 0.1, True, 0.25, True),  # within the onset margin of its envelope
+        (2.4, 0.1, True, 0.3, False),  # leaving it: pulling away out of the shake
+    ],
+)
+def test_came_back_on_its_boundaries(mean, gap, reverses, excess, expected):
+    th = frame_thresholds(load_profile("default").decision, 5, 704, [0, 40_000_000])
+    assert came_back(th, mean, gap, reverses, excess) is expected
+    paper = frame_thresholds(load_profile("paper").decision, 5, 704, [0, 40_000_000])
+    assert came_back(paper, mean, gap, reverses, excess) is False
 
 
 def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from zsd_replay.config import DecisionConfig
 from zsd_replay.detector.result import DetectorResult, MotionState
 
-__all__ = ["Thresholds", "decide", "explain", "frame_thresholds", "onset_bar"]
+__all__ = ["Thresholds", "came_back", "decide", "explain", "frame_thresholds", "onset_bar"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +64,25 @@ def frame_thresholds(
         onset_envelope_share=d.onset_envelope_share,
         return_margin=d.return_margin * per_interval if d.return_history > 0 else None,
         min_tracks=d.min_tracks,
+    )
+
+
+def came_back(th: Thresholds, mean: float, gap: float, reverses: bool, excess: float) -> bool:
+    """The return rule: a window over the mean threshold that is a shake come back.
+
+    True when the rule is on, ``mean`` is over the mean threshold, the window's motions
+    reverse, the image is no more than the return margin past where it was some frames
+    ago (``gap``, see ``statistics.return_gap``), and its latest motion did not carry it
+    past its recent envelope by more than the onset margin (``excess``, see
+    ``statistics.onset_excess``): a truck pulling away out of a shake is still near where
+    the shake took it, but it is leaving.
+    """
+    return (
+        th.return_margin is not None
+        and mean > th.mean
+        and reverses
+        and gap <= th.return_margin
+        and excess <= th.onset_excess
     )
 
 

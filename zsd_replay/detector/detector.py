@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.config import DetectorConfig
-from zsd_replay.detector.decision import decide, frame_thresholds
+from zsd_replay.detector.decision import came_back, decide, frame_thresholds
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
 from zsd_replay.detector.matching import MatchResult, match_frames
@@ -203,12 +203,7 @@ class ZeroSpeedDetector:
         gap, reverses = (0.0, False)
         if th.return_margin is not None and len(positions) > d.return_history:
             gap, reverses = return_gap(positions[-d.return_history - 1 :], motions, d.return_recent)
-        returned = (
-            th.return_margin is not None
-            and reverses
-            and gap <= th.return_margin
-            and stats.mean_displacement > th.mean
-        )
+        returned = came_back(th, stats.mean_displacement, gap, reverses, onset[1])
         state = decide(
             stats.mean_displacement,
             stats.sigma,
