@@ -178,8 +178,9 @@ class DecisionConfig:
     # (mean_threshold_px / (window - 1)) that carries the image past the envelope by more
     # than onset_margin times that share, and by more than onset_envelope_share of its own
     # extent (a shake growing in amplitude pushes its envelope out a little each swing), is
-    # moving, before the window's mean catches up. The rule waits for a full history
-    # (after a start or a lost frame). 0 frames disables it.
+    # moving, before the window's mean catches up. Until the history is full (after a
+    # start or a lost frame) the rule runs only on a window whose motions all go one
+    # way. 0 frames disables it.
     onset_history: int = field(default=0, metadata=_range(0, 1000))
     onset_rate: float = field(default=1.0, metadata=_range(0.0, 100.0))
     onset_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
@@ -190,14 +191,12 @@ class DecisionConfig:
     # points against their sum) and the image now lies, along that sum, no further than
     # return_margin times the per-interval share past every position it had between
     # return_history and return_recent frames ago, it has been here before: not moving
-    # by the mean rule (the onset rule may still say moving), unless the latest motion
-    # carries it past its recent envelope by more than the onset margin (leaving, not
-    # come back: a truck pulling away out of the shake). A truck at 0.3 km/h
+    # by the mean rule (the onset rule may still say moving). A truck at 0.3 km/h
     # (about 0.8 px per frame at 704 px) is 6 px past where it was 8 frames ago, more than
     # a 1.5 px shake can take back. 0 frames disables it.
     return_history: int = field(default=0, metadata=_range(0, 1000))
     return_recent: int = field(default=8, metadata=_range(1, 1000))
-    return_margin: float = field(default=1.0, metadata=_range(0.0, 100.0))
+    return_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
     # Ours: the motion thresholds (mean, shake) hold at reference_width px and scale with
     # frame width / reference_width; the spread threshold does not, as it sits on the
     # localisation noise floor. 0 disables scaling (thresholds in raw pixels, as the paper).

@@ -268,3 +268,15 @@ def test_the_return_rule_leaves_a_truck_creeping_under_that_shake_alone(drift):
     assert MotionState.MOVING in {r.state for r in default[RETURN_HISTORY:]}
     off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, return_history=0))
     assert [r.state for r in run(frames, config=off)] == [r.state for r in default]
+
+
+def test_a_truck_pulling_away_from_the_first_frame_is_moving_once_the_window_fills():
+    """0.04 i^2 px: the window's ends are 0.64 px apart at frame 4, under the mean
+    threshold (1.025 px at 352 px wide), and the 8-frame history is not yet full; the
+    window's motions all go one way, so the onset rule already runs and says moving. A
+    shake at the start (the test above) reverses and waits for the full history."""
+    frames = list(clip(lambda i: (0.04 * i * i, 0.0), frames=8))
+    default = run(frames, "default")
+    assert default[WINDOW - 1].mean_displacement_px < 1.025
+    assert [r.state for r in default[WINDOW - 1 :]] == [MotionState.MOVING] * 4
+    assert MotionState.MOVING not in {r.state for r in run(frames, "paper")[WINDOW - 1 : 6]}

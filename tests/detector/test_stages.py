@@ -18,6 +18,7 @@ from zsd_replay.detector.statistics import (
     displacement_stats,
     onset_excess,
     return_gap,
+    reverses,
     shake_rms,
     steady_motion,
 )
@@ -392,22 +393,21 @@ def test_a_returned_window_withholds_only_the_mean_rule(mean, returned, onset, e
 
 
 @pytest.mark.parametrize(
-    ("mean", "gap", "reverses", "excess", "expected"),
+    ("mean", "gap", "reverses", "expected"),
     [
-        (2.4, 0.1, True, 0.0, True),  # a shake come back
-        (2.0, 0.1, True, 0.0, False),  # the mean rule would not say moving anyway
-        (2.4, 0.1, False, 0.0, False),  # a steady motion never comes back
-        (2.4, 0.51, True, 0.0, True),  # on the margin (2.05 / 4 at 704 px)
-        (2.4, 0.52, True, 0.0, False),  # further on than the shake has been
-        (2.4, 0.1, True, 0.25, True),  # within the onset margin of its envelope
-        (2.4, 0.1, True, 0.3, False),  # leaving it: pulling away out of the shake
+        (2.4, 0.1, True, True),  # a shake come back
+        (2.4, -1.0, True, True),  # short of where it has been
+        (2.0, 0.1, True, False),  # the mean rule would not say moving anyway
+        (2.4, 0.1, False, False),  # a steady motion never comes back
+        (2.4, 0.256, True, True),  # on the margin (2.05 / 4 / 2 at 704 px)
+        (2.4, 0.26, True, False),  # further on than the shake has been
     ],
 )
-def test_came_back_on_its_boundaries(mean, gap, reverses, excess, expected):
+def test_came_back_on_its_boundaries(mean, gap, reverses, expected):
     th = frame_thresholds(load_profile("default").decision, 5, 704, [0, 40_000_000])
-    assert came_back(th, mean, gap, reverses, excess) is expected
+    assert came_back(th, mean, gap, reverses) is expected
     paper = frame_thresholds(load_profile("paper").decision, 5, 704, [0, 40_000_000])
-    assert came_back(paper, mean, gap, reverses, excess) is False
+    assert came_back(paper, mean, gap, reverses) is False
 
 
 def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():
@@ -420,7 +420,7 @@ def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():
     assert th.shake == pytest.approx(0.12 / 2)
     assert th.sigma == pytest.approx(0.30)  # the localisation noise floor: not scaled
     assert th.onset_excess == pytest.approx(0.5 * th.per_interval)
-    assert th.return_margin == pytest.approx(1.0 * th.per_interval)
+    assert th.return_margin == pytest.approx(0.5 * th.per_interval)
     at50 = frame_thresholds(d, 5, 352, [i * 20_000_000 for i in range(5)])
     assert at50.mean == pytest.approx(th.mean / 2)
     assert at50.onset == pytest.approx(th.onset / 2)
@@ -459,7 +459,7 @@ def test_explain_names_the_rule_that_decided():
     )
     assert explain(back, th).startswith(
         "vibration: mean 2.40 px > 2.05, but the window's motions reverse and the image is "
-        "back, 0.10 px past where it was <= 0.51"
+        "back, 0.10 px past where it was <= 0.26"
     )
     assert explain(make_result(MotionState.UNKNOWN), th) == "unknown (few_tracks)"
 
@@ -473,3 +473,11 @@ def test_steady_motion_needs_every_interval_to_move_one_way():
     assert steady_motion([(1.0, 0.0), (1.0, 0.0), (0.4, 0.0), (1.0, 0.0)], 0.5) == 0.0  # a pause
     assert steady_motion([(1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 0.0)], 0.5) == 0.0  # 76 deg
     assert steady_motion([(1.0, 0.0), (-1.0, 0.0)] * 2, 0.5) == 0.0  # a shake
+
+
+def test_reverses_is_a_motion_against_the_sum():
+    assert not reverses([])
+    assert not reverses([(1.0, 0.0), (-1.0, 0.0)])  # no sum, no direction
+    assert not reverses([(0.2, 0.0), (0.5, 0.3), (0.9, -0.2)])
+    assert reverses([(1.0, 0.0), (-0.1, 0.0), (1.0, 0.0)])
+    assert not reverses([(1.0, 0.0), (0.0, 1.0)])  # at right angles: not against

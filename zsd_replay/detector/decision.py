@@ -67,23 +67,14 @@ def frame_thresholds(
     )
 
 
-def came_back(th: Thresholds, mean: float, gap: float, reverses: bool, excess: float) -> bool:
+def came_back(th: Thresholds, mean: float, gap: float, reverses: bool) -> bool:
     """The return rule: a window over the mean threshold that is a shake come back.
 
     True when the rule is on, ``mean`` is over the mean threshold, the window's motions
-    reverse, the image is no more than the return margin past where it was some frames
-    ago (``gap``, see ``statistics.return_gap``), and its latest motion did not carry it
-    past its recent envelope by more than the onset margin (``excess``, see
-    ``statistics.onset_excess``): a truck pulling away out of a shake is still near where
-    the shake took it, but it is leaving.
+    reverse, and the image is no more than the return margin past where it was some
+    frames ago (``gap``, see ``statistics.return_gap``).
     """
-    return (
-        th.return_margin is not None
-        and mean > th.mean
-        and reverses
-        and gap <= th.return_margin
-        and excess <= th.onset_excess
-    )
+    return th.return_margin is not None and mean > th.mean and reverses and gap <= th.return_margin
 
 
 def decide(

@@ -29,6 +29,7 @@ from zsd_replay.detector.statistics import (
     global_motion,
     onset_excess,
     return_gap,
+    reverses,
     shake_rms,
     steady_motion,
 )
@@ -196,14 +197,19 @@ class ZeroSpeedDetector:
         self._times.append(log_time)
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
         # The envelope means something once it has its whole history: a shake that has
-        # only begun has not yet drawn its full swing.
+        # only begun has not yet drawn its full swing. Before that (a recording's first
+        # frames, after a lost frame) the rule runs on the window's own positions when
+        # its motions all go one way, as a truck's do pulling away and a shake's never.
         positions = list(self._positions)
-        ready = d.onset_history > 0 and len(positions) > d.onset_history
+        ready = d.onset_history > 0 and (
+            len(positions) > d.onset_history
+            or (len(positions) >= cfg.tracks.window and not reverses(motions))
+        )
         onset = onset_excess(positions[-d.onset_history - 1 :]) if ready else (0.0, 0.0, 0.0)
-        gap, reverses = (0.0, False)
+        gap, swings = (0.0, False)
         if th.return_margin is not None and len(positions) > d.return_history:
-            gap, reverses = return_gap(positions[-d.return_history - 1 :], motions, d.return_recent)
-        returned = came_back(th, stats.mean_displacement, gap, reverses, onset[1])
+            gap, swings = return_gap(positions[-d.return_history - 1 :], motions, d.return_recent)
+        returned = came_back(th, stats.mean_displacement, gap, swings)
         state = decide(
             stats.mean_displacement,
             stats.sigma,

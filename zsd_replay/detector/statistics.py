@@ -15,6 +15,7 @@ __all__ = [
     "global_motion",
     "onset_excess",
     "return_gap",
+    "reverses",
     "shake_rms",
     "steady_motion",
 ]
@@ -108,6 +109,21 @@ def onset_excess(positions: Sequence[tuple[float, float]]) -> tuple[float, float
     return (length, float(along[-1] - before.max()), float(before.max() - before.min()))
 
 
+def reverses(motions: Sequence[tuple[float, float]]) -> bool:
+    """Whether one of the frame-to-frame motions points against their sum (a swing back).
+
+    A truck pulling away or driving moves the image one way; a cab shake swings it back
+    and forth. False for no motions or a zero sum.
+    """
+    if not motions:
+        return False
+    m = np.array(motions, np.float64)
+    total = m.sum(axis=0)
+    if not total.any():
+        return False
+    return bool(((m @ total) < 0.0).any())
+
+
 def return_gap(
     positions: Sequence[tuple[float, float]],
     motions: Sequence[tuple[float, float]],
@@ -131,10 +147,8 @@ def return_gap(
     size = float(math.hypot(total[0], total[1]))
     if size == 0.0:
         return (0.0, False)
-    u = total / size
-    along = np.array(positions, np.float64) @ u
-    gap = float(along[-1] - along[:-recent].max())
-    return (gap, bool(((m @ u) < 0.0).any()))
+    along = np.array(positions, np.float64) @ (total / size)
+    return (float(along[-1] - along[:-recent].max()), reverses(motions))
 
 
 def steady_motion(motions: Sequence[tuple[float, float]], per_interval: float) -> float:
