@@ -40,10 +40,11 @@ def frame_thresholds(
 ) -> Thresholds:
     """Scale the configured thresholds to a frame ``width`` px wide and the window's rate.
 
-    The motion thresholds (mean, shake, onset, return) scale with ``width / reference_width``; the
-    mean, onset and return ones also with the window's mean frame period times ``reference_fps``
-    (``times``: the log times of the window's frames, ns). The spread is mostly
-    localisation noise, a floor in pixels at any resolution, so it is not scaled.
+    The motion thresholds (mean, shake, onset, return) scale with
+    ``width / reference_width``; the mean, onset and return ones also with the window's
+    mean frame period times ``reference_fps`` (``times``: the log times of the window's
+    frames, ns). The spread is mostly localisation noise, a floor in pixels at any
+    resolution, so it is not scaled.
     """
     d = decision
     k = width / d.reference_width if d.reference_width > 0 and width > 0 else 1.0
