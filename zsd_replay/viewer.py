@@ -245,21 +245,13 @@ class _Logger:
 
     def _styles(self) -> None:
         log = self.rec.log
-        log(MEAN, rr.SeriesLines(names="mean displacement (px)", colors=_BLUE), static=True)
-        log(MEAN_THRESHOLD, rr.SeriesLines(names="threshold", colors=_RED, widths=1), static=True)
-        log(
-            RETURN_GAP,
-            rr.SeriesLines(names="return: past older positions (px)", colors=_GREEN),
-            static=True,
-        )
-        log(
-            RETURN_MARGIN,
-            rr.SeriesLines(names="return margin", colors=_YELLOW, widths=1),
-            static=True,
-        )
-        log(SIGMA, rr.SeriesLines(names="sigma (px)", colors=_BLUE), static=True)
-        log(SIGMA_THRESHOLD, rr.SeriesLines(names="threshold", colors=_RED, widths=1), static=True)
         for path, name, colour, width in (
+            (MEAN, "mean displacement (px)", _BLUE, None),
+            (MEAN_THRESHOLD, "threshold", _RED, 1),
+            (SIGMA, "sigma (px)", _BLUE, None),
+            (SIGMA_THRESHOLD, "threshold", _RED, 1),
+            (RETURN_GAP, "return: past older positions (px)", _GREEN, None),
+            (RETURN_MARGIN, "return margin", _YELLOW, 1),
             (SHAKE, "shake (px)", _BLUE, 2),
             (SHAKE_THRESHOLD, "shake threshold", _RED, 1),
             (ONSET, "onset: past the envelope (px)", _GREEN, 2),

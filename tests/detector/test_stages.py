@@ -353,21 +353,24 @@ def test_onset_rule_on_its_boundaries(onset, excess_threshold, expected):
 def test_return_gap_is_how_far_past_its_older_positions_the_image_now_lies():
     shake = [(1.5, 0.0), (-1.5, 0.0)] * 6  # +-0.75 px about a fixed point
     # too short a history, or no net motion: nothing to say
-    assert return_gap(_positions(shake[:3]), shake[:3], 8) == (0.0, False)
-    assert return_gap(_positions(shake), shake[-4:], 8) == (0.0, False)  # sums to 0
+    assert return_gap(_positions(shake[:3]), shake[:3], 8) == 0.0
+    assert return_gap(_positions(shake), shake[-4:], 8) == 0.0  # sums to 0
+    assert not reverses(shake[-4:])
     # a shake whose window ends 1.3 px apart, yet 0.2 px short of where it has swung before
     swing = [*shake, (0.8, 0.0), (0.8, 0.0), (-0.6, 0.0), (0.3, 0.0)]
-    gap, reverses = return_gap(_positions(swing), swing[-4:], 8)
-    assert gap == pytest.approx(-0.2) and reverses
+    assert return_gap(_positions(swing), swing[-4:], 8) == pytest.approx(-0.2)
+    assert reverses(swing[-4:])
     # a steady 0.8 px per frame is 8 x 0.8 px past where it was 8 frames ago: no reversal
     steady = [(0.8, 0.0)] * 16
-    assert return_gap(_positions(steady), steady[-4:], 8) == pytest.approx((6.4, False))
+    assert return_gap(_positions(steady), steady[-4:], 8) == pytest.approx(6.4)
+    assert not reverses(steady[-4:])
     # the same motion under that shake: still 7 px past
     both = [(0.8 + dx, dy) for dx, dy in swing]
-    assert return_gap(_positions(both), both[-4:], 8)[0] == pytest.approx(7.0)
+    assert return_gap(_positions(both), both[-4:], 8) == pytest.approx(7.0)
     # measured along the window's net motion: sideways travel before it does not count
     turn = [(0.0, 0.8)] * 12 + [(1.0, 0.0), (-0.5, 0.0), (1.0, 0.0), (-0.5, 0.0)]
-    assert return_gap(_positions(turn), turn[-4:], 8) == pytest.approx((1.0, True))
+    assert return_gap(_positions(turn), turn[-4:], 8) == pytest.approx(1.0)
+    assert reverses(turn[-4:])
 
 
 @pytest.mark.parametrize(

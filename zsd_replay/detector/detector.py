@@ -201,15 +201,19 @@ class ZeroSpeedDetector:
         # frames, after a lost frame) the rule runs on the window's own positions when
         # its motions all go one way, as a truck's do pulling away and a shake's never.
         positions = list(self._positions)
+        swings = reverses(motions)
         ready = d.onset_history > 0 and (
-            len(positions) > d.onset_history
-            or (len(positions) >= cfg.tracks.window and not reverses(motions))
+            len(positions) > d.onset_history or (len(positions) >= cfg.tracks.window and not swings)
         )
         onset = onset_excess(positions[-d.onset_history - 1 :]) if ready else (0.0, 0.0, 0.0)
-        gap, swings = (0.0, False)
-        if th.return_margin is not None and len(positions) > d.return_history:
-            gap, swings = return_gap(positions[-d.return_history - 1 :], motions, d.return_recent)
-        returned = came_back(th, stats.mean_displacement, gap, swings)
+        # The return rule, like the onset rule's envelope, needs its whole history.
+        full = th.return_margin is not None and len(positions) > d.return_history
+        gap = (
+            return_gap(positions[-d.return_history - 1 :], motions, d.return_recent)
+            if full
+            else 0.0
+        )
+        returned = full and came_back(th, stats.mean_displacement, gap, swings)
         state = decide(
             stats.mean_displacement,
             stats.sigma,

@@ -128,27 +128,25 @@ def return_gap(
     positions: Sequence[tuple[float, float]],
     motions: Sequence[tuple[float, float]],
     recent: int,
-) -> tuple[float, bool]:
-    """How far past where it was ``recent`` or more frames ago the image now lies.
+) -> float:
+    """How far past where it was ``recent`` or more frames ago the image now lies, in px.
 
     ``positions``: the image's position (global motions summed, px), oldest first, newest
     last; ``motions``: the window's frame-to-frame global motions. Along the window's net
     motion (their sum), returns the newest position minus the furthest of the positions
-    before the last ``recent`` ones (px; negative when the image is behind where it was),
-    and whether the window's motions reverse (one points against their sum). A cab shake
-    reverses and keeps coming back, so its gap stays about 0 however far the window's
-    ends lie apart; a truck moving at v px per frame is ``recent`` x v past where it was,
-    less the shake's swing. (0, False) without a net motion or with too short a history.
+    before the last ``recent`` ones (negative when the image is behind where it was). A cab
+    shake keeps coming back, so its gap stays about 0 however far the window's ends lie
+    apart; a truck moving at v px per frame is ``recent`` x v past where it was, less the
+    shake's swing. 0 without a net motion or with too short a history.
     """
     if len(positions) <= recent or not motions:
-        return (0.0, False)
-    m = np.array(motions, np.float64)
-    total = m.sum(axis=0)
+        return 0.0
+    total = np.array(motions, np.float64).sum(axis=0)
     size = float(math.hypot(total[0], total[1]))
     if size == 0.0:
-        return (0.0, False)
+        return 0.0
     along = np.array(positions, np.float64) @ (total / size)
-    return (float(along[-1] - along[:-recent].max()), reverses(motions))
+    return float(along[-1] - along[:-recent].max())
 
 
 def steady_motion(motions: Sequence[tuple[float, float]], per_interval: float) -> float:
