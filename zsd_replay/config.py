@@ -172,6 +172,13 @@ class DecisionConfig:
     # RMS of the frame-to-frame global motion about its mean over the window, in px, above
     # shake_threshold_px is vibration. 0 disables it.
     shake_threshold_px: float = field(default=0.0, metadata=_range(0.0))
+    # Ours: the frame-to-frame global motion (the median of the inliers' displacements,
+    # which the shake, onset, return and steady rules use) leaves out inliers that moved
+    # less than stuck_px while they are no more than half of them: features stuck to the
+    # image (heavy compression's block pattern, burned-in text, the truck's body) stay put
+    # while the road creeps by and would pull the median toward 0. Scaled with width like
+    # the motion thresholds. 0 keeps every inlier.
+    stuck_px: float = field(default=0.0, metadata=_range(0.0, 100.0))
     # Ours: motion onset. The image's position (the frame-to-frame global motions summed)
     # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
     # latest motion above onset_rate times the mean threshold's per-interval share

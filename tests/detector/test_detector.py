@@ -280,3 +280,34 @@ def test_a_truck_pulling_away_from_the_first_frame_is_moving_once_the_window_fil
     assert default[WINDOW - 1].mean_displacement_px < 1.025
     assert [r.state for r in default[WINDOW - 1 :]] == [MotionState.MOVING] * 4
     assert MotionState.MOVING not in {r.state for r in run(frames, "paper")[WINDOW - 1 : 6]}
+
+
+def _jpeg(frames, quality):
+    for f in frames:
+        ok, buf = cv2.imencode(".jpg", f, [cv2.IMWRITE_JPEG_QUALITY, quality])
+        assert ok
+        yield cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+
+
+def test_features_stuck_to_a_heavily_compressed_image_leave_a_pull_away_its_motion():
+    """JPEG at quality 20 stamps its 8 x 8 block pattern on every frame: SIFT finds
+    features on it that stay put while the texture creeps away at 0.3 px per frame (0.6
+    px at 704 wide), and RANSAC keeps them, as they fit within its threshold. Leaving the
+    ones that moved less than stuck_px (0.1 px at 352 wide) out of the global motion
+    brings it near the truth and keeps the onset rule saying moving on the second moving
+    frame; with every inlier, the median is a third of the truth and the state drops."""
+    start = 9
+    frames = list(_jpeg(clip(lambda i: (0.3 * max(0, i - start + 1), 0.0), frames=14), 20))
+    cfg = load_profile("default")
+    default = run(frames, config=cfg)
+    off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, stuck_px=0.0))
+    without = run(frames, config=off)
+    assert [r.state for r in default[WINDOW - 1 : start]] == [MotionState.STATIC] * (
+        start - WINDOW + 1
+    )
+    assert [r.state for r in default[start : start + 2]] == [MotionState.MOVING] * 2
+    assert without[start + 1].state is not MotionState.MOVING
+    measured = np.mean([r.last_motion_px for r in default[start : start + 3]])
+    dragged = np.mean([r.last_motion_px for r in without[start : start + 3]])
+    assert measured > 0.18
+    assert dragged < 0.13

@@ -16,6 +16,7 @@ from zsd_replay.detector.result import MotionState, VehicleSignals
 from zsd_replay.detector.roi import roi_pixels, select_profile
 from zsd_replay.detector.statistics import (
     displacement_stats,
+    global_motion,
     onset_excess,
     return_gap,
     reverses,
@@ -271,6 +272,37 @@ def test_robust_statistics_ignore_a_few_outlying_tracks():
     assert robust.mean_displacement < 0.15
 
 
+def _inliers(rng, stuck: int, moving: int, move=(-0.5, 0.0), spread=0.15):
+    """Displacements of ``stuck`` features that stay put and ``moving`` ones that follow
+    ``move`` with a spread (perspective, localisation), as (prev, cur) point arrays."""
+    prev = rng.uniform(0.0, 300.0, (stuck + moving, 2))
+    d = np.concatenate(
+        [rng.normal(0.0, 0.02, (stuck, 2)), np.array(move) + rng.normal(0.0, spread, (moving, 2))]
+    )
+    return prev, prev + d
+
+
+def test_global_motion_leaves_out_features_stuck_to_the_image_unless_most_are():
+    rng = np.random.default_rng(11)
+    # 45 % stuck: the median of all is dragged a third of the way to 0; without them, the
+    # road's motion.
+    prev, cur = _inliers(rng, 45, 55)
+    dx_all, _ = global_motion(prev, cur)
+    dx, dy = global_motion(prev, cur, 0.2)
+    assert dx_all > -0.4
+    assert (dx, dy) == (pytest.approx(-0.5, abs=0.05), pytest.approx(0.0, abs=0.05))
+    # Most inliers still: the image is still, whatever a minority does.
+    prev, cur = _inliers(rng, 60, 40)
+    assert np.hypot(*global_motion(prev, cur, 0.2)) < 0.05
+    # Noise alone (night): leaving out the smallest motions does not make a motion.
+    prev, cur = _inliers(rng, 0, 400, move=(0.0, 0.0), spread=0.3)
+    assert np.hypot(*global_motion(prev, cur, 0.2)) < 0.06
+    # Everything moving together (a shake, a drive): the same as the median of all.
+    prev, cur = _inliers(rng, 0, 200, move=(0.6, 0.3), spread=0.05)
+    assert global_motion(prev, cur, 0.2) == global_motion(prev, cur)
+    assert global_motion(prev[:0], cur[:0], 0.2) == (0.0, 0.0)
+
+
 def test_shake_rms_sees_oscillation_not_steady_motion():
     assert shake_rms([(3.0, 0.0)] * 4) == pytest.approx(0.0)
     assert shake_rms([(0.5, 0.0), (-0.5, 0.0), (0.5, 0.0), (-0.5, 0.0)]) == pytest.approx(0.5)
@@ -421,6 +453,7 @@ def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():
     assert th.per_interval == pytest.approx(2.05 / 2 / 4)
     assert th.onset == pytest.approx(0.5 * th.per_interval)
     assert th.shake == pytest.approx(0.12 / 2)
+    assert th.stuck == pytest.approx(0.2 / 2)
     assert th.sigma == pytest.approx(0.30)  # the localisation noise floor: not scaled
     assert th.onset_excess == pytest.approx(0.5 * th.per_interval)
     assert th.return_margin == pytest.approx(0.5 * th.per_interval)
@@ -429,6 +462,7 @@ def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():
     assert at50.onset == pytest.approx(th.onset / 2)
     paper = frame_thresholds(load_profile("paper").decision, 5, 352, at25)
     assert (paper.mean, paper.sigma, paper.shake, paper.onset_excess) == (2.05, 0.23, 0.0, 0.0)
+    assert paper.stuck == 0.0
     assert paper.return_margin is None
 
 

@@ -18,6 +18,7 @@ class Thresholds:
     mean: float
     sigma: float
     shake: float  # 0: the shake term is off
+    stuck: float  # inliers moving less are left out of the global motion; 0: none are
     per_interval: float  # the mean threshold's share of one frame-to-frame interval
     onset: float  # the onset rule's threshold on the latest interval
     onset_excess: float  # past the envelope; 0: the onset rule is off
@@ -40,7 +41,7 @@ def frame_thresholds(
 ) -> Thresholds:
     """Scale the configured thresholds to a frame ``width`` px wide and the window's rate.
 
-    The motion thresholds (mean, shake, onset, return) scale with
+    The motion thresholds (mean, shake, stuck, onset, return) scale with
     ``width / reference_width``; the mean, onset and return ones also with the window's
     mean frame period times ``reference_fps`` (``times``: the log times of the window's
     frames, ns). The spread is mostly localisation noise, a floor in pixels at any
@@ -59,6 +60,7 @@ def frame_thresholds(
         mean=mean,
         sigma=d.sigma_threshold_px,
         shake=d.shake_threshold_px * k,
+        stuck=d.stuck_px * k,
         per_interval=per_interval,
         onset=onset,
         onset_excess=d.onset_margin * per_interval if d.onset_history > 0 else 0.0,

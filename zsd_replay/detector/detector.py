@@ -167,12 +167,17 @@ class ZeroSpeedDetector:
             match = MatchResult.none()
         t4 = time.perf_counter_ns()
 
+        d = cfg.decision
+        self._times.append(log_time)
+        th = frame_thresholds(d, cfg.tracks.window, width, self._times)
         if match.valid and prev is not None:
             pi = match.prev_idx[match.inlier]
             ci = match.cur_idx[match.inlier]
             self._tracks.update(prev.points, feats.points, pi, ci, match.model)
             motion = global_motion(
-                prev.points[pi].astype(np.float64), feats.points[ci].astype(np.float64)
+                prev.points[pi].astype(np.float64),
+                feats.points[ci].astype(np.float64),
+                th.stuck,
             )
             self._motions.append(motion)
             if not self._positions:
@@ -186,7 +191,6 @@ class ZeroSpeedDetector:
         self._prev = feats
         t5 = time.perf_counter_ns()
 
-        d = cfg.decision
         stats = displacement_stats(
             self._tracks.displacements(), method=d.statistics, combine=d.sigma_combine
         )
@@ -194,8 +198,6 @@ class ZeroSpeedDetector:
         shake = shake_rms(motions)
         t6 = time.perf_counter_ns()
 
-        self._times.append(log_time)
-        th = frame_thresholds(d, cfg.tracks.window, width, self._times)
         # The envelope means something once it has its whole history: a shake that has
         # only begun has not yet drawn its full swing. Before that (a recording's first
         # frames, after a lost frame) the rule runs on the window's own positions when

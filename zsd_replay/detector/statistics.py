@@ -63,11 +63,24 @@ def displacement_stats(
     return WindowStats(n, mean, sx, sy, sigma)
 
 
-def global_motion(prev: F64Array, cur: F64Array) -> tuple[float, float]:
-    """The frame-to-frame motion shared by the inliers: the median of their displacements."""
+def global_motion(prev: F64Array, cur: F64Array, stuck: float = 0.0) -> tuple[float, float]:
+    """The frame-to-frame motion shared by the inliers: the median of their displacements.
+
+    With ``stuck`` > 0 (px), inliers that moved less than ``stuck`` are left out while they
+    are no more than half of them. Features stuck to the image (the block pattern of heavy
+    compression, burned-in text, the truck's own body) stay put while the road creeps by
+    under a pixel a frame; RANSAC keeps them, as they fit the road's motion within its
+    threshold, and they pull the median toward 0. When most inliers are still, the image
+    is still, and the median of them all says so.
+    """
     if prev.shape[0] == 0:
         return (0.0, 0.0)
-    d = np.median(cur - prev, axis=0)
+    disp = cur - prev
+    if stuck > 0.0:
+        moved = np.hypot(disp[:, 0], disp[:, 1]) >= stuck
+        if 2 * int(moved.sum()) >= disp.shape[0]:
+            disp = disp[moved]
+    d = np.median(disp, axis=0)
     return (float(d[0]), float(d[1]))
 
 
