@@ -192,6 +192,13 @@ class DecisionConfig:
     onset_rate: float = field(default=1.0, metadata=_range(0.0, 100.0))
     onset_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
     onset_envelope_share: float = field(default=0.4, metadata=_range(0.0, 100.0))
+    # Ours: once the onset rule says moving, the truck stays moving for up to onset_hold
+    # frames while the image stays past the edge of the envelope it left by the bar it
+    # cleared. A truck pulling away keeps going while the window's mean catches up; out
+    # of a strong shake its next swing would otherwise hide it for a frame or two. A
+    # shake's swing that set the rule off comes straight back, and that ends the hold.
+    # 0 disables it.
+    onset_hold: int = field(default=0, metadata=_range(0, 1000))
     # Ours: a shake that has come back. A strong cab shake (1-1.5 px) carries the image
     # more than mean_threshold_px between the window's ends, so the mean rule reads
     # idling as moving. When the window's frame-to-frame motions reverse (one of them

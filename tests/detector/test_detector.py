@@ -294,11 +294,13 @@ def test_features_stuck_to_a_heavily_compressed_image_leave_a_pull_away_its_moti
     features on it that stay put while the texture creeps away at 0.3 px per frame (0.6
     px at 704 wide), and RANSAC keeps them, as they fit within its threshold. Leaving the
     ones that moved less than stuck_px (0.1 px at 352 wide) out of the global motion
-    brings it near the truth and keeps the onset rule saying moving on the second moving
-    frame; with every inlier, the median is a third of the truth and the state drops."""
+    brings it near the truth and keeps the onset rule itself (its hold off here) saying
+    moving on the second moving frame; with every inlier, the median is a third of the
+    truth and the state drops."""
     start = 9
     frames = list(_jpeg(clip(lambda i: (0.3 * max(0, i - start + 1), 0.0), frames=14), 20))
-    cfg = load_profile("default")
+    profile = load_profile("default")
+    cfg = dataclasses.replace(profile, decision=dataclasses.replace(profile.decision, onset_hold=0))
     default = run(frames, config=cfg)
     off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, stuck_px=0.0))
     without = run(frames, config=off)
@@ -311,3 +313,32 @@ def test_features_stuck_to_a_heavily_compressed_image_leave_a_pull_away_its_moti
     dragged = np.mean([r.last_motion_px for r in without[start : start + 3]])
     assert measured > 0.18
     assert dragged < 0.13
+
+
+def _launch(after):
+    """Standing for 9 frames, 0.5 px on frame 9, then ``after(i)`` px from frame 10 on."""
+    return lambda i: (0.0 if i < 9 else 0.5 if i == 9 else after(i), 0.0)
+
+
+ONSET_HOLD = 4  # default.toml
+
+
+def test_a_launch_the_onset_rule_saw_holds_while_the_image_stays_past_its_envelope():
+    """0.5 px on frame 9 sets the onset rule off (bar 0.13 px at 352 px wide). A truck that
+    pauses after it (0.45 px on frame 10) is still moving, held; without the hold it reads
+    standing. A swing straight back (0 px on frame 10, a shake) ends the hold at once, and
+    a truck that stops dead is held for at most onset_hold frames."""
+    cfg = load_profile("default")
+    off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, onset_hold=0))
+    pause = list(clip(_launch(lambda i: 0.45 if i == 10 else 0.45 * (i - 9)), frames=13))
+    held = run(pause, config=cfg)
+    assert [r.state for r in held[WINDOW - 1 : 9]] == [MotionState.STATIC] * (9 - WINDOW + 1)
+    assert held[9].state is MotionState.MOVING and not held[9].onset_held
+    assert held[10].state is MotionState.MOVING and held[10].onset_held
+    assert run(pause, config=off)[10].state is not MotionState.MOVING
+    swing = run(list(clip(_launch(lambda i: 0.0), frames=13)), config=cfg)
+    assert swing[10].state is not MotionState.MOVING
+    assert not any(r.onset_held for r in swing)
+    dead = run(list(clip(_launch(lambda i: 0.5), frames=17)), config=cfg)
+    assert [r.onset_held for r in dead[10:15]] == [True] * ONSET_HOLD + [False]
+    assert dead[15].state is MotionState.STATIC

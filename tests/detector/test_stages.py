@@ -498,6 +498,11 @@ def test_explain_names_the_rule_that_decided():
         "vibration: mean 2.40 px > 2.05, but the window's motions reverse and the image is "
         "back, 0.10 px past where it was <= 0.26"
     )
+    held = make_result(MotionState.MOVING, mean_displacement_px=0.9, onset_held=True)
+    assert explain(held, th) == (
+        "moving: held from the onset rule's launch, the image still past the edge of the "
+        "envelope it left"
+    )
     assert explain(make_result(MotionState.UNKNOWN), th) == "unknown (few_tracks)"
 
 

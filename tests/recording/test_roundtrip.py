@@ -155,6 +155,7 @@ def test_a_detector_result_survives_its_proto_with_every_field() -> None:
         window_motion_px=2.2,
         return_gap_px=-0.15,
         returned=True,
+        onset_held=True,
         roi_switched=True,
     )
     back = detector_result_from_proto(detector_result_to_proto(result, timestamp=1))

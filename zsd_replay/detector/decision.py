@@ -8,7 +8,15 @@ from dataclasses import dataclass
 from zsd_replay.config import DecisionConfig
 from zsd_replay.detector.result import DetectorResult, MotionState
 
-__all__ = ["Thresholds", "came_back", "decide", "explain", "frame_thresholds", "onset_bar"]
+__all__ = [
+    "Thresholds",
+    "came_back",
+    "decide",
+    "explain",
+    "frame_thresholds",
+    "onset_bar",
+    "onset_fires",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,6 +42,20 @@ class Thresholds:
 def onset_bar(onset_excess: float, envelope_share: float, envelope: float) -> float:
     """The onset rule's bar: the fixed margin, or the share of the envelope when larger."""
     return max(onset_excess, envelope_share * envelope)
+
+
+def onset_fires(
+    onset: tuple[float, float, float], threshold: float, excess: float, envelope_share: float
+) -> bool:
+    """The onset rule: a latest motion that carried the image well past its envelope.
+
+    True when the latest motion is over ``threshold`` and carried the image past its
+    envelope by more than the bar (``excess``, or ``envelope_share`` of the envelope's
+    extent when larger). ``onset``: (latest motion, excess, envelope) as
+    ``statistics.onset_excess`` gives them. An ``excess`` of 0 is the rule off.
+    """
+    last, past, envelope = onset
+    return excess > 0.0 and last > threshold and past > onset_bar(excess, envelope_share, envelope)
 
 
 def frame_thresholds(
@@ -112,12 +134,7 @@ def decide(
     """
     if mean_displacement > mean_threshold and not returned:
         return MotionState.MOVING
-    last, excess, envelope = onset
-    if (
-        onset_excess > 0.0
-        and last > onset_threshold
-        and excess > onset_bar(onset_excess, onset_envelope_share, envelope)
-    ):
+    if onset_fires(onset, onset_threshold, onset_excess, onset_envelope_share):
         return MotionState.MOVING
     if sigma > sigma_threshold:
         return MotionState.VIBRATION
@@ -137,6 +154,11 @@ def explain(result: DetectorResult, th: Thresholds) -> str:
         return (
             f"moving: {result.full_tracks} full tracks < {th.min_tracks}, but the image moved "
             f"steadily {result.window_motion_px:.2f} px over the window > {th.mean:.2f}"
+        )
+    if result.onset_held:
+        return (
+            "moving: held from the onset rule's launch, the image still past the edge of "
+            "the envelope it left"
         )
     if result.state is MotionState.MOVING:
         return (

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from dataclasses import dataclass, replace
 from typing import Any
 
 import cv2
@@ -11,7 +12,13 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.config import DetectorConfig
-from zsd_replay.detector.decision import came_back, decide, frame_thresholds
+from zsd_replay.detector.decision import (
+    Thresholds,
+    came_back,
+    decide,
+    frame_thresholds,
+    onset_fires,
+)
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
 from zsd_replay.detector.matching import MatchResult, match_frames
@@ -42,6 +49,20 @@ _BLANK_STD = 2.0  # a region this flat (0..255 grey levels) has nothing to track
 
 def _ms(start: int, end: int) -> float:
     return (end - start) / 1e6
+
+
+@dataclass(frozen=True, slots=True)
+class _Launch:
+    """A launch the onset rule saw, held while the image stays past the envelope it left.
+
+    The way the image left (unit vector), how far along it the envelope reached, the bar
+    the image cleared past that, and how many more frames the launch may hold.
+    """
+
+    direction: tuple[float, float]
+    edge: float
+    bar: float
+    left: int
 
 
 class ZeroSpeedDetector:
@@ -90,6 +111,7 @@ class ZeroSpeedDetector:
         self._times: deque[int] = deque(maxlen=self.config.tracks.window)
         self._last_brightness: float | None = None
         self._light_hold = 0
+        self._launch: _Launch | None = None
         self._adapter.reset()
         self._tracks.reset()
 
@@ -229,6 +251,13 @@ class ZeroSpeedDetector:
             onset_envelope_share=th.onset_envelope_share,
             returned=returned,
         )
+        fired = onset_fires(onset, th.onset, th.onset_excess, th.onset_envelope_share)
+        held = self._hold_launch(fired, onset, positions, th) and state in (
+            MotionState.STATIC,
+            MotionState.VIBRATION,
+        )
+        if held:
+            state = MotionState.MOVING
         window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0
         reason = self._unknown_reason(crop, blank, len(feats), stats.n)
         if (
@@ -270,6 +299,7 @@ class ZeroSpeedDetector:
             window_motion_px=window_motion,
             return_gap_px=gap,
             returned=returned and state is not MotionState.UNKNOWN,
+            onset_held=held and state is not MotionState.UNKNOWN,
             latency=Latency(
                 enhance=_ms(t1, t2),
                 roi=_ms(t0, t1),
@@ -285,6 +315,46 @@ class ZeroSpeedDetector:
         self._frame += 1
         self._since_reset += 1
         return result
+
+    def _hold_launch(
+        self,
+        fired: bool,
+        onset: tuple[float, float, float],
+        positions: list[tuple[float, float]],
+        th: Thresholds,
+    ) -> bool:
+        """Whether a launch the onset rule saw in an earlier frame still holds in this one.
+
+        When the rule fires, remember the way the image left, the furthest any earlier
+        position of its history lay along it (the envelope's edge) and the bar it cleared.
+        For up to ``onset_hold`` frames after, the truck is still moving while the image
+        stays more than that bar past the edge; a swing back inside (a shake) or a lost
+        frame ends it.
+        """
+        hold = self.config.decision.onset_hold
+        if hold <= 0 or not positions:
+            self._launch = None
+            return False
+        if fired:
+            p = np.array(positions[-self.config.decision.onset_history - 1 :], np.float64)
+            u = (p[-1] - p[-2]) / onset[0]
+            self._launch = _Launch(
+                (float(u[0]), float(u[1])),
+                float((p[:-1] @ u).max()),
+                th.onset_bar(onset[2]),
+                hold,
+            )
+            return False
+        launch = self._launch
+        if launch is None:
+            return False
+        x, y = positions[-1]
+        along = x * launch.direction[0] + y * launch.direction[1]
+        if launch.left <= 0 or along - launch.edge <= launch.bar:
+            self._launch = None
+            return False
+        self._launch = replace(launch, left=launch.left - 1)
+        return True
 
     def _unknown_reason(
         self, crop: npt.NDArray[np.uint8], blank: bool, keypoints: int, full: int

@@ -147,6 +147,7 @@ class DetectorResult:
     window_motion_px: float = 0.0
     return_gap_px: float = 0.0
     returned: bool = False
+    onset_held: bool = False
     latency: Latency = field(default_factory=Latency, compare=False)
     overlay: Overlay | None = field(default=None, compare=False, repr=False)
 
@@ -169,6 +170,7 @@ class DetectorResult:
             "window_motion_px": self.window_motion_px,
             "return_gap_px": self.return_gap_px,
             "returned": self.returned,
+            "onset_held": self.onset_held,
             "keypoints": self.keypoints,
             "matches": self.matches,
             "inliers": self.inliers,

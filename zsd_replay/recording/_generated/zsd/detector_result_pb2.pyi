@@ -55,7 +55,7 @@ class Latency(_message.Message):
     def __init__(self, enhance: _Optional[float] = ..., roi: _Optional[float] = ..., features: _Optional[float] = ..., matching: _Optional[float] = ..., tracks: _Optional[float] = ..., statistics: _Optional[float] = ..., decision: _Optional[float] = ..., total: _Optional[float] = ...) -> None: ...
 
 class DetectorResult(_message.Message):
-    __slots__ = ("timestamp", "frame", "log_time", "state", "valid", "reason", "mean_displacement_px", "sigma_x_px", "sigma_y_px", "sigma_px", "shake_px", "keypoints", "matches", "inliers", "tracks", "full_tracks", "roi_px", "roi_profile", "roi_switched", "clahe_clip", "contrast_threshold", "edge_threshold", "latency_ms", "last_motion_px", "onset_excess_px", "onset_envelope_px", "window_motion_px", "return_gap_px", "returned")
+    __slots__ = ("timestamp", "frame", "log_time", "state", "valid", "reason", "mean_displacement_px", "sigma_x_px", "sigma_y_px", "sigma_px", "shake_px", "keypoints", "matches", "inliers", "tracks", "full_tracks", "roi_px", "roi_profile", "roi_switched", "clahe_clip", "contrast_threshold", "edge_threshold", "latency_ms", "last_motion_px", "onset_excess_px", "onset_envelope_px", "window_motion_px", "return_gap_px", "returned", "onset_held")
     TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
     FRAME_FIELD_NUMBER: _ClassVar[int]
     LOG_TIME_FIELD_NUMBER: _ClassVar[int]
@@ -85,6 +85,7 @@ class DetectorResult(_message.Message):
     WINDOW_MOTION_PX_FIELD_NUMBER: _ClassVar[int]
     RETURN_GAP_PX_FIELD_NUMBER: _ClassVar[int]
     RETURNED_FIELD_NUMBER: _ClassVar[int]
+    ONSET_HELD_FIELD_NUMBER: _ClassVar[int]
     timestamp: int
     frame: int
     log_time: int
@@ -114,4 +115,5 @@ class DetectorResult(_message.Message):
     window_motion_px: float
     return_gap_px: float
     returned: bool
-    def __init__(self, timestamp: _Optional[int] = ..., frame: _Optional[int] = ..., log_time: _Optional[int] = ..., state: _Optional[_Union[_common_pb2.MotionState, str]] = ..., valid: _Optional[bool] = ..., reason: _Optional[_Union[UnknownReason, str]] = ..., mean_displacement_px: _Optional[float] = ..., sigma_x_px: _Optional[float] = ..., sigma_y_px: _Optional[float] = ..., sigma_px: _Optional[float] = ..., shake_px: _Optional[float] = ..., keypoints: _Optional[int] = ..., matches: _Optional[int] = ..., inliers: _Optional[int] = ..., tracks: _Optional[int] = ..., full_tracks: _Optional[int] = ..., roi_px: _Optional[_Union[Roi, _Mapping]] = ..., roi_profile: _Optional[str] = ..., roi_switched: _Optional[bool] = ..., clahe_clip: _Optional[float] = ..., contrast_threshold: _Optional[float] = ..., edge_threshold: _Optional[float] = ..., latency_ms: _Optional[_Union[Latency, _Mapping]] = ..., last_motion_px: _Optional[float] = ..., onset_excess_px: _Optional[float] = ..., onset_envelope_px: _Optional[float] = ..., window_motion_px: _Optional[float] = ..., return_gap_px: _Optional[float] = ..., returned: _Optional[bool] = ...) -> None: ...
+    onset_held: bool
+    def __init__(self, timestamp: _Optional[int] = ..., frame: _Optional[int] = ..., log_time: _Optional[int] = ..., state: _Optional[_Union[_common_pb2.MotionState, str]] = ..., valid: _Optional[bool] = ..., reason: _Optional[_Union[UnknownReason, str]] = ..., mean_displacement_px: _Optional[float] = ..., sigma_x_px: _Optional[float] = ..., sigma_y_px: _Optional[float] = ..., sigma_px: _Optional[float] = ..., shake_px: _Optional[float] = ..., keypoints: _Optional[int] = ..., matches: _Optional[int] = ..., inliers: _Optional[int] = ..., tracks: _Optional[int] = ..., full_tracks: _Optional[int] = ..., roi_px: _Optional[_Union[Roi, _Mapping]] = ..., roi_profile: _Optional[str] = ..., roi_switched: _Optional[bool] = ..., clahe_clip: _Optional[float] = ..., contrast_threshold: _Optional[float] = ..., edge_threshold: _Optional[float] = ..., latency_ms: _Optional[_Union[Latency, _Mapping]] = ..., last_motion_px: _Optional[float] = ..., onset_excess_px: _Optional[float] = ..., onset_envelope_px: _Optional[float] = ..., window_motion_px: _Optional[float] = ..., return_gap_px: _Optional[float] = ..., returned: _Optional[bool] = ..., onset_held: _Optional[bool] = ...) -> None: ...
