@@ -177,7 +177,8 @@ class DecisionConfig:
     # less than stuck_px while they are no more than half of them: features stuck to the
     # image (heavy compression's block pattern, burned-in text, the truck's body) stay put
     # while the road creeps by and would pull the median toward 0. Scaled with width like
-    # the motion thresholds. 0 keeps every inlier.
+    # the motion thresholds, not with the frame rate: it sits on the localisation noise of
+    # a feature that did not move. 0 keeps every inlier.
     stuck_px: float = field(default=0.0, metadata=_range(0.0, 100.0))
     # Ours: motion onset. The image's position (the frame-to-frame global motions summed)
     # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
