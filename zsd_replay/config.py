@@ -167,6 +167,11 @@ class DecisionConfig:
     # global motions each exceed mean_threshold_px / (window - 1), all one way, and sum to
     # more than mean_threshold_px is moving rather than unknown (moving is the safe side).
     steady_without_tracks: bool = False
+    # Ours: a window whose global motion is steady (as steady_without_tracks reads it) is
+    # moving whatever its trajectories' mean says. Under heavy JPEG only a few
+    # trajectories last the window and their mean is noise: a creep at 0.4 km/h read
+    # 1.5 px against 2.05 while the image moved 3.4 px. A shake reverses and never passes.
+    steady_moving: bool = False
     min_keypoints: int = field(default=30, metadata=_range(0, 100_000))
     # Ours: rigid cab shake moves all features together, which the spread cannot see. The
     # RMS of the frame-to-frame global motion about its mean over the window, in px, above

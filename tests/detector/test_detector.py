@@ -20,6 +20,7 @@ from zsd_replay.config import (
 )
 from zsd_replay.detector import MotionState, UnknownReason, VehicleSignals, ZeroSpeedDetector
 from zsd_replay.results import summarize
+from zsd_replay.synth import ClipSpec, generate_clip
 from zsd_replay.video import VideoSource
 
 DASHCAM = Path(__file__).parents[1] / "data" / "dashcam_highway_1280x720.mp4"
@@ -342,3 +343,21 @@ def test_a_launch_the_onset_rule_saw_holds_while_the_image_stays_past_its_envelo
     dead = run(list(clip(_launch(lambda i: 0.5), frames=17)), config=cfg)
     assert [r.onset_held for r in dead[10:15]] == [True] * ONSET_HOLD + [False]
     assert dead[15].state is MotionState.STATIC
+
+
+def test_a_creep_under_heavy_jpeg_stays_moving_on_its_steady_global_motion():
+    """The benchmark's creep (seed 3) under quality-20 JPEG, 0.37-0.55 km/h: few
+    trajectories last the window and their mean falls under the threshold now and then,
+    so the mean rule alone calls those frames vibration while the image keeps moving
+    steadily one way. With the steady rule they are moving, and it turns nothing else."""
+    spec = ClipSpec("creep", 3, 4.0, (704, 576), 25.0, ("jpeg",))
+    frames = [f.image for f in generate_clip(spec).frames(20, 60)]
+    cfg = load_profile("default")
+    off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, steady_moving=False))
+    with_rule = [r.state for r in run(frames, config=cfg)][WINDOW - 1 :]
+    without = [r.state for r in run(frames, config=off)][WINDOW - 1 :]
+    turned = [a for a, b in zip(with_rule, without, strict=True) if a != b]
+    assert len(turned) >= 2
+    assert {(a, b) for a, b in zip(with_rule, without, strict=True) if a != b} == {
+        (MotionState.MOVING, MotionState.VIBRATION)
+    }

@@ -498,6 +498,18 @@ def test_explain_names_the_rule_that_decided():
         "vibration: mean 2.40 px > 2.05, but the window's motions reverse and the image is "
         "back, 0.10 px past where it was <= 0.26"
     )
+    creeping = make_result(
+        MotionState.MOVING,
+        mean_displacement_px=1.5,
+        last_motion_px=0.7,
+        onset_excess_px=0.7,
+        onset_envelope_px=5.0,
+        window_motion_px=3.1,
+    )
+    assert explain(creeping, th) == (
+        "moving: the image moved steadily 3.10 px over the window > 2.05, whatever the "
+        "trajectories' mean"
+    )
     held = make_result(MotionState.MOVING, mean_displacement_px=0.9, onset_held=True)
     assert explain(held, th) == (
         "moving: held from the onset rule's launch, the image still past the edge of the "

@@ -160,6 +160,14 @@ def explain(result: DetectorResult, th: Thresholds) -> str:
             "moving: held from the onset rule's launch, the image still past the edge of "
             "the envelope it left"
         )
+    onset = (result.last_motion_px, result.onset_excess_px, result.onset_envelope_px)
+    if result.state is MotionState.MOVING and not onset_fires(
+        onset, th.onset, th.onset_excess, th.onset_envelope_share
+    ):
+        return (
+            f"moving: the image moved steadily {result.window_motion_px:.2f} px over the "
+            f"window > {th.mean:.2f}, whatever the trajectories' mean"
+        )
     if result.state is MotionState.MOVING:
         return (
             f"moving: onset, {result.last_motion_px:.2f} px per frame > {th.onset:.2f}, "

@@ -260,12 +260,13 @@ class ZeroSpeedDetector:
             state = MotionState.MOVING
         window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0
         reason = self._unknown_reason(crop, blank, len(feats), stats.n)
-        if (
-            reason is UnknownReason.FEW_TRACKS
-            and d.steady_without_tracks
-            and len(motions) == cfg.tracks.window - 1
+        steady = (
+            len(motions) == cfg.tracks.window - 1
             and steady_motion(motions, th.per_interval) > th.mean
-        ):
+        )
+        if d.steady_moving and steady and state in (MotionState.STATIC, MotionState.VIBRATION):
+            state = MotionState.MOVING
+        if reason is UnknownReason.FEW_TRACKS and d.steady_without_tracks and steady:
             state, reason = MotionState.MOVING, UnknownReason.NONE
         elif reason is not UnknownReason.NONE:
             state = MotionState.UNKNOWN
