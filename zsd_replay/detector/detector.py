@@ -326,30 +326,27 @@ class ZeroSpeedDetector:
     ) -> bool:
         """Whether a launch the onset rule saw in an earlier frame still holds in this one.
 
-        When the rule fires, remember the way the image left, the furthest any earlier
-        position of its history lay along it (the envelope's edge) and the bar it cleared.
-        For up to ``onset_hold`` frames after, the truck is still moving while the image
-        stays more than that bar past the edge; a swing back inside (a shake) or a lost
-        frame ends it.
+        When the rule fires, remember the way the image left (its latest motion), the
+        envelope's edge along it (where the newest position lies, less the rule's excess)
+        and the bar it cleared. For up to ``onset_hold`` frames after, the truck is still
+        moving while the image stays more than that bar past the edge; a swing back inside
+        (a shake) or a lost frame ends it.
         """
         hold = self.config.decision.onset_hold
         if hold <= 0 or not positions:
             self._launch = None
             return False
+        x, y = positions[-1]
         if fired:
-            p = np.array(positions[-self.config.decision.onset_history - 1 :], np.float64)
-            u = (p[-1] - p[-2]) / onset[0]
-            self._launch = _Launch(
-                (float(u[0]), float(u[1])),
-                float((p[:-1] @ u).max()),
-                th.onset_bar(onset[2]),
-                hold,
-            )
+            last, excess, envelope = onset
+            px, py = positions[-2]
+            u = ((x - px) / last, (y - py) / last)
+            edge = x * u[0] + y * u[1] - excess
+            self._launch = _Launch(u, edge, th.onset_bar(envelope), hold)
             return False
         launch = self._launch
         if launch is None:
             return False
-        x, y = positions[-1]
         along = x * launch.direction[0] + y * launch.direction[1]
         if launch.left <= 0 or along - launch.edge <= launch.bar:
             self._launch = None
