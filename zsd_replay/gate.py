@@ -67,7 +67,6 @@ __all__ = [
 ]
 
 _MS = 1_000_000
-_STANDING = frozenset({MotionState.STATIC, MotionState.VIBRATION})
 
 RequestKind = Literal["aebs", "xbr"]
 """Where a brake request came from: an AEBS1 brake demand or an XBR message."""
@@ -75,7 +74,7 @@ RequestKind = Literal["aebs", "xbr"]
 
 def is_standing(result: DetectorResult) -> bool:
     """Whether ``result`` is a valid ``static`` or ``vibration`` answer."""
-    return result.valid and result.state in _STANDING
+    return result.valid and result.state.standing
 
 
 # --- configuration ------------------------------------------------------------------------------

@@ -303,6 +303,10 @@ def test_global_motion_leaves_out_features_stuck_to_the_image_unless_most_are():
     assert global_motion(prev[:0], cur[:0], 0.2) == (0.0, 0.0)
 
 
+def test_standing_is_static_or_vibration_only():
+    assert [s for s in MotionState if s.standing] == [MotionState.STATIC, MotionState.VIBRATION]
+
+
 def test_shake_rms_sees_oscillation_not_steady_motion():
     assert shake_rms([(3.0, 0.0)] * 4) == pytest.approx(0.0)
     assert shake_rms([(0.5, 0.0), (-0.5, 0.0), (0.5, 0.0), (-0.5, 0.0)]) == pytest.approx(0.5)

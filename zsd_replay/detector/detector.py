@@ -252,10 +252,7 @@ class ZeroSpeedDetector:
             returned=returned,
         )
         fired = onset_fires(onset, th.onset, th.onset_excess, th.onset_envelope_share)
-        held = self._hold_launch(fired, onset, positions, th) and state in (
-            MotionState.STATIC,
-            MotionState.VIBRATION,
-        )
+        held = self._hold_launch(fired, onset, positions, th) and state.standing
         if held:
             state = MotionState.MOVING
         window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0
@@ -264,7 +261,7 @@ class ZeroSpeedDetector:
             len(motions) == cfg.tracks.window - 1
             and steady_motion(motions, th.per_interval) > th.mean
         )
-        if d.steady_moving and steady and state in (MotionState.STATIC, MotionState.VIBRATION):
+        if d.steady_moving and steady and state.standing:
             state = MotionState.MOVING
         if reason is UnknownReason.FEW_TRACKS and d.steady_without_tracks and steady:
             state, reason = MotionState.MOVING, UnknownReason.NONE

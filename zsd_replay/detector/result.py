@@ -28,6 +28,11 @@ class MotionState(str, enum.Enum):
     MOVING = "moving"
     UNKNOWN = "unknown"
 
+    @property
+    def standing(self) -> bool:
+        """Static or vibration: the truck is not moving (unknown is neither)."""
+        return self in (MotionState.STATIC, MotionState.VIBRATION)
+
 
 class UnknownReason(str, enum.Enum):
     """Why a frame is ``unknown``; ``NONE`` on a valid frame."""

@@ -214,9 +214,7 @@ def score(items: Iterable[LabelledResult], *, fps: float = 25.0, cores: int = 1)
     bands: dict[str, tuple[int, int]] = {}
     for lo, hi in SPEED_BANDS:
         moving = [i for i in kept if i.truth is MotionState.MOVING and lo <= i.speed_kmh < hi]
-        bad = sum(
-            1 for i in moving if i.result.state in (MotionState.STATIC, MotionState.VIBRATION)
-        )
+        bad = sum(1 for i in moving if i.result.state.standing)
         bands[band_name(lo, hi)] = (bad, len(moving))
     cols3 = (*names3, "unknown")
     cols2 = (*names2, "unknown")
