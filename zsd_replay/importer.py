@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import heapq
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import BinaryIO, TextIO
 
@@ -24,7 +24,15 @@ from zsd_replay.vehicle.sources import read_log
 from zsd_replay.vehicle_map import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.video import VideoSource
 
-__all__ = ["FrameLabel", "ImportReport", "import_recording", "read_labels"]
+__all__ = [
+    "FrameLabel",
+    "ImportReport",
+    "can_frame_envelopes",
+    "import_recording",
+    "label_envelope",
+    "read_labels",
+    "write_recording",
+]
 
 _NS = 1_000_000_000
 
@@ -101,6 +109,20 @@ def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameL
     return labels
 
 
+def can_frame_envelopes(
+    msg: can.Message, decoder: CanDecoder, *, log_time: int, device_time: int
+) -> list[Envelope]:
+    """The raw frame on ``/can/raw``, then the vehicle messages ``decoder`` finds in it."""
+    frame = can_frame_to_proto(msg, timestamp=device_time)
+    out = [Envelope(topics.CAN_RAW, frame, log_time, device_time)]
+    for record in decoder.decode(msg):
+        for item in vehicle_record_to_protos(
+            record, timestamp=device_time, arbitration_id=msg.arbitration_id, data=bytes(msg.data)
+        ):
+            out.append(Envelope(item.topic, item.message, log_time, device_time))
+    return out
+
+
 def _can_envelopes(
     messages: Iterator[can.Message], decoder: CanDecoder, origin_ns: int, counts: list[int]
 ) -> Iterator[Envelope]:
@@ -114,15 +136,21 @@ def _can_envelopes(
         if log_time < 0:
             continue
         device = device_time_ns(msg, log_time)
-        frame = can_frame_to_proto(msg, timestamp=device)
+        envelopes = can_frame_envelopes(msg, decoder, log_time=log_time, device_time=device)
         counts[0] += 1
-        yield Envelope(topics.CAN_RAW, frame, log_time, device)
-        for record in decoder.decode(msg):
-            for item in vehicle_record_to_protos(
-                record, timestamp=device, arbitration_id=msg.arbitration_id, data=bytes(msg.data)
-            ):
-                counts[1] += 1
-                yield Envelope(item.topic, item.message, log_time, device)
+        counts[1] += len(envelopes) - 1
+        yield from envelopes
+
+
+def label_envelope(label: FrameLabel, *, log_time: int, publish_time: int) -> Envelope:
+    """The ``/ground_truth/label`` message of a frame's label."""
+    message = pb.GroundTruthLabel(
+        timestamp=publish_time,
+        state=motion_state_to_proto(label.state),
+        speed_kmh=label.speed_kmh if label.speed_kmh is not None else 0.0,
+        frame=label.frame,
+    )
+    return Envelope(topics.GROUND_TRUTH_LABEL, message, log_time, publish_time)
 
 
 def _video_envelopes(
@@ -142,14 +170,42 @@ def _video_envelopes(
         yield Envelope(topics.CAMERA_IMAGE, image, frame.log_time, frame.publish_time)
         label = labels.get(frame.index)
         if label is not None:
-            message = pb.GroundTruthLabel(
-                timestamp=frame.publish_time,
-                state=motion_state_to_proto(label.state),
-                speed_kmh=label.speed_kmh if label.speed_kmh is not None else 0.0,
-                frame=frame.index,
-            )
             counts[1] += 1
-            yield Envelope(topics.GROUND_TRUTH_LABEL, message, frame.log_time, frame.publish_time)
+            yield label_envelope(label, log_time=frame.log_time, publish_time=frame.publish_time)
+
+
+def write_recording(
+    out: BinaryIO,
+    envelopes: Iterable[Envelope],
+    *,
+    metadata: RecordingMetadata,
+    config_toml: str | None = None,
+    compression: str = "zstd",
+    start_time: int = 0,
+    attachments: Sequence[tuple[str, bytes, str]] = (),
+) -> tuple[int, int]:
+    """Write ``envelopes`` as one recording; return the first and last log time (0, 0 if none).
+
+    ``attachments`` are (name, data, media type), attached at ``start_time``.
+    """
+    start: int | None = None
+    end = 0
+    with RecordingWriter(
+        out,
+        metadata=metadata,
+        config_toml=config_toml,
+        compression=compression,
+        start_time=start_time,
+    ) as writer:
+        for name, data, media_type in attachments:
+            writer.add_attachment(name, data, media_type=media_type, log_time=start_time)
+        for item in envelopes:
+            writer.write(
+                item.topic, item.message, log_time=item.log_time, publish_time=item.publish_time
+            )
+            start = item.log_time if start is None else min(start, item.log_time)
+            end = max(end, item.log_time)
+    return (start if start is not None else 0), end
 
 
 def import_recording(
@@ -198,21 +254,14 @@ def import_recording(
     frames = _video_envelopes(
         video, labels, camera_name=camera_name, quality=jpeg_quality, counts=video_counts
     )
-    start: int | None = None
-    end = 0
-    with RecordingWriter(
+    start, end = write_recording(
         out,
+        heapq.merge(frames, can_stream, key=lambda e: e.log_time),
         metadata=metadata,
         config_toml=config_toml,
         compression=compression,
         start_time=min(video_start, can_start),
-    ) as writer:
-        for item in heapq.merge(frames, can_stream, key=lambda e: e.log_time):
-            writer.write(
-                item.topic, item.message, log_time=item.log_time, publish_time=item.publish_time
-            )
-            start = item.log_time if start is None else min(start, item.log_time)
-            end = max(end, item.log_time)
+    )
     n_frames = video_counts[0]
     beyond = sorted(f for f in labels if f >= n_frames)
     if beyond:
@@ -228,6 +277,6 @@ def import_recording(
         can_frames=can_counts[0],
         vehicle_messages=can_counts[1],
         labels=video_counts[1],
-        start_time=start if start is not None else 0,
+        start_time=start,
         end_time=end,
     )
