@@ -62,7 +62,7 @@ def _write_log(path: Path) -> list[float]:
     return speeds
 
 
-@pytest.mark.parametrize("suffix", [".blf", ".asc", ".log"])
+@pytest.mark.parametrize("suffix", [".blf", ".asc", ".log", ".mf4"])
 def test_import_video_can_log_and_labels(tmp_path: Path, video: Path, suffix: str) -> None:
     log = tmp_path / f"bus{suffix}"
     speeds = _write_log(log)

@@ -122,3 +122,35 @@ def test_unopenable_interface_is_a_can_error() -> None:
     with pytest.raises(CanError, match="'/dev/nonexistent-tty'") as info:
         open_bus("slcan", "/dev/nonexistent-tty", 500_000)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("keep", [0, 10, 200, 0.5, 0.99])
+def test_torn_mdf4_is_one_can_error_and_nothing_else(
+    tmp_path: Path, keep: float, capfd: pytest.CaptureFixture[str]
+) -> None:
+    whole = tmp_path / "whole.mf4"
+    with can.Logger(whole) as writer:
+        for msg in sample_frames():
+            writer.on_message_received(msg)
+    data = whole.read_bytes()
+    torn = tmp_path / "torn.mf4"
+    torn.write_bytes(data[: int(keep * len(data)) if isinstance(keep, float) else keep])
+    with pytest.raises(CanError, match=r"torn\.mf4.*ASAM MDF4"):
+        list(read_log(torn))
+    # asammdf's destructor of the half-opened file must not print its own traceback
+    assert "Exception ignored" not in capfd.readouterr().err
+
+
+def test_mdf4_without_asammdf_says_how_to_install(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import importlib.util
+
+    path = tmp_path / "bus.mf4"
+    path.write_bytes(b"MDF     4.10    ")
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "asammdf" else real(name, *a)
+    )
+    with pytest.raises(CanError, match=r"needs asammdf: pip install 'zsd-replay\[mdf\]'"):
+        read_log(path)
