@@ -26,6 +26,7 @@ from typing import Any, BinaryIO, TextIO, TypeVar, cast
 import click
 
 from zsd_replay import __version__
+from zsd_replay.bag_importer import import_bag
 from zsd_replay.bench import run_bench
 from zsd_replay.bench_recorder import run_recorder_bench
 from zsd_replay.bench_replay import format_replay_bench, run_replay_bench
@@ -65,6 +66,7 @@ from zsd_replay.replay.review import (
     event_record,
     review_recording,
 )
+from zsd_replay.ros import is_bag, load_topic_map
 from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
 from zsd_replay.synth.confounders import parse_confounders
 from zsd_replay.synth.record import SynthWriteReport, write_synth_recording
@@ -816,11 +818,17 @@ def record(
 
 
 @main.command(name="import")
-@click.argument("video", type=click.Path(path_type=Path, dir_okay=False))
+@click.argument("video", metavar="VIDEO|BAG", type=click.Path(path_type=Path))
 @click.option("--can", "can_log", type=click.Path(path_type=Path, dir_okay=False))
 @click.option("--labels", type=click.Path(path_type=Path, dir_okay=False), help="frame,state CSV")
 @click.option("--can-offset", type=float, default=0.0, show_default=True, help="Seconds.")
 @click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
+@click.option(
+    "--topic-map",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="A bag's topics: camera, CAN, speed field (TOML).",
+)
+@click.option("--camera-topic", help="A bag's camera topic (else the topic map's, else by type).")
 @click.option("--vehicle-id", default="imported", show_default=True)
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False))
 @handle_errors
@@ -830,16 +838,29 @@ def import_command(
     labels: Path | None,
     can_offset: float,
     dbc: Path | None,
+    topic_map: Path | None,
+    camera_topic: str | None,
     vehicle_id: str,
     output: Path,
 ) -> None:
-    """Turn VIDEO, a CAN log (ASC, BLF, .log, TRC, CSV) and labels into one recording.
+    """Turn VIDEO, a CAN log (ASC, BLF, .log, TRC, CSV, MF4) and labels into one recording.
 
     Frame times come from the video's frame rate, CAN times from the log's timestamps
-    relative to its first frame, shifted by --can-offset seconds.
+    relative to its first frame, shifted by --can-offset seconds. A ROS bag (ROS 1 .bag,
+    rosbag2 .mcap, .db3 or folder) is imported with its own times, its camera, its
+    can_msgs/msg/Frame topics and the --topic-map's speed field.
     """
-    if not video.is_file():
+    bag = is_bag(video)
+    if video.is_dir() and not bag:
+        raise SourceError(f"{video}: a folder, but not a rosbag2 bag (no metadata.yaml)")
+    if not bag and not video.is_file():
         raise SourceError(f"{video}: no such file")
+    if bag and (can_log is not None or can_offset != 0.0):
+        raise SourceError(
+            f"{video}: a bag's CAN comes from its can_msgs/msg/Frame topics, not --can"
+        )
+    if not bag and (topic_map is not None or camera_topic is not None):
+        raise SourceError(f"{video}: --topic-map and --camera-topic are for ROS bags")
     parsed = None
     if labels is not None:
         try:
@@ -847,6 +868,9 @@ def import_command(
                 parsed = read_labels(stream, source=str(labels))
         except (OSError, UnicodeDecodeError) as err:
             raise SourceError(f"{labels}: cannot read labels: {err}") from err
+    mapping = load_topic_map(topic_map) if topic_map is not None else None
+    # Read again only once it parsed: kept in the recording beside the data it mapped.
+    mapping_toml = topic_map.read_text(encoding="utf-8") if topic_map is not None else None
     db = load_dbc(dbc) if dbc is not None else None
     try:
         out = output.open("wb")
@@ -854,15 +878,27 @@ def import_command(
         raise RecordingError(f"{output}: cannot write: {err}") from err
     try:
         with out:
-            report = import_recording(
-                str(video),
-                out,
-                can_log=str(can_log) if can_log is not None else None,
-                labels=parsed,
-                can_offset_s=can_offset,
-                dbc=db,
-                vehicle_id=vehicle_id,
-            )
+            if bag:
+                report = import_bag(
+                    video,
+                    out,
+                    topic_map=mapping,
+                    topic_map_toml=mapping_toml,
+                    camera_topic=camera_topic,
+                    labels=parsed,
+                    dbc=db,
+                    vehicle_id=vehicle_id,
+                )
+            else:
+                report = import_recording(
+                    str(video),
+                    out,
+                    can_log=str(can_log) if can_log is not None else None,
+                    labels=parsed,
+                    can_offset_s=can_offset,
+                    dbc=db,
+                    vehicle_id=vehicle_id,
+                )
     except BaseException:
         output.unlink(missing_ok=True)
         raise

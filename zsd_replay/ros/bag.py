@@ -296,7 +296,7 @@ class RosBag:
         frame_id = str(message.header.frame_id)
         if msgtype == COMPRESSED_IMAGE_TYPE:
             data = bytes(message.data)
-            fmt = compressed_format(data, str(message.format), topic=topic)
+            fmt = compressed_format(data, str(message.format), topic=f"{self._name} {topic}")
             return BagImage(log, publish, topic, frame_id, fmt, data)
         bgr = raw_to_bgr(
             message.data,
@@ -305,7 +305,7 @@ class RosBag:
             height=int(message.height),
             step=int(message.step),
             is_bigendian=bool(message.is_bigendian),
-            topic=topic,
+            topic=f"{self._name} {topic}",
         )
         return BagImage(log, publish, topic, frame_id, "jpeg", encode_jpeg(bgr, self._quality))
 

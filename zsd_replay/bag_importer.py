@@ -1,0 +1,181 @@
+"""Import a ROS bag (ROS 1 ``.bag``, rosbag2 MCAP or ``.db3``) into a recording.
+
+The camera goes on ``/camera/image`` as ``foxglove.CompressedImage`` (a JPEG or PNG frame
+keeps its bytes; a raw image is encoded to JPEG), every ``can_msgs/msg/Frame`` on
+``/can/raw`` and through the same J1939/OBD-II/DBC decoders as a CAN log, and the topic
+map's speed field on ``/vehicle/speed`` (source ``import``). Times are the bag's own
+(``log_time``, or the header stamps when the topic map asks), not shifted to zero.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from collections.abc import Iterator, Mapping
+from typing import BinaryIO
+
+import cantools.database
+import cv2
+import numpy as np
+
+from zsd_replay.errors import SourceError
+from zsd_replay.importer import (
+    FrameLabel,
+    ImportReport,
+    can_frame_envelopes,
+    label_envelope,
+    write_recording,
+)
+from zsd_replay.recorder.snapshot import Envelope
+from zsd_replay.recording import RecordingMetadata, topics
+from zsd_replay.recording import messages as pb
+from zsd_replay.ros.bag import BagCanFrame, BagImage, BagRecord, BagSpeed, RosBag
+from zsd_replay.ros.topic_map import TopicMap
+from zsd_replay.vehicle.decode import CanDecoder
+
+__all__ = ["TOPIC_MAP_ATTACHMENT", "import_bag"]
+
+TOPIC_MAP_ATTACHMENT = "topic_map.toml"
+"""Name of the attachment that keeps the topic map an import was made with."""
+
+
+class _Counts:
+    __slots__ = ("can_frames", "frames", "labels", "vehicle_messages")
+
+    def __init__(self) -> None:
+        self.frames = 0
+        self.can_frames = 0
+        self.vehicle_messages = 0
+        self.labels = 0
+
+
+def _first_frame(records: Iterator[BagRecord], camera: str) -> tuple[BagImage, list[BagRecord]]:
+    """The first camera frame and every record before it (the writer needs the size first)."""
+    before: list[BagRecord] = []
+    for record in records:
+        if isinstance(record, BagImage):
+            return record, before
+        before.append(record)
+    raise SourceError(f"camera topic {camera!r} has no frames")
+
+
+def _envelopes(
+    records: Iterator[BagRecord],
+    decoder: CanDecoder,
+    labels: Mapping[int, FrameLabel],
+    counts: _Counts,
+) -> Iterator[Envelope]:
+    for record in records:
+        if isinstance(record, BagImage):
+            image = pb.CompressedImage(
+                frame_id=record.frame_id, data=record.data, format=record.format
+            )
+            image.timestamp.FromNanoseconds(record.publish_time)
+            yield Envelope(topics.CAMERA_IMAGE, image, record.log_time, record.publish_time)
+            label = labels.get(counts.frames)
+            if label is not None:
+                counts.labels += 1
+                yield label_envelope(
+                    label, log_time=record.log_time, publish_time=record.publish_time
+                )
+            counts.frames += 1
+        elif isinstance(record, BagCanFrame):
+            envelopes = can_frame_envelopes(
+                record.frame, decoder, log_time=record.log_time, device_time=record.publish_time
+            )
+            counts.can_frames += 1
+            counts.vehicle_messages += len(envelopes) - 1
+            yield from envelopes
+        elif isinstance(record, BagSpeed):
+            speed = pb.VehicleSpeed(
+                timestamp=record.publish_time,
+                speed_kmh=record.speed_kmh if record.speed_kmh is not None else 0.0,
+                source=pb.SpeedSource.SPEED_SOURCE_IMPORT,
+                valid=record.speed_kmh is not None,
+            )
+            counts.vehicle_messages += 1
+            yield Envelope(topics.VEHICLE_SPEED, speed, record.log_time, record.publish_time)
+
+
+def import_bag(
+    path: str | os.PathLike[str],
+    out: BinaryIO,
+    *,
+    topic_map: TopicMap | None = None,
+    topic_map_toml: str | None = None,
+    camera_topic: str | None = None,
+    labels: Mapping[int, FrameLabel] | None = None,
+    dbc: cantools.database.Database | None = None,
+    vehicle_id: str = "imported",
+    roi_profile: str = "default",
+    config_toml: str | None = None,
+    jpeg_quality: int = 90,
+    compression: str = "zstd",
+) -> ImportReport:
+    """Write the bag at ``path`` to ``out`` as one recording.
+
+    ``topic_map_toml`` (the topic map's text) is attached as ``topic_map.toml``. Labels
+    name camera frames by their index in the bag. Every failure is a ``ZsdError``.
+    """
+    labels = labels or {}
+    with RosBag(path, topic_map, camera_topic=camera_topic, jpeg_quality=jpeg_quality) as bag:
+        records = bag.records()
+        first, before = _first_frame(records, bag.camera_topic)
+        image = cv2.imdecode(np.frombuffer(first.data, np.uint8), cv2.IMREAD_COLOR)
+        if image is None:
+            raise SourceError(
+                f"{path}: the first frame of {bag.camera_topic!r} does not decode as {first.format}"
+            )
+        height, width = image.shape[:2]
+        metadata = RecordingMetadata(
+            vehicle_id=vehicle_id,
+            camera_name=first.frame_id or bag.camera_topic,
+            width=width,
+            height=height,
+            roi_profile=roi_profile,
+            recording_id=f"import-{vehicle_id}",
+        )
+        attachments = []
+        if topic_map_toml is not None:
+            attachments.append(
+                (TOPIC_MAP_ATTACHMENT, topic_map_toml.encode("utf-8"), "application/toml")
+            )
+        counts = _Counts()
+        frame_times: list[int] = []
+
+        def noting_frames() -> Iterator[Envelope]:
+            stream = itertools.chain(before, [first], records)
+            for envelope in _envelopes(stream, CanDecoder(dbc), labels, counts):
+                if envelope.topic == topics.CAMERA_IMAGE:
+                    frame_times.append(envelope.log_time)
+                yield envelope
+
+        start_time = min([r.log_time for r in before] + [first.log_time])
+        start, end = write_recording(
+            out,
+            noting_frames(),
+            metadata=metadata,
+            config_toml=config_toml,
+            compression=compression,
+            start_time=start_time,
+            attachments=attachments,
+        )
+    beyond = sorted(f for f in labels if f >= counts.frames)
+    if beyond:
+        raise SourceError(
+            f"labels name frame {beyond[0]!r} but {path!s} has {counts.frames} frames "
+            f"(0..{counts.frames - 1})"
+        )
+    span = max(frame_times) - min(frame_times) if len(frame_times) > 1 else 0
+    fps = (len(frame_times) - 1) * 1e9 / span if span > 0 else 0.0
+    return ImportReport(
+        frames=counts.frames,
+        fps=fps,
+        width=width,
+        height=height,
+        can_frames=counts.can_frames,
+        vehicle_messages=counts.vehicle_messages,
+        labels=counts.labels,
+        start_time=start,
+        end_time=end,
+    )
