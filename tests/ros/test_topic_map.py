@@ -84,3 +84,17 @@ def test_a_missing_file_names_its_path(tmp_path: Path) -> None:
 def test_any_positive_scale_and_dotted_field_is_kept(scale: float, field: str) -> None:
     got = parse_topic_map(f'[speed]\ntopic = "/s"\nfield = "{field}"\nscale = {scale!r}\n')
     assert got.speed == SpeedField("/s", tuple(field.split(".")), scale)
+
+
+def test_the_readme_topic_map_example_parses() -> None:
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("## Recordings from ROS") :]
+    block = section[
+        section.index("```toml") + len("```toml") : section.index(
+            "```", section.index("```toml") + 7
+        )
+    ]
+    got = parse_topic_map(block, source="README.md")
+    assert got.camera_topic == "/camera/left/image_raw/compressed"
+    assert got.can_topics == ("/can/from_can_bus",)
+    assert got.speed == SpeedField("/vehicle/twist", ("twist", "linear", "x"), 3.6)
