@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from tests.factories import make_result
 from zsd_replay.detector.result import DetectorResult, MotionState, UnknownReason
 from zsd_replay.errors import ConfigError
-from zsd_replay.events import Event, EventConfig, EventKind, Evidence, find_events
 from zsd_replay.gate import BrakeRequestEvent, SpeedSample, run_gate
+from zsd_replay.gate.events import Event, EventConfig, EventKind, Evidence, find_events
 
 MS = 1_000_000
 FRAME = 40 * MS  # 25 fps

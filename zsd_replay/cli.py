@@ -26,17 +26,15 @@ from typing import Any, BinaryIO, TextIO, TypeVar, cast
 import click
 
 from zsd_replay import __version__
-from zsd_replay.bench import run_bench
-from zsd_replay.bench_recorder import run_recorder_bench
-from zsd_replay.bench_replay import format_replay_bench, run_replay_bench
+from zsd_replay.bench.detector import run_bench
+from zsd_replay.bench.recorder import run_recorder_bench
+from zsd_replay.bench.replay import format_replay_bench, run_replay_bench
 from zsd_replay.config import PROFILES, DetectorConfig, config_to_toml, load_config, load_profile
-from zsd_replay.detect import detect_video
 from zsd_replay.detector import ZeroSpeedDetector
 from zsd_replay.errors import ConfigError, RecordingError, SourceError, ZsdError
 from zsd_replay.evaluation import evaluate
 from zsd_replay.evaluation.report import format_tables, write_report
 from zsd_replay.formatting import format_bench, format_summary
-from zsd_replay.importer import import_recording, read_labels
 from zsd_replay.recorder import CvCamera, Recorder, RecorderConfig
 from zsd_replay.recording import (
     RecordingInfo,
@@ -48,6 +46,7 @@ from zsd_replay.recording import (
 )
 from zsd_replay.replay import ReplayOptions, ReplayReport, run_replay
 from zsd_replay.replay.batch import BatchEngine, batch_replay
+from zsd_replay.replay.detect import detect_video
 from zsd_replay.replay.regression import (
     ExpectedOutput,
     compare,
@@ -65,12 +64,13 @@ from zsd_replay.replay.review import (
     event_record,
     review_recording,
 )
+from zsd_replay.sources.importer import import_recording, read_labels
+from zsd_replay.sources.video import VideoSource
 from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
 from zsd_replay.synth.confounders import parse_confounders
 from zsd_replay.synth.record import SynthWriteReport, write_synth_recording
 from zsd_replay.timespec import parse_time
 from zsd_replay.vehicle import CanDecoder, SimulatedTruckEcu, load_dbc, open_bus
-from zsd_replay.video import VideoSource
 
 __all__ = ["main"]
 

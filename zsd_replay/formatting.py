@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from zsd_replay.bench import STAGES, BenchReport
+from zsd_replay.bench.detector import STAGES, BenchReport
 from zsd_replay.results import ResultSummary
 
 __all__ = ["format_bench", "format_duration", "format_summary"]

@@ -35,8 +35,8 @@ from zsd_replay.config import DetectorConfig
 from zsd_replay.detector.decision import explain, frame_thresholds
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ZsdError
-from zsd_replay.events import EventKind
 from zsd_replay.gate import GateConfig
+from zsd_replay.gate.events import EventKind
 from zsd_replay.recording import RecordingReader
 from zsd_replay.replay.engine import FrameStep, ReplayOptions
 from zsd_replay.replay.review import Review, clock_time, review_recording

@@ -20,8 +20,8 @@ from zsd_replay.config import (
 )
 from zsd_replay.detector import MotionState, UnknownReason, VehicleSignals, ZeroSpeedDetector
 from zsd_replay.results import summarize
+from zsd_replay.sources.video import VideoSource
 from zsd_replay.synth import ClipSpec, generate_clip
-from zsd_replay.video import VideoSource
 
 DASHCAM = Path(__file__).parents[1] / "data" / "dashcam_highway_1280x720.mp4"
 WINDOW = 5

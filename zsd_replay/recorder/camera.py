@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.errors import SourceError
-from zsd_replay.video import is_stream_url
+from zsd_replay.sources.video import is_stream_url
 
 __all__ = ["Camera", "CameraFrame", "CameraOpener", "CvCamera", "encode_jpeg"]
 

@@ -39,8 +39,8 @@ from zsd_replay.recording import RecordingMetadata, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import detector_result_to_proto
 from zsd_replay.vehicle.decode import CanDecoder
+from zsd_replay.vehicle.mapping import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.vehicle.obd2 import build_speed_request
-from zsd_replay.vehicle_map import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 
 __all__ = [
     "CanBus",

@@ -6,7 +6,7 @@ or, when the file already carries replay results *and* their inputs (``replay -o
 ``on_frame`` as a :class:`~zsd_replay.replay.engine.FrameStep` (with its overlay: the
 replay draws one, a results file has it in ``/camera/annotations``), and the returned
 :class:`Review` holds the time-ordered streams and the events found in them
-(:func:`zsd_replay.events.find_events`). The viewer and the ``events`` command both build
+(:func:`zsd_replay.gate.events.find_events`). The viewer and the ``events`` command both build
 on it; nothing here knows about rerun.
 """
 
@@ -26,8 +26,8 @@ from zsd_replay.config import DetectorConfig, parse_config
 from zsd_replay.detector.result import DetectorResult, Overlay, VehicleSignals
 from zsd_replay.errors import RecordingError
 from zsd_replay.evaluation.labels import Truth, read_labels
-from zsd_replay.events import Event, EventConfig, find_events
 from zsd_replay.gate import BrakeRequestEvent, GateConfig, GateDecision, SpeedSample
+from zsd_replay.gate.events import Event, EventConfig, find_events
 from zsd_replay.recording import RecordedMessage, RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.convert import detector_result_from_proto

@@ -25,7 +25,7 @@ from zsd_replay.synth.can_model import AebsSample, Signal, SpeedSample, SpeedSou
 from zsd_replay.synth.clip import SynthFrame, SynthRecording
 from zsd_replay.vehicle import j1939, obd2
 from zsd_replay.vehicle.decode import CanDecoder
-from zsd_replay.vehicle_map import can_frame_to_proto, vehicle_record_to_protos
+from zsd_replay.vehicle.mapping import can_frame_to_proto, vehicle_record_to_protos
 
 __all__ = ["SYNTH_EPOCH_NS", "TRUTH_ATTACHMENT", "SynthWriteReport", "write_synth_recording"]
 

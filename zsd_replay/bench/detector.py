@@ -10,9 +10,9 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from zsd_replay.bench.machine import MachineInfo, describe_machine
 from zsd_replay.config import load_profile
 from zsd_replay.detector import ZeroSpeedDetector
-from zsd_replay.machine import MachineInfo, describe_machine
 
 __all__ = ["BenchCase", "BenchReport", "StageFigures", "bench_frames", "run_bench"]
 

@@ -30,7 +30,7 @@ from typing import Any
 from zsd_replay.config import check_float, check_int
 from zsd_replay.detector.result import DetectorResult, MotionState, UnknownReason
 from zsd_replay.errors import ConfigError
-from zsd_replay.gate import (
+from zsd_replay.gate.rule import (
     BrakeRequestEvent,
     GateDecision,
     SpeedSample,

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from zsd_replay.bench.machine import MachineInfo, describe_machine
 from zsd_replay.config import load_profile
-from zsd_replay.machine import MachineInfo, describe_machine
 from zsd_replay.recording import RecordingReader
 from zsd_replay.replay.batch import BatchEngine, batch_replay, ray_session
 from zsd_replay.replay.session import run_replay

@@ -19,10 +19,10 @@ from zsd_replay.recorder.snapshot import Envelope
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import motion_state_to_proto
+from zsd_replay.sources.video import VideoSource
 from zsd_replay.vehicle.decode import CanDecoder
+from zsd_replay.vehicle.mapping import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.vehicle.sources import read_log
-from zsd_replay.vehicle_map import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
-from zsd_replay.video import VideoSource
 
 __all__ = ["FrameLabel", "ImportReport", "import_recording", "read_labels"]
 

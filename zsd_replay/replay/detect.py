@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 from zsd_replay.detector import ZeroSpeedDetector
 from zsd_replay.results import ResultSummary, SummaryBuilder
-from zsd_replay.video import FrameSource
+from zsd_replay.sources.video import FrameSource
 
 __all__ = ["detect_video"]
 
