@@ -13,10 +13,10 @@ import pytest
 from click.testing import CliRunner
 
 from tests.ros import bags
-from zsd_replay.bag_importer import TOPIC_MAP_ATTACHMENT
 from zsd_replay.cli import main
 from zsd_replay.recording import RecordingReader, topics
 from zsd_replay.recording import messages as pb
+from zsd_replay.sources.bag_importer import TOPIC_MAP_ATTACHMENT
 from zsd_replay.vehicle.j1939 import (
     AEBS1_PGN,
     CCVS1_PGN,

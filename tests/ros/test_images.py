@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from zsd_replay.errors import SourceError
-from zsd_replay.ros.images import RAW_ENCODINGS, compressed_format, raw_to_bgr
+from zsd_replay.sources.ros.images import RAW_ENCODINGS, compressed_format, raw_to_bgr
 
 BGR = np.array(
     [[[10, 20, 30], [40, 50, 60], [70, 80, 90]], [[1, 2, 3], [4, 5, 6], [7, 8, 9]]], np.uint8

@@ -1,6 +1,6 @@
 """Bags fleets record with ROS (ROS 1 ``.bag``, rosbag2 MCAP and ``.db3``), read without ROS."""
 
-from zsd_replay.ros.bag import (
+from zsd_replay.sources.ros.bag import (
     BAG_FORMATS,
     BagCanFrame,
     BagImage,
@@ -10,7 +10,7 @@ from zsd_replay.ros.bag import (
     RosBag,
     is_bag,
 )
-from zsd_replay.ros.topic_map import (
+from zsd_replay.sources.ros.topic_map import (
     SpeedField,
     TimeSource,
     TopicMap,

@@ -19,18 +19,18 @@ import cv2
 import numpy as np
 
 from zsd_replay.errors import SourceError
-from zsd_replay.importer import (
+from zsd_replay.recorder.snapshot import Envelope
+from zsd_replay.recording import RecordingMetadata, topics
+from zsd_replay.recording import messages as pb
+from zsd_replay.sources.importer import (
     FrameLabel,
     ImportReport,
     can_frame_envelopes,
     label_envelope,
     write_recording,
 )
-from zsd_replay.recorder.snapshot import Envelope
-from zsd_replay.recording import RecordingMetadata, topics
-from zsd_replay.recording import messages as pb
-from zsd_replay.ros.bag import BagCanFrame, BagImage, BagRecord, BagSpeed, RosBag
-from zsd_replay.ros.topic_map import TopicMap
+from zsd_replay.sources.ros.bag import BagCanFrame, BagImage, BagRecord, BagSpeed, RosBag
+from zsd_replay.sources.ros.topic_map import TopicMap
 from zsd_replay.vehicle.decode import CanDecoder
 
 __all__ = ["TOPIC_MAP_ATTACHMENT", "import_bag"]

@@ -3,7 +3,7 @@
 ``rosbags`` (pure Python) reads ROS 1 ``.bag``, rosbag2 MCAP and SQLite ``.db3`` storage
 (a bare file or a rosbag2 directory with its ``metadata.yaml``) and decodes messages from
 the definitions the bag carries, else from its own tables of the ROS distributions'
-standard types. Topics are chosen by a :class:`~zsd_replay.ros.topic_map.TopicMap`, or by
+standard types. Topics are chosen by a :class:`~zsd_replay.sources.ros.topic_map.TopicMap`, or by
 message type where there is none.
 """
 
@@ -33,8 +33,8 @@ from rosbags.typesys.store import Typestore
 
 from zsd_replay.errors import SourceError
 from zsd_replay.recorder.camera import encode_jpeg
-from zsd_replay.ros.images import compressed_format, raw_to_bgr
-from zsd_replay.ros.topic_map import SpeedField, TimeSource, TopicMap
+from zsd_replay.sources.ros.images import compressed_format, raw_to_bgr
+from zsd_replay.sources.ros.topic_map import SpeedField, TimeSource, TopicMap
 
 __all__ = [
     "BAG_FORMATS",
