@@ -199,8 +199,20 @@ def test_bad_bags_fail_in_one_line(tmp_path: Path) -> None:
     notabag.mkdir()
     log = tmp_path / "bus.asc"
     log.write_text("")
+    vendor = bags.strip_definitions(
+        bags.write_bag(
+            tmp_path / "vendor", "db3",
+            [bags.compressed("/cam", T0, jpeg), bags.vendor_speed("/acme/speed", T0, 1.0)],
+        )
+    )  # fmt: skip
+    vendormap = tmp_path / "vendor.toml"
+    vendormap.write_text('[speed]\ntopic = "/acme/speed"\nfield = "speed_mps"\n')
     out = tmp_path / "rec.mcap"
     cases = [
+        (
+            [str(vendor), "--topic-map", str(vendormap)],
+            ("acme_msgs/msg/WheelSpeed, whose definition is neither",),
+        ),
         ([str(nocam)], ("nocam.db3", "no camera topic", "/notes (std_msgs/msg/String)")),
         ([str(twocams)], ("several camera topics", "choose one with --camera-topic")),
         (

@@ -215,3 +215,18 @@ def _write_mcap_ros2(path: Path, messages: list[Msg]) -> Path:
             )  # fmt: skip
         writer.finish()
     return path
+
+
+def strip_definitions(db3: Path) -> Path:
+    """Make ``db3`` a bag as rosbag2 before Iron wrote it: no message definitions stored."""
+    import sqlite3
+
+    con = sqlite3.connect(db3)
+    try:
+        con.execute("DELETE FROM message_definitions")
+        con.commit()
+    finally:
+        con.close()
+    metadata = db3.parent / "metadata.yaml"
+    metadata.unlink(missing_ok=True)
+    return db3

@@ -199,3 +199,24 @@ def test_a_torn_tail_is_one_line(tmp_path: Path, kind: str, keep: float) -> None
 def test_a_missing_bag_is_one_line(tmp_path: Path) -> None:
     with pytest.raises(SourceError, match=r"none\.bag: no such bag"):
         RosBag(tmp_path / "none.bag")
+
+
+def test_a_bag_without_definitions_reads_the_standard_types_and_can_msgs(tmp_path: Path) -> None:
+    msgs = [
+        bags.compressed(CAMERA, T0, _jpeg(7)),
+        bags.can_frame("/can", T0 + MS, _ccvs1(3.0)),
+        bags.twist("/vehicle/twist", T0 + 2 * MS, 1.0),
+    ]
+    path = bags.strip_definitions(bags.write_bag(tmp_path / "humble", "db3", msgs))
+    with RosBag(path, parse_topic_map(SPEED_MAP)) as bag:
+        kinds = [type(r).__name__ for r in bag.records()]
+    assert kinds == ["BagImage", "BagCanFrame", "BagSpeed"]
+
+
+def test_an_unknown_message_type_is_one_line(tmp_path: Path) -> None:
+    msgs = [bags.compressed(CAMERA, T0, _jpeg(7)), bags.vendor_speed("/acme/speed", T0 + MS, 1.0)]
+    path = bags.strip_definitions(bags.write_bag(tmp_path / "humble", "db3", msgs))
+    topic_map = parse_topic_map('[speed]\ntopic = "/acme/speed"\nfield = "speed_mps"\n')
+    with pytest.raises(SourceError) as err:
+        RosBag(path, topic_map)
+    _one_line(err, "'/acme/speed' carries acme_msgs/msg/WheelSpeed, whose definition is neither")
