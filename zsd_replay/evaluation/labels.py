@@ -3,41 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
 
 from zsd_replay.detector.result import DetectorResult, MotionState
 from zsd_replay.evaluation.metrics import LabelledResult
-from zsd_replay.recording import RecordingReader
-from zsd_replay.recording import topics as t
-from zsd_replay.recording.convert import motion_state_from_proto
+from zsd_replay.recording.records import UNTEXTURED, Truth, read_labels
 
-__all__ = ["Truth", "join_labels", "read_labels"]
-
-UNTEXTURED = frozenset({"low_texture", "night"})
-"""Confounders under which the road shows no usable texture (a flat road; noise-drowned
-night): such scenes do not count toward the ``unknown`` target on textured scenes."""
-
-
-@dataclass(frozen=True, slots=True)
-class Truth:
-    """The label of one frame."""
-
-    state: str
-    speed_kmh: float
-    confounders: tuple[str, ...]
-
-
-def read_labels(reader: RecordingReader) -> dict[int, Truth]:
-    """Labels by frame log time; empty when the recording has none."""
-    if t.GROUND_TRUTH_LABEL not in {ti.topic for ti in reader.summary().topics}:
-        return {}
-    out: dict[int, Truth] = {}
-    for msg in reader.messages([t.GROUND_TRUTH_LABEL]):
-        m = msg.message
-        out[msg.log_time] = Truth(
-            motion_state_from_proto(m.state).value, float(m.speed_kmh), tuple(m.confounders)
-        )
-    return out
+__all__ = ["UNTEXTURED", "Truth", "join_labels", "read_labels"]
 
 
 def join_labels(

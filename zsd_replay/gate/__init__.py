@@ -15,15 +15,16 @@ from zsd_replay.gate.rule import (
     GateDecision,
     GateReason,
     RequestKind,
-    SpeedSample,
     brake_request_from_xbr,
     brake_requests_from_aebs,
     is_standing,
-    run_gate,
     speed_sample,
 )
+from zsd_replay.gate.run import DEFAULT_SPEED_STALE_NS, GateRun, run_gate
+from zsd_replay.recording.records import SpeedSample
 
 __all__ = [
+    "DEFAULT_SPEED_STALE_NS",
     "AebGate",
     "BrakeRequestEvent",
     "Event",
@@ -34,6 +35,7 @@ __all__ = [
     "GateConfig",
     "GateDecision",
     "GateReason",
+    "GateRun",
     "RequestKind",
     "SpeedSample",
     "brake_request_from_xbr",

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import enum
 import itertools
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -33,9 +32,9 @@ from zsd_replay.errors import ConfigError
 from zsd_replay.gate.rule import (
     BrakeRequestEvent,
     GateDecision,
-    SpeedSample,
     is_standing,
 )
+from zsd_replay.recording.records import SpeedJoin, SpeedSample
 
 __all__ = ["Event", "EventConfig", "EventKind", "Evidence", "find_events"]
 
@@ -217,22 +216,19 @@ def _evidence(points: Sequence[_Point]) -> Evidence:
 
 
 class _SpeedAt:
-    """The newest CAN speed at or before a time, for queries in non-decreasing time."""
+    """The speed known at each time, from a list, for queries in non-decreasing time."""
 
     def __init__(self, speeds: Sequence[SpeedSample], stale_ns: int) -> None:
         self._speeds = speeds
-        self._stale_ns = stale_ns
+        self._join = SpeedJoin(stale_ns)
         self._i = 0
 
     def __call__(self, t: int) -> float | None:
         while self._i < len(self._speeds) and self._speeds[self._i].log_time <= t:
+            self._join.update(self._speeds[self._i])
             self._i += 1
-        if self._i == 0:
-            return None
-        sample = self._speeds[self._i - 1]
-        if t - sample.log_time > self._stale_ns or sample.speed_kmh is None:
-            return None
-        return None if math.isnan(sample.speed_kmh) else sample.speed_kmh
+        known = self._join.at(t)
+        return None if known is None else known.speed_kmh
 
 
 def _check_order(items: Sequence[Any], what: str) -> None:

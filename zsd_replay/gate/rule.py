@@ -41,12 +41,13 @@ from __future__ import annotations
 import enum
 import math
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass, fields, replace
-from typing import Any, Literal, TypeVar
+from dataclasses import dataclass, fields
+from typing import Any, Literal
 
 from zsd_replay.config import check_float, check_int
 from zsd_replay.detector.result import DetectorResult, MotionState
 from zsd_replay.errors import ConfigError
+from zsd_replay.recording.records import SpeedSample
 from zsd_replay.vehicle.j1939 import AebsState, WheelSpeed, XbrRequest
 from zsd_replay.vehicle.obd2 import ObdSpeed
 
@@ -58,11 +59,9 @@ __all__ = [
     "GateDecision",
     "GateReason",
     "RequestKind",
-    "SpeedSample",
     "brake_request_from_xbr",
     "brake_requests_from_aebs",
     "is_standing",
-    "run_gate",
     "speed_sample",
 ]
 
@@ -127,15 +126,6 @@ class GateReason(str, enum.Enum):
     NOT_CONFIRMED = "not_confirmed"
     CAN_MOVING = "can_moving"
     CONFIRMED_STANDING = "confirmed_standing"
-
-
-@dataclass(frozen=True, slots=True)
-class SpeedSample:
-    """A vehicle speed from CAN at ``log_time``; ``speed_kmh`` is None when not available."""
-
-    log_time: int
-    speed_kmh: float | None
-    source: str = "ccvs1"
 
 
 def speed_sample(log_time: int, record: WheelSpeed | ObdSpeed) -> SpeedSample:
@@ -303,46 +293,3 @@ class AebGate:
             can_speed_kmh=can_speed_kmh,
             result_log_time=last.log_time,
         )
-
-
-_T = TypeVar("_T", DetectorResult, SpeedSample, BrakeRequestEvent)
-
-
-def _ordered(items: Iterable[_T], what: str) -> Iterator[_T]:
-    last: int | None = None
-    for item in items:
-        if last is not None and item.log_time < last:
-            raise ValueError(f"{what} out of order: log_time {item.log_time!r} after {last!r}")
-        last = item.log_time
-        yield item
-
-
-def run_gate(
-    results: Iterable[DetectorResult],
-    requests: Iterable[BrakeRequestEvent],
-    speeds: Iterable[SpeedSample] = (),
-    *,
-    config: GateConfig | None = None,
-) -> list[GateDecision]:
-    """The gate's decision for each request, in request order, from three time-ordered streams.
-
-    Causal, as in a live truck: a request at ``t`` sees the results and the CAN speed with
-    ``log_time <= t`` and nothing later. Each stream must be in non-decreasing ``log_time``.
-    """
-    gate = AebGate(config)
-    result_iter = _ordered(results, "detector results")
-    speed_iter = _ordered(speeds, "speed samples")
-    next_result = next(result_iter, None)
-    next_speed = next(speed_iter, None)
-    speed_kmh: float | None = None
-    decisions: list[GateDecision] = []
-    for request in _ordered(requests, "brake requests"):
-        while next_result is not None and next_result.log_time <= request.log_time:
-            gate.observe(next_result)
-            next_result = next(result_iter, None)
-        while next_speed is not None and next_speed.log_time <= request.log_time:
-            speed_kmh = next_speed.speed_kmh
-            next_speed = next(speed_iter, None)
-        decision = gate.decide(request.log_time, speed_kmh)
-        decisions.append(replace(decision, request_kind=request.kind))
-    return decisions

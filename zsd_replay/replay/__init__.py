@@ -6,7 +6,6 @@ from zsd_replay.replay.engine import (
     decode_image,
     replay_steps,
     resolve_camera_topic,
-    speed_from_message,
 )
 from zsd_replay.replay.session import FrameDifference, LiveComparison, ReplayReport, run_replay
 
@@ -20,5 +19,4 @@ __all__ = [
     "replay_steps",
     "resolve_camera_topic",
     "run_replay",
-    "speed_from_message",
 ]

@@ -20,10 +20,9 @@ import numpy.typing as npt
 from zsd_replay.config import DetectorConfig
 from zsd_replay.detector import DetectorResult, VehicleSignals, ZeroSpeedDetector
 from zsd_replay.errors import RecordingError
-from zsd_replay.gate import SpeedSample
 from zsd_replay.recording import RecordedMessage, RecordingReader
 from zsd_replay.recording import topics as t
-from zsd_replay.recording.messages import SpeedSource
+from zsd_replay.recording.records import SpeedJoin, SpeedSample, decode
 
 __all__ = [
     "FrameStep",
@@ -31,16 +30,8 @@ __all__ = [
     "decode_image",
     "replay_steps",
     "resolve_camera_topic",
-    "speed_from_message",
+    "signals_of",
 ]
-
-_SOURCE_NAMES = {
-    SpeedSource.SPEED_SOURCE_CCVS1: "ccvs1",
-    SpeedSource.SPEED_SOURCE_OBD2: "obd2",
-    SpeedSource.SPEED_SOURCE_DBC: "dbc",
-    SpeedSource.SPEED_SOURCE_SYNTH: "synth",
-    SpeedSource.SPEED_SOURCE_IMPORT: "import",
-}
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,14 +97,11 @@ def decode_image(data: bytes) -> npt.NDArray[np.uint8] | None:
     return None if image is None else np.asarray(image, np.uint8)
 
 
-def speed_from_message(msg: RecordedMessage) -> SpeedSample:
-    """The speed sample of a ``zsd.VehicleSpeed`` message (``None`` km/h when invalid)."""
-    m = msg.message
-    return SpeedSample(
-        log_time=msg.log_time,
-        speed_kmh=float(m.speed_kmh) if m.valid else None,
-        source=_SOURCE_NAMES.get(m.source, "unknown"),
-    )
+def signals_of(speed: SpeedSample | None) -> VehicleSignals:
+    """The vehicle signals the detector sees for a joined speed (none known: empty)."""
+    if speed is None:
+        return VehicleSignals()
+    return VehicleSignals(speed_kmh=speed.speed_kmh, speed_source=speed.source)
 
 
 @dataclass(slots=True)
@@ -155,14 +143,13 @@ def replay_steps(
     wanted = None if all_topics else [camera, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST]
     detector = ZeroSpeedDetector(config, overlay=options.overlay)
     pacer = _Pacer(options.rate) if options.rate else None
-    speed: SpeedSample | None = None
+    speeds = SpeedJoin(options.speed_stale_ns)
     index = 0
     for msg in reader.messages(wanted, options.start, options.end):
         if msg.topic != camera:
-            if msg.topic == t.VEHICLE_SPEED and msg.schema_name == "zsd.VehicleSpeed":
-                sample = speed_from_message(msg)
-                if sample.speed_kmh is not None:
-                    speed = sample
+            record = decode(msg)
+            if isinstance(record, SpeedSample):
+                speeds.update(record)
             if on_message is not None:
                 on_message(msg)
             continue
@@ -173,12 +160,8 @@ def replay_steps(
             continue
         if pacer is not None:
             pacer.wait(msg.log_time)
-        fresh = speed is not None and msg.log_time - speed.log_time <= options.speed_stale_ns
-        signals = (
-            VehicleSignals(speed_kmh=speed.speed_kmh, speed_source=speed.source)
-            if fresh and speed is not None
-            else VehicleSignals()
-        )
+        speed = speeds.at(msg.log_time)
+        signals = signals_of(speed)
         result = detector.process(image, msg.log_time, signals)
         yield FrameStep(
             index=index,
@@ -187,7 +170,7 @@ def replay_steps(
             jpeg=bytes(msg.message.data),
             image_format=str(msg.message.format or "jpeg"),
             signals=signals,
-            speed=speed if fresh else None,
+            speed=speed,
             result=result,
         )
         index += 1

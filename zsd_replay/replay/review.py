@@ -14,25 +14,30 @@ from __future__ import annotations
 
 import datetime as dt
 import enum
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
-import numpy as np
-from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
-from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
-
 from zsd_replay.config import DetectorConfig, parse_config
-from zsd_replay.detector.result import DetectorResult, Overlay, VehicleSignals
+from zsd_replay.detector.result import DetectorResult
 from zsd_replay.errors import RecordingError
-from zsd_replay.evaluation.labels import Truth, read_labels
-from zsd_replay.gate import BrakeRequestEvent, GateConfig, GateDecision, SpeedSample
+from zsd_replay.gate import BrakeRequestEvent, GateConfig, GateDecision, GateRun
 from zsd_replay.gate.events import Event, EventConfig, find_events
-from zsd_replay.recording import RecordedMessage, RecordingReader
+from zsd_replay.recording import RecordingReader
 from zsd_replay.recording import topics as t
-from zsd_replay.recording.convert import detector_result_from_proto
+from zsd_replay.recording.records import (
+    AebSample,
+    ResultRecord,
+    SpeedSample,
+    Truth,
+    XbrSample,
+    decode,
+    present,
+    read_labels,
+)
 from zsd_replay.replay.engine import FrameStep, ReplayOptions, resolve_camera_topic
-from zsd_replay.replay.session import GateRun, run_replay
+from zsd_replay.replay.inputs import overlay_from_annotations, steps_from_results, vehicle_series
+from zsd_replay.replay.session import run_replay
 
 __all__ = [
     "AebSample",
@@ -55,23 +60,6 @@ class ReviewSource(str, enum.Enum):
 
     REPLAY = "replay"  # the recording was replayed through the detector now
     RESULTS = "results"  # read back from a results file that carries its inputs
-
-
-@dataclass(frozen=True, slots=True)
-class AebSample:
-    """One AEBS1 state message: the system state (SPN 5671) and whether it demands braking."""
-
-    log_time: int
-    system_state: int
-    brake_demand: bool
-
-
-@dataclass(frozen=True, slots=True)
-class XbrSample:
-    """One XBR message: the external acceleration demand in m/s^2 (negative brakes)."""
-
-    log_time: int
-    accel_mps2: float
 
 
 @dataclass(slots=True)
@@ -119,53 +107,7 @@ def event_record(event: Event, origin: int) -> dict[str, Any]:
 
 def carries_results(reader: RecordingReader) -> bool:
     """Whether the file has replay results with their inputs (``replay --copy-inputs``)."""
-    names = {ti.topic for ti in reader.summary().topics}
-    return t.DETECTOR_RESULT in names and bool(reader.camera_topics())
-
-
-def overlay_from_annotations(message: ImageAnnotations) -> Overlay:
-    """The overlay geometry written as ``foxglove.ImageAnnotations`` by a replay, read back.
-
-    Points are the matched keypoints (green inliers, red outliers: the colour tells which);
-    line strips are the trajectories; the ROI's line loop is left out (the result has it).
-    """
-    matched: list[tuple[float, float]] = []
-    inlier: list[bool] = []
-    tracks: list[np.ndarray] = []
-    for ann in message.points:
-        if ann.type == PointsAnnotation.POINTS:
-            colours = list(ann.outline_colors)
-            for i, p in enumerate(ann.points):
-                matched.append((p.x, p.y))
-                c = colours[i] if i < len(colours) else ann.outline_color
-                inlier.append(c.g > c.r)
-        elif ann.type == PointsAnnotation.LINE_STRIP:
-            tracks.append(np.array([(p.x, p.y) for p in ann.points], np.float32).reshape(-1, 2))
-    points = np.array(matched, np.float32).reshape(-1, 2)
-    return Overlay(
-        keypoints=points,
-        matched=points,
-        inlier=np.array(inlier, np.bool_),
-        track_points=tuple(tracks),
-    )
-
-
-def _vehicle_series(
-    reader: RecordingReader, start: int | None, end: int | None
-) -> tuple[list[AebSample], list[XbrSample]]:
-    names = {ti.topic for ti in reader.summary().topics}
-    wanted = [name for name in (t.AEB_STATE, t.BRAKE_REQUEST) if name in names]
-    aeb: list[AebSample] = []
-    xbr: list[XbrSample] = []
-    if not wanted:
-        return aeb, xbr
-    for msg in reader.messages(wanted, start, end):
-        m = msg.message
-        if msg.schema_name == "zsd.AebState":
-            aeb.append(AebSample(msg.log_time, int(m.system_state), bool(m.brake_demand)))
-        elif msg.schema_name == "zsd.BrakeRequest":
-            xbr.append(XbrSample(msg.log_time, float(m.accel_demand_mps2)))
-    return aeb, xbr
+    return bool(present(reader, t.DETECTOR_RESULT)) and bool(reader.camera_topics())
 
 
 def _results_config(reader: RecordingReader, fallback: DetectorConfig) -> DetectorConfig:
@@ -181,83 +123,16 @@ def _gate_from_results(
     From the start, not the window's: the results were made from the start, so the gate
     that saw them had confirmed a stop already before the window opened.
     """
-    names = {ti.topic for ti in reader.summary().topics}
-    wanted = [
-        x for x in (t.DETECTOR_RESULT, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST) if x in names
-    ]
+    wanted = present(reader, t.DETECTOR_RESULT, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST)
     gate = GateRun(gate_config, speed_stale_ns=options.speed_stale_ns)
     for msg in reader.messages(wanted, None, options.end):
-        if msg.topic == t.DETECTOR_RESULT and msg.schema_name == "zsd.DetectorResult":
-            gate.observe(detector_result_from_proto(msg.message))
-        else:
-            gate.message(msg)
+        record = decode(msg)
+        gate.record(record.result if isinstance(record, ResultRecord) else record)
     return gate
 
 
 def _in_window(items: list[_T], start: int | None) -> list[_T]:
     return [x for x in items if start is None or x.log_time >= start]
-
-
-class _SpeedJoin:
-    """The newest valid speed at or before a time, for queries in non-decreasing time."""
-
-    def __init__(self, speeds: list[SpeedSample]) -> None:
-        self._valid = [s for s in speeds if s.speed_kmh is not None]
-        self._i = 0
-
-    def __call__(self, log_time: int) -> SpeedSample | None:
-        while self._i < len(self._valid) and self._valid[self._i].log_time <= log_time:
-            self._i += 1
-        return self._valid[self._i - 1] if self._i else None
-
-
-def _steps_from_results(
-    reader: RecordingReader, camera: str, options: ReplayOptions, speeds: list[SpeedSample]
-) -> Iterator[FrameStep]:
-    """Frames of a results file: image, result and overlay joined on their log time.
-
-    A replay writes the image, then the result, then its annotations, all at the frame's
-    log time; a frame is complete when its annotations come or a later message does.
-    """
-    speed_at = _SpeedJoin(speeds)
-    wanted = [camera, t.CAMERA_ANNOTATIONS, t.DETECTOR_RESULT]
-    image: RecordedMessage | None = None
-    pending: FrameStep | None = None
-    index = 0
-    for msg in reader.messages(wanted, options.start, options.end):
-        if pending is not None and msg.log_time > pending.log_time:
-            yield pending
-            pending = None
-        if msg.topic == camera:
-            image = msg
-        elif msg.topic == t.CAMERA_ANNOTATIONS and msg.schema_name == "foxglove.ImageAnnotations":
-            if pending is not None:
-                overlaid = replace(pending.result, overlay=overlay_from_annotations(msg.message))
-                yield replace(pending, result=overlaid)
-                pending = None
-        elif msg.topic == t.DETECTOR_RESULT and msg.schema_name == "zsd.DetectorResult":
-            result = detector_result_from_proto(msg.message)
-            speed = speed_at(msg.log_time)
-            if speed is not None and msg.log_time - speed.log_time > options.speed_stale_ns:
-                speed = None
-            frame = image if image is not None and image.log_time == msg.log_time else None
-            pending = FrameStep(
-                index=index,
-                log_time=msg.log_time,
-                publish_time=msg.publish_time,
-                jpeg=bytes(frame.message.data) if frame is not None else b"",
-                image_format=str(frame.message.format or "jpeg") if frame is not None else "",
-                signals=(
-                    VehicleSignals(speed_kmh=speed.speed_kmh, speed_source=speed.source)
-                    if speed is not None
-                    else VehicleSignals()
-                ),
-                speed=speed,
-                result=result,
-            )
-            index += 1
-    if pending is not None:
-        yield pending
 
 
 def review_recording(
@@ -282,16 +157,15 @@ def review_recording(
     options = options or ReplayOptions()
     readable = carries_results(reader)
     if use_results and not readable:
-        names = {ti.topic for ti in reader.summary().topics}
         what = (
             "has detector results but not their inputs (write it with replay --copy-inputs)"
-            if t.DETECTOR_RESULT in names
+            if present(reader, t.DETECTOR_RESULT)
             else f"has no {t.DETECTOR_RESULT} topic"
         )
         raise RecordingError(f"cannot read results back: the file {what}")
     from_results = readable if use_results is None else use_results
     recording_start = reader.summary().start_time or 0
-    aeb, xbr = _vehicle_series(reader, options.start, options.end)
+    aeb, xbr = vehicle_series(reader, options.start, options.end)
     lo, hi = options.start, options.end
     labels = {
         k: v
@@ -303,7 +177,7 @@ def review_recording(
         gate = _gate_from_results(reader, options, gate_config)
         speeds = _in_window(gate.speeds, options.start)
         results: list[DetectorResult] = []
-        for step in _steps_from_results(reader, camera, options, gate.speeds):
+        for step in steps_from_results(reader, camera, options, gate.speeds):
             results.append(replace(step.result, overlay=None))
             if on_frame is not None:
                 on_frame(step)

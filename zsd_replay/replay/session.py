@@ -9,21 +9,21 @@ from typing import Any, BinaryIO, TextIO
 from zsd_replay import __version__
 from zsd_replay.config import DetectorConfig, config_digest, config_to_toml
 from zsd_replay.detector import DetectorResult
-from zsd_replay.gate import AebGate, BrakeRequestEvent, GateConfig, GateDecision, SpeedSample
+from zsd_replay.gate.rule import GateConfig
+from zsd_replay.gate.run import GateRun
 from zsd_replay.recording import RecordedMessage, RecordingMetadata, RecordingReader
 from zsd_replay.recording import topics as t
-from zsd_replay.recording.convert import detector_result_from_proto
+from zsd_replay.recording.records import ResultRecord, XbrSample, decode, present
 from zsd_replay.replay.engine import (
     FrameStep,
     ReplayOptions,
     replay_steps,
     resolve_camera_topic,
-    speed_from_message,
 )
 from zsd_replay.replay.sinks import JsonlSink, ResultsMcapSink
 from zsd_replay.results import DIGEST_IGNORED, ResultSummary, SummaryBuilder
 
-__all__ = ["FrameDifference", "GateRun", "LiveComparison", "ReplayReport", "run_replay"]
+__all__ = ["FrameDifference", "LiveComparison", "ReplayReport", "run_replay"]
 
 _LIVE_IGNORED = DIGEST_IGNORED | {"frame"}
 """A live detector may have skipped frames, so its frame counter differs: compare the rest."""
@@ -68,61 +68,6 @@ class LiveComparison:
         }
 
 
-class GateRun:
-    """The AEB gate run alongside a replay over the recording's brake requests.
-
-    An AEBS1 brake demand is a request where it rises; an XBR message demanding a
-    deceleration is a request every time it is sent. Each is decided with the results seen
-    so far and the newest valid CAN speed no older than ``speed_stale_ns`` (the replay's own
-    limit for the speed join): causal, as on the truck.
-    """
-
-    def __init__(
-        self, config: GateConfig | None = None, *, speed_stale_ns: int = 1_000_000_000
-    ) -> None:
-        self.gate = AebGate(config)
-        self.speed_stale_ns = speed_stale_ns
-        self.speed: SpeedSample | None = None
-        self.speeds: list[SpeedSample] = []
-        self.requests: list[BrakeRequestEvent] = []
-        self.decisions: list[GateDecision] = []
-        self._demanding = False
-
-    def observe(self, result: DetectorResult) -> None:
-        """A detector result, in time order."""
-        self.gate.observe(result)
-
-    def message(self, msg: RecordedMessage) -> tuple[GateDecision, float] | None:
-        """An input message; a decision (and the XBR demand) when it is a brake request."""
-        if msg.topic == t.VEHICLE_SPEED and msg.schema_name == "zsd.VehicleSpeed":
-            sample = speed_from_message(msg)
-            self.speeds.append(sample)
-            if sample.speed_kmh is not None:
-                self.speed = sample
-            return None
-        request: BrakeRequestEvent | None = None
-        accel = 0.0
-        if msg.topic == t.AEB_STATE and msg.schema_name == "zsd.AebState":
-            demand = bool(msg.message.brake_demand)
-            if demand and not self._demanding:
-                m = msg.message
-                request = BrakeRequestEvent(msg.log_time, "aebs", f"system_state={m.system_state}")
-            self._demanding = demand
-        elif msg.topic == t.BRAKE_REQUEST and msg.schema_name == "zsd.BrakeRequest":
-            accel = float(msg.message.accel_demand_mps2)
-            if accel < 0.0:
-                request = BrakeRequestEvent(msg.log_time, "xbr", f"accel={accel:.3f} m/s^2")
-        if request is None:
-            return None
-        speed = self.speed
-        stale = speed is None or msg.log_time - speed.log_time > self.speed_stale_ns
-        can = None if stale or speed is None else speed.speed_kmh
-        decision = replace(self.gate.decide(msg.log_time, can), request_kind=request.kind)
-        self.requests.append(request)
-        self.decisions.append(decision)
-        return decision, accel
-
-
 @dataclass(slots=True)
 class ReplayReport:
     """What a replay did: the summary with its digest and what it noticed on the way."""
@@ -163,13 +108,15 @@ class ReplayReport:
 
 
 def _live_results(reader: RecordingReader, options: ReplayOptions) -> dict[int, DetectorResult]:
-    topics = {ti.topic for ti in reader.summary().topics}
-    if t.DETECTOR_LIVE_RESULT not in topics:
+    topics = present(reader, t.DETECTOR_LIVE_RESULT)
+    if not topics:
         return {}
-    return {
-        m.log_time: detector_result_from_proto(m.message)
-        for m in reader.messages([t.DETECTOR_LIVE_RESULT], options.start, options.end)
-    }
+    live: dict[int, DetectorResult] = {}
+    for msg in reader.messages(topics, options.start, options.end):
+        record = decode(msg)
+        if isinstance(record, ResultRecord):
+            live[record.log_time] = record.result
+    return live
 
 
 def _differences(live: DetectorResult, replayed: DetectorResult) -> tuple[str, ...]:
@@ -246,9 +193,11 @@ def run_replay(
     def on_message(msg: RecordedMessage) -> None:
         if mcap is not None:
             mcap.message(msg)
-        decided = gate.message(msg)
+        record = decode(msg)
+        decided = gate.record(record)
         if decided is not None and mcap is not None:
-            mcap.gate(decided[0], accel_demand_mps2=decided[1])
+            accel = record.accel_mps2 if isinstance(record, XbrSample) else 0.0
+            mcap.gate(decided, accel_demand_mps2=accel)
 
     def on_bad(msg: RecordedMessage) -> None:
         nonlocal undecodable
