@@ -167,7 +167,10 @@ def test_a_ros2_mcap_of_a_recording_replays_to_the_same_digest(tmp_path: Path) -
             want = [(t, pb.CompressedImage.FromString(d).data) for t, d in want]
             got = [(t, pb.CompressedImage.FromString(d).data) for t, d in got]
         assert got == want, topic
-    assert _digest(runner, out) == _digest(runner, RECORDING)
+    want = _digest(runner, RECORDING)
+    assert _digest(runner, out) == want
+    # read directly, the bag replays as its import does
+    assert _digest(runner, bag) == want
 
 
 def _one_line(result: object, *needles: str) -> None:
@@ -234,3 +237,52 @@ def test_bad_bags_fail_in_one_line(tmp_path: Path) -> None:
         main, ["import", str(twocams), "--camera-topic", "/camera/rear/compressed", "-o", str(out)]
     )
     assert result.exit_code == 0 and "1 frames (128x96" in result.output, result.output
+
+
+def test_commands_read_a_bag_directly(tmp_path: Path) -> None:
+    bag = bags.write_bag(tmp_path / "drive", "mcap-ros2", _bag_messages())
+    one = bags.write_bag(tmp_path / "one", "bag", _bag_messages()[:-1])  # no rear camera
+    topic_map = tmp_path / "truck17.toml"
+    topic_map.write_text(TOPIC_MAP)
+    runner = CliRunner()
+    info = runner.invoke(main, ["info", str(one), "--json"])
+    assert info.exit_code == 0, info.output
+    names = {t["topic"] for t in json.loads(info.output)["topics"]}
+    assert {topics.CAMERA_IMAGE, topics.CAN_RAW, topics.AEB_STATE} <= names
+    events = runner.invoke(main, ["events", str(one), "--json"])
+    assert events.exit_code == 0, events.output
+    # two cameras: the bag's topic is chosen as for import, then replay goes on as usual
+    _one_line(runner.invoke(main, ["replay", str(bag)]), "several camera topics", "--camera-topic")
+    results = tmp_path / "results.mcap"
+    result = runner.invoke(
+        main,
+        ["replay", str(bag), "--topic-map", str(topic_map), "-o", str(results), "--copy-inputs",
+         "--json"],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["frames"] == 5
+    copied = RecordingReader(results.open("rb"))
+    sources = {m.message.source for m in copied.messages([topics.VEHICLE_SPEED])}
+    # the topic map's twist came through beside the CCVS1 speed
+    assert sources == {pb.SpeedSource.SPEED_SOURCE_CCVS1, pb.SpeedSource.SPEED_SOURCE_IMPORT}
+    assert len(list(copied.messages([topics.DETECTOR_RESULT]))) == 5
+    rear = runner.invoke(
+        main, ["replay", str(bag), "--camera-topic", "/camera/rear/compressed", "--json"]
+    )
+    assert rear.exit_code == 0 and json.loads(rear.output)["frames"] == 1, rear.output
+    ours = tmp_path / "ours.mcap"
+    made = runner.invoke(main, ["import", str(bag), "--topic-map", str(topic_map), "-o", str(ours)])
+    assert made.exit_code == 0, made.output
+    refused = runner.invoke(main, ["replay", str(ours), "--topic-map", str(topic_map)])
+    _one_line(refused, "ours.mcap: --topic-map is for ROS bags")
+
+
+def test_a_bag_is_told_from_our_recording_by_its_header(tmp_path: Path) -> None:
+    from zsd_replay.sources.ros import is_ros_bag
+
+    assert not is_ros_bag(RECORDING)
+    for kind in bags.KINDS:
+        assert is_ros_bag(bags.write_bag(tmp_path / kind, kind, _bag_messages()[:1])), kind
+    other = tmp_path / "other.mcap"
+    other.write_bytes(b"not an mcap file at all")
+    assert not is_ros_bag(other)

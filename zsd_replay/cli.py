@@ -64,9 +64,9 @@ from zsd_replay.replay.review import (
     event_record,
     review_recording,
 )
-from zsd_replay.sources.bag_importer import import_bag
+from zsd_replay.sources.bag_importer import import_bag, open_bag
 from zsd_replay.sources.importer import import_recording, read_labels
-from zsd_replay.sources.ros import is_bag, load_topic_map
+from zsd_replay.sources.ros import is_bag, is_ros_bag, load_topic_map
 from zsd_replay.sources.video import VideoSource
 from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
 from zsd_replay.synth.confounders import parse_confounders
@@ -216,8 +216,23 @@ def bench(frames: int, profiles: tuple[str, ...], as_json: bool) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def _open_reader(path: Path, stream: BinaryIO) -> RecordingReader:
-    """Open a ``RecordingReader`` on ``stream``; errors name ``path``."""
+def _open_reader(
+    path: Path,
+    stream: BinaryIO,
+    *,
+    topic_map: Path | None = None,
+    camera_topic: str | None = None,
+) -> RecordingReader:
+    """Open a ``RecordingReader`` on ``stream``; errors name ``path``.
+
+    A ROS bag (``.bag``, ``.db3``, a rosbag2 MCAP) is read through its import, with
+    ``topic_map`` and the bag's ``camera_topic``.
+    """
+    if is_ros_bag(path):
+        mapping = load_topic_map(topic_map) if topic_map is not None else None
+        return open_bag(path, topic_map=mapping, camera_topic=camera_topic)
+    if topic_map is not None:
+        raise SourceError(f"{path}: --topic-map is for ROS bags")
     try:
         return RecordingReader(stream)
     except RecordingError as err:
@@ -418,6 +433,11 @@ def format_replay(report: ReplayReport, source: Path) -> str:
 @click.option("--end", help="Stop before this time (same forms as --start).")
 @click.option("--camera-topic", help="The camera topic (default: the only CompressedImage one).")
 @click.option(
+    "--topic-map",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="A ROS bag's topics: camera, CAN, speed field (TOML).",
+)
+@click.option(
     "--rate",
     type=click.FloatRange(min=0.0, min_open=True),
     help="Pace at this multiple of real time (default: as fast as possible).",
@@ -438,6 +458,7 @@ def replay(
     start: str | None,
     end: str | None,
     camera_topic: str | None,
+    topic_map: Path | None,
     rate: float | None,
     copy_inputs: bool,
     as_json: bool,
@@ -446,12 +467,15 @@ def replay(
 
     Each frame is joined with the newest vehicle speed at or before it. The summary ends
     with the digest of the results: the same recording and configuration give the same
-    digest in any run, process or thread count.
+    digest in any run, process or thread count. A ROS bag replays as its import would.
     """
     cfg = _detector_config(config_path, profile)
+    bag = is_ros_bag(recording)
     with contextlib.ExitStack() as stack:
         stream = stack.enter_context(_open_binary(recording, "rb"))
-        reader = _open_reader(recording, stream)
+        reader = _open_reader(recording, stream, topic_map=topic_map, camera_topic=camera_topic)
+        if bag:
+            camera_topic = None  # the bag's camera topic chose what its import holds
         first = reader.summary().start_time or 0
         options = ReplayOptions(
             camera_topic=camera_topic,

@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import itertools
 import os
+import tempfile
+import weakref
 from collections.abc import Iterator, Mapping
+from pathlib import Path
 from typing import BinaryIO
 
 import cantools.database
@@ -20,7 +23,7 @@ import numpy as np
 
 from zsd_replay.errors import SourceError
 from zsd_replay.recorder.snapshot import Envelope
-from zsd_replay.recording import RecordingMetadata, topics
+from zsd_replay.recording import RecordingMetadata, RecordingReader, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.sources.importer import (
     FrameLabel,
@@ -33,7 +36,7 @@ from zsd_replay.sources.ros.bag import BagCanFrame, BagImage, BagRecord, BagSpee
 from zsd_replay.sources.ros.topic_map import TopicMap
 from zsd_replay.vehicle.decode import CanDecoder
 
-__all__ = ["TOPIC_MAP_ATTACHMENT", "import_bag"]
+__all__ = ["TOPIC_MAP_ATTACHMENT", "import_bag", "open_bag"]
 
 TOPIC_MAP_ATTACHMENT = "topic_map.toml"
 """Name of the attachment that keeps the topic map an import was made with."""
@@ -179,3 +182,39 @@ def import_bag(
         start_time=start,
         end_time=end,
     )
+
+
+def open_bag(
+    path: str | os.PathLike[str],
+    *,
+    topic_map: TopicMap | None = None,
+    topic_map_toml: str | None = None,
+    camera_topic: str | None = None,
+    dbc: cantools.database.Database | None = None,
+) -> RecordingReader:
+    """A reader of the bag at ``path`` as a recording, for every command that reads one.
+
+    The bag goes through :func:`import_bag` into an anonymous temporary file (no
+    compression: it is read once and deleted), so a bag replays exactly as its import
+    does: the same messages, the same digest. The file lives as long as the reader.
+    """
+    # Owned by the reader (closed when it goes), hence no ``with``.
+    stream = tempfile.TemporaryFile(prefix="zsd-bag-")  # noqa: SIM115
+    try:
+        import_bag(
+            path,
+            stream,
+            topic_map=topic_map,
+            topic_map_toml=topic_map_toml,
+            camera_topic=camera_topic,
+            dbc=dbc,
+            vehicle_id=Path(path).stem,
+            compression="none",
+        )
+        stream.seek(0)
+        reader = RecordingReader(stream)
+        weakref.finalize(reader, stream.close)
+        return reader
+    except BaseException:
+        stream.close()
+        raise

@@ -9,6 +9,7 @@ from zsd_replay.sources.ros.bag import (
     BagTopic,
     RosBag,
     is_bag,
+    is_ros_bag,
 )
 from zsd_replay.sources.ros.topic_map import (
     SpeedField,
@@ -30,6 +31,7 @@ __all__ = [
     "TimeSource",
     "TopicMap",
     "is_bag",
+    "is_ros_bag",
     "load_topic_map",
     "parse_topic_map",
 ]

@@ -50,6 +50,8 @@ __all__ = [
     "RosBag",
     "default_typestore",
     "is_bag",
+    "is_ros_bag",
+    "mcap_profile",
 ]
 
 BAG_FORMATS = {
@@ -75,6 +77,10 @@ bool is_error
 uint8 dlc
 uint8[8] data
 """
+
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+_MCAP_HEADER_OP = 0x01
+_ROS_PROFILES = frozenset({"ros1", "ros2"})
 
 # What rosbags and the storage below it raise on a damaged, torn or foreign bag.
 _BAG_ERRORS = (
@@ -145,6 +151,36 @@ def is_bag(path: str | os.PathLike[str]) -> bool:
     if p.is_dir():
         return (p / "metadata.yaml").is_file()
     return p.suffix.lower() in BAG_FORMATS
+
+
+def mcap_profile(path: str | os.PathLike[str]) -> str | None:
+    """The profile an MCAP file's header names (``"ros2"`` for rosbag2, ``""`` for ours).
+
+    None when ``path`` does not start with an MCAP header.
+    """
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(8 + 1 + 8 + 4)
+            if len(head) < 21 or head[:8] != _MCAP_MAGIC or head[8] != _MCAP_HEADER_OP:
+                return None
+            (length,) = struct.unpack_from("<I", head, 17)
+            return stream.read(length).decode("utf-8", "replace")
+    except OSError:
+        return None
+
+
+def is_ros_bag(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a ROS bag rather than one of our recordings.
+
+    A ``.bag`` or ``.db3`` file or a rosbag2 folder is; an MCAP file is when its header
+    names a ROS profile (rosbag2 and mcap-ros2-support write ``ros2``; we write none).
+    """
+    p = Path(path)
+    if p.is_dir():
+        return (p / "metadata.yaml").is_file()
+    if p.suffix.lower() in (".bag", ".db3"):
+        return True
+    return mcap_profile(p) in _ROS_PROFILES
 
 
 def default_typestore() -> Typestore:
