@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from tests.recording.test_recover import _rerun, rerun_env  # noqa: F401  (fixture)
 from tests.ros import bags
 from zsd_replay.cli import main
 from zsd_replay.recording import RecordingReader, topics
@@ -286,3 +287,62 @@ def test_a_bag_is_told_from_our_recording_by_its_header(tmp_path: Path) -> None:
     other = tmp_path / "other.mcap"
     other.write_bytes(b"not an mcap file at all")
     assert not is_ros_bag(other)
+
+
+@pytest.mark.parametrize("kind", ["mcap-ros2", "bag"])
+def test_replay_copy_inputs_keeps_the_bags_channels_as_they_are(
+    tmp_path: Path,
+    kind: str,
+    rerun_env: dict[str, str],  # noqa: F811
+) -> None:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    bag = bags.write_bag(tmp_path / "drive", kind, _bag_messages())
+    topic_map = tmp_path / "truck17.toml"
+    topic_map.write_text(TOPIC_MAP)
+    results = tmp_path / "results.mcap"
+    result = CliRunner().invoke(
+        main,
+        ["replay", str(bag), "--topic-map", str(topic_map), "-o", str(results), "--copy-inputs"],
+    )
+    assert result.exit_code == 0, result.output
+    reader = make_reader(results.open("rb"))
+    summary = reader.get_summary()
+    assert summary is not None
+    channels = {
+        c.topic: (c.message_encoding, summary.schemas[c.schema_id])
+        for c in summary.channels.values()
+    }
+    ros = "ros1" if kind == "bag" else "cdr"
+    encoding, schema = channels["/camera/front/compressed"]
+    assert encoding == ros and schema.encoding == ("ros1msg" if kind == "bag" else "ros2msg")
+    assert schema.name == (
+        "sensor_msgs/CompressedImage" if kind == "bag" else "sensor_msgs/msg/CompressedImage"
+    )
+    assert {"/camera/rear/compressed", "/can/from_can_bus", "/vehicle/twist"} <= set(channels)
+    assert channels[topics.DETECTOR_RESULT][0] == "protobuf"
+    assert channels[topics.CAMERA_IMAGE][1].name == "foxglove.CompressedImage"
+    ours = RecordingReader(results.open("rb"))
+    assert len(list(ours.messages([topics.DETECTOR_RESULT]))) == 5
+    assert ours.metadata() is not None and ours.config_text() is not None
+    if kind == "mcap-ros2":  # an independent reader decodes the copied ROS 2 messages
+        decoded = make_reader(results.open("rb"), decoder_factories=[DecoderFactory()])
+        frames = [
+            bytes(m.data)
+            for _, _, _, m in decoded.iter_decoded_messages(topics=["/camera/front/compressed"])
+        ]
+        assert frames == [_frame(k) for k in range(5)]
+    if kind == "bag":
+        return  # rerun's MCAP importer decodes ROS 2 messages, not ROS 1 (Foxglove does both)
+    # rerun shows the bag's own camera channel as images too
+    rrd = tmp_path / "results.rrd"
+    converted = _rerun(rerun_env, "mcap", "convert", str(results), "-o", str(rrd))
+    assert converted.returncode == 0, converted.stderr
+    printed = _rerun(rerun_env, "rrd", "print", str(rrd)).stdout
+    rows = [
+        line
+        for line in printed.splitlines()
+        if "- /camera/front/compressed -" in line and "EncodedImage:blob" in line
+    ]
+    assert sum(int(line.split(" with ")[1].split()[0]) for line in rows) == 5

@@ -64,7 +64,7 @@ from zsd_replay.replay.review import (
     event_record,
     review_recording,
 )
-from zsd_replay.sources.bag_importer import import_bag, open_bag
+from zsd_replay.sources.bag_importer import add_bag_channels, import_bag, open_bag
 from zsd_replay.sources.importer import import_recording, read_labels
 from zsd_replay.sources.ros import is_bag, is_ros_bag, load_topic_map
 from zsd_replay.sources.video import VideoSource
@@ -474,6 +474,7 @@ def replay(
     with contextlib.ExitStack() as stack:
         stream = stack.enter_context(_open_binary(recording, "rb"))
         reader = _open_reader(recording, stream, topic_map=topic_map, camera_topic=camera_topic)
+        bag_camera = camera_topic
         if bag:
             camera_topic = None  # the bag's camera topic chose what its import holds
         first = reader.summary().start_time or 0
@@ -483,7 +484,11 @@ def replay(
             end=parse_time(end, first) if end else None,
             rate=rate,
         )
-        results = stack.enter_context(_open_binary(output, "wb")) if output else None
+        final = stack.enter_context(_open_binary(output, "wb")) if output else None
+        results = final
+        if bag and copy_inputs and final is not None:
+            # The bag's own channels are added to the finished results below.
+            results = cast(BinaryIO, stack.enter_context(tempfile.TemporaryFile()))
         lines = stack.enter_context(_open_text(jsonl_path)) if jsonl_path else None
         progress = stack.enter_context(
             _frame_progress(_camera_count(reader, camera_topic), "replaying")
@@ -500,6 +505,10 @@ def replay(
             )
         except RecordingError as err:
             raise RecordingError(f"{recording}: {err}") from err
+        if results is not None and final is not None and results is not final:
+            results.seek(0)
+            mapping = load_topic_map(topic_map) if topic_map is not None else None
+            add_bag_channels(results, recording, final, topic_map=mapping, camera_topic=bag_camera)
     if as_json:
         click.echo(json.dumps({"recording": str(recording), **report.to_json()}, indent=2))
     else:

@@ -9,6 +9,7 @@ map's speed field on ``/vehicle/speed`` (source ``import``). Times are the bag's
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import os
 import tempfile
@@ -20,8 +21,12 @@ from typing import BinaryIO
 import cantools.database
 import cv2
 import numpy as np
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, IndexType
+from mcap.writer import Writer as McapWriter
 
-from zsd_replay.errors import SourceError
+from zsd_replay.errors import RecordingError, SourceError
 from zsd_replay.recorder.snapshot import Envelope
 from zsd_replay.recording import RecordingMetadata, RecordingReader, topics
 from zsd_replay.recording import messages as pb
@@ -36,7 +41,7 @@ from zsd_replay.sources.ros.bag import BagCanFrame, BagImage, BagRecord, BagSpee
 from zsd_replay.sources.ros.topic_map import TopicMap
 from zsd_replay.vehicle.decode import CanDecoder
 
-__all__ = ["TOPIC_MAP_ATTACHMENT", "import_bag", "open_bag"]
+__all__ = ["TOPIC_MAP_ATTACHMENT", "add_bag_channels", "import_bag", "open_bag"]
 
 TOPIC_MAP_ATTACHMENT = "topic_map.toml"
 """Name of the attachment that keeps the topic map an import was made with."""
@@ -218,3 +223,87 @@ def open_bag(
     except BaseException:
         stream.close()
         raise
+
+
+def add_bag_channels(
+    recording: BinaryIO,
+    bag_path: str | os.PathLike[str],
+    out: BinaryIO,
+    *,
+    topic_map: TopicMap | None = None,
+    camera_topic: str | None = None,
+    prefix: str = "/bag",
+) -> int:
+    """Write ``recording`` to ``out`` with every channel of the bag added as it is.
+
+    The bag's messages keep their bytes, schema (``ros2msg``/``ros2idl``/``ros1msg``) and
+    encoding (``cdr``/``ros1``), so Foxglove and rerun show them beside ours; a bag topic
+    named like one of ours goes under ``prefix``. Returns how many bag messages were added.
+    """
+    try:
+        source = make_reader(recording)
+        header = source.get_header()
+        attachments = list(source.iter_attachments())
+        metadata = list(source.iter_metadata())
+    except (McapError, OSError, ValueError) as err:
+        raise RecordingError(f"cannot read the results to add the bag's channels: {err}") from err
+    writer = McapWriter(out, compression=CompressionType.ZSTD, index_types=IndexType.ALL)
+    writer.start(profile=header.profile, library=header.library)
+    for record in metadata:
+        writer.add_metadata(record.name, dict(record.metadata))
+    for att in attachments:
+        writer.add_attachment(
+            create_time=att.create_time, log_time=att.log_time, name=att.name,
+            media_type=att.media_type, data=att.data,
+        )  # fmt: skip
+    schemas: dict[tuple[str, str, bytes], int] = {}
+    channels: dict[object, int] = {}
+    ours: set[str] = set()
+
+    def schema_id(name: str, encoding: str, data: bytes) -> int:
+        key = (name, encoding, data)
+        if key not in schemas:
+            schemas[key] = writer.register_schema(name=name, encoding=encoding, data=data)
+        return schemas[key]
+
+    def channel_id(key: object, topic: str, encoding: str, schema: int) -> int:
+        if key not in channels:
+            channels[key] = writer.register_channel(
+                topic=topic, message_encoding=encoding, schema_id=schema
+            )
+        return channels[key]
+
+    def from_recording() -> Iterator[tuple[int, int, int, bytes]]:
+        for schema, channel, message in source.iter_messages(log_time_order=True):
+            sid = schema_id(schema.name, schema.encoding, schema.data) if schema else 0
+            cid = channel_id(("ours", channel.id), channel.topic, channel.message_encoding, sid)
+            yield message.log_time, message.publish_time, cid, message.data
+
+    added = 0
+
+    def from_bag(bag: RosBag) -> Iterator[tuple[int, int, int, bytes]]:
+        nonlocal added
+        for channel, log_time, data in bag.raw_messages():
+            sid = schema_id(channel.schema_name, channel.schema_encoding, channel.schema)
+            topic = prefix + channel.topic if channel.topic in ours else channel.topic
+            cid = channel_id(("bag", channel.topic), topic, channel.message_encoding, sid)
+            added += 1
+            yield log_time, log_time, cid, data
+
+    with RosBag(bag_path, topic_map, camera_topic=camera_topic) as bag:
+        summary = source.get_summary()
+        if summary is not None:
+            # Known before any bag topic is placed: a bag topic named like ours moves.
+            ours.update(c.topic for c in summary.channels.values())
+        sequence: dict[int, int] = {}
+        for log_time, publish_time, cid, data in heapq.merge(
+            from_recording(), from_bag(bag), key=lambda m: m[0]
+        ):
+            seq = sequence.get(cid, 0)
+            sequence[cid] = (seq + 1) & 0xFFFF_FFFF
+            writer.add_message(
+                channel_id=cid, log_time=log_time, data=data, publish_time=publish_time,
+                sequence=seq,
+            )  # fmt: skip
+    writer.finish()  # type: ignore[no-untyped-call]
+    return added

@@ -24,7 +24,7 @@ from typing import Any, TypeAlias
 import apsw
 import can
 from rosbags.highlevel import AnyReader, AnyReaderError
-from rosbags.interfaces import Connection
+from rosbags.interfaces import Connection, MessageDefinitionFormat
 from rosbags.rosbag1 import ReaderError as Rosbag1Error
 from rosbags.rosbag2 import ReaderError as Rosbag2Error
 from rosbags.serde import SerdeError
@@ -43,6 +43,7 @@ __all__ = [
     "COMPRESSED_IMAGE_TYPE",
     "RAW_IMAGE_TYPE",
     "BagCanFrame",
+    "BagChannel",
     "BagImage",
     "BagRecord",
     "BagSpeed",
@@ -143,6 +144,17 @@ class BagSpeed:
 
 
 BagRecord: TypeAlias = BagImage | BagCanFrame | BagSpeed
+
+
+@dataclass(frozen=True, slots=True)
+class BagChannel:
+    """A bag topic as MCAP names it: schema name, schema encoding and text, message encoding."""
+
+    topic: str
+    schema_name: str
+    schema_encoding: str
+    schema: bytes
+    message_encoding: str
 
 
 def is_bag(path: str | os.PathLike[str]) -> bool:
@@ -406,6 +418,50 @@ class RosBag:
                 yield self._can(connection.topic, log_time, message)
             elif self.speed is not None:
                 yield self._speed(self.speed, log_time, message)
+
+    def _channel(self, connection: Connection) -> BagChannel | None:
+        ros1 = not self._reader.is2
+        msgdef = connection.msgdef
+        if msgdef.format == MessageDefinitionFormat.NONE:
+            try:
+                text, _ = self._reader.typestore.generate_msgdef(
+                    connection.msgtype, ros_version=1 if ros1 else 2
+                )
+            except TypesysError:
+                return None  # a type known nowhere: nothing to describe it with
+            encoding = "ros1msg" if ros1 else "ros2msg"
+        else:
+            text = msgdef.data
+            if ros1:
+                encoding = "ros1msg"
+            else:
+                idl = msgdef.format == MessageDefinitionFormat.IDL
+                encoding = "ros2idl" if idl else "ros2msg"
+        # ROS 1 names a type pkg/Type; rosbags normalises every name to pkg/msg/Type.
+        name = connection.msgtype.replace("/msg/", "/", 1) if ros1 else connection.msgtype
+        return BagChannel(
+            connection.topic, name, encoding, text.encode("utf-8"), "ros1" if ros1 else "cdr"
+        )
+
+    def raw_messages(self) -> Iterator[tuple[BagChannel, int, bytes]]:
+        """Every message of the bag undecoded, with its channel, in log-time order.
+
+        A topic whose type has no definition in the bag nor among the standard types is
+        left out (it could not be described to a reader).
+        """
+        channels = {c.id: self._channel(c) for c in self._reader.connections}
+        messages = self._reader.messages()
+        while True:
+            try:
+                item = next(messages, None)
+            except _BAG_ERRORS as err:
+                raise SourceError(f"{self._name}: damaged or torn: {_detail(err)}") from err
+            if item is None:
+                return
+            connection, log_time, raw = item
+            channel = channels[connection.id]
+            if channel is not None:
+                yield channel, log_time, bytes(raw)
 
     # -- life cycle ------------------------------------------------------------------------
 
