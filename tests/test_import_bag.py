@@ -148,6 +148,7 @@ def _digest(runner: CliRunner, path: Path) -> str:
     return str(json.loads(result.output)["digest"])
 
 
+@pytest.mark.slow
 def test_a_ros2_mcap_of_a_recording_replays_to_the_same_digest(tmp_path: Path) -> None:
     bag = _ros2_copy_of(RECORDING, tmp_path / "idle_false_brake_ros2")
     out = tmp_path / "imported.mcap"
@@ -172,6 +173,12 @@ def test_a_ros2_mcap_of_a_recording_replays_to_the_same_digest(tmp_path: Path) -
     assert _digest(runner, out) == want
     # read directly, the bag replays as its import does
     assert _digest(runner, bag) == want
+    # and checks against the expected outputs kept for the recording
+    for profile in ("default", "paper"):
+        expected = RECORDING.with_name(f"{RECORDING.stem}.{profile}.expected.tsv")
+        bag.with_name(f"{bag.stem}.{profile}.expected.tsv").write_text(expected.read_text())
+    checked = runner.invoke(main, ["check", str(bag)])
+    assert checked.exit_code == 0, checked.output
 
 
 def _one_line(result: object, *needles: str) -> None:
