@@ -233,6 +233,7 @@ def test_bad_bags_fail_in_one_line(tmp_path: Path) -> None:
         ([str(torn)], ("torn.mcap (rosbag2 MCAP): cannot be read",)),
         ([str(whole), "--topic-map", str(badmap)], ("bad.toml: speed.scale = -1",)),
         ([str(notabag)], ("folder: a folder, but not a rosbag2 bag",)),
+        ([str(RECORDING)], ("idle_false_brake.mcap: an MCAP file but not a ROS bag",)),
         ([str(whole), "--can", str(log)], ("not --can",)),
         ([str(whole), "--topic-map", str(tmp_path / "none.toml")], ("none.toml: cannot read",)),
     ]

@@ -250,6 +250,12 @@ class RosBag:
         self._name = f"{self.path} ({_format_name(self.path)})"
         if not self.path.exists():
             raise SourceError(f"{self.path}: no such bag")
+        profile = mcap_profile(self.path) if self.path.is_file() else None
+        if profile is not None and profile not in _ROS_PROFILES:
+            raise SourceError(
+                f"{self.path}: an MCAP file but not a ROS bag (its profile is {profile!r}, "
+                "not 'ros2'); a zsd-replay recording is read as it is, without import"
+            )
         try:
             self._reader = AnyReader([self.path], default_typestore=default_typestore())
             self._reader.open()
