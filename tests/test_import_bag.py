@@ -260,6 +260,12 @@ def test_commands_read_a_bag_directly(tmp_path: Path) -> None:
     assert {topics.CAMERA_IMAGE, topics.CAN_RAW, topics.AEB_STATE} <= names
     events = runner.invoke(main, ["events", str(one), "--json"])
     assert events.exit_code == 0, events.output
+    evaluated = runner.invoke(main, ["eval", str(one), "--json"])
+    assert evaluated.exit_code == 0, evaluated.output
+    assert json.loads(evaluated.output)["unlabelled"] == [str(one)]  # a bag has no labels
+    batch = runner.invoke(main, ["batch", str(one), "-o", str(tmp_path / "batch"), "--json"])
+    assert batch.exit_code == 0, batch.output
+    assert json.loads(batch.output)["frames"] == 5
     # two cameras: the bag's topic is chosen as for import, then replay goes on as usual
     _one_line(runner.invoke(main, ["replay", str(bag)]), "several camera topics", "--camera-topic")
     results = tmp_path / "results.mcap"

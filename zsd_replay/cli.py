@@ -64,7 +64,7 @@ from zsd_replay.replay.review import (
     event_record,
     review_recording,
 )
-from zsd_replay.sources.bag_importer import add_bag_channels, import_bag, open_bag
+from zsd_replay.sources.bag_importer import add_bag_channels, import_bag, open_recording
 from zsd_replay.sources.importer import import_recording, read_labels
 from zsd_replay.sources.ros import is_bag, is_ros_bag, load_topic_map
 from zsd_replay.sources.video import VideoSource
@@ -228,13 +228,11 @@ def _open_reader(
     A ROS bag (``.bag``, ``.db3``, a rosbag2 MCAP) is read through its import, with
     ``topic_map`` and the bag's ``camera_topic``.
     """
-    if is_ros_bag(path):
-        mapping = load_topic_map(topic_map) if topic_map is not None else None
-        return open_bag(path, topic_map=mapping, camera_topic=camera_topic)
-    if topic_map is not None:
+    if topic_map is not None and not is_ros_bag(path):
         raise SourceError(f"{path}: --topic-map is for ROS bags")
+    mapping = load_topic_map(topic_map) if topic_map is not None else None
     try:
-        return RecordingReader(stream)
+        return open_recording(path, stream, topic_map=mapping, camera_topic=camera_topic)
     except RecordingError as err:
         raise RecordingError(f"{path}: {err}") from err
 

@@ -12,8 +12,8 @@ from zsd_replay.config import DetectorConfig
 from zsd_replay.errors import RecordingError
 from zsd_replay.evaluation.labels import join_labels, read_labels
 from zsd_replay.evaluation.metrics import EvalScores, LabelledResult, score
-from zsd_replay.recording import RecordingReader
 from zsd_replay.replay import run_replay
+from zsd_replay.sources.bag_importer import open_recording
 
 __all__ = ["EvalRun", "evaluate", "evaluate_recording"]
 
@@ -39,7 +39,7 @@ def evaluate_recording(path: Path, config: DetectorConfig) -> list[LabelledResul
     """Replay one recording with ``config`` and pair each labelled frame with its result."""
     try:
         with path.open("rb") as stream:
-            reader = RecordingReader(stream)
+            reader = open_recording(path, stream)  # a ROS bag too
             labels = read_labels(reader)
             if not labels:
                 return []

@@ -171,8 +171,8 @@ def replay_one(path: str, outdir: str, config: DetectorConfig, cv_threads: int =
     """
     import cv2
 
-    from zsd_replay.recording import RecordingReader
     from zsd_replay.replay.session import run_replay
+    from zsd_replay.sources.bag_importer import open_recording
 
     if cv_threads > 0:
         cv2.setNumThreads(cv_threads)
@@ -188,7 +188,8 @@ def replay_one(path: str, outdir: str, config: DetectorConfig, cv_threads: int =
             results_path.open("wb") as res,
             jsonl_path.open("w", encoding="utf-8") as lines,
         ):
-            report = run_replay(RecordingReader(stream), config, results=res, jsonl=lines)
+            reader = open_recording(src, stream)  # a ROS bag too
+            report = run_replay(reader, config, results=res, jsonl=lines)
     except (ZsdError, OSError) as err:
         _remove(results_path, jsonl_path)
         message = str(err) if isinstance(err, ZsdError) else (err.strerror or str(err))

@@ -37,11 +37,18 @@ from zsd_replay.sources.importer import (
     label_envelope,
     write_recording,
 )
-from zsd_replay.sources.ros.bag import BagCanFrame, BagImage, BagRecord, BagSpeed, RosBag
+from zsd_replay.sources.ros.bag import (
+    BagCanFrame,
+    BagImage,
+    BagRecord,
+    BagSpeed,
+    RosBag,
+    is_ros_bag,
+)
 from zsd_replay.sources.ros.topic_map import TopicMap
 from zsd_replay.vehicle.decode import CanDecoder
 
-__all__ = ["TOPIC_MAP_ATTACHMENT", "add_bag_channels", "import_bag", "open_bag"]
+__all__ = ["TOPIC_MAP_ATTACHMENT", "add_bag_channels", "import_bag", "open_bag", "open_recording"]
 
 TOPIC_MAP_ATTACHMENT = "topic_map.toml"
 """Name of the attachment that keeps the topic map an import was made with."""
@@ -223,6 +230,19 @@ def open_bag(
     except BaseException:
         stream.close()
         raise
+
+
+def open_recording(
+    path: str | os.PathLike[str],
+    stream: BinaryIO,
+    *,
+    topic_map: TopicMap | None = None,
+    camera_topic: str | None = None,
+) -> RecordingReader:
+    """A reader of ``path``: a ROS bag through :func:`open_bag`, else ``stream`` as it is."""
+    if is_ros_bag(path):
+        return open_bag(path, topic_map=topic_map, camera_topic=camera_topic)
+    return RecordingReader(stream)
 
 
 def add_bag_channels(
