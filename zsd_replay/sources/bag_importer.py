@@ -206,9 +206,9 @@ def open_bag(
 ) -> RecordingReader:
     """A reader of the bag at ``path`` as a recording, for every command that reads one.
 
-    The bag goes through :func:`import_bag` into an anonymous temporary file (no
-    compression: it is read once and deleted), so a bag replays exactly as its import
-    does: the same messages, the same digest. The file lives as long as the reader.
+    The bag goes through :func:`import_bag` into an anonymous temporary file (not
+    compressed: it is read, never kept), so a bag replays exactly as its import does: the
+    same messages, the same digest. The file lives as long as the reader.
     """
     # Owned by the reader (closed when it goes), hence no ``with``.
     stream = tempfile.TemporaryFile(prefix="zsd-bag-")  # noqa: SIM115
