@@ -220,3 +220,34 @@ def test_an_unknown_message_type_is_one_line(tmp_path: Path) -> None:
     with pytest.raises(SourceError) as err:
         RosBag(path, topic_map)
     _one_line(err, "'/acme/speed' carries acme_msgs/msg/WheelSpeed, whose definition is neither")
+
+
+@pytest.mark.parametrize("kind", ["mcap", "db3", "bag"])
+def test_random_can_frames_come_back_as_written(tmp_path: Path, kind: str) -> None:
+    rng = np.random.default_rng(17)
+    frames = []
+    for _ in range(200):
+        extended = bool(rng.integers(2))
+        dlc = int(rng.integers(0, 9))
+        frames.append(
+            can.Message(
+                arbitration_id=int(rng.integers(0, 1 << 29 if extended else 1 << 11)),
+                is_extended_id=extended,
+                is_remote_frame=bool(rng.integers(8) == 0),
+                is_error_frame=bool(rng.integers(16) == 0),
+                dlc=dlc,
+                data=rng.integers(0, 256, dlc, dtype=np.uint8).tobytes(),
+                check=False,
+            )
+        )
+    msgs = [bags.compressed(CAMERA, T0, _jpeg(1))]
+    msgs += [bags.can_frame("/can", T0 + (k + 1) * MS, f) for k, f in enumerate(frames)]
+    path = bags.write_bag(tmp_path / "can", kind, msgs)
+    with RosBag(path) as bag:
+        got = [r.frame for r in bag.records() if isinstance(r, BagCanFrame)]
+
+    def key(m: can.Message) -> tuple[object, ...]:
+        flags = (m.is_extended_id, m.is_remote_frame, m.is_error_frame)
+        return (m.arbitration_id, *flags, m.dlc, bytes(m.data))
+
+    assert [key(m) for m in got] == [key(m) for m in frames]
