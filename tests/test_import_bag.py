@@ -266,7 +266,11 @@ def test_commands_read_a_bag_directly(tmp_path: Path) -> None:
     batch = runner.invoke(main, ["batch", str(one), "-o", str(tmp_path / "batch"), "--json"])
     assert batch.exit_code == 0, batch.output
     assert json.loads(batch.output)["frames"] == 5
-    # two cameras: the bag's topic is chosen as for import, then replay goes on as usual
+    # two cameras: the topic map chooses, for every command that reads the bag
+    for command in (["info"], ["events"], ["view", "--save", str(tmp_path / "bag.rrd")]):
+        chosen = runner.invoke(main, [*command, str(bag), "--topic-map", str(topic_map)])
+        assert chosen.exit_code == 0, (command, chosen.output)
+    assert (tmp_path / "bag.rrd").stat().st_size > 0
     _one_line(runner.invoke(main, ["replay", str(bag)]), "several camera topics", "--camera-topic")
     results = tmp_path / "results.mcap"
     result = runner.invoke(

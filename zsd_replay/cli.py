@@ -116,6 +116,11 @@ _config_option = click.option(
     type=click.Path(path_type=Path, dir_okay=False),
     help="A detector configuration TOML (overrides --profile).",
 )
+_topic_map_option = click.option(
+    "--topic-map",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="A ROS bag's topics: camera, CAN, speed field (TOML).",
+)
 _profile_option = click.option(
     "--profile",
     type=click.Choice(PROFILES),
@@ -301,12 +306,13 @@ def _format_info(path: Path, result: RecordingInfo) -> list[str]:
 
 @main.command()
 @click.argument("recording", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@_topic_map_option
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @handle_errors
-def info(recording: Path, as_json: bool) -> None:
+def info(recording: Path, topic_map: Path | None, as_json: bool) -> None:
     """Show the topics, rates, gaps, camera-to-CAN offset and metadata of RECORDING."""
     with recording.open("rb") as stream:
-        result = recording_info(_open_reader(recording, stream))
+        result = recording_info(_open_reader(recording, stream, topic_map=topic_map))
     if as_json:
         click.echo(json.dumps({"path": str(recording), **_jsonable(result)}, indent=2))
     else:
@@ -430,11 +436,7 @@ def format_replay(report: ReplayReport, source: Path) -> str:
 )
 @click.option("--end", help="Stop before this time (same forms as --start).")
 @click.option("--camera-topic", help="The camera topic (default: the only CompressedImage one).")
-@click.option(
-    "--topic-map",
-    type=click.Path(path_type=Path, dir_okay=False),
-    help="A ROS bag's topics: camera, CAN, speed field (TOML).",
-)
+@_topic_map_option
 @click.option(
     "--rate",
     type=click.FloatRange(min=0.0, min_open=True),
@@ -1332,6 +1334,7 @@ def _use_results(force_replay: bool | None) -> bool | None:
 @_start_option
 @_end_option
 @_replay_option
+@_topic_map_option
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @handle_errors
 def events(
@@ -1341,6 +1344,7 @@ def events(
     start: str | None,
     end: str | None,
     force_replay: bool | None,
+    topic_map: Path | None,
     as_json: bool,
 ) -> None:
     """List the moments worth a look in RECORDING, sorted by time, with their evidence.
@@ -1352,7 +1356,7 @@ def events(
     """
     cfg = _detector_config(config_path, profile)
     with _open_binary(recording, "rb") as stream:
-        reader = _open_reader(recording, stream)
+        reader = _open_reader(recording, stream, topic_map=topic_map)
         options = _window(reader, start, end)
         with _frame_progress(_camera_count(reader, None), "replaying") as progress:
             try:
@@ -1404,6 +1408,7 @@ def events(
 @_start_option
 @_end_option
 @_replay_option
+@_topic_map_option
 @handle_errors
 def view(
     recording: Path,
@@ -1416,6 +1421,7 @@ def view(
     start: str | None,
     end: str | None,
     force_replay: bool | None,
+    topic_map: Path | None,
 ) -> None:
     """Open RECORDING in rerun: frames, keypoints, statistics, CAN, brakes, events.
 
@@ -1432,7 +1438,7 @@ def view(
             tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="zsd-view-")))
             save_path = tmp / f"{recording.stem}.rrd"
         stream = stack.enter_context(_open_binary(recording, "rb"))
-        reader = _open_reader(recording, stream)
+        reader = _open_reader(recording, stream, topic_map=topic_map)
         options = _window(reader, start, end)
         progress = stack.enter_context(_frame_progress(_camera_count(reader, None), "viewing"))
         try:
