@@ -144,3 +144,35 @@ def test_view_of_a_missing_file_is_one_error_line(tmp_path: Path) -> None:
     out = invoke("view", str(tmp_path / "nope.mcap"), "--save", str(tmp_path / "x.rrd"))
     assert out.exit_code == 1
     assert "no such file" in out.output
+
+
+def test_a_results_file_is_plotted_against_the_thresholds_it_was_decided_on(
+    data: DeskData,
+    rerun_env: dict[str, str],  # noqa: F811
+) -> None:
+    """A paper results file viewed with the default profile shows paper's bars, not ours.
+
+    The paper's matrix has no shake, onset or return rule: those series and their
+    thresholds must be absent although the command's own profile (default) has them.
+    """
+    results = data.root / "paper.results.mcap"
+    out = invoke(
+        "replay", str(data.idle), "--profile", "paper", "-o", str(results), "--copy-inputs"
+    )
+    assert out.exit_code == 0, out.output
+    saved = data.root / "paper.rrd"
+    old = {k: os.environ.get(k) for k in ("HOME", "XDG_CONFIG_HOME")}
+    os.environ.update({k: rerun_env[k] for k in old})
+    try:
+        out = invoke("view", str(results), "--save", str(saved))
+        assert out.exit_code == 0, out.output
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    rows, _ = _rows(saved)
+    assert rows[viewer.MEAN_THRESHOLD] == FRAMES
+    for entity in viewer.MOTION_ENTITIES:
+        assert rows[entity] == 0, entity

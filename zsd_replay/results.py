@@ -9,7 +9,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from zsd_replay.detector.result import DetectorResult, MotionState
+from zsd_replay.detector.result import RESULT_FIELDS, DetectorResult, MotionState
 
 __all__ = [
     "DIGEST_IGNORED",
@@ -21,8 +21,9 @@ __all__ = [
     "summarize",
 ]
 
-DIGEST_IGNORED = frozenset({"latency_ms"})
-"""Fields of a result's JSON form that never enter a digest: they measure the machine."""
+DIGEST_IGNORED = frozenset(f.name for f in RESULT_FIELDS if not f.digested)
+"""Fields of a result's JSON form that never enter a digest (``ResultField.digested``)."""
+_DIGESTED = tuple(f for f in RESULT_FIELDS if f.digested)
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,7 +63,7 @@ def digest_line(result: DetectorResult) -> bytes:
     Floats are written with ``repr``, which round-trips exactly, so two results digest
     alike only when they are bit-identical.
     """
-    obj = {k: v for k, v in result.to_json().items() if k not in DIGEST_IGNORED}
+    obj = {f.name: f.json(result) for f in _DIGESTED}
     return json.dumps(obj, sort_keys=True, separators=(",", ":")).encode() + b"\n"
 
 

@@ -22,7 +22,6 @@ import os
 import signal
 import subprocess
 import sys
-from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -32,7 +31,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from zsd_replay.config import DetectorConfig
-from zsd_replay.detector.decision import explain, frame_thresholds
+from zsd_replay.detector import explain
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ZsdError
 from zsd_replay.gate import GateConfig
@@ -216,28 +215,11 @@ def blueprint() -> rrb.Blueprint:
     )
 
 
-def _jpeg_width(data: bytes) -> int:
-    """The width from a JPEG's SOF header, 0 when there is none (no decoding needed)."""
-    i = 2
-    while i + 9 < len(data):
-        if data[i] != 0xFF:
-            return 0
-        marker = data[i + 1]
-        length = int.from_bytes(data[i + 2 : i + 4], "big")
-        if marker in (0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE):
-            return int.from_bytes(data[i + 7 : i + 9], "big")
-        i += 2 + length
-    return 0
-
-
 class _Logger:
     """Logs frames as they come and the rest of a review at its end."""
 
-    def __init__(self, rec: rr.RecordingStream, config: DetectorConfig) -> None:
+    def __init__(self, rec: rr.RecordingStream) -> None:
         self.rec = rec
-        self.config = config
-        self.width = 0
-        self.times: deque[int] = deque(maxlen=config.tracks.window)
         self.last_state: str | None = None
         self.frame_times: list[int] = []
         self.frame_numbers: list[int] = []
@@ -325,10 +307,7 @@ class _Logger:
         self._at_frame(step.log_time, r.frame)
         self.frame_times.append(step.log_time)
         self.frame_numbers.append(r.frame)
-        self.times.append(step.log_time)
         if step.jpeg:
-            if not self.width:
-                self.width = _jpeg_width(step.jpeg)
             media = "image/png" if step.image_format.lower() == "png" else "image/jpeg"
             log(IMAGE, rr.EncodedImage(contents=step.jpeg, media_type=media))
             roi = r.roi_px
@@ -348,22 +327,23 @@ class _Logger:
                 log(MATCHES, rr.Points2D(ov.matched, colors=colours, radii=2.0))
                 strips = [p for p in ov.track_points if len(p) >= 2]
                 log(TRACKS, rr.LineStrips2D(strips, colors=_BLUE, radii=0.5))
-        th = frame_thresholds(
-            self.config.decision, self.config.tracks.window, self.width, self.times
-        )
+        # The bars the detector decided this frame against, carried by the result itself
+        # (a results file of another profile is plotted against its own thresholds).
+        th = r.thresholds
         log(MEAN, rr.Scalars(r.mean_displacement_px))
-        log(MEAN_THRESHOLD, rr.Scalars(th.mean))
-        if th.return_margin is not None:
-            log(RETURN_GAP, rr.Scalars(r.return_gap_px))
-            log(RETURN_MARGIN, rr.Scalars(th.return_margin))
         log(SIGMA, rr.Scalars(r.sigma_px))
-        log(SIGMA_THRESHOLD, rr.Scalars(th.sigma))
-        if th.shake > 0.0:
-            log(SHAKE, rr.Scalars(r.shake_px))
-            log(SHAKE_THRESHOLD, rr.Scalars(th.shake))
-        if th.onset_excess > 0.0:
-            log(ONSET, rr.Scalars(r.onset_excess_px))
-            log(ONSET_THRESHOLD, rr.Scalars(th.onset_bar(r.onset_envelope_px)))
+        if th is not None:
+            log(MEAN_THRESHOLD, rr.Scalars(th.mean))
+            log(SIGMA_THRESHOLD, rr.Scalars(th.sigma))
+            if th.return_margin is not None:
+                log(RETURN_GAP, rr.Scalars(r.return_gap_px))
+                log(RETURN_MARGIN, rr.Scalars(th.return_margin))
+            if th.shake > 0.0:
+                log(SHAKE, rr.Scalars(r.shake_px))
+                log(SHAKE_THRESHOLD, rr.Scalars(th.shake))
+            if th.onset_excess > 0.0:
+                log(ONSET, rr.Scalars(r.onset_excess_px))
+                log(ONSET_THRESHOLD, rr.Scalars(th.onset_bar(r.onset_envelope_px)))
         log(TRACK_COUNT, rr.Scalars(r.tracks))
         log(FULL_TRACKS, rr.Scalars(r.full_tracks))
         log(INLIERS, rr.Scalars(r.inliers))
@@ -372,7 +352,7 @@ class _Logger:
             log(STATE_DETECTED, rr.StateChange(state=r.state.value))
             log(
                 LOG_DETECTOR,
-                rr.TextLog(f"frame {r.frame}: {explain(r, th)}", level="INFO"),
+                rr.TextLog(f"frame {r.frame}: {explain(r)}", level="INFO"),
             )
             self.last_state = r.state.value
 
@@ -495,7 +475,7 @@ def view_recording(
     except (OSError, RuntimeError) as err:
         raise ZsdError(f"rerun: cannot {mode.value}: {err}") from err
     rec.send_recording_start_time_nanos(start)
-    logger = _Logger(rec, config)
+    logger = _Logger(rec)
 
     def frame(step: FrameStep) -> None:
         logger.frame(step)
@@ -511,7 +491,6 @@ def view_recording(
             on_frame=frame,
             gate_config=gate_config,
         )
-        logger.config = review.config
         logger.finish(review)
     finally:
         rec.flush()

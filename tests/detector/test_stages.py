@@ -8,11 +8,20 @@ import pytest
 from tests.factories import make_result
 from tests.framegen import quantize, shifted, texture
 from zsd_replay.config import RoiConfig, RoiProfile, RoiRule, load_profile
-from zsd_replay.detector.decision import came_back, decide, explain, frame_thresholds
+from zsd_replay.detector.decision import (
+    Decision,
+    Evidence,
+    Onset,
+    came_back,
+    classify,
+    decide,
+    explain,
+    frame_thresholds,
+)
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
 from zsd_replay.detector.features import ThresholdAdapter, detect_sift
 from zsd_replay.detector.matching import knn_ratio_match, match_frames
-from zsd_replay.detector.result import MotionState, VehicleSignals
+from zsd_replay.detector.result import MotionState, UnknownReason, VehicleSignals
 from zsd_replay.detector.roi import roi_pixels, select_profile
 from zsd_replay.detector.statistics import (
     displacement_stats,
@@ -326,13 +335,13 @@ def test_shake_rms_sees_oscillation_not_steady_motion():
     ],
 )
 def test_decision_matrix_on_its_boundaries(mean, sigma, expected):
-    assert decide(mean, sigma, mean_threshold=2.05, sigma_threshold=0.23) is expected
+    assert classify(mean, sigma, mean_threshold=2.05, sigma_threshold=0.23) is expected
 
 
 def test_shake_term_makes_vibration_only_when_enabled():
-    assert decide(0.1, 0.05, shake=0.5, shake_threshold=0.0) is MotionState.STATIC
-    assert decide(0.1, 0.05, shake=0.5, shake_threshold=0.3) is MotionState.VIBRATION
-    assert decide(0.1, 0.05, shake=0.3, shake_threshold=0.3) is MotionState.STATIC
+    assert classify(0.1, 0.05, shake=0.5, shake_threshold=0.0) is MotionState.STATIC
+    assert classify(0.1, 0.05, shake=0.5, shake_threshold=0.3) is MotionState.VIBRATION
+    assert classify(0.1, 0.05, shake=0.3, shake_threshold=0.3) is MotionState.STATIC
 
 
 def _positions(motions):
@@ -374,7 +383,7 @@ def test_onset_excess_is_how_far_the_latest_motion_leaves_the_envelope():
     ],
 )
 def test_onset_rule_on_its_boundaries(onset, excess_threshold, expected):
-    got = decide(
+    got = classify(
         0.5,
         0.05,
         mean_threshold=2.05,
@@ -418,7 +427,7 @@ def test_return_gap_is_how_far_past_its_older_positions_the_image_now_lies():
     ],
 )
 def test_a_returned_window_withholds_only_the_mean_rule(mean, returned, onset, expected):
-    got = decide(
+    got = classify(
         mean,
         0.5,
         mean_threshold=2.05,
@@ -539,3 +548,45 @@ def test_reverses_is_a_motion_against_the_sum():
     assert not reverses([(0.2, 0.0), (0.5, 0.3), (0.9, -0.2)])
     assert reverses([(1.0, 0.0), (-0.1, 0.0), (1.0, 0.0)])
     assert not reverses([(1.0, 0.0), (0.0, 1.0)])  # at right angles: not against
+
+
+# --- the final decision: one function from named evidence ---------------------------------------
+
+
+def _default_th():
+    return frame_thresholds(load_profile("default").decision, 5, 704, [0, 40_000_000])
+
+
+def test_decide_a_held_launch_turns_standing_into_moving_and_says_so():
+    th = _default_th()
+    still = Evidence(mean=0.1, sigma=0.05)
+    assert decide(still, th).state is MotionState.STATIC
+    held = decide(Evidence(mean=0.1, sigma=0.05, launch_holds=True), th)
+    assert (held.state, held.held) == (MotionState.MOVING, True)
+    # A launch holding over a window the matrix already calls moving is not "held".
+    moving = decide(Evidence(mean=3.0, sigma=0.05, launch_holds=True), th)
+    assert (moving.state, moving.held) == (MotionState.MOVING, False)
+
+
+def test_decide_steady_motion_is_moving_only_where_the_profile_says_so():
+    steady = Evidence(mean=0.5, sigma=0.05, steady=True)
+    assert decide(steady, _default_th()).state is MotionState.MOVING
+    paper = frame_thresholds(load_profile("paper").decision, 5, 704, [0, 40_000_000])
+    assert decide(steady, paper).state is MotionState.STATIC
+
+
+def test_decide_a_problem_is_unknown_unless_steady_motion_without_tracks():
+    th = _default_th()
+    few = Evidence(mean=0.0, sigma=0.0, problem=UnknownReason.FEW_TRACKS)
+    assert decide(few, th) == Decision(MotionState.UNKNOWN, UnknownReason.FEW_TRACKS)
+    few_steady = Evidence(mean=0.0, sigma=0.0, steady=True, problem=UnknownReason.FEW_TRACKS)
+    assert decide(few_steady, th) == Decision(MotionState.MOVING, UnknownReason.NONE)
+    # Any other problem stays unknown, however steady the image moves.
+    dark = Evidence(mean=9.0, sigma=0.0, steady=True, problem=UnknownReason.BAD_FRAME)
+    assert decide(dark, th).state is MotionState.UNKNOWN
+
+
+def test_decide_onset_fires_from_the_evidence():
+    th = _default_th()
+    onset = Onset(last=1.0, excess=1.0, envelope=0.5)
+    assert decide(Evidence(mean=0.1, sigma=0.05, onset=onset), th).state is MotionState.MOVING

@@ -160,3 +160,34 @@ def test_a_detector_result_survives_its_proto_with_every_field() -> None:
     )
     back = detector_result_from_proto(detector_result_to_proto(result, timestamp=1))
     assert back == result
+
+
+@pytest.mark.parametrize("return_margin", [0.26, None])
+def test_the_thresholds_a_result_was_decided_on_survive_its_proto(return_margin) -> None:
+    """thresholds is compare=False on the result, so it is checked on its own."""
+    from tests.factories import make_result
+    from zsd_replay.detector import MotionState, Thresholds
+    from zsd_replay.recording.convert import detector_result_from_proto, detector_result_to_proto
+
+    th = Thresholds(
+        mean=2.3,
+        sigma=0.3,
+        shake=0.12,
+        stuck=0.2,
+        per_interval=0.575,
+        onset=0.29,
+        onset_excess=0.14,
+        onset_envelope_share=0.4,
+        return_margin=return_margin,
+        min_tracks=4,
+        steady_moving=True,
+        steady_without_tracks=False,
+    )
+    result = make_result(MotionState.STATIC, 40_000_000, thresholds=th)
+    back = detector_result_from_proto(detector_result_to_proto(result, timestamp=1))
+    assert back.thresholds == th
+    # A result written without them reads back without them.
+    bare = detector_result_from_proto(
+        detector_result_to_proto(make_result(MotionState.STATIC, 0), timestamp=1)
+    )
+    assert bare.thresholds is None

@@ -142,6 +142,13 @@ def test_the_expected_file_round_trips(recs, default_report):
             sigma_y_px=st.floats(0, 1e3).map(lambda v: round(v, 6)),
             sigma_px=st.floats(0, 1e3).map(lambda v: round(v, 6)),
             shake_px=st.floats(0, 1e3).map(lambda v: round(v, 6)),
+            last_motion_px=st.floats(0, 1e3).map(lambda v: round(v, 6)),
+            onset_excess_px=st.floats(0, 1e3).map(lambda v: round(v, 6)),
+            onset_envelope_px=st.floats(0, 1e3).map(lambda v: round(v, 6)),
+            window_motion_px=st.floats(0, 1e3).map(lambda v: round(v, 6)),
+            return_gap_px=st.floats(0, 1e3).map(lambda v: round(v, 6)),
+            returned=st.booleans(),
+            onset_held=st.booleans(),
             keypoints=st.integers(0, 10**5),
             matches=st.integers(0, 10**5),
             inliers=st.integers(0, 10**5),
@@ -160,6 +167,46 @@ def test_the_expected_file_round_trips(recs, default_report):
 def test_any_rows_round_trip_through_the_text(rows):
     out = ExpectedOutput("r.mcap", "default", "c" * 64, "d" * 64, tuple(rows), {"static": 1})
     assert parse_expected(format_expected(out), source="x.tsv").rows == out.rows
+
+
+def _changed(column: str, value):
+    """A value of ``column`` that differs from ``value`` by more than its tolerance."""
+    if isinstance(value, bool):
+        return not value
+    if isinstance(value, int):
+        return value + 1
+    if isinstance(value, float):
+        return value + 10 * DEFAULT_TOLERANCES.of(column) + 1e-3
+    if isinstance(value, tuple):
+        return (value[0] + 1, *value[1:])
+    if column == "reason":
+        return "low_texture" if value != "low_texture" else "warmup"
+    return value + "x"
+
+
+@pytest.mark.parametrize("column", [c for c in COLUMNS if c not in ("frame", "state")])
+def test_check_fails_on_a_change_to_any_digested_field(default_report, column):
+    """Every field the digest covers is compared: none can change while the check passes."""
+    expected = ExpectedOutput.from_report(default_report, recording="stop.mcap")
+    rows = list(expected.rows)
+    last = rows[-1]
+    changed = {c: getattr(last, c) for c in COLUMNS}
+    changed[column] = _changed(column, changed[column])
+    rows[-1] = ExpectedRow(**changed)
+    actual = ExpectedOutput(
+        expected.recording, expected.profile, expected.config_digest, "other", tuple(rows)
+    )
+    diff = compare(expected, actual)
+    assert not diff.passed
+    assert [d.field for d in diff.drifts] == [column]
+
+
+def test_the_columns_are_the_digested_result_fields():
+    from zsd_replay.detector.result import RESULT_FIELDS
+    from zsd_replay.results import DIGEST_IGNORED
+
+    assert set(COLUMNS) == {f.name for f in RESULT_FIELDS} - DIGEST_IGNORED
+    assert {"latency_ms", "thresholds"} == DIGEST_IGNORED
 
 
 def test_another_sigma_threshold_fails_with_the_changed_frames(recs, strict_config, default_report):
@@ -269,7 +316,7 @@ CORRUPT = {
     ),
     "short_row": (
         lambda lines: [*lines[:10], lines[10].rsplit("\t", 2)[0], *lines[11:]],
-        ":11: 19 tab-separated cells, want 21",
+        f":11: {len(COLUMNS) - 2} tab-separated cells, want {len(COLUMNS)}",
     ),
     "truncated": (
         lambda lines: lines[:-3],

@@ -1,16 +1,28 @@
-"""The dual-threshold state decision matrix (paper section 3.4), with our shake term."""
+"""The frame's state: the dual-threshold matrix (paper section 3.4) and the rules we add.
+
+:func:`decide` is the one place a frame's final state and reason are chosen, from named
+evidence the detector measured (:class:`Evidence`) and the thresholds of the frame
+(:class:`~zsd_replay.detector.result.Thresholds`); :func:`classify` is the matrix with the
+mean, onset, return and shake terms that it starts from, and :func:`explain` says in one
+line which rule gave a stored result its state.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from zsd_replay.config import DecisionConfig
-from zsd_replay.detector.result import DetectorResult, MotionState
+from zsd_replay.detector.result import DetectorResult, MotionState, Thresholds, UnknownReason
 
 __all__ = [
+    "Decision",
+    "Evidence",
+    "Onset",
     "Thresholds",
     "came_back",
+    "classify",
     "decide",
     "explain",
     "frame_thresholds",
@@ -19,24 +31,38 @@ __all__ = [
 ]
 
 
+class Onset(NamedTuple):
+    """What the onset rule looks at (``statistics.onset_excess``), all in px."""
+
+    last: float = 0.0  # the latest frame-to-frame motion
+    excess: float = 0.0  # how far it carried the image past where it has been
+    envelope: float = 0.0  # the extent of where it has been
+
+
+_NO_ONSET = Onset()
+
+
 @dataclass(frozen=True, slots=True)
-class Thresholds:
-    """The thresholds one frame is decided on, in px at the frame's size and rate."""
+class Evidence:
+    """What the detector measured on one frame, as the decision takes it."""
 
-    mean: float
-    sigma: float
-    shake: float  # 0: the shake term is off
-    stuck: float  # inliers moving less are left out of the global motion; 0: none are
-    per_interval: float  # the mean threshold's share of one frame-to-frame interval
-    onset: float  # the onset rule's threshold on the latest interval
-    onset_excess: float  # past the envelope; 0: the onset rule is off
-    onset_envelope_share: float  # and past this share of the envelope's extent
-    return_margin: float | None  # a reversing window no further than this past: None, off
-    min_tracks: int  # fewer full trajectories: unknown, or moving on steady global motion
+    mean: float  # the trajectories' mean displacement over the window
+    sigma: float  # their spread (sigma_x, sigma_y combined)
+    shake: float = 0.0  # RMS of the window's global motions about their mean
+    onset: Onset = _NO_ONSET
+    returned: bool = False  # the window's motions reverse and the image is back
+    launch_holds: bool = False  # the image is still past the envelope a launch left
+    steady: bool = False  # a full window of steady one-way global motion over the mean bar
+    problem: UnknownReason = UnknownReason.NONE  # why the evidence cannot decide, if it cannot
 
-    def onset_bar(self, envelope: float) -> float:
-        """How far past an envelope of this extent (px) the onset rule asks the image to go."""
-        return onset_bar(self.onset_excess, self.onset_envelope_share, envelope)
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """The frame's final state, why it is unknown (if it is) and whether a launch held it."""
+
+    state: MotionState
+    reason: UnknownReason
+    held: bool = False
 
 
 def onset_bar(onset_excess: float, envelope_share: float, envelope: float) -> float:
@@ -79,6 +105,8 @@ def frame_thresholds(
     per_interval = mean / max(1, window - 1)
     onset = d.onset_rate * per_interval
     return Thresholds(
+        steady_moving=d.steady_moving,
+        steady_without_tracks=d.steady_without_tracks,
         mean=mean,
         sigma=d.sigma_threshold_px,
         shake=d.shake_threshold_px * k,
@@ -102,7 +130,41 @@ def came_back(th: Thresholds, mean: float, gap: float, reverses: bool) -> bool:
     return th.return_margin is not None and mean > th.mean and reverses and gap <= th.return_margin
 
 
-def decide(
+def decide(ev: Evidence, th: Thresholds) -> Decision:
+    """The frame's final state and reason, from what was measured and the frame's thresholds.
+
+    In order: the matrix (:func:`classify`); a launch the onset rule saw that still holds
+    turns standing into moving; with ``steady_moving`` a steady one-way global motion
+    does too. Then the evidence's problem: with too few trajectories a steady motion is
+    still moving (``steady_without_tracks``), and any other problem is ``unknown``.
+    """
+    state = classify(
+        ev.mean,
+        ev.sigma,
+        mean_threshold=th.mean,
+        sigma_threshold=th.sigma,
+        shake=ev.shake,
+        shake_threshold=th.shake,
+        onset=ev.onset,
+        onset_threshold=th.onset,
+        onset_excess=th.onset_excess,
+        onset_envelope_share=th.onset_envelope_share,
+        returned=ev.returned,
+    )
+    held = ev.launch_holds and state.standing
+    if held:
+        state = MotionState.MOVING
+    if th.steady_moving and ev.steady and state.standing:
+        state = MotionState.MOVING
+    reason = ev.problem
+    if reason is UnknownReason.FEW_TRACKS and th.steady_without_tracks and ev.steady:
+        return Decision(MotionState.MOVING, UnknownReason.NONE, held)
+    if reason is not UnknownReason.NONE:
+        return Decision(MotionState.UNKNOWN, reason, held)
+    return Decision(state, reason, held)
+
+
+def classify(
     mean_displacement: float,
     sigma: float,
     *,
@@ -143,10 +205,17 @@ def decide(
     return MotionState.STATIC
 
 
-def explain(result: DetectorResult, th: Thresholds) -> str:
-    """One line: the state of ``result`` and the rule of :func:`decide` that gave it."""
+def explain(result: DetectorResult, th: Thresholds | None = None) -> str:
+    """One line: the state of ``result`` and the rule of :func:`decide` that gave it.
+
+    ``th``: the thresholds to explain against; by default those the result carries. A
+    result without them (made by hand, or read from an older file) gets its state only.
+    """
     if not result.valid:
         return f"unknown ({result.reason.value or 'invalid'})"
+    th = th if th is not None else result.thresholds
+    if th is None:
+        return f"{result.state.value} (no thresholds recorded with this result)"
     mean, sigma, shake = result.mean_displacement_px, result.sigma_px, result.shake_px
     if mean > th.mean and not result.returned:
         return f"moving: mean displacement {mean:.2f} px > {th.mean:.2f}"

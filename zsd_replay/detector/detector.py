@@ -13,7 +13,8 @@ import numpy.typing as npt
 
 from zsd_replay.config import DetectorConfig
 from zsd_replay.detector.decision import (
-    Thresholds,
+    Evidence,
+    Onset,
     came_back,
     decide,
     frame_thresholds,
@@ -27,6 +28,7 @@ from zsd_replay.detector.result import (
     Latency,
     MotionState,
     Overlay,
+    Thresholds,
     UnknownReason,
     VehicleSignals,
 )
@@ -229,7 +231,7 @@ class ZeroSpeedDetector:
         ready = d.onset_history > 0 and (
             len(positions) > d.onset_history or (len(positions) >= cfg.tracks.window and not swings)
         )
-        onset = onset_excess(positions[-d.onset_history - 1 :]) if ready else (0.0, 0.0, 0.0)
+        onset = Onset(*onset_excess(positions[-d.onset_history - 1 :])) if ready else Onset()
         # The return rule, like the onset rule's envelope, needs its whole history.
         full = th.return_margin is not None and len(positions) > d.return_history
         gap = (
@@ -238,35 +240,27 @@ class ZeroSpeedDetector:
             else 0.0
         )
         returned = full and came_back(th, stats.mean_displacement, gap, swings)
-        state = decide(
-            stats.mean_displacement,
-            stats.sigma,
-            mean_threshold=th.mean,
-            sigma_threshold=th.sigma,
-            shake=shake,
-            shake_threshold=th.shake,
-            onset=onset,
-            onset_threshold=th.onset,
-            onset_excess=th.onset_excess,
-            onset_envelope_share=th.onset_envelope_share,
-            returned=returned,
-        )
         fired = onset_fires(onset, th.onset, th.onset_excess, th.onset_envelope_share)
-        held = self._hold_launch(fired, onset, positions, th) and state.standing
-        if held:
-            state = MotionState.MOVING
+        holds = self._hold_launch(fired, onset, positions, th)
         window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0
-        reason = self._unknown_reason(crop, blank, len(feats), stats.n)
         steady = (
             len(motions) == cfg.tracks.window - 1
             and steady_motion(motions, th.per_interval) > th.mean
         )
-        if d.steady_moving and steady and state.standing:
-            state = MotionState.MOVING
-        if reason is UnknownReason.FEW_TRACKS and d.steady_without_tracks and steady:
-            state, reason = MotionState.MOVING, UnknownReason.NONE
-        elif reason is not UnknownReason.NONE:
-            state = MotionState.UNKNOWN
+        decision = decide(
+            Evidence(
+                mean=stats.mean_displacement,
+                sigma=stats.sigma,
+                shake=shake,
+                onset=onset,
+                returned=returned,
+                launch_holds=holds,
+                steady=steady,
+                problem=self._unknown_reason(crop, blank, len(feats), stats.n),
+            ),
+            th,
+        )
+        state, reason = decision.state, decision.reason
         t7 = time.perf_counter_ns()
 
         result = DetectorResult(
@@ -292,12 +286,13 @@ class ZeroSpeedDetector:
             edge_threshold=edge,
             shake_px=shake,
             last_motion_px=float(np.hypot(*motions[-1])) if motions else 0.0,
-            onset_excess_px=onset[1],
-            onset_envelope_px=onset[2],
+            onset_excess_px=onset.excess,
+            onset_envelope_px=onset.envelope,
             window_motion_px=window_motion,
             return_gap_px=gap,
             returned=returned and state is not MotionState.UNKNOWN,
-            onset_held=held and state is not MotionState.UNKNOWN,
+            onset_held=decision.held and state is not MotionState.UNKNOWN,
+            thresholds=th,
             latency=Latency(
                 enhance=_ms(t1, t2),
                 roi=_ms(t0, t1),
@@ -317,7 +312,7 @@ class ZeroSpeedDetector:
     def _hold_launch(
         self,
         fired: bool,
-        onset: tuple[float, float, float],
+        onset: Onset,
         positions: list[tuple[float, float]],
         th: Thresholds,
     ) -> bool:
@@ -335,7 +330,7 @@ class ZeroSpeedDetector:
             return False
         x, y = positions[-1]
         if fired:
-            last, excess, envelope = onset
+            last, excess, envelope = onset.last, onset.excess, onset.envelope
             px, py = positions[-2]
             u = ((x - px) / last, (y - py) / last)
             edge = x * u[0] + y * u[1] - excess

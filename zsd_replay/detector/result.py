@@ -10,11 +10,14 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "RESULT_FIELDS",
     "DetectorResult",
     "Latency",
     "MotionState",
     "Overlay",
+    "ResultField",
     "Roi",
+    "Thresholds",
     "UnknownReason",
     "VehicleSignals",
 ]
@@ -106,6 +109,50 @@ class Latency:
         }
 
 
+@dataclass(frozen=True, slots=True)
+class Thresholds:
+    """The thresholds and rules one frame is decided on, in px at the frame's size and rate.
+
+    The detector works them out per frame from the configuration, the frame's width and the
+    window's frame rate (``decision.frame_thresholds``) and each result carries them, so
+    whoever reads a result (the viewer, events, eval) sees the bars it was decided against.
+    """
+
+    mean: float
+    sigma: float
+    shake: float  # 0: the shake term is off
+    stuck: float  # inliers moving less are left out of the global motion; 0: none are
+    per_interval: float  # the mean threshold's share of one frame-to-frame interval
+    onset: float  # the onset rule's threshold on the latest interval
+    onset_excess: float  # past the envelope; 0: the onset rule is off
+    onset_envelope_share: float  # and past this share of the envelope's extent
+    return_margin: float | None  # a reversing window no further than this past: None, off
+    min_tracks: int  # fewer full trajectories: unknown, or moving on steady global motion
+    steady_moving: bool = False  # a steady one-way global motion is moving
+    steady_without_tracks: bool = False  # ... also with fewer than min_tracks trajectories
+
+    def onset_bar(self, envelope: float) -> float:
+        """How far past an envelope of this extent (px) the onset rule asks the image to go."""
+        return max(self.onset_excess, self.onset_envelope_share * envelope)
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of these thresholds."""
+        return {
+            "mean": self.mean,
+            "sigma": self.sigma,
+            "shake": self.shake,
+            "stuck": self.stuck,
+            "per_interval": self.per_interval,
+            "onset": self.onset,
+            "onset_excess": self.onset_excess,
+            "onset_envelope_share": self.onset_envelope_share,
+            "return_margin": self.return_margin,
+            "min_tracks": self.min_tracks,
+            "steady_moving": self.steady_moving,
+            "steady_without_tracks": self.steady_without_tracks,
+        }
+
+
 FloatArray = npt.NDArray[np.float32]
 BoolArray = npt.NDArray[np.bool_]
 
@@ -153,39 +200,86 @@ class DetectorResult:
     return_gap_px: float = 0.0
     returned: bool = False
     onset_held: bool = False
+    # What the frame was decided against; None only for results made by hand or read from
+    # a file written before results carried them.
+    thresholds: Thresholds | None = field(default=None, compare=False)
     latency: Latency = field(default_factory=Latency, compare=False)
     overlay: Overlay | None = field(default=None, compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of this result (schema: ``schemas/detector_result.schema.json``)."""
-        return {
-            "frame": self.frame,
-            "log_time": self.log_time,
-            "state": self.state.value,
-            "valid": self.valid,
-            "reason": self.reason.value,
-            "mean_displacement_px": self.mean_displacement_px,
-            "sigma_x_px": self.sigma_x_px,
-            "sigma_y_px": self.sigma_y_px,
-            "sigma_px": self.sigma_px,
-            "shake_px": self.shake_px,
-            "last_motion_px": self.last_motion_px,
-            "onset_excess_px": self.onset_excess_px,
-            "onset_envelope_px": self.onset_envelope_px,
-            "window_motion_px": self.window_motion_px,
-            "return_gap_px": self.return_gap_px,
-            "returned": self.returned,
-            "onset_held": self.onset_held,
-            "keypoints": self.keypoints,
-            "matches": self.matches,
-            "inliers": self.inliers,
-            "tracks": self.tracks,
-            "full_tracks": self.full_tracks,
-            "roi_px": self.roi_px.as_list(),
-            "roi_profile": self.roi_profile,
-            "roi_switched": self.roi_switched,
-            "clahe_clip": self.clahe_clip,
-            "contrast_threshold": self.contrast_threshold,
-            "edge_threshold": self.edge_threshold,
-            "latency_ms": self.latency.as_dict(),
-        }
+        return {f.name: f.json(self) for f in RESULT_FIELDS}
+
+
+@dataclass(frozen=True, slots=True)
+class ResultField:
+    """One field of a result as the outputs see it: its JSON name, kind and comparison.
+
+    ``RESULT_FIELDS`` is the one list of them: the JSON line, the digest (the ``digested``
+    ones), the expected TSV's columns and the regression check's comparison (``tolerance``:
+    how far a replay may move the value before the check fails, 0 exact) derive from it.
+    """
+
+    name: str
+    kind: str  # int, float, bool, str, state, reason, roi, latency, thresholds
+    tolerance: float = 0.0
+    digested: bool = True
+    attr: str = ""  # the DetectorResult attribute, when it is not ``name``
+
+    def value(self, result: DetectorResult) -> Any:
+        """The field's value on ``result``, as the dataclass holds it."""
+        return getattr(result, self.attr or self.name)
+
+    def json(self, result: DetectorResult) -> Any:
+        """The field's value on ``result`` in its JSON form."""
+        v = self.value(result)
+        if self.kind in ("state", "reason"):
+            return v.value
+        if self.kind == "roi":
+            return v.as_list()
+        if self.kind == "latency":
+            return v.as_dict()
+        if self.kind == "thresholds":
+            return None if v is None else v.to_json()
+        return v
+
+
+_PX = 1e-4  # pixel statistics: far below any threshold's margin, far above float noise
+_ADAPT = 1e-5  # adaptive parameters: exact up to an expected file's 6 decimals
+
+RESULT_FIELDS: tuple[ResultField, ...] = (
+    ResultField("frame", "int"),
+    ResultField("log_time", "int"),
+    ResultField("state", "state"),
+    ResultField("valid", "bool"),
+    ResultField("reason", "reason"),
+    ResultField("mean_displacement_px", "float", _PX),
+    ResultField("sigma_x_px", "float", _PX),
+    ResultField("sigma_y_px", "float", _PX),
+    ResultField("sigma_px", "float", _PX),
+    ResultField("shake_px", "float", _PX),
+    ResultField("last_motion_px", "float", _PX),
+    ResultField("onset_excess_px", "float", _PX),
+    ResultField("onset_envelope_px", "float", _PX),
+    ResultField("window_motion_px", "float", _PX),
+    ResultField("return_gap_px", "float", _PX),
+    ResultField("returned", "bool"),
+    ResultField("onset_held", "bool"),
+    ResultField("keypoints", "int"),
+    ResultField("matches", "int"),
+    ResultField("inliers", "int"),
+    ResultField("tracks", "int"),
+    ResultField("full_tracks", "int"),
+    ResultField("roi_px", "roi"),
+    ResultField("roi_profile", "str"),
+    ResultField("roi_switched", "bool"),
+    ResultField("clahe_clip", "float", _ADAPT),
+    ResultField("contrast_threshold", "float", _ADAPT),
+    ResultField("edge_threshold", "float", _ADAPT),
+    # A function of the configuration (whose digest the results carry), the frame's width
+    # and the window's frame rate: shown, not digested.
+    ResultField("thresholds", "thresholds", digested=False),
+    # They measure the machine, not the detector.
+    ResultField("latency_ms", "latency", digested=False, attr="latency"),
+)
+"""Every field of a result's JSON form, in output order."""

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from types import MappingProxyType
 
-from zsd_replay.detector.result import DetectorResult, Latency, MotionState, Roi, UnknownReason
+from zsd_replay.detector.result import (
+    RESULT_FIELDS,
+    DetectorResult,
+    Latency,
+    MotionState,
+    Roi,
+    Thresholds,
+    UnknownReason,
+)
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import messages as pb
 
@@ -52,42 +60,50 @@ def motion_state_from_proto(value: int) -> MotionState:
         ) from err
 
 
+def _thresholds_to_proto(th: Thresholds) -> pb.Thresholds:
+    values = th.to_json()
+    if values["return_margin"] is None:
+        del values["return_margin"]
+    return pb.Thresholds(**values)
+
+
+def _thresholds_from_proto(m: pb.Thresholds) -> Thresholds:
+    return Thresholds(
+        mean=m.mean,
+        sigma=m.sigma,
+        shake=m.shake,
+        stuck=m.stuck,
+        per_interval=m.per_interval,
+        onset=m.onset,
+        onset_excess=m.onset_excess,
+        onset_envelope_share=m.onset_envelope_share,
+        return_margin=m.return_margin if m.HasField("return_margin") else None,
+        min_tracks=m.min_tracks,
+        steady_moving=m.steady_moving,
+        steady_without_tracks=m.steady_without_tracks,
+    )
+
+
+# Fields whose protobuf form is not the value itself; every other field of RESULT_FIELDS is
+# a scalar of the same name in zsd.DetectorResult.
+_SPECIAL = frozenset({"state", "reason", "roi", "latency", "thresholds"})
+_SCALARS = tuple(f for f in RESULT_FIELDS if f.kind not in _SPECIAL)
+
+
 def detector_result_to_proto(result: DetectorResult, *, timestamp: int) -> pb.DetectorResult:
     """Build the ``zsd.DetectorResult`` of ``result``; ``timestamp`` is the frame's device time."""
     roi = result.roi_px
-    lat = result.latency
-    return pb.DetectorResult(
+    message = pb.DetectorResult(
         timestamp=timestamp,
-        frame=result.frame,
-        log_time=result.log_time,
         state=_STATE_TO_PB[result.state],
-        valid=result.valid,
         reason=_REASON_TO_PB[result.reason],
-        mean_displacement_px=result.mean_displacement_px,
-        sigma_x_px=result.sigma_x_px,
-        sigma_y_px=result.sigma_y_px,
-        sigma_px=result.sigma_px,
-        shake_px=result.shake_px,
-        last_motion_px=result.last_motion_px,
-        onset_excess_px=result.onset_excess_px,
-        onset_envelope_px=result.onset_envelope_px,
-        window_motion_px=result.window_motion_px,
-        return_gap_px=result.return_gap_px,
-        returned=result.returned,
-        onset_held=result.onset_held,
-        keypoints=result.keypoints,
-        matches=result.matches,
-        inliers=result.inliers,
-        tracks=result.tracks,
-        full_tracks=result.full_tracks,
         roi_px=pb.Roi(x0=roi.x0, y0=roi.y0, x1=roi.x1, y1=roi.y1),
-        roi_profile=result.roi_profile,
-        roi_switched=result.roi_switched,
-        clahe_clip=result.clahe_clip,
-        contrast_threshold=result.contrast_threshold,
-        edge_threshold=result.edge_threshold,
-        latency_ms=pb.Latency(**lat.as_dict()),
+        latency_ms=pb.Latency(**result.latency.as_dict()),
+        **{f.name: f.value(result) for f in _SCALARS},
     )
+    if result.thresholds is not None:
+        message.thresholds.CopyFrom(_thresholds_to_proto(result.thresholds))
+    return message
 
 
 def detector_result_from_proto(message: pb.DetectorResult) -> DetectorResult:
@@ -98,42 +114,12 @@ def detector_result_from_proto(message: pb.DetectorResult) -> DetectorResult:
     roi = message.roi_px
     lat = message.latency_ms
     return DetectorResult(
-        frame=message.frame,
-        log_time=message.log_time,
         state=motion_state_from_proto(message.state),
-        valid=message.valid,
         reason=reason,
-        mean_displacement_px=message.mean_displacement_px,
-        sigma_x_px=message.sigma_x_px,
-        sigma_y_px=message.sigma_y_px,
-        sigma_px=message.sigma_px,
-        shake_px=message.shake_px,
-        last_motion_px=message.last_motion_px,
-        onset_excess_px=message.onset_excess_px,
-        onset_envelope_px=message.onset_envelope_px,
-        window_motion_px=message.window_motion_px,
-        return_gap_px=message.return_gap_px,
-        returned=message.returned,
-        onset_held=message.onset_held,
-        keypoints=message.keypoints,
-        matches=message.matches,
-        inliers=message.inliers,
-        tracks=message.tracks,
-        full_tracks=message.full_tracks,
         roi_px=Roi(roi.x0, roi.y0, roi.x1, roi.y1),
-        roi_profile=message.roi_profile,
-        roi_switched=message.roi_switched,
-        clahe_clip=message.clahe_clip,
-        contrast_threshold=message.contrast_threshold,
-        edge_threshold=message.edge_threshold,
-        latency=Latency(
-            enhance=lat.enhance,
-            roi=lat.roi,
-            features=lat.features,
-            matching=lat.matching,
-            tracks=lat.tracks,
-            statistics=lat.statistics,
-            decision=lat.decision,
-            total=lat.total,
+        thresholds=(
+            _thresholds_from_proto(message.thresholds) if message.HasField("thresholds") else None
         ),
+        latency=Latency(**{k: getattr(lat, k) for k in Latency().as_dict()}),
+        **{f.attr or f.name: getattr(message, f.name) for f in _SCALARS},
     )

@@ -16,6 +16,7 @@ from zsd_replay.recording._generated.zsd.detector_result_pb2 import (
     DetectorResult,
     Latency,
     Roi,
+    Thresholds,
     UnknownReason,
 )
 from zsd_replay.recording._generated.zsd.gate_decision_pb2 import GateDecision
@@ -43,6 +44,7 @@ __all__ = [
     "RecorderStatus",
     "Roi",
     "SpeedSource",
+    "Thresholds",
     "UnknownReason",
     "VehicleSpeed",
     "file_descriptor_set",

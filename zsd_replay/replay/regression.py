@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from zsd_replay.detector.result import DetectorResult, MotionState, UnknownReason
+from zsd_replay.detector.result import RESULT_FIELDS, DetectorResult, MotionState, UnknownReason
 from zsd_replay.errors import RecordingError
 from zsd_replay.replay.session import ReplayReport
 
@@ -42,7 +42,7 @@ __all__ = [
 ]
 
 EXPECTED_SUFFIX = ".expected.tsv"
-FORMAT = "zsd-replay expected output v1"
+FORMAT = "zsd-replay expected output v2"
 DECIMALS = 6
 """Decimals of every float in an expected file: far below any tolerance, short in a diff."""
 STATES = tuple(s.value for s in MotionState)
@@ -50,70 +50,57 @@ FIRST = 10
 """How many first differing frames a diff lists per kind."""
 
 
-@dataclass(frozen=True, slots=True)
-class ExpectedRow:
-    """One frame of an expected output: every result field that enters the digest."""
+_DIGESTED = tuple(f for f in RESULT_FIELDS if f.digested)
+COLUMNS: tuple[str, ...] = tuple(f.name for f in _DIGESTED)
+"""The TSV columns, in order: every result field that enters the digest (``RESULT_FIELDS``)."""
+_KIND = MappingProxyType({f.name: f.kind for f in _DIGESTED})
 
-    frame: int
-    log_time: int
-    state: str
-    valid: bool
-    reason: str
-    mean_displacement_px: float
-    sigma_x_px: float
-    sigma_y_px: float
-    sigma_px: float
-    shake_px: float
-    keypoints: int
-    matches: int
-    inliers: int
-    tracks: int
-    full_tracks: int
-    roi_profile: str
-    roi_switched: bool
-    roi_px: tuple[int, int, int, int]
-    clahe_clip: float
-    contrast_threshold: float
-    edge_threshold: float
+
+class ExpectedRow:
+    """One frame of an expected output: every result field that enters the digest.
+
+    Built from ``RESULT_FIELDS``, so a field added to the results is in the digest, the
+    expected file and the comparison at once. Values are read as attributes
+    (``row.mean_displacement_px``); floats are rounded to ``DECIMALS`` as the file keeps them.
+    """
+
+    __slots__ = ("_values",)
+
+    def __init__(self, **values: Any) -> None:
+        if set(values) != set(COLUMNS):
+            missing = sorted(set(COLUMNS) - set(values))
+            extra = sorted(set(values) - set(COLUMNS))
+            raise TypeError(f"ExpectedRow: missing {missing!r}, unknown {extra!r}")
+        self._values = tuple(values[c] for c in COLUMNS)
 
     @classmethod
     def of(cls, result: DetectorResult) -> ExpectedRow:
         """The row of a result, floats rounded to ``DECIMALS`` as the file keeps them."""
-        r = result.roi_px
-        return cls(
-            frame=result.frame,
-            log_time=result.log_time,
-            state=result.state.value,
-            valid=result.valid,
-            reason=result.reason.value,
-            mean_displacement_px=_round(result.mean_displacement_px),
-            sigma_x_px=_round(result.sigma_x_px),
-            sigma_y_px=_round(result.sigma_y_px),
-            sigma_px=_round(result.sigma_px),
-            shake_px=_round(result.shake_px),
-            keypoints=result.keypoints,
-            matches=result.matches,
-            inliers=result.inliers,
-            tracks=result.tracks,
-            full_tracks=result.full_tracks,
-            roi_profile=result.roi_profile,
-            roi_switched=result.roi_switched,
-            roi_px=(r.x0, r.y0, r.x1, r.y1),
-            clahe_clip=_round(result.clahe_clip),
-            contrast_threshold=_round(result.contrast_threshold),
-            edge_threshold=_round(result.edge_threshold),
-        )
+        values: dict[str, Any] = {}
+        for f in _DIGESTED:
+            v = f.json(result)
+            if f.kind == "float":
+                v = _round(v)
+            elif f.kind == "roi":
+                v = tuple(v)
+            values[f.name] = v
+        return cls(**values)
 
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self._values[COLUMNS.index(name)]
+        except ValueError:
+            raise AttributeError(name) from None
 
-COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(ExpectedRow))
-"""The TSV columns, in order."""
-_FLOATS = frozenset(
-    f.name
-    for f in fields(ExpectedRow)
-    if f.type in ("float", float)  # annotations are strings
-)
-_INTS = frozenset({"frame", "log_time", "keypoints", "matches", "inliers", "tracks", "full_tracks"})
-_BOOLS = frozenset({"valid", "roi_switched"})
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, ExpectedRow) and self._values == other._values
+
+    def __hash__(self) -> int:
+        return hash(self._values)
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{c}={v!r}" for c, v in zip(COLUMNS, self._values, strict=True))
+        return f"ExpectedRow({inner})"
 
 
 @dataclass(frozen=True, slots=True)
@@ -134,23 +121,11 @@ class Tolerances:
 
 
 DEFAULT_TOLERANCES = Tolerances(
-    fields=MappingProxyType(
-        {
-            "mean_displacement_px": 1e-4,
-            "sigma_x_px": 1e-4,
-            "sigma_y_px": 1e-4,
-            "sigma_px": 1e-4,
-            "shake_px": 1e-4,
-            # Adaptive parameters: exact up to the file's rounding (5e-7 each side).
-            "clahe_clip": 1e-5,
-            "contrast_threshold": 1e-5,
-            "edge_threshold": 1e-5,
-            # Counts, states, reasons, ROI and times are exact (not listed: tolerance 0).
-        }
-    ),
-    ignored=frozenset({"latency_ms"}),
+    fields=MappingProxyType({f.name: f.tolerance for f in _DIGESTED if f.tolerance > 0.0}),
+    ignored=frozenset(f.name for f in RESULT_FIELDS if not f.digested),
 )
-"""Pixel statistics to 1e-4 px, adaptive parameters to 1e-5, everything else exact."""
+"""Each field's ``ResultField.tolerance``: pixel statistics to 1e-4 px, adaptive parameters
+to 1e-5; counts, states, reasons, flags, the ROI and times exact."""
 
 
 def _round(value: float) -> float:
@@ -277,14 +252,15 @@ _HEADER_KEYS = ("recording", "profile", "config_digest", "frames", "states", "di
 
 
 def _parse_cell(column: str, text: str) -> Any:
-    if column in _INTS:
+    kind = _KIND[column]
+    if kind == "int":
         return int(text)
-    if column in _FLOATS:
+    if kind == "float":
         value = float(text)
         if math.isnan(value) and text.lower() != "nan":
             raise ValueError(text)
         return value
-    if column in _BOOLS:
+    if kind == "bool":
         if text not in ("0", "1"):
             raise ValueError(f"{text!r} is not 0 or 1")
         return text == "1"
@@ -486,6 +462,9 @@ _COMPARED = tuple(c for c in COLUMNS if c not in ("frame", "state"))
 def _moved(a: Any, b: Any, tolerance: float) -> tuple[bool, float | None]:
     if isinstance(a, bool) or not isinstance(a, (int, float)):
         return a != b, None
+    if isinstance(a, int) and isinstance(b, int):
+        # Exact in integers: a log time near 1.8e18 ns has no 1 ns step left as a float.
+        return abs(a - b) > tolerance, float(abs(a - b))
     delta = abs(float(a) - float(b))
     if math.isnan(delta):
         moved = not (math.isnan(float(a)) and math.isnan(float(b)))

@@ -54,8 +54,36 @@ class Latency(_message.Message):
     total: float
     def __init__(self, enhance: _Optional[float] = ..., roi: _Optional[float] = ..., features: _Optional[float] = ..., matching: _Optional[float] = ..., tracks: _Optional[float] = ..., statistics: _Optional[float] = ..., decision: _Optional[float] = ..., total: _Optional[float] = ...) -> None: ...
 
+class Thresholds(_message.Message):
+    __slots__ = ("mean", "sigma", "shake", "stuck", "per_interval", "onset", "onset_excess", "onset_envelope_share", "return_margin", "min_tracks", "steady_moving", "steady_without_tracks")
+    MEAN_FIELD_NUMBER: _ClassVar[int]
+    SIGMA_FIELD_NUMBER: _ClassVar[int]
+    SHAKE_FIELD_NUMBER: _ClassVar[int]
+    STUCK_FIELD_NUMBER: _ClassVar[int]
+    PER_INTERVAL_FIELD_NUMBER: _ClassVar[int]
+    ONSET_FIELD_NUMBER: _ClassVar[int]
+    ONSET_EXCESS_FIELD_NUMBER: _ClassVar[int]
+    ONSET_ENVELOPE_SHARE_FIELD_NUMBER: _ClassVar[int]
+    RETURN_MARGIN_FIELD_NUMBER: _ClassVar[int]
+    MIN_TRACKS_FIELD_NUMBER: _ClassVar[int]
+    STEADY_MOVING_FIELD_NUMBER: _ClassVar[int]
+    STEADY_WITHOUT_TRACKS_FIELD_NUMBER: _ClassVar[int]
+    mean: float
+    sigma: float
+    shake: float
+    stuck: float
+    per_interval: float
+    onset: float
+    onset_excess: float
+    onset_envelope_share: float
+    return_margin: float
+    min_tracks: int
+    steady_moving: bool
+    steady_without_tracks: bool
+    def __init__(self, mean: _Optional[float] = ..., sigma: _Optional[float] = ..., shake: _Optional[float] = ..., stuck: _Optional[float] = ..., per_interval: _Optional[float] = ..., onset: _Optional[float] = ..., onset_excess: _Optional[float] = ..., onset_envelope_share: _Optional[float] = ..., return_margin: _Optional[float] = ..., min_tracks: _Optional[int] = ..., steady_moving: _Optional[bool] = ..., steady_without_tracks: _Optional[bool] = ...) -> None: ...
+
 class DetectorResult(_message.Message):
-    __slots__ = ("timestamp", "frame", "log_time", "state", "valid", "reason", "mean_displacement_px", "sigma_x_px", "sigma_y_px", "sigma_px", "shake_px", "keypoints", "matches", "inliers", "tracks", "full_tracks", "roi_px", "roi_profile", "roi_switched", "clahe_clip", "contrast_threshold", "edge_threshold", "latency_ms", "last_motion_px", "onset_excess_px", "onset_envelope_px", "window_motion_px", "return_gap_px", "returned", "onset_held")
+    __slots__ = ("timestamp", "frame", "log_time", "state", "valid", "reason", "mean_displacement_px", "sigma_x_px", "sigma_y_px", "sigma_px", "shake_px", "keypoints", "matches", "inliers", "tracks", "full_tracks", "roi_px", "roi_profile", "roi_switched", "clahe_clip", "contrast_threshold", "edge_threshold", "latency_ms", "last_motion_px", "onset_excess_px", "onset_envelope_px", "window_motion_px", "return_gap_px", "returned", "onset_held", "thresholds")
     TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
     FRAME_FIELD_NUMBER: _ClassVar[int]
     LOG_TIME_FIELD_NUMBER: _ClassVar[int]
@@ -86,6 +114,7 @@ class DetectorResult(_message.Message):
     RETURN_GAP_PX_FIELD_NUMBER: _ClassVar[int]
     RETURNED_FIELD_NUMBER: _ClassVar[int]
     ONSET_HELD_FIELD_NUMBER: _ClassVar[int]
+    THRESHOLDS_FIELD_NUMBER: _ClassVar[int]
     timestamp: int
     frame: int
     log_time: int
@@ -116,4 +145,5 @@ class DetectorResult(_message.Message):
     return_gap_px: float
     returned: bool
     onset_held: bool
-    def __init__(self, timestamp: _Optional[int] = ..., frame: _Optional[int] = ..., log_time: _Optional[int] = ..., state: _Optional[_Union[_common_pb2.MotionState, str]] = ..., valid: _Optional[bool] = ..., reason: _Optional[_Union[UnknownReason, str]] = ..., mean_displacement_px: _Optional[float] = ..., sigma_x_px: _Optional[float] = ..., sigma_y_px: _Optional[float] = ..., sigma_px: _Optional[float] = ..., shake_px: _Optional[float] = ..., keypoints: _Optional[int] = ..., matches: _Optional[int] = ..., inliers: _Optional[int] = ..., tracks: _Optional[int] = ..., full_tracks: _Optional[int] = ..., roi_px: _Optional[_Union[Roi, _Mapping]] = ..., roi_profile: _Optional[str] = ..., roi_switched: _Optional[bool] = ..., clahe_clip: _Optional[float] = ..., contrast_threshold: _Optional[float] = ..., edge_threshold: _Optional[float] = ..., latency_ms: _Optional[_Union[Latency, _Mapping]] = ..., last_motion_px: _Optional[float] = ..., onset_excess_px: _Optional[float] = ..., onset_envelope_px: _Optional[float] = ..., window_motion_px: _Optional[float] = ..., return_gap_px: _Optional[float] = ..., returned: _Optional[bool] = ..., onset_held: _Optional[bool] = ...) -> None: ...
+    thresholds: Thresholds
+    def __init__(self, timestamp: _Optional[int] = ..., frame: _Optional[int] = ..., log_time: _Optional[int] = ..., state: _Optional[_Union[_common_pb2.MotionState, str]] = ..., valid: _Optional[bool] = ..., reason: _Optional[_Union[UnknownReason, str]] = ..., mean_displacement_px: _Optional[float] = ..., sigma_x_px: _Optional[float] = ..., sigma_y_px: _Optional[float] = ..., sigma_px: _Optional[float] = ..., shake_px: _Optional[float] = ..., keypoints: _Optional[int] = ..., matches: _Optional[int] = ..., inliers: _Optional[int] = ..., tracks: _Optional[int] = ..., full_tracks: _Optional[int] = ..., roi_px: _Optional[_Union[Roi, _Mapping]] = ..., roi_profile: _Optional[str] = ..., roi_switched: _Optional[bool] = ..., clahe_clip: _Optional[float] = ..., contrast_threshold: _Optional[float] = ..., edge_threshold: _Optional[float] = ..., latency_ms: _Optional[_Union[Latency, _Mapping]] = ..., last_motion_px: _Optional[float] = ..., onset_excess_px: _Optional[float] = ..., onset_envelope_px: _Optional[float] = ..., window_motion_px: _Optional[float] = ..., return_gap_px: _Optional[float] = ..., returned: _Optional[bool] = ..., onset_held: _Optional[bool] = ..., thresholds: _Optional[_Union[Thresholds, _Mapping]] = ...) -> None: ...
