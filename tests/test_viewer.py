@@ -1,7 +1,9 @@
 from __future__ import annotations
 
+import contextlib
 import os
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -13,6 +15,21 @@ from zsd_replay import viewer
 FRAMES = 75
 
 
+@contextlib.contextmanager
+def _rerun_home(env: dict[str, str]) -> Iterator[None]:
+    """rerun's SDK reads its config (analytics) from HOME too: point it at the test's."""
+    old = {k: os.environ.get(k) for k in ("HOME", "XDG_CONFIG_HOME")}
+    os.environ.update({k: env[k] for k in old})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 @pytest.fixture(scope="module")
 def data() -> DeskData:
     return desk_data()
@@ -20,10 +37,7 @@ def data() -> DeskData:
 
 @pytest.fixture(scope="module")
 def saved(data: DeskData, rerun_env: dict[str, str]) -> tuple[Path, Path]:  # noqa: F811
-    # rerun's SDK reads its config (analytics) from HOME too.
-    old = {k: os.environ.get(k) for k in ("HOME", "XDG_CONFIG_HOME")}
-    os.environ.update({k: rerun_env[k] for k in old})
-    try:
+    with _rerun_home(rerun_env):
         replayed = data.root / "replayed.rrd"
         out = invoke("view", str(data.idle), "--save", str(replayed))
         assert out.exit_code == 0, out.output
@@ -32,12 +46,6 @@ def saved(data: DeskData, rerun_env: dict[str, str]) -> tuple[Path, Path]:  # no
         from_results = data.root / "from_results.rrd"
         out = invoke("view", str(data.results), "--save", str(from_results))
         assert out.exit_code == 0, out.output
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     return replayed, from_results
 
 
@@ -161,17 +169,9 @@ def test_a_results_file_is_plotted_against_the_thresholds_it_was_decided_on(
     )
     assert out.exit_code == 0, out.output
     saved = data.root / "paper.rrd"
-    old = {k: os.environ.get(k) for k in ("HOME", "XDG_CONFIG_HOME")}
-    os.environ.update({k: rerun_env[k] for k in old})
-    try:
+    with _rerun_home(rerun_env):
         out = invoke("view", str(results), "--save", str(saved))
         assert out.exit_code == 0, out.output
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     rows, _ = _rows(saved)
     assert rows[viewer.MEAN_THRESHOLD] == FRAMES
     for entity in viewer.MOTION_ENTITIES:

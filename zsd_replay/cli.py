@@ -64,7 +64,7 @@ from zsd_replay.replay.review import (
     event_record,
     review_recording,
 )
-from zsd_replay.sources.importer import import_recording, read_labels
+from zsd_replay.sources.importer import import_recording, read_label_csv
 from zsd_replay.sources.video import VideoSource
 from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
 from zsd_replay.synth.confounders import parse_confounders
@@ -844,7 +844,7 @@ def import_command(
     if labels is not None:
         try:
             with labels.open(encoding="utf-8", newline="") as stream:
-                parsed = read_labels(stream, source=str(labels))
+                parsed = read_label_csv(stream, source=str(labels))
         except (OSError, UnicodeDecodeError) as err:
             raise SourceError(f"{labels}: cannot read labels: {err}") from err
     db = load_dbc(dbc) if dbc is not None else None

@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.errors import SourceError
-from zsd_replay.sources.video import is_stream_url
+from zsd_replay.sources.video import encode_jpeg, is_stream_url
 
 __all__ = ["Camera", "CameraFrame", "CameraOpener", "CvCamera", "encode_jpeg"]
 
@@ -52,14 +52,6 @@ class Camera(Protocol):
 
 CameraOpener = Callable[[], Camera]
 """Opens (or reopens) the camera; raises ``SourceError`` when it cannot."""
-
-
-def encode_jpeg(image: npt.NDArray[np.uint8], quality: int) -> bytes:
-    """Encode a BGR or gray frame as JPEG at ``quality`` (1..100)."""
-    ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
-    if not ok:
-        raise SourceError(f"cannot encode a {image.shape!r} frame as JPEG")
-    return bytes(data.tobytes())
 
 
 class CvCamera:

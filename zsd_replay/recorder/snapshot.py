@@ -7,19 +7,9 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from zsd_replay.recording.messages import ProtoMessage
+from zsd_replay.recording.envelope import Envelope
 
 __all__ = ["Envelope", "MessageRing", "SnapshotWindow", "Trigger"]
-
-
-@dataclass(frozen=True, slots=True)
-class Envelope:
-    """A message ready to be written: topic, protobuf message and its two times (ns)."""
-
-    topic: str
-    message: ProtoMessage
-    log_time: int
-    publish_time: int
 
 
 class Trigger(str, enum.Enum):

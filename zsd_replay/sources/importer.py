@@ -14,24 +14,23 @@ import cantools.database
 
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import SourceError
-from zsd_replay.recorder.camera import encode_jpeg
-from zsd_replay.recorder.snapshot import Envelope
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import motion_state_to_proto
-from zsd_replay.sources.video import VideoSource
+from zsd_replay.recording.envelope import Envelope
+from zsd_replay.sources.video import VideoSource, encode_jpeg
 from zsd_replay.vehicle.decode import CanDecoder
 from zsd_replay.vehicle.mapping import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.vehicle.sources import read_log
 
-__all__ = ["FrameLabel", "ImportReport", "import_recording", "read_labels"]
+__all__ = ["CsvLabel", "ImportReport", "import_recording", "read_label_csv"]
 
 _NS = 1_000_000_000
 
 
 @dataclass(frozen=True, slots=True)
-class FrameLabel:
-    """The true state of one video frame, and optionally the true speed."""
+class CsvLabel:
+    """One row of a labels CSV: the true state of a video frame, optionally its true speed."""
 
     frame: int
     state: MotionState
@@ -53,7 +52,7 @@ class ImportReport:
     end_time: int
 
 
-def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameLabel]:
+def read_label_csv(stream: TextIO, *, source: str = "<labels>") -> dict[int, CsvLabel]:
     """Parse a labels CSV with columns ``frame,state`` and optionally ``speed_kmh``.
 
     ``state`` is one of static, vibration, moving, unknown. Raises ``SourceError`` naming
@@ -68,7 +67,7 @@ def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameL
             f"needs frame,state and optionally speed_kmh)"
         )
     allowed = [s.value for s in MotionState]
-    labels: dict[int, FrameLabel] = {}
+    labels: dict[int, CsvLabel] = {}
     for row in reader:
         line = reader.line_num
         cells = {k.strip(): (v or "").strip() for k, v in row.items() if k is not None}
@@ -97,7 +96,7 @@ def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameL
                 raise SourceError(f"{source}:{line}: speed_kmh {text!r} must be >= 0")
         if frame in labels:
             raise SourceError(f"{source}:{line}: frame {frame} is labelled twice")
-        labels[frame] = FrameLabel(frame, state, speed)
+        labels[frame] = CsvLabel(frame, state, speed)
     return labels
 
 
@@ -127,7 +126,7 @@ def _can_envelopes(
 
 def _video_envelopes(
     video: VideoSource,
-    labels: Mapping[int, FrameLabel],
+    labels: Mapping[int, CsvLabel],
     *,
     camera_name: str,
     quality: int,
@@ -157,7 +156,7 @@ def import_recording(
     out: BinaryIO,
     *,
     can_log: str | None = None,
-    labels: Mapping[int, FrameLabel] | None = None,
+    labels: Mapping[int, CsvLabel] | None = None,
     can_offset_s: float = 0.0,
     dbc: cantools.database.Database | None = None,
     vehicle_id: str = "imported",

@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from zsd_replay.errors import SourceError
 
-__all__ = ["Frame", "FrameSource", "VideoSource", "is_stream_url", "open_capture"]
+__all__ = ["Frame", "FrameSource", "VideoSource", "encode_jpeg", "is_stream_url", "open_capture"]
 
 _URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
 
@@ -112,3 +112,11 @@ class VideoSource:
     def close(self) -> None:
         """Release the capture."""
         self._cap.release()
+
+
+def encode_jpeg(image: npt.NDArray[np.uint8], quality: int) -> bytes:
+    """Encode a BGR or gray frame as JPEG at ``quality`` (1..100)."""
+    ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise SourceError(f"cannot encode a {image.shape!r} frame as JPEG")
+    return bytes(data.tobytes())

@@ -13,9 +13,12 @@ __all__ = [
     "AEBS1_PGN",
     "CCVS1_PGN",
     "GLOBAL_ADDRESS",
+    "SPEED_SCALE",
     "XBR_ACCEL_MAX_MPS2",
     "XBR_ACCEL_MIN_MPS2",
+    "XBR_OFFSET",
     "XBR_PGN",
+    "XBR_SCALE",
     "AebsState",
     "AebsSystemState",
     "J1939Id",
@@ -45,11 +48,11 @@ _PDU2_MIN_PF = 240
 _U16_MAX_VALID = 0xFAFF
 _U16_NOT_AVAILABLE = 0xFFFF
 
-_SPEED_SCALE = 256.0  # SPN 84: 1/256 km/h per bit
-_XBR_SCALE = 2048.0  # SPN 2920: 1/2048 m/s^2 per bit
-_XBR_OFFSET = -15.687  # SPN 2920 offset, m/s^2
-XBR_ACCEL_MIN_MPS2 = _XBR_OFFSET
-XBR_ACCEL_MAX_MPS2 = _U16_MAX_VALID / _XBR_SCALE + _XBR_OFFSET
+SPEED_SCALE = 256.0  # SPN 84: 1/256 km/h per bit
+XBR_SCALE = 2048.0  # SPN 2920: 1/2048 m/s^2 per bit
+XBR_OFFSET = -15.687  # SPN 2920 offset, m/s^2
+XBR_ACCEL_MIN_MPS2 = XBR_OFFSET
+XBR_ACCEL_MAX_MPS2 = _U16_MAX_VALID / XBR_SCALE + XBR_OFFSET
 _URGENCY_SCALE = 0.4  # SPN 4099: 0.4 % per bit, 0..100 %
 _URGENCY_MAX_RAW = 250
 
@@ -130,7 +133,7 @@ def decode_ccvs1(data: bytes | bytearray, source_address: int) -> WheelSpeed | N
     raw = int.from_bytes(data[1:3], "little")
     if raw > _U16_MAX_VALID:
         return WheelSpeed(None, raw, False, source_address)
-    return WheelSpeed(raw / _SPEED_SCALE, raw, True, source_address)
+    return WheelSpeed(raw / SPEED_SCALE, raw, True, source_address)
 
 
 def encode_ccvs1_raw(raw: int) -> bytes:
@@ -144,9 +147,9 @@ def encode_ccvs1(speed_kmh: float | None) -> bytes:
     """Build a CCVS1 payload for a speed in km/h (None sends "not available")."""
     if speed_kmh is None:
         return encode_ccvs1_raw(_U16_NOT_AVAILABLE)
-    raw = round(speed_kmh * _SPEED_SCALE)
+    raw = round(speed_kmh * SPEED_SCALE)
     if not 0 <= raw <= _U16_MAX_VALID:
-        raise ValueError(f"speed_kmh must be 0..{_U16_MAX_VALID / _SPEED_SCALE}, got {speed_kmh!r}")
+        raise ValueError(f"speed_kmh must be 0..{_U16_MAX_VALID / SPEED_SCALE}, got {speed_kmh!r}")
     return encode_ccvs1_raw(raw)
 
 
@@ -245,7 +248,7 @@ def decode_xbr(data: bytes | bytearray, can_id: int) -> XbrRequest | None:
     if len(data) < 8:
         return None
     raw_accel = int.from_bytes(data[0:2], "little")
-    accel = raw_accel / _XBR_SCALE + _XBR_OFFSET if raw_accel <= _U16_MAX_VALID else None
+    accel = raw_accel / XBR_SCALE + XBR_OFFSET if raw_accel <= _U16_MAX_VALID else None
     modes = data[2]
     raw_urgency = data[3]
     urgency = raw_urgency * _URGENCY_SCALE if raw_urgency <= _URGENCY_MAX_RAW else None
@@ -273,7 +276,7 @@ def encode_xbr(
     counter: int = 0,
 ) -> bytes:
     """Build an XBR payload with its counter and the checksum for identifier ``can_id``."""
-    raw_accel = round((accel_mps2 - _XBR_OFFSET) * _XBR_SCALE)
+    raw_accel = round((accel_mps2 - XBR_OFFSET) * XBR_SCALE)
     if not 0 <= raw_accel <= _U16_MAX_VALID:
         raise ValueError(
             f"XBR accel_mps2 must be {XBR_ACCEL_MIN_MPS2}..{XBR_ACCEL_MAX_MPS2}, got {accel_mps2!r}"

@@ -9,14 +9,18 @@ import can
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording import topics
 from zsd_replay.vehicle.decode import DbcSignals, VehicleRecord
-from zsd_replay.vehicle.j1939 import AebsState, WheelSpeed, XbrRequest, parse_id
+from zsd_replay.vehicle.j1939 import (
+    XBR_OFFSET,
+    XBR_SCALE,
+    AebsState,
+    WheelSpeed,
+    XbrRequest,
+    parse_id,
+)
 from zsd_replay.vehicle.obd2 import ObdSpeed
 
 __all__ = ["TopicMessage", "can_frame_to_proto", "device_time_ns", "vehicle_record_to_protos"]
 
-_SPEED_SCALE = 256.0  # CCVS1 SPN 84, 1/256 km/h per bit
-_XBR_SCALE = 2048.0  # SPN 2920
-_XBR_OFFSET = -15.687
 _URGENCY_SCALE = 0.4  # percent per bit
 
 
@@ -101,7 +105,7 @@ def vehicle_record_to_protos(
         if len(data) >= 8:
             raw_accel, checksum = int.from_bytes(data[0:2], "little"), data[7] >> 4
         else:
-            raw_accel = round((accel - _XBR_OFFSET) * _XBR_SCALE) if accel is not None else 0xFFFF
+            raw_accel = round((accel - XBR_OFFSET) * XBR_SCALE) if accel is not None else 0xFFFF
             checksum = 0
         urgency = round(record.urgency / _URGENCY_SCALE) if record.urgency is not None else 0xFF
         request = pb.BrakeRequest(
