@@ -205,7 +205,8 @@ def test_brake_with_a_stale_result_counts_on_can_only() -> None:
 
 
 def test_gate_suppressions_are_events() -> None:
-    results, speeds = drive(("m" * 25, 30.0), ("s" * 50, 0.0))
+    # Creeping at 5 km/h (under the gate's limit, so no CAN veto), then standing.
+    results, speeds = drive(("m" * 25, 5.0), ("s" * 50, 0.0))
     requests = [BrakeRequestEvent(at(30) + k * 20 * MS, "xbr") for k in range(60)]
     decisions = run_gate(results, requests, speeds)
     suppressed = [d for d in decisions if d.suppressed]

@@ -79,7 +79,8 @@ def test_truth_table(
     decision = fed(history, config).decide(request_t, can)
 
     standing = state in (S, V) and valid
-    can_low = can is None or can <= config.max_can_speed_kmh
+    # When in doubt, brake: an unknown CAN speed is no evidence of a standstill.
+    can_low = can is not None and can <= config.max_can_speed_kmh
     should_suppress = standing and age == "fresh" and confirmed and can_low
     assert decision.suppressed is should_suppress
     assert decision.action is (GateAction.SUPPRESS if should_suppress else GateAction.PASS)
@@ -96,6 +97,8 @@ def test_truth_table(
         expected = GateReason.UNKNOWN
     elif not confirmed:
         expected = GateReason.NOT_CONFIRMED
+    elif can is None:
+        expected = GateReason.CAN_UNKNOWN
     elif not can_low:
         expected = GateReason.CAN_MOVING
     else:
@@ -204,7 +207,8 @@ def test_can_veto_and_nan_speed() -> None:
     assert gate.decide(19 * FRAME, 10.01).reason is GateReason.CAN_MOVING
     assert gate.decide(19 * FRAME, math.inf).reason is GateReason.CAN_MOVING
     nan = gate.decide(19 * FRAME, math.nan)
-    assert nan.suppressed
+    assert not nan.suppressed  # not a speed: unknown, and unknown passes
+    assert nan.reason is GateReason.CAN_UNKNOWN
     assert nan.can_speed_kmh is None
 
 
@@ -236,7 +240,7 @@ def test_run_gate_is_causal_and_uses_the_newest_speed() -> None:
         BrakeRequestEvent(5 * FRAME, "aebs"),  # not confirmed yet
         BrakeRequestEvent(15 * FRAME, "xbr"),  # confirmed, CAN 0
         BrakeRequestEvent(17 * FRAME, "xbr"),  # CAN now 30 km/h
-        BrakeRequestEvent(19 * FRAME, "xbr"),  # CAN back to 0; a moving frame follows at 20
+        BrakeRequestEvent(19 * FRAME, "xbr"),  # CAN back to 0, but 30 km/h was 120 ms ago
         BrakeRequestEvent(20 * FRAME, "xbr"),  # sees the moving frame of the same time
     ]
     speeds = [
@@ -250,7 +254,7 @@ def test_run_gate_is_causal_and_uses_the_newest_speed() -> None:
         GateReason.NOT_CONFIRMED,
         GateReason.CONFIRMED_STANDING,
         GateReason.CAN_MOVING,
-        GateReason.CONFIRMED_STANDING,
+        GateReason.CAN_MOVING,  # a speed above the limit in the last 2 s vetoes
         GateReason.MOVING,
     ]
     assert [d.log_time for d in decisions] == [r.log_time for r in requests]
@@ -347,6 +351,13 @@ def test_decision_json() -> None:
         ("max_can_speed_kmh", -0.1),
         ("max_can_speed_kmh", math.nan),
         ("max_can_speed_kmh", math.inf),
+        ("max_can_speed_kmh", 50.0),  # no standstill gate at 50 km/h
+        ("confirm_ns", 86_400_000 * MS),  # a confirm time of a day
+        ("stale_ns", 10_000 * MS),  # a result 10 s old says nothing of now
+        ("can_veto_ns", 1_000 * MS),  # from 10 km/h a truck needs 1.1 s to stop
+        ("can_veto_ns", 0),
+        ("speed_stale_ns", 5_000 * MS),
+        ("has_can_speed", "yes"),
         ("max_can_speed_kmh", "10"),
     ],
 )
@@ -419,9 +430,19 @@ def strict_may_suppress(results: list[DetectorResult], t: int, config: GateConfi
     return newest - start >= config.confirm_ns and all(is_standing(r) for r in in_span)
 
 
-def newest_speed(speeds: list[SpeedSample], t: int) -> float | None:
+def can_allows(speeds: list[SpeedSample], t: int, config: GateConfig) -> bool:
+    """The spec's CAN side, from scratch: a fresh valid speed at or below the limit, and no
+    valid speed above it in the last ``can_veto_ns``."""
     seen = [s for s in speeds if s.log_time <= t]
-    return seen[-1].speed_kmh if seen else None
+    if not seen:
+        return False
+    newest = seen[-1]
+    if newest.speed_kmh is None or t - newest.log_time > config.speed_stale_ns:
+        return False
+    recent = [
+        s.speed_kmh for s in seen if s.speed_kmh is not None and s.log_time > t - config.can_veto_ns
+    ]
+    return all(v <= config.max_can_speed_kmh for v in recent)
 
 
 @settings(max_examples=300, deadline=None)
@@ -431,9 +452,8 @@ def test_property_strict_gate_suppresses_exactly_when_the_camera_confirms(sc: Sc
     decisions = run_gate(sc.results, sc.requests, sc.speeds, config=config)
     assert len(decisions) == len(sc.requests)
     for request, decision in zip(sc.requests, decisions, strict=True):
-        speed = newest_speed(sc.speeds, request.log_time)
-        expected = strict_may_suppress(sc.results, request.log_time, config) and (
-            speed is None or speed <= config.max_can_speed_kmh
+        expected = strict_may_suppress(sc.results, request.log_time, config) and can_allows(
+            sc.speeds, request.log_time, config
         )
         assert decision.suppressed is expected, (request, decision)
 
@@ -463,5 +483,124 @@ def test_property_hysteresis_never_suppresses_on_motion_or_doubt(
         for r in span:
             run = 0 if is_standing(r) else run + 1
             assert run < release_frames
-        speed = newest_speed(sc.speeds, request.log_time)
-        assert speed is None or speed <= config.max_can_speed_kmh
+        assert can_allows(sc.speeds, request.log_time, config)
+
+
+# --- the gate as a filter over brake messages: when in doubt, brake ------------------------------
+
+
+@st.composite
+def brake_streams(draw: st.DrawFn) -> list[object]:
+    """A time-ordered mix of results (mostly standing, at 25 fps), speeds (at 10 Hz, some
+    invalid, some above the limit) and AEBS1/XBR brake messages, over a few seconds."""
+    from zsd_replay.recording.records import AebSample, XbrSample
+
+    items: list[object] = []
+    t = 0
+    for _ in range(draw(st.integers(20, 160))):
+        t += draw(st.sampled_from([1, 10 * MS, 40 * MS, 40 * MS, 100 * MS, 300 * MS]))
+        kind = draw(st.sampled_from(["result"] * 4 + ["speed"] * 2 + ["aebs", "xbr"]))
+        if kind == "result":
+            state = draw(st.sampled_from([S, S, S, S, V, M, U]))
+            items.append(result(t, state, valid=draw(st.booleans()) or state is U))
+        elif kind == "speed":
+            speed = draw(st.sampled_from([0.0, 0.0, 2.0, 9.9, 10.5, 30.0, None, math.nan]))
+            items.append(SpeedSample(t, speed))
+        elif kind == "aebs":
+            items.append(AebSample(t, 7, draw(st.booleans())))
+        else:
+            items.append(XbrSample(t, draw(st.sampled_from([-4.0, -0.5, 0.0, 1.0]))))
+    return items
+
+
+@settings(max_examples=400, deadline=None)
+@given(brake_streams())
+def test_property_no_brake_message_is_held_back_in_doubt_or_at_speed(items: list[object]) -> None:
+    """For any results, speeds and brake messages: no message is held back when the newest
+    result is moving, unknown or stale, when no fresh valid CAN speed is known, or when a
+    valid speed above the limit was seen in the last 2 s."""
+    from zsd_replay.gate import GateRun
+
+    run = GateRun()
+    config = run.gate.config
+    results: list[DetectorResult] = []
+    speeds: list[SpeedSample] = []
+    for item in items:
+        if isinstance(item, DetectorResult):
+            results.append(item)
+        elif isinstance(item, SpeedSample):
+            speeds.append(item)
+        decision = run.record(item)
+        if decision is None or not decision.suppressed:
+            continue
+        t = decision.log_time
+        newest = results[-1]
+        assert newest.valid and newest.state in (S, V)
+        assert t - newest.log_time <= config.stale_ns
+        assert can_allows(speeds, t, config)
+        assert not any(
+            s.speed_kmh is not None and s.speed_kmh > config.max_can_speed_kmh
+            for s in speeds
+            if s.log_time > t - 2_000 * MS
+        )
+    # Every brake message was decided, and only brake messages.
+    from zsd_replay.recording.records import AebSample, XbrSample
+
+    demands = [
+        i
+        for i in items
+        if (isinstance(i, AebSample) and i.brake_demand)
+        or (isinstance(i, XbrSample) and i.accel_mps2 < 0.0)
+    ]
+    assert len(run.decisions) == len(demands)
+    assert run.held_back == sum(d.suppressed for d in run.decisions)
+
+
+def test_a_demand_held_back_is_released_when_the_truck_pulls_away() -> None:
+    """An AEBS1 demand that stays on across a launch is decided on every message."""
+    from zsd_replay.gate import GateRun
+    from zsd_replay.recording.records import AebSample
+
+    run = GateRun()
+    decisions = []
+    for i in range(60):
+        t = i * FRAME
+        run.record(result(t, S if i < 40 else M))
+        run.record(SpeedSample(t, 0.0))  # CAN reads 0 while the truck creeps
+        decision = run.record(AebSample(t, 7, True))
+        assert decision is not None
+        decisions.append(decision)
+    assert decisions[30].suppressed  # confirmed standing
+    assert not decisions[40].suppressed  # the first moving frame releases the demand
+    assert decisions[40].reason is GateReason.MOVING
+    assert all(not d.suppressed for d in decisions[40:])
+    # Recorded where it changes, not every 40 ms.
+    assert [d.reason for d in run.changes] == [
+        GateReason.NOT_CONFIRMED,
+        GateReason.CONFIRMED_STANDING,
+        GateReason.MOVING,
+    ]
+
+
+def test_a_stale_or_missing_can_speed_passes_unless_the_vehicle_has_none() -> None:
+    from zsd_replay.gate import GateRun
+    from zsd_replay.recording.records import XbrSample
+
+    def last_decision(config: GateConfig, speed_until: int) -> object:
+        run = GateRun(config)
+        decision = None
+        for i in range(40):
+            t = i * FRAME
+            run.record(result(t, S))
+            if i < speed_until:
+                run.record(SpeedSample(t, 0.0))
+            decision = run.record(XbrSample(t, -3.0))
+        assert decision is not None
+        return decision
+
+    assert last_decision(GateConfig(), 40).suppressed
+    # CCVS1 went quiet 1.2 s before the last message: the speed is stale, so it passes.
+    stale = last_decision(GateConfig(), 10)
+    assert (stale.suppressed, stale.reason) == (False, GateReason.CAN_UNKNOWN)
+    # A vehicle configured without CAN speed: the camera decides alone.
+    assert last_decision(GateConfig(has_can_speed=False), 0).suppressed

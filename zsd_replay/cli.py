@@ -685,7 +685,13 @@ def _can_id(value: str | None) -> int | None:
 @click.option("--can-channel", help="CAN channel, e.g. can0 (needed with --can-interface).")
 @click.option("--can-bitrate", type=click.IntRange(min=1), help="CAN bitrate in bit/s.")
 @click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
-@click.option("--obd-poll-hz", type=click.FloatRange(0, 100), default=0.0, show_default=True)
+@click.option(
+    "--obd-poll-hz",
+    type=click.FloatRange(0, 100),
+    default=2.0,
+    show_default=True,
+    help="Poll OBD-II speed (PID 0x0D) this often; 0: never. 2 Hz keeps it fresh for the gate.",
+)
 @click.option(
     "-o", "--output", "output_dir", required=True, type=click.Path(path_type=Path, file_okay=False)
 )

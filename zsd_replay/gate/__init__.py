@@ -20,11 +20,10 @@ from zsd_replay.gate.rule import (
     is_standing,
     speed_sample,
 )
-from zsd_replay.gate.run import DEFAULT_SPEED_STALE_NS, GateRun, run_gate
+from zsd_replay.gate.run import GateRun, run_gate
 from zsd_replay.recording.records import SpeedSample
 
 __all__ = [
-    "DEFAULT_SPEED_STALE_NS",
     "AebGate",
     "BrakeRequestEvent",
     "Event",

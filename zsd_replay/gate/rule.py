@@ -1,24 +1,28 @@
 """The AEB gate: pass a brake request, or hold it back while the camera confirms a standing truck.
 
 The gate sits between the AEB system and the brakes. It is pure, causal logic over
-time-stamped records: it sees each detector result in time order (:meth:`AebGate.observe`)
-and answers each brake request with the newest CAN speed (:meth:`AebGate.decide`). It never
+time-stamped records: it sees each detector result in time order (:meth:`AebGate.observe`),
+each CAN speed sample (:class:`CanSpeedGuard`), and answers each brake message. It never
 reads a clock, so a replay gives the same decisions every time.
 
-The rule (the spec's "suppress only while the detector has said static or vibration for a
-confirmed span; moving or unknown always pass", and the detector's fail-safe rule):
-
-A request is **suppressed** only if all of these hold, and **passed** otherwise:
+When in doubt, brake. A request is **suppressed** only if all of these hold, and **passed**
+otherwise:
 
 1. there is a detector result at or before the request, and it is no older than
    ``stale_ns`` (else ``NO_RESULT`` / ``STALE``);
 2. that newest result is valid and says ``static`` or ``vibration`` (else ``MOVING`` /
-   ``UNKNOWN``);
+   ``UNKNOWN``; the detector's camera-health checks, a frozen, dark or blank image, make
+   it unknown);
 3. the standing span is confirmed: the detector has said standing, valid, with no gap
    between results longer than ``stale_ns``, from a first standing result to a later one at
    least ``confirm_ns`` after it (else ``NOT_CONFIRMED``);
-4. the CAN speed, where one is known, is at most ``max_can_speed_kmh`` (else
-   ``CAN_MOVING``).
+4. no valid CAN speed above ``max_can_speed_kmh`` was seen in the last ``can_veto_ns``
+   (else ``CAN_MOVING``): from the limit a truck needs more than a second to stop, so a
+   speed that was high a moment ago is evidence that the truck still moves;
+5. a fresh (no older than ``speed_stale_ns``), valid CAN speed is known and is at most
+   ``max_can_speed_kmh`` (else ``CAN_UNKNOWN``: a stale, invalid or "not available" speed
+   is not evidence of a standstill), unless the vehicle has no CAN speed at all
+   (``has_can_speed = false``), where the camera decides alone.
 
 Hysteresis only ever delays *entering* suppression, never passing:
 
@@ -32,14 +36,17 @@ Hysteresis only ever delays *entering* suppression, never passing:
   the middle of a confirmed stop. The default, 1, is strict: the first unknown result ends
   the confirmation. ``moving`` is never tolerated.
 
-Decisions depend only on the results observed, not on earlier requests: :meth:`decide` does
-not change the gate's state.
+Every brake message is decided on its own (each AEBS1 message carrying a demand, each XBR
+message demanding a deceleration, see :mod:`zsd_replay.gate.run`): a demand held back is
+released at the first message after any condition above fails. Decisions depend only on
+what was observed, not on earlier requests: :meth:`AebGate.decide` does not change state.
 """
 
 from __future__ import annotations
 
 import enum
 import math
+from collections import deque
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, fields
 from typing import Any, Literal
@@ -47,13 +54,15 @@ from typing import Any, Literal
 from zsd_replay.config import check_float, check_int
 from zsd_replay.detector.result import DetectorResult, MotionState
 from zsd_replay.errors import ConfigError
-from zsd_replay.recording.records import SpeedSample
+from zsd_replay.recording.records import SpeedJoin, SpeedSample
 from zsd_replay.vehicle.j1939 import AebsState, WheelSpeed, XbrRequest
 from zsd_replay.vehicle.obd2 import ObdSpeed
 
 __all__ = [
+    "BRAKING_MPS2",
     "AebGate",
     "BrakeRequestEvent",
+    "CanSpeedGuard",
     "GateAction",
     "GateConfig",
     "GateDecision",
@@ -63,6 +72,7 @@ __all__ = [
     "brake_requests_from_aebs",
     "is_standing",
     "speed_sample",
+    "stop_time_ns",
 ]
 
 _MS = 1_000_000
@@ -79,22 +89,52 @@ def is_standing(result: DetectorResult) -> bool:
 # --- configuration ------------------------------------------------------------------------------
 
 
+BRAKING_MPS2 = 2.5
+"""A truck's firm service braking: how fast a speed above the limit can fall to zero."""
+
+
+def stop_time_ns(speed_kmh: float, decel_mps2: float = BRAKING_MPS2) -> int:
+    """How long a truck at ``speed_kmh`` needs to stop at ``decel_mps2``."""
+    return math.ceil(speed_kmh / 3.6 / decel_mps2 * 1e9)
+
+
 @dataclass(frozen=True, slots=True)
 class GateConfig:
-    """When the gate may suppress; see the module docstring for the rule."""
+    """When the gate may suppress; see the module docstring for the rule.
+
+    Every value has a physical range, checked here: a gate that could be configured to
+    hold back brakes on stale evidence or at speed is refused in one line naming the key.
+    """
 
     # 10 frames at 25 fps: a few frames of the detector's trajectory window.
     confirm_ns: int = 400 * _MS
     stale_ns: int = 200 * _MS  # 5 frames at 25 fps
     release_frames: int = 1
     max_can_speed_kmh: float = 10.0
+    # A speed above the limit seen this recently vetoes: from 10 km/h a truck needs 1.1 s
+    # to stop at 2.5 m/s^2, so 2 s covers it with margin.
+    can_veto_ns: int = 2_000 * _MS
+    # An older CAN speed is not known. CCVS1 comes every 100 ms; OBD-II is polled at
+    # 2 Hz by default (record --obd-poll-hz), so a live speed is never older than 0.5 s.
+    speed_stale_ns: int = 1_000 * _MS
+    # False only for a vehicle with no CAN speed at all: then the camera decides alone.
+    has_can_speed: bool = True
 
     def __post_init__(self) -> None:
-        # confirm_ns > 0 so that a single frame can never confirm a stop.
-        check_int("gate.confirm_ns", self.confirm_ns, 1, 60_000 * _MS)
-        check_int("gate.stale_ns", self.stale_ns, 1, 10_000 * _MS)
+        # confirm_ns > 0 so that a single frame can never confirm a stop; a standstill
+        # confirmed for longer than 10 s is no safer, only slower.
+        check_int("gate.confirm_ns", self.confirm_ns, 1, 10_000 * _MS)
+        # A result older than 1 s says nothing of now: a truck launching at 1.5 m/s^2
+        # has moved 0.75 m by then.
+        check_int("gate.stale_ns", self.stale_ns, 1, 1_000 * _MS)
         check_int("gate.release_frames", self.release_frames, 1, 50)
-        check_float("gate.max_can_speed_kmh", self.max_can_speed_kmh, 0.0, 250.0)
+        # The gate exists for standstill; above walking pace CAN speed is right.
+        check_float("gate.max_can_speed_kmh", self.max_can_speed_kmh, 0.0, 15.0)
+        veto_min = stop_time_ns(self.max_can_speed_kmh)
+        check_int("gate.can_veto_ns", self.can_veto_ns, max(1, veto_min), 60_000 * _MS)
+        check_int("gate.speed_stale_ns", self.speed_stale_ns, 1, 2_000 * _MS)
+        if not isinstance(self.has_can_speed, bool):
+            raise ConfigError(f"gate.has_can_speed = {self.has_can_speed!r}: want true or false")
 
     @classmethod
     def from_mapping(cls, table: Mapping[str, Any]) -> GateConfig:
@@ -125,6 +165,7 @@ class GateReason(str, enum.Enum):
     UNKNOWN = "unknown"
     NOT_CONFIRMED = "not_confirmed"
     CAN_MOVING = "can_moving"
+    CAN_UNKNOWN = "can_unknown"
     CONFIRMED_STANDING = "confirmed_standing"
 
 
@@ -254,14 +295,25 @@ class AebGate:
             self._reset()
         self._last = result
 
-    def decide(self, request_time_ns: int, can_speed_kmh: float | None) -> GateDecision:
+    def decide(
+        self,
+        request_time_ns: int,
+        can_speed_kmh: float | None,
+        *,
+        recent_max_kmh: float | None = None,
+    ) -> GateDecision:
         """Pass or suppress a brake request at ``request_time_ns`` (see the module docstring).
 
-        ``can_speed_kmh`` is the newest CAN speed, None (or NaN) when none is known; an
-        unknown CAN speed does not veto, the camera decides.
+        ``can_speed_kmh`` is the fresh, valid CAN speed known at the request, None (or NaN)
+        when none is: unknown, which passes unless the vehicle has no CAN speed at all.
+        ``recent_max_kmh`` is the highest valid speed seen in the last ``can_veto_ns``
+        (:class:`CanSpeedGuard` gives both).
         """
         if can_speed_kmh is not None and math.isnan(can_speed_kmh):
             can_speed_kmh = None
+        if recent_max_kmh is not None and math.isnan(recent_max_kmh):
+            recent_max_kmh = None
+        limit = self.config.max_can_speed_kmh
         last = self._last
         if last is None:
             return GateDecision(
@@ -279,8 +331,12 @@ class AebGate:
             reason = GateReason.UNKNOWN
         elif not self._confirmed:
             reason = GateReason.NOT_CONFIRMED
-        elif can_speed_kmh is not None and can_speed_kmh > self.config.max_can_speed_kmh:
+        elif (can_speed_kmh is not None and can_speed_kmh > limit) or (
+            recent_max_kmh is not None and recent_max_kmh > limit
+        ):
             reason = GateReason.CAN_MOVING
+        elif can_speed_kmh is None and self.config.has_can_speed:
+            reason = GateReason.CAN_UNKNOWN
         else:
             reason = GateReason.CONFIRMED_STANDING
         action = GateAction.SUPPRESS if reason is GateReason.CONFIRMED_STANDING else GateAction.PASS
@@ -293,3 +349,38 @@ class AebGate:
             can_speed_kmh=can_speed_kmh,
             result_log_time=last.log_time,
         )
+
+
+class CanSpeedGuard:
+    """What the gate knows of the CAN speed at a time: the fresh one and the recent highest.
+
+    Feed every speed sample, valid or not, in time order. :meth:`known` is the one speed
+    join (:class:`~zsd_replay.recording.records.SpeedJoin`: the newest sample, if valid and
+    no older than ``speed_stale_ns``); :meth:`recent_max` the highest valid speed of the
+    last ``can_veto_ns`` (an infinite reading counts as above any limit).
+    """
+
+    def __init__(self, config: GateConfig | None = None) -> None:
+        self.config = config if config is not None else GateConfig()
+        self._join = SpeedJoin(self.config.speed_stale_ns)
+        self._recent: deque[tuple[int, float]] = deque()
+
+    def update(self, sample: SpeedSample) -> None:
+        """Take the next speed sample."""
+        self._join.update(sample)
+        speed = sample.speed_kmh
+        if speed is not None and not math.isnan(speed):
+            self._recent.append((sample.log_time, speed))
+
+    def known(self, log_time: int) -> float | None:
+        """The fresh, valid speed at ``log_time``, None when none is known."""
+        sample = self._join.at(log_time)
+        return None if sample is None else sample.speed_kmh
+
+    def recent_max(self, log_time: int) -> float | None:
+        """The highest valid speed seen in ``(log_time - can_veto_ns, log_time]``."""
+        horizon = log_time - self.config.can_veto_ns
+        while self._recent and self._recent[0][0] <= horizon:
+            self._recent.popleft()
+        speeds = [v for t, v in self._recent if t <= log_time]
+        return max(speeds) if speeds else None

@@ -1,10 +1,11 @@
 """The gate run over a recording's brake messages, causal, as it would run on the truck.
 
 :class:`GateRun` takes the typed records of a recording in log-time order (detector
-results, vehicle speeds, AEBS1 states, XBR messages) and decides each brake request with the
-results seen so far and the speed known then (the one speed join,
-:class:`~zsd_replay.recording.records.SpeedJoin`). Replay runs it beside the detector,
-review runs it over stored results, and :func:`run_gate` runs it over three given streams.
+results, vehicle speeds, AEBS1 states, XBR messages) and decides each brake message with
+the results seen so far and the CAN speed known then
+(:class:`~zsd_replay.gate.rule.CanSpeedGuard`, built on the one speed join). Replay runs
+it beside the detector, review runs it over stored results, and :func:`run_gate` runs it
+over three given streams.
 """
 
 from __future__ import annotations
@@ -14,54 +15,66 @@ from dataclasses import replace
 from typing import TypeVar
 
 from zsd_replay.detector.result import DetectorResult
-from zsd_replay.gate.rule import AebGate, BrakeRequestEvent, GateConfig, GateDecision
-from zsd_replay.recording.records import AebSample, SpeedJoin, SpeedSample, XbrSample
+from zsd_replay.gate.rule import (
+    AebGate,
+    BrakeRequestEvent,
+    CanSpeedGuard,
+    GateConfig,
+    GateDecision,
+)
+from zsd_replay.recording.records import AebSample, SpeedSample, XbrSample
 
-__all__ = ["DEFAULT_SPEED_STALE_NS", "GateRun", "run_gate"]
-
-DEFAULT_SPEED_STALE_NS = 1_000_000_000
-"""A CAN speed older than this at a request is not known (the replay's join uses the same)."""
+__all__ = ["GateRun", "run_gate"]
 
 
 class GateRun:
-    """The AEB gate over time-ordered records: results, speeds, AEBS1 and XBR messages.
+    """The AEB gate as a filter over the brake-command stream, in log-time order.
 
-    An AEBS1 brake demand is a request where it rises; an XBR message demanding a
-    deceleration is a request every time it is sent. Each is decided with the results seen
-    so far and the newest CAN speed known then: causal, as on the truck.
+    Every AEBS1 message that carries a brake demand and every XBR message that demands a
+    deceleration is a request, decided on its own with the results seen so far and the
+    CAN speed known then (:class:`~zsd_replay.gate.rule.CanSpeedGuard`): causal, as on the
+    truck, and a demand held back is released at the first message after the camera says
+    moving or unknown, the result goes stale or the CAN speed rises. ``decisions`` holds
+    every message's decision; ``changes`` only those that differ from the one before for
+    the same kind of request (or start a new demand), which is what a results file records
+    so that a 20 Hz demand does not flood it.
     """
 
-    def __init__(
-        self, config: GateConfig | None = None, *, speed_stale_ns: int = DEFAULT_SPEED_STALE_NS
-    ) -> None:
+    def __init__(self, config: GateConfig | None = None) -> None:
         self.gate = AebGate(config)
-        self.speed_join = SpeedJoin(speed_stale_ns)
+        self.guard = CanSpeedGuard(self.gate.config)
         self.speeds: list[SpeedSample] = []
         self.requests: list[BrakeRequestEvent] = []
         self.decisions: list[GateDecision] = []
-        self._demanding = False
+        self.changes: list[GateDecision] = []
+        self._previous: dict[str, GateDecision | None] = {"aebs": None, "xbr": None}
+
+    @property
+    def held_back(self) -> int:
+        """How many brake messages were held back."""
+        return sum(d.suppressed for d in self.decisions)
 
     def observe(self, result: DetectorResult) -> None:
         """A detector result, in time order."""
         self.gate.observe(result)
 
     def speed(self, sample: SpeedSample) -> None:
-        """A vehicle speed sample, in time order."""
+        """A vehicle speed sample (valid or not), in time order."""
         self.speeds.append(sample)
-        self.speed_join.update(sample)
+        self.guard.update(sample)
 
     def aeb(self, sample: AebSample) -> GateDecision | None:
-        """An AEBS1 state; the decision when its brake demand rises."""
-        rising = sample.brake_demand and not self._demanding
-        self._demanding = sample.brake_demand
-        if not rising:
+        """An AEBS1 state; its decision when it carries a brake demand."""
+        if not sample.brake_demand:
+            self._previous["aebs"] = None  # the demand ended: the next one starts anew
             return None
         detail = f"system_state={sample.system_state}"
         return self.request(BrakeRequestEvent(sample.log_time, "aebs", detail))
 
     def xbr(self, sample: XbrSample) -> GateDecision | None:
-        """An XBR message; the decision when it demands a deceleration."""
-        if sample.accel_mps2 >= 0.0:
+        """An XBR message; its decision when it demands a deceleration."""
+        if not sample.accel_mps2 < 0.0:  # NaN is no demand either
+            self._previous["xbr"] = None
             return None
         detail = f"accel={sample.accel_mps2:.3f} m/s^2"
         return self.request(BrakeRequestEvent(sample.log_time, "xbr", detail))
@@ -79,12 +92,21 @@ class GateRun:
         return None
 
     def request(self, request: BrakeRequestEvent) -> GateDecision:
-        """Decide one brake request with what has been seen up to its time."""
-        known = self.speed_join.at(request.log_time)
-        can = None if known is None else known.speed_kmh
-        decision = replace(self.gate.decide(request.log_time, can), request_kind=request.kind)
+        """Decide one brake message with what has been seen up to its time."""
+        t = request.log_time
+        decision = replace(
+            self.gate.decide(t, self.guard.known(t), recent_max_kmh=self.guard.recent_max(t)),
+            request_kind=request.kind,
+        )
         self.requests.append(request)
         self.decisions.append(decision)
+        previous = self._previous.get(request.kind)
+        if previous is None or (previous.action, previous.reason) != (
+            decision.action,
+            decision.reason,
+        ):
+            self.changes.append(decision)
+        self._previous[request.kind] = decision
         return decision
 
 
@@ -106,14 +128,13 @@ def run_gate(
     speeds: Iterable[SpeedSample] = (),
     *,
     config: GateConfig | None = None,
-    speed_stale_ns: int = DEFAULT_SPEED_STALE_NS,
 ) -> list[GateDecision]:
     """The gate's decision for each request, in request order, from three time-ordered streams.
 
     Causal, as in a live truck: a request at ``t`` sees the results and the CAN speed with
     ``log_time <= t`` and nothing later. Each stream must be in non-decreasing ``log_time``.
     """
-    run = GateRun(config, speed_stale_ns=speed_stale_ns)
+    run = GateRun(config)
     result_iter = _ordered(results, "detector results")
     speed_iter = _ordered(speeds, "speed samples")
     next_result = next(result_iter, None)

@@ -124,7 +124,7 @@ def _gate_from_results(
     that saw them had confirmed a stop already before the window opened.
     """
     wanted = present(reader, t.DETECTOR_RESULT, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST)
-    gate = GateRun(gate_config, speed_stale_ns=options.speed_stale_ns)
+    gate = GateRun(gate_config)
     for msg in reader.messages(wanted, None, options.end):
         record = decode(msg)
         gate.record(record.result if isinstance(record, ResultRecord) else record)

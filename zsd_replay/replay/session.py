@@ -79,8 +79,9 @@ class ReplayReport:
     summary: ResultSummary
     undecodable_frames: int = 0
     live: LiveComparison | None = None
-    gate_decisions: int = 0
-    gate_suppressions: int = 0
+    gate_decisions: int = 0  # brake messages decided
+    gate_suppressions: int = 0  # of them held back
+    gate_changes: int = 0  # decisions recorded: where a decision differs from the one before
     gate: GateRun | None = field(default=None, repr=False)
     results: list[DetectorResult] = field(default_factory=list, repr=False)
     input_complete: bool = True
@@ -101,7 +102,11 @@ class ReplayReport:
             **self.summary.to_json(),
             "undecodable_frames": self.undecodable_frames,
             "live": None if self.live is None else self.live.to_json(),
-            "gate": {"decisions": self.gate_decisions, "suppressions": self.gate_suppressions},
+            "gate": {
+                "decisions": self.gate_decisions,
+                "suppressions": self.gate_suppressions,
+                "changes": self.gate_changes,
+            },
             "input_complete": self.input_complete,
             "input_problems": list(self.input_problems),
         }
@@ -187,7 +192,7 @@ def run_replay(
     lines = JsonlSink(jsonl) if jsonl is not None else None
     builder = SummaryBuilder()
     undecodable = 0
-    gate = GateRun(gate_config, speed_stale_ns=options.speed_stale_ns)
+    gate = GateRun(gate_config)
     kept: list[DetectorResult] = []
 
     def on_message(msg: RecordedMessage) -> None:
@@ -195,7 +200,9 @@ def run_replay(
             mcap.message(msg)
         record = decode(msg)
         decided = gate.record(record)
-        if decided is not None and mcap is not None:
+        # A results file records a decision where it changes (a 20 Hz demand held back
+        # is one record, not twenty a second); the report counts every message.
+        if decided is not None and mcap is not None and gate.changes[-1] is decided:
             accel = record.accel_mps2 if isinstance(record, XbrSample) else 0.0
             mcap.gate(decided, accel_demand_mps2=accel)
 
@@ -253,7 +260,8 @@ def run_replay(
         undecodable_frames=undecodable,
         live=comparison,
         gate_decisions=len(gate.decisions),
-        gate_suppressions=sum(d.suppressed for d in gate.decisions),
+        gate_suppressions=gate.held_back,
+        gate_changes=len(gate.changes),
         gate=gate,
         results=kept,
         input_complete=not read.data_lost,
