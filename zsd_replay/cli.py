@@ -65,7 +65,7 @@ from zsd_replay.replay.review import (
     review_recording,
 )
 from zsd_replay.sources.bag_importer import add_bag_channels, import_bag, open_recording
-from zsd_replay.sources.importer import import_recording, read_labels
+from zsd_replay.sources.importer import import_recording, read_label_csv
 from zsd_replay.sources.ros import is_bag, is_ros_bag, load_topic_map
 from zsd_replay.sources.video import VideoSource
 from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
@@ -720,7 +720,13 @@ def _can_id(value: str | None) -> int | None:
 @click.option("--can-channel", help="CAN channel, e.g. can0 (needed with --can-interface).")
 @click.option("--can-bitrate", type=click.IntRange(min=1), help="CAN bitrate in bit/s.")
 @click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
-@click.option("--obd-poll-hz", type=click.FloatRange(0, 100), default=0.0, show_default=True)
+@click.option(
+    "--obd-poll-hz",
+    type=click.FloatRange(0, 100),
+    default=2.0,
+    show_default=True,
+    help="Poll OBD-II speed (PID 0x0D) this often; 0: never. 2 Hz keeps it fresh for the gate.",
+)
 @click.option(
     "-o", "--output", "output_dir", required=True, type=click.Path(path_type=Path, file_okay=False)
 )
@@ -898,7 +904,7 @@ def import_command(
     if labels is not None:
         try:
             with labels.open(encoding="utf-8", newline="") as stream:
-                parsed = read_labels(stream, source=str(labels))
+                parsed = read_label_csv(stream, source=str(labels))
         except (OSError, UnicodeDecodeError) as err:
             raise SourceError(f"{labels}: cannot read labels: {err}") from err
     mapping = load_topic_map(topic_map) if topic_map is not None else None

@@ -27,11 +27,11 @@ from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 
 from zsd_replay.errors import RecordingError, SourceError
-from zsd_replay.recorder.snapshot import Envelope
 from zsd_replay.recording import RecordingMetadata, RecordingReader, topics
 from zsd_replay.recording import messages as pb
+from zsd_replay.recording.envelope import Envelope
 from zsd_replay.sources.importer import (
-    FrameLabel,
+    CsvLabel,
     ImportReport,
     can_frame_envelopes,
     label_envelope,
@@ -77,7 +77,7 @@ def _first_frame(records: Iterator[BagRecord], camera: str) -> tuple[BagImage, l
 def _envelopes(
     records: Iterator[BagRecord],
     decoder: CanDecoder,
-    labels: Mapping[int, FrameLabel],
+    labels: Mapping[int, CsvLabel],
     counts: _Counts,
 ) -> Iterator[Envelope]:
     for record in records:
@@ -119,7 +119,7 @@ def import_bag(
     topic_map: TopicMap | None = None,
     topic_map_toml: str | None = None,
     camera_topic: str | None = None,
-    labels: Mapping[int, FrameLabel] | None = None,
+    labels: Mapping[int, CsvLabel] | None = None,
     dbc: cantools.database.Database | None = None,
     vehicle_id: str = "imported",
     roi_profile: str = "default",

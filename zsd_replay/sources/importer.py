@@ -14,23 +14,22 @@ import cantools.database
 
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import SourceError
-from zsd_replay.recorder.camera import encode_jpeg
-from zsd_replay.recorder.snapshot import Envelope
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import motion_state_to_proto
-from zsd_replay.sources.video import VideoSource
+from zsd_replay.recording.envelope import Envelope
+from zsd_replay.sources.video import VideoSource, encode_jpeg
 from zsd_replay.vehicle.decode import CanDecoder
 from zsd_replay.vehicle.mapping import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.vehicle.sources import read_log
 
 __all__ = [
-    "FrameLabel",
+    "CsvLabel",
     "ImportReport",
     "can_frame_envelopes",
     "import_recording",
     "label_envelope",
-    "read_labels",
+    "read_label_csv",
     "write_recording",
 ]
 
@@ -38,8 +37,8 @@ _NS = 1_000_000_000
 
 
 @dataclass(frozen=True, slots=True)
-class FrameLabel:
-    """The true state of one video frame, and optionally the true speed."""
+class CsvLabel:
+    """One row of a labels CSV: the true state of a video frame, optionally its true speed."""
 
     frame: int
     state: MotionState
@@ -61,7 +60,7 @@ class ImportReport:
     end_time: int
 
 
-def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameLabel]:
+def read_label_csv(stream: TextIO, *, source: str = "<labels>") -> dict[int, CsvLabel]:
     """Parse a labels CSV with columns ``frame,state`` and optionally ``speed_kmh``.
 
     ``state`` is one of static, vibration, moving, unknown. Raises ``SourceError`` naming
@@ -76,7 +75,7 @@ def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameL
             f"needs frame,state and optionally speed_kmh)"
         )
     allowed = [s.value for s in MotionState]
-    labels: dict[int, FrameLabel] = {}
+    labels: dict[int, CsvLabel] = {}
     for row in reader:
         line = reader.line_num
         cells = {k.strip(): (v or "").strip() for k, v in row.items() if k is not None}
@@ -105,7 +104,7 @@ def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameL
                 raise SourceError(f"{source}:{line}: speed_kmh {text!r} must be >= 0")
         if frame in labels:
             raise SourceError(f"{source}:{line}: frame {frame} is labelled twice")
-        labels[frame] = FrameLabel(frame, state, speed)
+        labels[frame] = CsvLabel(frame, state, speed)
     return labels
 
 
@@ -142,7 +141,7 @@ def _can_envelopes(
         yield from envelopes
 
 
-def label_envelope(label: FrameLabel, *, log_time: int, publish_time: int) -> Envelope:
+def label_envelope(label: CsvLabel, *, log_time: int, publish_time: int) -> Envelope:
     """The ``/ground_truth/label`` message of a frame's label."""
     message = pb.GroundTruthLabel(
         timestamp=publish_time,
@@ -155,7 +154,7 @@ def label_envelope(label: FrameLabel, *, log_time: int, publish_time: int) -> En
 
 def _video_envelopes(
     video: VideoSource,
-    labels: Mapping[int, FrameLabel],
+    labels: Mapping[int, CsvLabel],
     *,
     camera_name: str,
     quality: int,
@@ -213,7 +212,7 @@ def import_recording(
     out: BinaryIO,
     *,
     can_log: str | None = None,
-    labels: Mapping[int, FrameLabel] | None = None,
+    labels: Mapping[int, CsvLabel] | None = None,
     can_offset_s: float = 0.0,
     dbc: cantools.database.Database | None = None,
     vehicle_id: str = "imported",

@@ -32,9 +32,9 @@ from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typest
 from rosbags.typesys.store import Typestore
 
 from zsd_replay.errors import SourceError
-from zsd_replay.recorder.camera import encode_jpeg
 from zsd_replay.sources.ros.images import compressed_format, raw_to_bgr
 from zsd_replay.sources.ros.topic_map import SpeedField, TimeSource, TopicMap
+from zsd_replay.sources.video import encode_jpeg
 
 __all__ = [
     "BAG_FORMATS",
