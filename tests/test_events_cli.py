@@ -75,8 +75,8 @@ def test_events_are_sorted_and_carry_seconds_and_clock_time(replayed: dict[str, 
     assert replayed["recording_start_utc"] == "10:13:20.000"  # the synthetic clock's start
     for e in events:
         assert e["start_s"] == pytest.approx((e["start_ns"] - origin) / 1e9)
-        seconds = 20 + e["start_s"]
-        assert e["start_utc"] == f"10:13:{seconds:06.3f}"
+        ms = (e["start_ns"] - origin) // 1_000_000  # clock time shows whole milliseconds
+        assert e["start_utc"] == f"10:13:{20 + ms // 1000:02d}.{ms % 1000:03d}"
 
 
 def test_text_output_names_clock_time_and_kind(data: DeskData) -> None:

@@ -85,11 +85,22 @@ def test_every_frame_entity_has_one_row_per_frame(saved: tuple[Path, Path]) -> N
     assert set(rows) <= set(viewer.ENTITY_PATHS)
 
 
-def test_can_aeb_gate_states_and_events_are_logged(saved: tuple[Path, Path]) -> None:
+def _aebs_demands(path: Path) -> int:
+    from zsd_replay.recording import RecordingReader
+    from zsd_replay.recording import topics as t
+
+    with path.open("rb") as f:
+        return sum(m.message.brake_demand for m in RecordingReader(f).messages([t.AEB_STATE]))
+
+
+def test_can_aeb_gate_states_and_events_are_logged(
+    saved: tuple[Path, Path], data: DeskData
+) -> None:
     rows, timelines = _rows(saved[0])
     assert rows[f"{viewer.SPEED}/ccvs1"] > 0 and rows[f"{viewer.SPEED}/obd2"] > 0
     assert rows[viewer.AEBS_STATE] > 0 and rows[viewer.XBR_DEMAND] > 0
-    assert rows[f"{viewer.REQUESTS}/aebs"] == 1  # one rising edge of the AEBS1 brake demand
+    # every AEBS1 message that carries a demand is a request the gate decides
+    assert rows[f"{viewer.REQUESTS}/aebs"] == _aebs_demands(data.idle) > 1
     assert rows[viewer.GATE_SUPPRESSED] > 0
     assert rows[viewer.STATE_DETECTED] == 2  # unknown while warming up, then vibration
     assert rows[viewer.STATE_TRUTH] == 1  # vibration all along

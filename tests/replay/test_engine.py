@@ -244,11 +244,16 @@ def test_replay_runs_the_gate_over_brake_requests(tmp_path):
     report = _replay(still, results=out)
     assert report.gate is not None
     decisions = report.gate.decisions
-    # the demand at frame 6 is a rising edge but the stop is not confirmed yet (400 ms);
-    # frame 7 continues it (no new request); the one at 18 meets a confirmed stop
-    assert [d.reason.value for d in decisions] == ["not_confirmed", "confirmed_standing"]
-    assert [d.suppressed for d in decisions] == [False, True]
+    # the demand at frame 6 meets a stop not confirmed yet (400 ms); frame 7 continues it
+    # and is decided again (same answer); the one at 18 meets a confirmed stop
+    assert [d.reason.value for d in decisions] == [
+        "not_confirmed",
+        "not_confirmed",
+        "confirmed_standing",
+    ]
+    assert [d.suppressed for d in decisions] == [False, False, True]
     assert report.gate_suppressions == 1
+    assert report.gate_changes == 2  # frame 7 repeats frame 6's decision: not recorded
     out.seek(0)
     recorded = [m.message for m in RecordingReader(out).messages([t.GATE_DECISION])]
     assert [m.action for m in recorded] == [1, 2]  # PASS, SUPPRESS

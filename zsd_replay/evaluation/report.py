@@ -109,6 +109,44 @@ def _latency_table(run: EvalRun) -> list[str]:
     return lines
 
 
+def _gate_table(run: EvalRun) -> list[str]:
+    """Brake messages held back while truly moving (harm) and at standstill (benefit)."""
+    if not run.gate:
+        return []
+    names = list(run.gate)
+    lines = [
+        "### The AEB gate: brake messages held back (held / messages)",
+        "",
+        "| truth | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+
+    def cell(held: int, messages: int) -> str:
+        return f"{held} / {messages}"
+
+    first = run.gate[names[0]]
+    for band in first.moving_by_band:
+        cells = [
+            cell(g.moving_by_band[band].held, g.moving_by_band[band].messages)
+            for g in run.gate.values()
+        ]
+        lines.append(f"| moving {band} km/h | " + " | ".join(cells) + " |")
+    cells = [cell(g.standing.held, g.standing.messages) for g in run.gate.values()]
+    lines.append("| standing (benefit) | " + " | ".join(cells) + " |")
+    groups = sorted({k for g in run.gate.values() for k in g.by_group})
+    for group in groups:
+        row = []
+        for g in run.gate.values():
+            m, st = g.by_group.get(group, (None, None))
+            row.append(
+                "-"
+                if m is None or st is None
+                else f"moving {cell(m.held, m.messages)}, standing {cell(st.held, st.messages)}"
+            )
+        lines.append(f"| {group} | " + " | ".join(row) + " |")
+    return lines
+
+
 def format_tables(run: EvalRun) -> str:
     """Every table of an evaluation as Markdown text (readable on a terminal too)."""
     parts = [
@@ -116,7 +154,9 @@ def format_tables(run: EvalRun) -> str:
         _class_table("Two classes (paper table 4)", "two_class", run),
         _other_table(run),
         _latency_table(run),
+        _gate_table(run),
     ]
+    parts = [p for p in parts if p]
     for name, s in run.scores.items():
         parts.append(_confusion_table(f"{name}, 3 classes", s.confusion3))
     return "\n\n".join("\n".join(p) for p in parts)

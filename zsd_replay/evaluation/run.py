@@ -10,12 +10,13 @@ from typing import Any
 
 from zsd_replay.config import DetectorConfig
 from zsd_replay.errors import RecordingError
+from zsd_replay.evaluation.gate import GateItem, GateScores, gate_items, score_gate
 from zsd_replay.evaluation.labels import join_labels, read_labels
 from zsd_replay.evaluation.metrics import EvalScores, LabelledResult, score
 from zsd_replay.recording import RecordingReader
 from zsd_replay.replay import run_replay
 
-__all__ = ["EvalRun", "evaluate", "evaluate_recording"]
+__all__ = ["EvalRun", "evaluate", "evaluate_recording", "scenario_of"]
 
 
 @dataclass(slots=True)
@@ -25,6 +26,7 @@ class EvalRun:
     recordings: list[str] = field(default_factory=list)
     scores: dict[str, EvalScores] = field(default_factory=dict)
     unlabelled: list[str] = field(default_factory=list)
+    gate: dict[str, GateScores] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The JSON form."""
@@ -32,17 +34,29 @@ class EvalRun:
             "recordings": self.recordings,
             "unlabelled": self.unlabelled,
             "profiles": {name: s.to_json() for name, s in self.scores.items()},
+            "gate": {name: g.to_json() for name, g in self.gate.items()},
         }
 
 
-def evaluate_recording(path: Path, config: DetectorConfig) -> list[LabelledResult]:
-    """Replay one recording with ``config`` and pair each labelled frame with its result."""
+def scenario_of(path: Path) -> str:
+    """The scenario a recording shows: its name up to the seed (``stop_and_go-s1-osd``)."""
+    return path.name.removesuffix(".mcap").split("-")[0]
+
+
+def evaluate_recording(
+    path: Path, config: DetectorConfig
+) -> tuple[list[LabelledResult], list[GateItem]]:
+    """Replay one recording with ``config``: labelled frames and decided brake messages.
+
+    Each labelled frame comes with its result, each brake message the gate decided with
+    the truth at its time.
+    """
     try:
         with path.open("rb") as stream:
             reader = RecordingReader(stream)
             labels = read_labels(reader)
             if not labels:
-                return []
+                return [], []
             meta = reader.metadata()
             report = run_replay(reader, config, keep_results=True)
     except RecordingError as err:
@@ -50,7 +64,11 @@ def evaluate_recording(path: Path, config: DetectorConfig) -> list[LabelledResul
     except OSError as err:
         raise RecordingError(f"{path}: cannot read: {err.strerror or err}") from err
     size = (meta.width, meta.height) if meta is not None else (0, 0)
-    return join_labels(report.results, labels, size=size)
+    decisions = report.gate.decisions if report.gate is not None else []
+    return (
+        join_labels(report.results, labels, size=size),
+        gate_items(decisions, labels, scenario=scenario_of(path)),
+    )
 
 
 def evaluate(
@@ -63,17 +81,20 @@ def evaluate(
     """Every profile over every recording, side by side; recordings without labels are noted."""
     run = EvalRun(recordings=[str(p) for p in paths])
     items: dict[str, list[LabelledResult]] = {c.name: [] for c in configs}
+    brakes: dict[str, list[GateItem]] = {c.name: [] for c in configs}
     for path in paths:
         for cfg in configs:
             if on_progress is not None:
                 on_progress(cfg.name, path)
-            got = evaluate_recording(path, cfg)
+            got, gated = evaluate_recording(path, cfg)
             if not got:
                 if str(path) not in run.unlabelled:
                     run.unlabelled.append(str(path))
                 continue
             items[cfg.name].extend(got)
+            brakes[cfg.name].extend(gated)
     cores = os.cpu_count() or 1
     for name, labelled in items.items():
         run.scores[name] = score(labelled, fps=fps, cores=cores)
+        run.gate[name] = score_gate(brakes[name])
     return run
