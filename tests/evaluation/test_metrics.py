@@ -91,3 +91,16 @@ def test_confusion_png_and_tables_render(scored):
     text = format_tables(EvalRun(recordings=["x"], scores={"stub": scored}))
     assert "| static     |  0.667 |  0.800 |" in text
     assert "published" in text
+
+
+def test_unknown_counts_as_a_miss_in_the_strict_scores(scored):
+    # vibration: 6 right of 9 decided, 10 true frames with the one unknown.
+    decided, strict = scored.three_class["vibration"], scored.three_class_strict["vibration"]
+    assert decided.recall == pytest.approx(6 / 9)
+    assert strict.recall == pytest.approx(6 / 10)
+    assert strict.precision == decided.precision
+    assert strict.f1 < decided.f1
+    # Classes without an unknown frame score the same either way.
+    assert scored.three_class_strict["moving"] == scored.three_class["moving"]
+    assert scored.two_class["unmoving"].support == 19
+    assert scored.to_json()["two_class_unknown_as_miss"]["unmoving"]["support"] == 20

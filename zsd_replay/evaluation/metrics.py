@@ -122,6 +122,10 @@ class EvalScores:
     confusion2: Confusion
     unsafe_by_band: dict[str, tuple[int, int]] = field(default_factory=dict)
     latency: tuple[LatencyFigures, ...] = ()
+    # The same with every ``unknown`` frame counted as a miss of its true class, so a
+    # profile cannot score by declining to decide the hard frames.
+    three_class_strict: dict[str, ClassScores] = field(default_factory=dict)
+    two_class_strict: dict[str, ClassScores] = field(default_factory=dict)
 
     def unsafe_rate(self, min_kmh: float = 0.0) -> float:
         """Share of truly moving frames at or above ``min_kmh`` called static or vibration."""
@@ -147,6 +151,8 @@ class EvalScores:
             "unknown_rate_textured": self.unknown_rate_textured,
             "three_class": scores(self.three_class),
             "two_class": scores(self.two_class),
+            "three_class_unknown_as_miss": scores(self.three_class_strict),
+            "two_class_unknown_as_miss": scores(self.two_class_strict),
             "confusion3": self.confusion3.to_json(),
             "confusion2": self.confusion2.to_json(),
             "unsafe_by_band": {
@@ -183,6 +189,21 @@ def _latency(items: Sequence[LabelledResult], fps: float, cores: int) -> tuple[L
     return tuple(out)
 
 
+def _per_class(
+    counts: dict[tuple[str, str], int], names: Sequence[str]
+) -> tuple[dict[str, ClassScores], dict[str, ClassScores]]:
+    """Per-class scores over the decided frames, and with ``unknown`` counted as a miss."""
+    decided: dict[str, ClassScores] = {}
+    strict: dict[str, ClassScores] = {}
+    for c in names:
+        tp = counts[(c, c)]
+        predicted = sum(counts[(t, c)] for t in names)
+        actual = sum(counts[(c, p)] for p in names)
+        decided[c] = ClassScores.of(tp, predicted, actual)
+        strict[c] = ClassScores.of(tp, predicted, actual + counts[(c, "unknown")])
+    return decided, strict
+
+
 def score(items: Iterable[LabelledResult], *, fps: float = 25.0, cores: int = 1) -> EvalScores:
     """Score labelled results (of one profile) as in the paper's tables 3, 4 and 5."""
     all_items = list(items)
@@ -192,22 +213,12 @@ def score(items: Iterable[LabelledResult], *, fps: float = 25.0, cores: int = 1)
     counts3 = {(t, p): 0 for t in names3 for p in [*names3, "unknown"]}
     for i in kept:
         counts3[(i.truth.value, i.result.state.value)] += 1
-    three = {}
-    for c in names3:
-        tp = counts3[(c, c)]
-        predicted = sum(counts3[(t, c)] for t in names3)
-        actual = sum(counts3[(c, p)] for p in names3)
-        three[c] = ClassScores.of(tp, predicted, actual)
+    three, three_strict = _per_class(counts3, names3)
     names2 = ["unmoving", "moving"]
     counts2 = {(t, p): 0 for t in names2 for p in [*names2, "unknown"]}
     for i in kept:
         counts2[(_unmoving(i.truth), _unmoving(i.result.state))] += 1
-    two = {}
-    for c in names2:
-        tp = counts2[(c, c)]
-        predicted = sum(counts2[(t, c)] for t in names2)
-        actual = sum(counts2[(c, p)] for p in names2)
-        two[c] = ClassScores.of(tp, predicted, actual)
+    two, two_strict = _per_class(counts2, names2)
     unknown = sum(1 for i in kept if i.result.state is MotionState.UNKNOWN)
     textured = [i for i in kept if i.textured]
     unknown_tex = sum(1 for i in textured if i.result.state is MotionState.UNKNOWN)
@@ -233,4 +244,6 @@ def score(items: Iterable[LabelledResult], *, fps: float = 25.0, cores: int = 1)
         ),
         unsafe_by_band=bands,
         latency=_latency(kept, fps, cores),
+        three_class_strict=three_strict,
+        two_class_strict=two_strict,
     )

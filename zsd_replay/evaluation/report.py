@@ -42,7 +42,7 @@ def _class_table(title: str, key: str, run: EvalRun) -> list[str]:
         for n in names:
             s = getattr(run.scores[n], key)[c]
             cells += [_f(s.precision), _f(s.recall), _f(s.f1)]
-        paper = PAPER[key].get(c, (None, None, None))  # type: ignore[attr-defined]
+        paper = PAPER.get(key, {}).get(c, (None, None, None))  # type: ignore[attr-defined]
         cells += [_f(v) for v in paper]
         lines.append(f"| {c:<10} | " + " | ".join(cells) + " |")
     return lines
@@ -152,6 +152,8 @@ def format_tables(run: EvalRun) -> str:
     parts = [
         _class_table("Three classes (paper table 3)", "three_class", run),
         _class_table("Two classes (paper table 4)", "two_class", run),
+        _class_table("Three classes, unknown counted as a miss", "three_class_strict", run),
+        _class_table("Two classes, unknown counted as a miss", "two_class_strict", run),
         _other_table(run),
         _latency_table(run),
         _gate_table(run),

@@ -28,6 +28,7 @@ __all__ = [
     "RECORD_TOPICS",
     "SPEED_SOURCE_NAMES",
     "UNTEXTURED",
+    "VEHICLE_TOPICS",
     "AebSample",
     "LabelRecord",
     "Record",
@@ -158,6 +159,8 @@ _DECODERS: Mapping[str, Callable[[int, Any], Record]] = MappingProxyType(
 
 RECORD_TOPICS = tuple(_DECODERS)
 """The topics :func:`decode` turns into records."""
+VEHICLE_TOPICS = (t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST)
+"""The decoded vehicle signals a replay reads beside the camera (a new signal goes here)."""
 
 
 def decode(msg: RecordedMessage) -> Record | None:

@@ -22,7 +22,7 @@ from zsd_replay.detector import DetectorResult, VehicleSignals, ZeroSpeedDetecto
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordedMessage, RecordingReader
 from zsd_replay.recording import topics as t
-from zsd_replay.recording.records import SpeedJoin, SpeedSample, decode
+from zsd_replay.recording.records import VEHICLE_TOPICS, SpeedJoin, SpeedSample, decode
 
 __all__ = [
     "FrameStep",
@@ -140,7 +140,7 @@ def replay_steps(
     """
     options = options or ReplayOptions()
     camera = resolve_camera_topic(reader, options.camera_topic)
-    wanted = None if all_topics else [camera, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST]
+    wanted = None if all_topics else [camera, *VEHICLE_TOPICS]
     detector = ZeroSpeedDetector(config, overlay=options.overlay)
     pacer = _Pacer(options.rate) if options.rate else None
     speeds = SpeedJoin(options.speed_stale_ns)

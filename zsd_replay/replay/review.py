@@ -26,6 +26,7 @@ from zsd_replay.gate.events import Event, EventConfig, find_events
 from zsd_replay.recording import RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.records import (
+    VEHICLE_TOPICS,
     AebSample,
     ResultRecord,
     SpeedSample,
@@ -123,7 +124,7 @@ def _gate_from_results(
     From the start, not the window's: the results were made from the start, so the gate
     that saw them had confirmed a stop already before the window opened.
     """
-    wanted = present(reader, t.DETECTOR_RESULT, t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST)
+    wanted = present(reader, t.DETECTOR_RESULT, *VEHICLE_TOPICS)
     gate = GateRun(gate_config)
     for msg in reader.messages(wanted, None, options.end):
         record = decode(msg)
