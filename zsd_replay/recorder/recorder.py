@@ -38,6 +38,7 @@ from zsd_replay.recorder.snapshot import Envelope, MessageRing, SnapshotWindow, 
 from zsd_replay.recording import RecordingMetadata, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import detector_result_to_proto
+from zsd_replay.recording.records import speed_source_name
 from zsd_replay.vehicle.decode import CanDecoder
 from zsd_replay.vehicle.mapping import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.vehicle.obd2 import build_speed_request
@@ -53,11 +54,6 @@ __all__ = [
 
 Kind = pb.RecorderStatus.Kind
 _NS = 1_000_000_000
-_SPEED_SOURCES = {
-    pb.SpeedSource.SPEED_SOURCE_CCVS1: "ccvs1",
-    pb.SpeedSource.SPEED_SOURCE_OBD2: "obd2",
-    pb.SpeedSource.SPEED_SOURCE_DBC: "dbc",
-}
 
 
 class CanBus(Protocol):
@@ -545,7 +541,7 @@ class Recorder:
                 record, timestamp=device, arbitration_id=msg.arbitration_id, data=bytes(msg.data)
             ):
                 if isinstance(item.message, pb.VehicleSpeed) and item.message.valid:
-                    source = _SPEED_SOURCES.get(item.message.source, "can")
+                    source = speed_source_name(item.message.source)
                     self._speed = (item.message.speed_kmh, source)
                 if not self._offer(Envelope(item.topic, item.message, now, device)):
                     counters.can_dropped += 1
