@@ -42,6 +42,7 @@ from zsd_replay.recording import (
     RecordingInfo,
     RecordingReader,
     RecoverOutcome,
+    describe_loss,
     recording_info,
     recover,
     topics,
@@ -327,14 +328,16 @@ def recover_command(broken: Path, output: Path) -> None:
     read = result.read
     for problem in read.problems:
         click.echo(f"{broken}: {problem}", err=True)
+    for note in read.notes:
+        click.echo(f"{broken}: note: {note}", err=True)
     if result.outcome is RecoverOutcome.NOTHING_READ:
         output.unlink(missing_ok=True)
         click.echo(f"zsd-replay: error: {broken}: no messages could be read", err=True)
     else:
         click.echo(
             f"{output}: {result.messages_written} messages on {result.channels_written} "
-            f"channels, {result.attachments_written} attachments; "
-            f"{read.chunks_lost} chunks lost, {read.bytes_unread} bytes unreadable"
+            f"channels, {result.metadata_written} metadata, {result.attachments_written} "
+            f"attachments; {describe_loss(result)}"
         )
     sys.exit(result.outcome.exit_code)
 

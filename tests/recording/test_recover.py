@@ -73,9 +73,11 @@ def test_recover_cli_exit_codes(tmp_path: Path, small_chunks_file) -> None:
 
     ok = runner.invoke(main, ["recover", str(whole), "-o", str(tmp_path / "a.mcap")])
     assert ok.exit_code == 0, ok.output
+    assert "nothing lost" in ok.output and "unreadable" not in ok.output
     some = runner.invoke(main, ["recover", str(torn), "-o", str(tmp_path / "b.mcap")])
     assert some.exit_code == 3, some.output
-    assert "torn CHUNK record" in some.output
+    assert "CHUNK at byte" in some.output and "torn:" in some.output
+    assert "lost: 1 CHUNK; messages (how many is unreadable) over" in some.output
     none = runner.invoke(main, ["recover", str(header_only), "-o", str(tmp_path / "c.mcap")])
     assert none.exit_code == 1, none.output
     assert not (tmp_path / "c.mcap").exists()

@@ -51,11 +51,12 @@ def torn(request: pytest.FixtureRequest, small_chunks_file: tuple[bytes, list[Wr
     cut, chunk_torn = _cut_at(request.param, data)
     whole_end = max((e_t for _, end, e_t in _chunks(data) if end <= cut), default=-1)
     expected = [w for w in items if w.log_time <= whole_end]
-    return data[:cut], expected, chunk_torn
+    closed = request.param in ("in_summary", "before_footer")  # cut after DataEnd
+    return data[:cut], expected, chunk_torn, closed
 
 
 def test_torn_file_reads_every_whole_chunk_and_reports_the_loss(torn) -> None:
-    data, expected, chunk_torn = torn
+    data, expected, chunk_torn, closed = torn
     reader = RecordingReader(io.BytesIO(data))
     report = reader.report
     got = list(reader.messages())
@@ -64,7 +65,9 @@ def test_torn_file_reads_every_whole_chunk_and_reports_the_loss(torn) -> None:
     assert not report.complete
     assert report.messages_recovered == len(expected)
     assert report.chunks_lost == (1 if chunk_torn else 0)
-    assert report.data_lost == chunk_torn
+    # A writer that did not reach DataEnd lost its unwritten chunk, whatever the cut.
+    assert report.data_lost == (not closed)
+    assert (report.lost_by_kind() == {"CHUNK": 1}) == chunk_torn
     assert report.bytes_unread > 0 or not chunk_torn
     assert reader.metadata() is not None  # written before the first chunk
     assert reader.summary().message_count == len(expected)

@@ -1,5 +1,6 @@
 """The recording format: protobuf messages in chunked, indexed MCAP files, and its tools."""
 
+from zsd_replay.recording.damage import LostRecord
 from zsd_replay.recording.info import CameraCanOffset, RecordingInfo, TopicStats, recording_info
 from zsd_replay.recording.metadata import CONFIG_ATTACHMENT, METADATA_NAME, RecordingMetadata
 from zsd_replay.recording.reader import (
@@ -14,7 +15,7 @@ from zsd_replay.recording.reader import (
     camera_topics,
     read_messages,
 )
-from zsd_replay.recording.recover import RecoverOutcome, RecoverReport, recover
+from zsd_replay.recording.recover import RecoverOutcome, RecoverReport, describe_loss, recover
 from zsd_replay.recording.writer import Compression, RecordingWriter
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "CameraCanOffset",
     "ChannelInfo",
     "Compression",
+    "LostRecord",
     "RawMessage",
     "ReadReport",
     "RecordedMessage",
@@ -37,6 +39,7 @@ __all__ = [
     "TopicInfo",
     "TopicStats",
     "camera_topics",
+    "describe_loss",
     "read_messages",
     "recording_info",
     "recover",

@@ -34,6 +34,13 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap_protobuf.decoder import DecoderFactory
 
 from zsd_replay.errors import RecordingError
+from zsd_replay.recording.damage import (
+    LostRecord,
+    attachment_crc_ok,
+    find_chunk,
+    metadata_crc_ok,
+    torn_chunk,
+)
 from zsd_replay.recording.messages import MESSAGE_CLASSES, CompressedImage, ProtoMessage
 from zsd_replay.recording.metadata import CONFIG_ATTACHMENT, METADATA_NAME, RecordingMetadata
 
@@ -153,17 +160,53 @@ class ReadReport:
     torn_record: str
     """Name of the record type cut off at the tail (``"CHUNK"``...), ``""`` if none."""
     problems: tuple[str, ...]
+    lost: tuple[LostRecord, ...] = ()
+    """Every record left out because it is torn, fails its checksum or does not parse."""
+    notes: tuple[str, ...] = ()
+    """What was kept but could not be verified, and indexes that were rebuilt."""
+    data_crc_ok: bool | None = None
+    """The data section's CRC (``DataEnd``) matched, did not, or was absent (``None``)."""
 
     @property
     def data_lost(self) -> bool:
-        """Whether recorded data was lost, not only indexes and summary that can be rebuilt."""
-        torn_data = self.torn_record in _DATA_RECORDS and not self.data_section_closed
-        return torn_data or self.chunks_lost > 0 or self.messages_orphaned > 0
+        """Whether recorded data was lost, not only indexes and summary that can be rebuilt.
+
+        A writer that did not finish lost what it had not yet written, which no reader can
+        count, so an unclosed data section counts as a loss too.
+        """
+        return (
+            not self.data_section_closed
+            or self.chunks_lost > 0
+            or self.messages_orphaned > 0
+            or self.data_crc_ok is False
+            or any(r.kind in _DATA_RECORDS for r in self.lost)
+        )
+
+    def lost_by_kind(self) -> dict[str, int]:
+        """How many records of each kind were left out."""
+        out: dict[str, int] = {}
+        for record in self.lost:
+            out[record.kind] = out.get(record.kind, 0) + 1
+        return out
+
+    @property
+    def messages_lost(self) -> tuple[int, bool]:
+        """Messages seen lost (lost chunks, orphans) and whether that count is exact."""
+        total = self.messages_orphaned
+        exact = self.data_section_closed
+        for record in self.lost:
+            if record.kind == "CHUNK":
+                total += record.messages or 0
+                exact = exact and record.exact and record.messages is not None
+            elif record.kind in ("BYTES", "MESSAGE"):
+                exact = False
+        return total, exact
 
 
 _DATA_RECORDS = frozenset(
-    {"CHUNK", "MESSAGE", "SCHEMA", "CHANNEL", "ATTACHMENT", "METADATA", "UNKNOWN"}
+    {"CHUNK", "MESSAGE", "SCHEMA", "CHANNEL", "ATTACHMENT", "METADATA", "UNKNOWN", "BYTES"}
 )
+_RESYNC_WINDOW = 4 * 1024 * 1024
 
 
 @dataclass(frozen=True, slots=True)
@@ -224,6 +267,21 @@ def _chunk_records(body: bytes) -> tuple[bytes, int, int]:
     if crc and zlib.crc32(records) != crc:
         raise RecordingError("chunk CRC mismatch")
     return records, start, end
+
+
+def _index_matches(body: bytes, positions: Mapping[int, tuple[int, int]]) -> bool:
+    """Whether a MESSAGE_INDEX record body names only messages its chunk holds."""
+    try:
+        (channel_id, size) = struct.unpack_from("<HI", body, 0)
+        if size % 16 or 6 + size != len(body):
+            return False
+        for at in range(6, 6 + size, 16):
+            log_time, offset = struct.unpack_from("<QQ", body, at)
+            if positions.get(offset) != (channel_id, log_time):
+                return False
+    except struct.error:
+        return False
+    return True
 
 
 def _iter_records(data: bytes) -> Iterator[tuple[int, int, int]]:
@@ -377,6 +435,8 @@ class RecordingReader:
             for index in metadata_indexes:
                 _, body_bytes = self._read_record(index.offset, Opcode.METADATA)
                 record = Metadata.read(_body(body_bytes))
+                if metadata_crc_ok(record.metadata) is False:
+                    return False  # the scan reports it
                 metadata.append((record.name, MappingProxyType(dict(record.metadata))))
         except (RecordingError, McapError, struct.error, UnicodeDecodeError):
             return False
@@ -417,19 +477,26 @@ class RecordingReader:
         if self._end is None or log_time > self._end:
             self._end = log_time
 
-    def _scan_chunk(self, body: bytes, offset: int, length: int) -> None:
+    def _scan_chunk(self, body: bytes, offset: int, length: int) -> dict[int, tuple[int, int]]:
+        """Register a chunk's schemas, channels and messages; return its messages' positions.
+
+        The positions map each message's offset in the chunk's records to (channel, log time),
+        to check the chunk's message indexes against. Raise on corruption, having added nothing.
+        """
         records, start, end = _chunk_records(body)
         channels: set[int] = set()
         # Parse fully before registering anything, so a corrupt chunk adds nothing.
         schemas: list[Schema] = []
         new_channels: list[Channel] = []
         times: list[tuple[int, int]] = []
+        positions: dict[int, tuple[int, int]] = {}
         try:
             for op, pos, size in _iter_records(records):
                 if op == Opcode.MESSAGE:
                     channel_id, _, log_time, _ = _MESSAGE.unpack_from(records, pos)
                     channels.add(channel_id)
                     times.append((channel_id, log_time))
+                    positions[pos - 9] = (channel_id, log_time)
                 elif op == Opcode.SCHEMA:
                     schemas.append(Schema.read(_body(records[pos : pos + size])))
                 elif op == Opcode.CHANNEL:
@@ -444,43 +511,122 @@ class RecordingReader:
             self._note_message(channel_id, log_time)
         if times:
             self._refs.append(_Ref(offset, length, Opcode.CHUNK, start, end, frozenset(channels)))
+        return positions
+
+    def _resync(self, after: int) -> int | None:
+        """Offset of the next chunk after ``after`` that passes its CRC, or ``None``.
+
+        A damaged length or opcode leaves the records after it out of step; scanning for the
+        next whole chunk keeps every chunk past the damage.
+        """
+        base = after
+        while base < self._size:
+            window = self._read_at(base, _RESYNC_WINDOW + 64)
+            if not window:
+                return None
+            at = find_chunk(window, base, self._size)
+            while at is not None:
+                try:
+                    _, body = self._read_record(at, Opcode.CHUNK)
+                    _chunk_records(body)
+                    return at
+                except (RecordingError, struct.error, UnicodeDecodeError):
+                    skip = at + 1 - base
+                    nxt = find_chunk(window[skip:], at + 1, self._size)
+                    at = nxt
+            base += _RESYNC_WINDOW
+        return None
 
     def _scan(self) -> ReadReport:
-        """Walk every record from the header on; stop at the footer or a torn record."""
+        """Walk every record from the header to the end of the data section, checking each.
+
+        A record that is torn, fails its checksum or does not parse is left out and listed in
+        ``lost``; a damaged record length is stepped over by finding the next whole chunk.
+        """
         problems: list[str] = []
+        notes: list[str] = []
+        lost: list[LostRecord] = []
         chunks_read = chunks_lost = 0
         data_end = False
+        data_crc_ok: bool | None = None
+        in_step = True  # False once a resync skipped bytes: the data CRC can no longer match
+        crc = zlib.crc32(self._read_at(0, self._data_start))
+        positions: dict[int, tuple[int, int]] | None = None
+        index_damaged = 0
+        unverified_chunks = 0
         pos = self._data_start
-        stream = self._stream
         torn = ""
-        stream.seek(pos)
         while pos < self._size:
-            head = stream.read(9)
+            head = self._read_at(pos, 9)
             opcode = head[0]
-            torn = Opcode(opcode).name if opcode in Opcode._value2member_map_ else "UNKNOWN"
-            if len(head) < 9:
-                problems.append(f"torn {torn} record header at byte {pos}: {len(head)} of 9 bytes")
-                break
-            opcode, length = _RECORD.unpack(head)
+            known = opcode in Opcode._value2member_map_ or opcode >= 0x80
+            name = Opcode(opcode).name if opcode in Opcode._value2member_map_ else "UNKNOWN"
+            length = _RECORD.unpack(head)[1] if len(head) == 9 else 0
             available = self._size - pos - 9
-            if length > available:
-                problems.append(
-                    f"torn {torn} record at byte {pos}: {length} bytes declared, "
-                    f"{available} present"
-                )
-                if opcode == Opcode.CHUNK and not data_end:
+            if len(head) < 9 or not known or length > available:
+                found = self._resync(pos + 1)
+                if found is not None:
+                    lost.append(
+                        LostRecord(
+                            "BYTES",
+                            pos,
+                            found - pos,
+                            f"unreadable (opcode {opcode:#04x}, length {length}); the chunk "
+                            f"at byte {found} is whole again",
+                        )
+                    )
+                    in_step = False
+                    positions = None
+                    pos = found
+                    continue
+                torn = name
+                if len(head) < 9:
+                    record = LostRecord(name, pos, len(head), "torn record header")
+                elif not known:
+                    record = LostRecord("BYTES", pos, self._size - pos, f"opcode {opcode:#04x}")
+                elif opcode == Opcode.CHUNK:
+                    record = torn_chunk(pos, self._read_at(pos + 9, available), length)
                     chunks_lost += 1
+                else:
+                    record = LostRecord(
+                        name, pos, self._size - pos, f"torn: {available} of {length} bytes"
+                    )
+                lost.append(record)
+                problems.append(record.describe())
                 break
-            torn = ""
-            body = stream.read(length)
+            body = self._read_at(pos + 9, length)
+            if opcode == Opcode.DATA_END:
+                data_end = True
+                declared = struct.unpack_from("<I", body, 0)[0] if len(body) >= 4 else 0
+                if declared:
+                    data_crc_ok = in_step and declared == crc
+                break
+            crc = zlib.crc32(body, zlib.crc32(head, crc))
             try:
                 if opcode == Opcode.CHUNK:
                     try:
-                        self._scan_chunk(body, pos, 9 + length)
+                        positions = self._scan_chunk(body, pos, 9 + length)
                         chunks_read += 1
+                        if struct.unpack_from("<I", body, 24)[0] == 0:
+                            unverified_chunks += 1
                     except (RecordingError, struct.error, UnicodeDecodeError) as err:
+                        positions = None
                         chunks_lost += 1
-                        problems.append(f"chunk at byte {pos} lost: {err}")
+                        damaged = torn_chunk(pos, body, length)
+                        # Its header's times and count are unverified: said, never trusted.
+                        record = LostRecord(
+                            "CHUNK", pos, 9 + length, str(err), damaged.messages,
+                            damaged.start, damaged.end, exact=False,
+                        )  # fmt: skip
+                        lost.append(record)
+                        problems.append(record.describe())
+                elif opcode == Opcode.MESSAGE_INDEX:
+                    if positions is not None and not _index_matches(body, positions):
+                        index_damaged += 1
+                        notes.append(
+                            f"message index at byte {pos} does not match its chunk: rebuilt "
+                            "from the chunk"
+                        )
                 elif opcode == Opcode.MESSAGE:
                     channel_id, _, log_time, _ = _MESSAGE.unpack_from(body, 0)
                     self._note_message(channel_id, log_time)
@@ -494,19 +640,43 @@ class RecordingReader:
                     channel = Channel.read(_body(body))
                     self._channels[channel.id] = channel
                 elif opcode == Opcode.METADATA:
-                    record = Metadata.read(_body(body))
-                    self._metadata.append((record.name, MappingProxyType(dict(record.metadata))))
+                    self._scan_metadata(body, pos, lost, notes)
                 elif opcode == Opcode.ATTACHMENT:
-                    self._scan_attachment(body, pos, 9 + length)
-                elif opcode == Opcode.DATA_END:
-                    data_end = True
+                    self._scan_attachment(body, pos, 9 + length, lost, notes)
                 elif opcode == Opcode.FOOTER:
                     break
             except (McapError, struct.error, UnicodeDecodeError) as err:
-                problems.append(f"corrupt {Opcode(opcode).name} record at byte {pos}: {err!r}")
+                record = LostRecord(name, pos, 9 + length, f"does not parse: {err!r}")
+                lost.append(record)
             pos += 9 + length
         if not data_end:
-            problems.append("the data section was not closed (the writer did not finish)")
+            problems.append(
+                "the data section was not closed: the writer did not finish, and what it had "
+                "not yet written (its open chunk) is lost without a trace in the file"
+            )
+        for record in lost:
+            line = record.describe()
+            if line not in problems:
+                problems.append(line)
+        if data_crc_ok is False:
+            if lost or index_damaged:
+                notes.append("the data section CRC does not match (the damage listed)")
+            else:
+                problems.append(
+                    "the data section CRC does not match: a record that carries no checksum "
+                    "of its own (header, schema, channel) is damaged"
+                )
+        elif data_crc_ok is None and data_end:
+            notes.append("the data section carries no CRC")
+        if index_damaged and data_crc_ok is False and not lost:
+            # Only rebuildable indexes were found damaged; what else the CRC covers is checked
+            # record by record (chunks, attachments, sealed metadata), the header is not.
+            problems.append(
+                "the data section CRC does not match; the damage found is in message indexes, "
+                "but the header carries no checksum and may be damaged too"
+            )
+        if unverified_chunks:
+            notes.append(f"{unverified_chunks} chunks carry no CRC: copied unverified")
         orphaned = 0
         for channel_id in [c for c in self._counts if c not in self._channels]:
             orphaned += self._counts.pop(channel_id)
@@ -516,22 +686,51 @@ class RecordingReader:
             complete=False,
             data_section_closed=data_end,
             bytes_total=self._size,
-            bytes_unread=self._size - pos if pos < self._size else 0,
+            bytes_unread=sum(r.length for r in lost if r.kind == "BYTES")
+            + (self._size - pos if torn else 0),
             chunks_read=chunks_read,
             chunks_lost=chunks_lost,
             messages_recovered=sum(self._counts.values()),
             messages_orphaned=orphaned,
             torn_record=torn,
             problems=tuple(problems),
+            lost=tuple(lost),
+            notes=tuple(notes),
+            data_crc_ok=data_crc_ok,
         )
 
-    def _scan_attachment(self, body: bytes, offset: int, length: int) -> None:
+    def _scan_metadata(
+        self, body: bytes, offset: int, lost: list[LostRecord], notes: list[str]
+    ) -> None:
+        record = Metadata.read(_body(body))
+        values = dict(record.metadata)
+        sealed = metadata_crc_ok(values)
+        if sealed is False:
+            lost.append(
+                LostRecord(
+                    "METADATA", offset, 9 + len(body), f"{record.name!r}: its crc32 does not match"
+                )
+            )
+            return
+        if sealed is None:
+            notes.append(f"metadata {record.name!r} carries no checksum: copied unverified")
+        self._metadata.append((record.name, MappingProxyType(values)))
+
+    def _scan_attachment(
+        self, body: bytes, offset: int, length: int, lost: list[LostRecord], notes: list[str]
+    ) -> None:
         stream = _body(body)
         log_time = stream.read8()
         create_time = stream.read8()
         name = stream.read_prefixed_string()
         media_type = stream.read_prefixed_string()
         size = stream.read8()
+        ok = attachment_crc_ok(body)
+        if ok is False:
+            lost.append(LostRecord("ATTACHMENT", offset, length, f"{name!r}: CRC mismatch"))
+            return
+        if ok is None:
+            notes.append(f"attachment {name!r} carries no CRC: copied unverified")
         info = AttachmentInfo(name, media_type, log_time, create_time, size)
         self._attachments.append(_AttachmentRef(info, offset, length))
 
@@ -609,6 +808,11 @@ class RecordingReader:
         for position, ref in enumerate(self._attachments):
             if ref.info.name == name or position == name:
                 _, body = self._read_record(ref.offset, Opcode.ATTACHMENT)
+                if attachment_crc_ok(body) is False:
+                    raise RecordingError(
+                        f"attachment {ref.info.name!r} at byte {ref.offset} is damaged (CRC "
+                        "mismatch); `zsd-replay recover` reports it"
+                    )
                 stream = _body(body)
                 stream.read(16)
                 stream.read_prefixed_string()

@@ -13,7 +13,7 @@ from zsd_replay import __version__
 from zsd_replay.recording.reader import ReadReport, RecordingReader
 from zsd_replay.recording.writer import DEFAULT_CHUNK_SIZE
 
-__all__ = ["RecoverOutcome", "RecoverReport", "recover"]
+__all__ = ["RecoverOutcome", "RecoverReport", "describe_loss", "recover"]
 
 
 class RecoverOutcome(enum.Enum):
@@ -42,11 +42,12 @@ class RecoverReport:
 
 
 def recover(src: BinaryIO, dst: BinaryIO, *, chunk_size: int = DEFAULT_CHUNK_SIZE) -> RecoverReport:
-    """Copy every readable schema, channel, message, metadata record and attachment of ``src``.
+    """Copy every schema, channel, message, metadata record and attachment of ``src`` that checks.
 
     ``src`` is read record by record (its summary, if any, is not trusted); ``dst`` gets a
-    chunked, zstd-compressed MCAP with message indexes and a summary. Raises
-    ``RecordingError`` when ``src`` is not MCAP at all.
+    chunked, zstd-compressed MCAP with message indexes and a summary. A record that is torn
+    or fails its checksum is left out (never copied under a fresh checksum) and listed in
+    ``report.read.lost``. Raises ``RecordingError`` when ``src`` is not MCAP at all.
     """
     reader = RecordingReader(src, scan=True)
     report = reader.report
@@ -58,6 +59,7 @@ def recover(src: BinaryIO, dst: BinaryIO, *, chunk_size: int = DEFAULT_CHUNK_SIZ
         compression=CompressionType.ZSTD,
         index_types=IndexType.ALL,
         enable_crcs=True,
+        enable_data_crcs=True,
     )
     writer.start(profile=summary.profile, library=library)
     for name, record in reader.metadata_records():
@@ -116,3 +118,33 @@ def recover(src: BinaryIO, dst: BinaryIO, *, chunk_size: int = DEFAULT_CHUNK_SIZ
         metadata_written=len(reader.metadata_records()),
         attachments_written=len(attachments),
     )
+
+
+def describe_loss(report: RecoverReport) -> str:
+    """One line saying what the output lacks of the input, or that it lacks nothing."""
+    read = report.read
+    if report.outcome is RecoverOutcome.NOTHING_LOST:
+        return "nothing lost"
+    parts = []
+    kinds = read.lost_by_kind()
+    if kinds:
+        parts.append(", ".join(f"{n} {kind}" for kind, n in sorted(kinds.items())))
+    count, exact = read.messages_lost
+    spans = [r.span_s for r in read.lost if r.kind == "CHUNK" and r.span_s is not None]
+    if count or spans:
+        if exact:
+            held = f"{count} messages"
+        elif count:
+            held = f"at least {count} messages"
+        else:
+            held = "messages (how many is unreadable)"
+        if spans:
+            held += f" over {sum(spans):.3f} s"
+        parts.append(held)
+    if read.bytes_unread:
+        parts.append(f"{read.bytes_unread} bytes unreadable")
+    if not read.data_section_closed:
+        parts.append("the writer did not finish (its unwritten chunk is lost)")
+    if read.data_crc_ok is False:
+        parts.append("data section CRC mismatch")
+    return "lost: " + "; ".join(parts)

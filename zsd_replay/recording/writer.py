@@ -14,6 +14,7 @@ from mcap.writer import Writer as McapWriter
 from zsd_replay import __version__
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import topics
+from zsd_replay.recording.damage import seal_metadata
 from zsd_replay.recording.messages import (
     AebState,
     BrakeRequest,
@@ -117,9 +118,12 @@ class RecordingWriter:
                 compression=_MCAP_COMPRESSION[comp],
                 index_types=IndexType.ALL,
                 enable_crcs=True,
+                # The data section's CRC is what catches a flipped byte in a record that has
+                # no checksum of its own (header, message index) once the file is finished.
+                enable_data_crcs=True,
             )
             self._writer.start(profile="", library=_LIBRARY)
-            self._writer.add_metadata(METADATA_NAME, metadata.to_record())
+            self._writer.add_metadata(METADATA_NAME, seal_metadata(metadata.to_record()))
             if config_toml is not None:
                 self._writer.add_attachment(
                     create_time=start_time,
