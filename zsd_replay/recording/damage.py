@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import lz4.frame  # type: ignore[import-untyped]
 import zstandard
 
+from zsd_replay.recording.metadata import METADATA_NAME
+
 __all__ = [
     "METADATA_CRC_KEY",
     "LostRecord",
@@ -69,8 +71,9 @@ class LostRecord:
         return f"{self.kind} at byte {self.offset} ({self.length} bytes{held}) lost: {self.reason}"
 
 
-def _metadata_digest(record: Mapping[str, str]) -> str:
-    crc = 0
+def _metadata_digest(name: str, record: Mapping[str, str]) -> str:
+    raw_name = name.encode("utf-8")
+    crc = zlib.crc32(struct.pack("<I", len(raw_name)) + raw_name)
     for key in sorted(k for k in record if k != METADATA_CRC_KEY):
         for part in (key, record[key]):
             raw = part.encode("utf-8")
@@ -78,19 +81,25 @@ def _metadata_digest(record: Mapping[str, str]) -> str:
     return f"{crc:08x}"
 
 
-def seal_metadata(record: Mapping[str, str]) -> dict[str, str]:
-    """Return ``record`` with the ``crc32`` key that lets a reader detect a flipped byte."""
+def seal_metadata(name: str, record: Mapping[str, str]) -> dict[str, str]:
+    """Return ``record`` with the ``crc32`` key (over its name and keys) that exposes a flip."""
     out = {k: v for k, v in record.items() if k != METADATA_CRC_KEY}
-    out[METADATA_CRC_KEY] = _metadata_digest(out)
+    out[METADATA_CRC_KEY] = _metadata_digest(name, out)
     return out
 
 
-def metadata_crc_ok(record: Mapping[str, str]) -> bool | None:
-    """True or False when ``record`` carries a ``crc32`` key; ``None`` when it has none."""
+def metadata_crc_ok(name: str, record: Mapping[str, str]) -> bool | None:
+    """Whether metadata record ``name`` checks; ``None`` when it is not sealed (and need not be).
+
+    Our own record is sealed from format version 2 on: one of ours that lacks the seal lost it
+    to damage (a flipped length swallows the keys after it), so it fails.
+    """
     crc = record.get(METADATA_CRC_KEY)
     if crc is None:
-        return None
-    return crc == _metadata_digest(record)
+        if name != METADATA_NAME or record.get("format_version") == "1":
+            return None
+        return False
+    return crc == _metadata_digest(name, record)
 
 
 def attachment_crc_ok(body: bytes) -> bool | None:

@@ -21,8 +21,8 @@ METADATA_NAME = "zsd_replay"
 """Name of the MCAP metadata record written by ``RecordingWriter``."""
 CONFIG_ATTACHMENT = "config.toml"
 """Name of the attachment that holds the configuration in force."""
-FORMAT_VERSION = "1"
-"""Version of the recording layout (topics, schemas, metadata keys)."""
+FORMAT_VERSION = "2"
+"""Version of the recording layout (topics, schemas, metadata keys); 2 seals the metadata."""
 
 
 def config_hash(config_toml: str) -> str:

@@ -313,6 +313,7 @@ class RecordingReader:
         self._refs: list[_Ref] = []
         self._metadata: list[tuple[str, Mapping[str, str]]] = []
         self._attachments: list[_AttachmentRef] = []
+        self._unverified: list[tuple[str, int, int, int]] = []
         self._counts: dict[int, int] = {}
         self._start: int | None = None
         self._end: int | None = None
@@ -435,7 +436,7 @@ class RecordingReader:
             for index in metadata_indexes:
                 _, body_bytes = self._read_record(index.offset, Opcode.METADATA)
                 record = Metadata.read(_body(body_bytes))
-                if metadata_crc_ok(record.metadata) is False:
+                if metadata_crc_ok(record.name, record.metadata) is False:
                     return False  # the scan reports it
                 metadata.append((record.name, MappingProxyType(dict(record.metadata))))
         except (RecordingError, McapError, struct.error, UnicodeDecodeError):
@@ -597,8 +598,9 @@ class RecordingReader:
             body = self._read_at(pos + 9, length)
             if opcode == Opcode.DATA_END:
                 data_end = True
-                declared = struct.unpack_from("<I", body, 0)[0] if len(body) >= 4 else 0
-                if declared:
+                if len(body) != 4:
+                    data_crc_ok = False  # a damaged DataEnd vouches for nothing
+                elif declared := struct.unpack_from("<I", body, 0)[0]:
                     data_crc_ok = in_step and declared == crc
                 break
             crc = zlib.crc32(body, zlib.crc32(head, crc))
@@ -677,6 +679,7 @@ class RecordingReader:
             )
         if unverified_chunks:
             notes.append(f"{unverified_chunks} chunks carry no CRC: copied unverified")
+        self._settle_unverified(lost, notes, drop=data_crc_ok is False)
         orphaned = 0
         for channel_id in [c for c in self._counts if c not in self._channels]:
             orphaned += self._counts.pop(channel_id)
@@ -699,12 +702,36 @@ class RecordingReader:
             data_crc_ok=data_crc_ok,
         )
 
+    def _settle_unverified(self, lost: list[LostRecord], notes: list[str], *, drop: bool) -> None:
+        """Note the records that carry no checksum; leave them out when the data CRC fails.
+
+        Without a checksum of its own such a record can only be vouched for by the data
+        section's CRC; when that fails, copying it could pass the damage on.
+        """
+        dropped_meta: set[int] = set()
+        dropped_att: set[int] = set()
+        for kind, offset, length, index in self._unverified:
+            name = (
+                self._metadata[index][0]
+                if kind == "METADATA"
+                else (self._attachments[index].info.name)
+            )
+            if drop:
+                lost.append(
+                    LostRecord(kind, offset, length, f"{name!r}: no checksum, data CRC fails")
+                )
+                (dropped_meta if kind == "METADATA" else dropped_att).add(index)
+            else:
+                notes.append(f"{kind.lower()} {name!r} carries no checksum: copied unverified")
+        self._metadata = [m for i, m in enumerate(self._metadata) if i not in dropped_meta]
+        self._attachments = [a for i, a in enumerate(self._attachments) if i not in dropped_att]
+
     def _scan_metadata(
         self, body: bytes, offset: int, lost: list[LostRecord], notes: list[str]
     ) -> None:
         record = Metadata.read(_body(body))
         values = dict(record.metadata)
-        sealed = metadata_crc_ok(values)
+        sealed = metadata_crc_ok(record.name, values)
         if sealed is False:
             lost.append(
                 LostRecord(
@@ -713,7 +740,7 @@ class RecordingReader:
             )
             return
         if sealed is None:
-            notes.append(f"metadata {record.name!r} carries no checksum: copied unverified")
+            self._unverified.append(("METADATA", offset, 9 + len(body), len(self._metadata)))
         self._metadata.append((record.name, MappingProxyType(values)))
 
     def _scan_attachment(
@@ -730,7 +757,7 @@ class RecordingReader:
             lost.append(LostRecord("ATTACHMENT", offset, length, f"{name!r}: CRC mismatch"))
             return
         if ok is None:
-            notes.append(f"attachment {name!r} carries no CRC: copied unverified")
+            self._unverified.append(("ATTACHMENT", offset, length, len(self._attachments)))
         info = AttachmentInfo(name, media_type, log_time, create_time, size)
         self._attachments.append(_AttachmentRef(info, offset, length))
 

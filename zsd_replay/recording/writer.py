@@ -123,7 +123,9 @@ class RecordingWriter:
                 enable_data_crcs=True,
             )
             self._writer.start(profile="", library=_LIBRARY)
-            self._writer.add_metadata(METADATA_NAME, seal_metadata(metadata.to_record()))
+            self._writer.add_metadata(
+                METADATA_NAME, seal_metadata(METADATA_NAME, metadata.to_record())
+            )
             if config_toml is not None:
                 self._writer.add_attachment(
                     create_time=start_time,
