@@ -78,6 +78,18 @@ def clip(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
+@pytest.fixture(scope="session")
+def long_clip(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 20 s 320x240 25 fps MPEG-4 clip: the camera runs through a kill test."""
+    path = tmp_path_factory.mktemp("clips") / "long.avi"
+    subprocess.run(
+        [FFMPEG, "-loglevel", "error", "-y", "-f", "lavfi", "-i",
+         "testsrc2=size=320x240:rate=25", "-t", "20", "-c:v", "mpeg4", str(path)],
+        check=True,
+    )  # fmt: skip
+    return path
+
+
 class Running:
     """A recorder running on a thread; ``stop()`` returns its result."""
 

@@ -112,7 +112,9 @@ class RecorderConfig:
     can_channel: str = ""
     compression: str = "zstd"
     config_toml: str | None = None
-    flush_interval_s: float = 1.0
+    # A kill or power cut loses at most the open chunk, so at most this long of data plus the
+    # writer loop's 50 ms wait and the queue's latency: 0.4 s keeps the whole under 0.5 s.
+    flush_interval_s: float = 0.4
     queue_size: int = 4096
     can_silence_s: float = 1.0
     camera_retry_max_s: float = 4.0

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
+from zsd_replay.atomic import fsync_dir
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, RecoverOutcome, recover
 from zsd_replay.recording.messages import ProtoMessage
@@ -185,6 +186,9 @@ class SegmentFile:
             )
             for name, data, media_type in attachments:
                 self.writer.add_attachment(name, data, media_type=media_type, log_time=start_ns)
+            # Header, metadata and attachments on disk now, not with the first chunk.
+            self._sync()
+            fsync_dir(directory)
         except RecordingError:
             self._stream.close()
             raise
@@ -199,14 +203,21 @@ class SegmentFile:
         self.writer.write(topic, message, log_time=log_time, publish_time=publish_time)
         self._pending += message.ByteSize() + _MESSAGE_OVERHEAD
 
-    def flush(self) -> None:
-        """Close the chunk in progress and push it to the operating system."""
-        self.writer.flush()
-        self._pending = 0
+    def _sync(self) -> None:
         try:
             self._stream.flush()
+            # fdatasync: the data (and the size) to the disk, so a power cut, not only a kill,
+            # keeps every closed chunk; the inode's times can wait.
+            sync = getattr(os, "fdatasync", os.fsync)
+            sync(self._stream.fileno())
         except OSError as err:
             raise RecordingError(f"{self.open_path}: cannot flush: {err}") from err
+
+    def flush(self) -> None:
+        """Close the chunk in progress and push it to the disk (a power cut keeps it)."""
+        self.writer.flush()
+        self._pending = 0
+        self._sync()
 
     def close(self) -> Path:
         """Finish (summary, footer), fsync, rename to the closed name; return that path."""
@@ -219,4 +230,5 @@ class SegmentFile:
         finally:
             self._stream.close()
         os.replace(self.open_path, self.path)
+        fsync_dir(self.path.parent)
         return self.path

@@ -1,0 +1,129 @@
+"""Write a file so that its final name only ever holds a complete file.
+
+The content goes to a temporary name in the same folder (a rename is atomic only within one
+file system), is flushed and fsynced, and is renamed over the final name on success; on any
+failure, or a kill, the temporary file is what is left (removed on failure), and the final
+name keeps what it held before.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any, BinaryIO, TextIO, cast
+
+from zsd_replay.errors import ZsdError
+
+__all__ = [
+    "TMP_PREFIX",
+    "atomic_binary",
+    "atomic_path",
+    "atomic_text",
+    "fsync_dir",
+    "write_bytes",
+    "write_text",
+]
+
+TMP_PREFIX = ".tmp-"
+"""Prefix of the temporary names; a leftover one is a run that was killed."""
+
+
+def fsync_dir(directory: Path) -> None:
+    """Flush a folder's entries to disk, so a rename or a new file survives a power cut."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return  # some file systems (and platforms) cannot open a folder: nothing to do
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _temp_name(path: Path) -> Path:
+    fd, name = tempfile.mkstemp(prefix=f"{TMP_PREFIX}{path.name}.", dir=path.parent)
+    os.close(fd)
+    return Path(name)
+
+
+def _commit(tmp: Path, path: Path) -> None:
+    # mkstemp makes the file 0600; give it the mode a plain open() would have.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+    fsync_dir(path.parent)
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` for a writer that takes a path (rerun, pyarrow).
+
+    On success it is fsynced and renamed to ``path``; on an exception it is removed.
+    """
+    path = Path(path)
+    try:
+        tmp = _temp_name(path)
+    except OSError as err:
+        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+    try:
+        yield tmp
+        with tmp.open("rb+") as stream:
+            os.fsync(stream.fileno())
+        _commit(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+@contextlib.contextmanager
+def _atomic_stream(path: Path, text: bool) -> Iterator[IO[Any]]:
+    path = Path(path)
+    if path.is_dir():
+        raise ZsdError(f"{path}: is a directory")
+    try:
+        tmp = _temp_name(path)
+    except FileNotFoundError as err:
+        raise ZsdError(f"{path}: cannot write: no such folder {str(path.parent)!r}") from err
+    except OSError as err:
+        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+    try:
+        stream: IO[Any] = tmp.open("w", encoding="utf-8", newline="") if text else tmp.open("wb")
+        with stream:
+            yield stream
+            stream.flush()
+            os.fsync(stream.fileno())
+        _commit(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def atomic_binary(path: Path) -> contextlib.AbstractContextManager[BinaryIO]:
+    """Open a temporary file beside ``path`` for binary writing; rename it to ``path`` on success.
+
+    Raises ``ZsdError`` naming ``path`` when it cannot be written.
+    """
+    return cast(contextlib.AbstractContextManager[BinaryIO], _atomic_stream(path, False))
+
+
+def atomic_text(path: Path) -> contextlib.AbstractContextManager[TextIO]:
+    """Like ``atomic_binary``, for UTF-8 text (newlines written as given)."""
+    return cast(contextlib.AbstractContextManager[TextIO], _atomic_stream(path, True))
+
+
+def write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_binary(path) as stream:
+        stream.write(data)
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    with atomic_text(path) as stream:
+        stream.write(text)
