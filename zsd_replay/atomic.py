@@ -18,7 +18,7 @@ from typing import IO, Any, BinaryIO, TextIO, cast
 from zsd_replay.errors import ZsdError
 
 __all__ = [
-    "TMP_PREFIX",
+    "TMP_SUFFIX",
     "atomic_binary",
     "atomic_path",
     "atomic_text",
@@ -27,8 +27,11 @@ __all__ = [
     "write_text",
 ]
 
-TMP_PREFIX = ".tmp-"
-"""Prefix of the temporary names; a leftover one is a run that was killed."""
+TMP_SUFFIX = ".tmp"
+"""Suffix of the temporary names (``.NAME.XXXXXXXX.tmp``): a leftover one is a killed run.
+
+Not the final suffix, so that a glob for ``*.mcap`` or ``*.tsv`` never picks one up.
+"""
 
 
 def fsync_dir(directory: Path) -> None:
@@ -46,7 +49,7 @@ def fsync_dir(directory: Path) -> None:
 
 
 def _temp_name(path: Path) -> Path:
-    fd, name = tempfile.mkstemp(prefix=f"{TMP_PREFIX}{path.name}.", dir=path.parent)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
     os.close(fd)
     return Path(name)
 

@@ -26,6 +26,7 @@ from typing import Any, BinaryIO, TextIO, TypeVar, cast
 import click
 
 from zsd_replay import __version__
+from zsd_replay.atomic import atomic_binary, atomic_path, atomic_text, write_text
 from zsd_replay.bench import run_bench
 from zsd_replay.bench_recorder import run_recorder_bench
 from zsd_replay.bench_replay import format_replay_bench, run_replay_bench
@@ -45,6 +46,7 @@ from zsd_replay.recording import (
     describe_loss,
     recording_info,
     recover,
+    require_intact,
     topics,
 )
 from zsd_replay.replay import ReplayOptions, ReplayReport, run_replay
@@ -156,24 +158,19 @@ def detect(
     cfg = _detector_config(config_path, profile)
     video = VideoSource(source, max_frames=max_frames)
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
-    out = sys.stdout if to_stdout else _open_text(jsonl_path)  # type: ignore[arg-type]
     summary_stream = sys.stderr if to_stdout else sys.stdout
-    try:
+    with contextlib.ExitStack() as stack:
+        out = sys.stdout if to_stdout else stack.enter_context(_open_text(jsonl_path))  # type: ignore[arg-type]
         summary = detect_video(video, ZeroSpeedDetector(cfg), lambda line: out.write(line + "\n"))
-    finally:
-        if not to_stdout:
-            out.close()
     if as_json:
         click.echo(json.dumps({"profile": cfg.name, **summary.to_json()}), file=summary_stream)
     else:
         click.echo(format_summary(summary, profile=cfg.name), file=summary_stream)
 
 
-def _open_text(path: Path) -> TextIO:
-    try:
-        return path.open("w", encoding="utf-8")
-    except OSError as err:
-        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+def _open_text(path: Path) -> contextlib.AbstractContextManager[TextIO]:
+    # Written beside under a temporary name, renamed when whole: never a torn file.
+    return atomic_text(path)
 
 
 # --- bench ------------------------------------------------------------------------------
@@ -318,10 +315,9 @@ def recover_command(broken: Path, output: Path) -> None:
         raise RecordingError(f"{output}: the output must not be the damaged file itself")
     with broken.open("rb") as src:
         try:
-            with output.open("wb") as dst:
+            with atomic_binary(output) as dst:
                 result = recover(src, dst)
         except RecordingError as err:
-            output.unlink(missing_ok=True)
             raise RecordingError(f"{broken}: {err}") from err
         except OSError as err:
             raise RecordingError(f"{output}: cannot write: {err}") from err
@@ -374,9 +370,7 @@ def format_replay(report: ReplayReport, source: Path) -> str:
     if report.undecodable_frames:
         lines.append(f"undecodable frames skipped: {report.undecodable_frames}")
     if not report.input_complete:
-        lines.append(
-            "input was damaged; replayed what was readable: " + "; ".join(report.input_problems)
-        )
+        lines.append("input was damaged (see stderr); replayed what was readable")
     live = report.live
     if live is not None:
         lines.append(
@@ -428,6 +422,11 @@ def format_replay(report: ReplayReport, source: Path) -> str:
     is_flag=True,
     help="Copy every input topic into the results MCAP, so it opens with everything.",
 )
+@click.option(
+    "--allow-damaged",
+    is_flag=True,
+    help="Replay what is readable of a damaged recording (the damage is said on stderr).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @handle_errors
 def replay(
@@ -441,6 +440,7 @@ def replay(
     camera_topic: str | None,
     rate: float | None,
     copy_inputs: bool,
+    allow_damaged: bool,
     as_json: bool,
 ) -> None:
     """Replay RECORDING through the detector, deterministically, in log-time order.
@@ -460,7 +460,9 @@ def replay(
             end=parse_time(end, first) if end else None,
             rate=rate,
         )
-        results = stack.enter_context(_open_binary(output, "wb")) if output else None
+        if not allow_damaged:
+            require_intact(reader.report, str(recording), "replay")
+        results = stack.enter_context(atomic_binary(output)) if output else None
         lines = stack.enter_context(_open_text(jsonl_path)) if jsonl_path else None
         progress = stack.enter_context(
             _frame_progress(_camera_count(reader, camera_topic), "replaying")
@@ -477,6 +479,8 @@ def replay(
             )
         except RecordingError as err:
             raise RecordingError(f"{recording}: {err}") from err
+    for problem in report.input_problems:
+        click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
     if as_json:
         click.echo(json.dumps({"recording": str(recording), **report.to_json()}, indent=2))
     else:
@@ -508,7 +512,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _write_synth(spec: ClipSpec, path: Path, quality: int) -> SynthWriteReport:
-    with _open_binary(path, "wb") as stream:
+    with atomic_binary(path) as stream:
         return write_synth_recording(generate_clip(spec), stream, jpeg_quality=quality)
 
 
@@ -851,24 +855,16 @@ def import_command(
         except (OSError, UnicodeDecodeError) as err:
             raise SourceError(f"{labels}: cannot read labels: {err}") from err
     db = load_dbc(dbc) if dbc is not None else None
-    try:
-        out = output.open("wb")
-    except OSError as err:
-        raise RecordingError(f"{output}: cannot write: {err}") from err
-    try:
-        with out:
-            report = import_recording(
-                str(video),
-                out,
-                can_log=str(can_log) if can_log is not None else None,
-                labels=parsed,
-                can_offset_s=can_offset,
-                dbc=db,
-                vehicle_id=vehicle_id,
-            )
-    except BaseException:
-        output.unlink(missing_ok=True)
-        raise
+    with atomic_binary(output) as out:
+        report = import_recording(
+            str(video),
+            out,
+            can_log=str(can_log) if can_log is not None else None,
+            labels=parsed,
+            can_offset_s=can_offset,
+            dbc=db,
+            vehicle_id=vehicle_id,
+        )
     click.echo(
         f"{output}: {report.frames} frames ({report.width}x{report.height} at "
         f"{report.fps:g} fps), {report.can_frames} CAN frames, {report.vehicle_messages} "
@@ -1021,10 +1017,7 @@ def check(
                 old_text = target.read_text(encoding="utf-8") if expected is not None else None
                 entry["updated"] = new_text != old_text
                 if entry["updated"]:
-                    try:
-                        target.write_text(new_text, encoding="utf-8")
-                    except OSError as err:
-                        raise ZsdError(f"{target}: cannot write: {err.strerror or err}") from err
+                    write_text(target, new_text)
                     text += f"\n  updated {target}"
             checks.append(entry)
             if not as_json:
@@ -1370,6 +1363,7 @@ def view(
         stream = stack.enter_context(_open_binary(recording, "rb"))
         reader = _open_reader(recording, stream)
         options = _window(reader, start, end)
+        rrd_tmp = None if web or save_path is None else stack.enter_context(atomic_path(save_path))
         progress = stack.enter_context(_frame_progress(_camera_count(reader, None), "viewing"))
         try:
             review = view_recording(
@@ -1377,7 +1371,7 @@ def view(
                 cfg,
                 options,
                 mode=ViewMode.SAVE if save_path is not None else ViewMode.SPAWN,
-                rrd_path=save_path,
+                rrd_path=rrd_tmp or save_path,
                 use_results=_use_results(force_replay),
                 on_frame=progress,
             )

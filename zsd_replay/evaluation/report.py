@@ -7,6 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from zsd_replay.atomic import write_bytes, write_text
 from zsd_replay.evaluation.metrics import Confusion, EvalScores
 from zsd_replay.evaluation.run import EvalRun
 
@@ -172,8 +173,8 @@ def write_report(run: EvalRun, directory: Path) -> Path:
     for name, s in run.scores.items():
         for key, c in (("3class", s.confusion3), ("2class", s.confusion2)):
             png = directory / f"confusion_{name}_{key}.png"
-            png.write_bytes(confusion_png(c, f"{name}: {key}, true (rows) x predicted"))
+            write_bytes(png, confusion_png(c, f"{name}: {key}, true (rows) x predicted"))
             lines.append(f"![{name} {key}]({png.name})")
     out = directory / "report.md"
-    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(out, "\n".join(lines) + "\n")
     return out

@@ -15,7 +15,13 @@ from zsd_replay.recording.reader import (
     camera_topics,
     read_messages,
 )
-from zsd_replay.recording.recover import RecoverOutcome, RecoverReport, describe_loss, recover
+from zsd_replay.recording.recover import (
+    RecoverOutcome,
+    RecoverReport,
+    describe_loss,
+    recover,
+    require_intact,
+)
 from zsd_replay.recording.writer import Compression, RecordingWriter
 
 __all__ = [
@@ -43,4 +49,5 @@ __all__ = [
     "read_messages",
     "recording_info",
     "recover",
+    "require_intact",
 ]

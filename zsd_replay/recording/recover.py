@@ -10,10 +10,11 @@ from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
 
 from zsd_replay import __version__
+from zsd_replay.errors import RecordingError
 from zsd_replay.recording.reader import ReadReport, RecordingReader
 from zsd_replay.recording.writer import DEFAULT_CHUNK_SIZE
 
-__all__ = ["RecoverOutcome", "RecoverReport", "describe_loss", "recover"]
+__all__ = ["RecoverOutcome", "RecoverReport", "describe_loss", "recover", "require_intact"]
 
 
 class RecoverOutcome(enum.Enum):
@@ -148,3 +149,19 @@ def describe_loss(report: RecoverReport) -> str:
     if read.data_crc_ok is False:
         parts.append("data section CRC mismatch")
     return "lost: " + "; ".join(parts)
+
+
+def require_intact(report: ReadReport, source: str, what: str) -> None:
+    """Raise ``RecordingError`` when ``source`` lost data; ``what`` names the command.
+
+    A damaged input would give results that look complete; the caller asks to go on
+    explicitly (``--allow-damaged``) or recovers the file first.
+    """
+    if not report.data_lost:
+        return
+    first = report.problems[0] if report.problems else "data lost"
+    more = f" (and {len(report.problems) - 1} more problems)" if len(report.problems) > 1 else ""
+    raise RecordingError(
+        f"{source}: the recording is damaged: {first}{more}; `zsd-replay recover` it, or {what} "
+        "--allow-damaged to use what is readable"
+    )

@@ -26,6 +26,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from zsd_replay.atomic import atomic_binary, atomic_path, atomic_text
 from zsd_replay.config import DetectorConfig, config_digest
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError, ZsdError
@@ -185,8 +186,8 @@ def replay_one(path: str, outdir: str, config: DetectorConfig, cv_threads: int =
     try:
         with (
             src.open("rb") as stream,
-            results_path.open("wb") as res,
-            jsonl_path.open("w", encoding="utf-8") as lines,
+            atomic_binary(results_path) as res,
+            atomic_text(jsonl_path) as lines,
         ):
             report = run_replay(RecordingReader(stream), config, results=res, jsonl=lines)
     except (ZsdError, OSError) as err:
@@ -315,7 +316,7 @@ def _run_ray(
 
 def _write_csv(path: Path, rows: Sequence[BatchRow]) -> None:
     try:
-        with path.open("w", encoding="utf-8", newline="") as f:
+        with atomic_text(path) as f:
             writer = csv.DictWriter(f, fieldnames=TABLE_COLUMNS)
             writer.writeheader()
             for row in rows:
@@ -339,7 +340,8 @@ def _write_parquet(path: Path, rows: Sequence[BatchRow]) -> None:
     pa, pq = _parquet()
     columns = {c: [r.to_json()[c] for r in rows] for c in TABLE_COLUMNS}
     try:
-        pq.write_table(pa.table(columns), str(path))
+        with atomic_path(path) as tmp:
+            pq.write_table(pa.table(columns), str(tmp))
     except OSError as err:
         raise ZsdError(f"{path}: cannot write: {err}") from err
 

@@ -1,0 +1,119 @@
+"""Outputs are whole or absent: a failed, or killed, run leaves the previous file as it was."""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from mcap.reader import make_reader
+
+from zsd_replay.atomic import TMP_SUFFIX, atomic_binary, atomic_text, write_text
+from zsd_replay.cli import main
+from zsd_replay.errors import ZsdError
+from zsd_replay.recording import RecordingReader
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "recordings" / "idle_false_brake.mcap"
+
+
+def test_a_write_that_fails_leaves_the_previous_file_and_no_temporary(tmp_path: Path) -> None:
+    target = tmp_path / "out.txt"
+    target.write_text("previous\n")
+    with pytest.raises(RuntimeError), atomic_text(target) as stream:
+        stream.write("half of the new content")
+        raise RuntimeError("the run failed")
+    assert target.read_text() == "previous\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+
+
+def test_a_write_that_succeeds_replaces_the_file_with_the_usual_mode(tmp_path: Path) -> None:
+    target = tmp_path / "out.bin"
+    target.write_bytes(b"old")
+    with atomic_binary(target) as stream:
+        stream.write(b"new")
+    assert target.read_bytes() == b"new"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.bin"]
+
+
+def test_a_folder_that_does_not_exist_is_one_line(tmp_path: Path) -> None:
+    with pytest.raises(ZsdError, match="no such folder"):
+        write_text(tmp_path / "nope" / "out.txt", "x")
+
+
+def test_replay_killed_midway_leaves_the_previous_results_whole(tmp_path: Path) -> None:
+    out = tmp_path / "results.mcap"
+    lines = tmp_path / "results.jsonl"
+    runner = CliRunner()
+    first = runner.invoke(main, ["replay", str(SAMPLE), "-o", str(out), "--jsonl", str(lines)])
+    assert first.exit_code == 0, first.output
+    before = (out.read_bytes(), lines.read_bytes())
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "zsd_replay", "replay", str(SAMPLE), "-o", str(out),
+         "--jsonl", str(lines)],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        # Kill once the new results are being written (a temporary with content exists).
+        while not any(p.stat().st_size > 0 for p in tmp_path.glob(f".*{TMP_SUFFIX}")):
+            assert proc.poll() is None, "replay finished before it could be killed"
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(30)
+    finally:
+        proc.kill()
+        proc.wait(30)
+    assert (out.read_bytes(), lines.read_bytes()) == before
+    assert RecordingReader(out.open("rb")).report.complete
+
+
+def test_replay_of_a_damaged_recording_fails_unless_allowed_and_writes_nothing(
+    tmp_path: Path,
+) -> None:
+    data = SAMPLE.read_bytes()
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    assert summary is not None
+    last = summary.chunk_indexes[-1]
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(data[: last.chunk_start_offset + last.chunk_length // 2])
+    out = tmp_path / "results.mcap"
+    lines = tmp_path / "results.jsonl"
+    runner = CliRunner()
+    args = ["replay", str(torn), "-o", str(out), "--jsonl", str(lines)]
+    refused = runner.invoke(main, args)
+    assert refused.exit_code == 1
+    assert "the recording is damaged" in refused.output and "--allow-damaged" in refused.output
+    assert not out.exists() and not lines.exists()
+    assert not list(tmp_path.glob(f".*{TMP_SUFFIX}"))
+    allowed = runner.invoke(main, [*args, "--allow-damaged"])
+    assert allowed.exit_code == 0, allowed.output
+    assert "zsd-replay: warning:" in allowed.stderr
+    assert "warning" not in allowed.stdout
+    assert RecordingReader(out.open("rb")).report.complete
+
+
+def test_check_update_and_import_write_through_the_same_helper(tmp_path: Path) -> None:
+    # A recording copied with its expected outputs; --update rewrites them whole.
+    for path in ROOT.glob("recordings/static_osd*"):
+        shutil.copy(path, tmp_path / path.name)
+    expected = tmp_path / "static_osd.default.expected.tsv"
+    expected.write_text(expected.read_text().replace("static", "moving", 3))
+    result = CliRunner().invoke(
+        main, ["check", str(tmp_path / "static_osd.mcap"), "--profile", "default", "--update"]
+    )
+    assert result.exit_code == 0, result.output
+    assert expected.read_text() == (ROOT / "recordings" / expected.name).read_text()
+    assert not list(tmp_path.glob(f".*{TMP_SUFFIX}"))
