@@ -830,6 +830,7 @@ def record(
 @click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
 @click.option("--vehicle-id", default="imported", show_default=True)
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--strict", is_flag=True, help="Fail on a malformed CAN log line (default: skip).")
 @handle_errors
 def import_command(
     video: Path,
@@ -839,6 +840,7 @@ def import_command(
     dbc: Path | None,
     vehicle_id: str,
     output: Path,
+    strict: bool,
 ) -> None:
     """Turn VIDEO, a CAN log (ASC, BLF, .log, TRC, CSV) and labels into one recording.
 
@@ -864,7 +866,12 @@ def import_command(
             can_offset_s=can_offset,
             dbc=db,
             vehicle_id=vehicle_id,
+            strict=strict,
         )
+    if report.can_skipped is not None and (
+        report.can_skipped.count or report.can_skipped.rest_unreadable
+    ):
+        click.echo(f"zsd-replay: warning: {can_log}: {report.can_skipped.summary()}", err=True)
     click.echo(
         f"{output}: {report.frames} frames ({report.width}x{report.height} at "
         f"{report.fps:g} fps), {report.can_frames} CAN frames, {report.vehicle_messages} "

@@ -408,6 +408,11 @@ def load_config(path: Path) -> DetectorConfig:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"{path}: cannot read: {err.strerror or err}") from err
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte {err.object[err.start : err.start + 1]!r} at offset "
+            f"{err.start}); a configuration is a UTF-8 TOML file"
+        ) from err
     return parse_config(text, source=str(path))
 
 

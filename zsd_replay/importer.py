@@ -20,7 +20,7 @@ from zsd_replay.recording import RecordingMetadata, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import motion_state_to_proto
 from zsd_replay.vehicle.decode import CanDecoder
-from zsd_replay.vehicle.sources import read_log
+from zsd_replay.vehicle.sources import SkippedFrames, read_log
 from zsd_replay.vehicle_map import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.video import VideoSource
 
@@ -51,6 +51,8 @@ class ImportReport:
     labels: int
     start_time: int
     end_time: int
+    can_skipped: SkippedFrames | None = None
+    """Malformed lines and impossible frames of the CAN log left out (``None``: no log)."""
 
 
 def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameLabel]:
@@ -166,13 +168,16 @@ def import_recording(
     config_toml: str | None = None,
     jpeg_quality: int = 90,
     compression: str = "zstd",
+    strict: bool = False,
 ) -> ImportReport:
     """Write ``video_path`` (and ``can_log``, ``labels``) to ``out`` as one recording.
 
     Frame ``i`` is at ``i / fps`` after the video start; a CAN frame at its log timestamp
     minus the log's first one, plus ``can_offset_s``. The timeline starts at 0 at the
     earlier of the two (a negative offset puts CAN before the video). Labels naming a
-    frame the video does not have are an error (``SourceError``).
+    frame the video does not have are an error (``SourceError``). A malformed line or an
+    impossible frame of the CAN log is skipped and counted in ``can_skipped``; with
+    ``strict`` it is an error (``CanError``) instead.
     """
     if not math.isfinite(can_offset_s):
         raise SourceError(f"CAN offset {can_offset_s!r} s is not a finite number")
@@ -182,9 +187,12 @@ def import_recording(
     labels = labels or {}
     can_stream: Iterator[Envelope] = iter(())
     can_counts = [0, 0]
+    skipped = None
     if can_log is not None:
+        skipped = None if strict else SkippedFrames()
         # Opened here, not lazily, so a missing or unknown log fails before anything is written.
-        can_stream = _can_envelopes(read_log(can_log), CanDecoder(dbc), can_start, can_counts)
+        log_frames = read_log(can_log, skipped=skipped)
+        can_stream = _can_envelopes(log_frames, CanDecoder(dbc), can_start, can_counts)
     video = VideoSource(video_path, start_time=video_start)
     metadata = RecordingMetadata(
         vehicle_id=vehicle_id,
@@ -230,4 +238,5 @@ def import_recording(
         labels=video_counts[1],
         start_time=start if start is not None else 0,
         end_time=end,
+        can_skipped=skipped,
     )

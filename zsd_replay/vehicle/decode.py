@@ -13,6 +13,7 @@ from cantools.database.errors import DecodeError
 from cantools.errors import Error as CantoolsError
 
 from zsd_replay.errors import CanError
+from zsd_replay.vehicle.frame_check import frame_problem
 from zsd_replay.vehicle.j1939 import (
     AEBS1_PGN,
     CCVS1_PGN,
@@ -80,8 +81,8 @@ class CanDecoder:
 
     def decode(self, msg: can.Message) -> tuple[VehicleRecord, ...]:
         """All records that ``msg`` carries; empty for a frame nothing here knows."""
-        if msg.is_error_frame or msg.is_remote_frame:
-            return ()
+        if msg.is_error_frame or msg.is_remote_frame or frame_problem(msg) is not None:
+            return ()  # an impossible frame (id over 29 bits, 12-byte classic...) means nothing
         records: list[VehicleRecord] = []
         data = bytes(msg.data)
         if msg.is_extended_id:

@@ -7,14 +7,16 @@ import pathlib
 import struct
 import zlib
 from collections.abc import Iterator
-from typing import Any, Protocol, runtime_checkable
+from dataclasses import dataclass, field
+from typing import Any, Protocol, TextIO, runtime_checkable
 
 import can
 from can.io.blf import BLFParseError
 
 from zsd_replay.errors import CanError
+from zsd_replay.vehicle.frame_check import frame_problem
 
-__all__ = ["LOG_FORMATS", "CanFrameSource", "open_bus", "read_log"]
+__all__ = ["LOG_FORMATS", "CanFrameSource", "SkippedFrames", "open_bus", "read_log"]
 
 #: Log suffixes read through ``can.LogReader``, with the format each one names.
 LOG_FORMATS: dict[str, str] = {
@@ -37,7 +39,15 @@ _READ_ERRORS = (
     zlib.error,
     BLFParseError,
     can.CanError,
+    TypeError,
+    OverflowError,
 )
+_TEXT_READERS: dict[str, Any] = {
+    ".asc": can.ASCReader,
+    ".log": can.CanutilsLogReader,
+    ".trc": can.TRCReader,
+    ".csv": can.CSVReader,
+}
 
 
 @runtime_checkable
@@ -74,29 +84,180 @@ def _formats() -> str:
     return ", ".join(f"{suffix} ({name})" for suffix, name in LOG_FORMATS.items())
 
 
-def read_log(path: str | os.PathLike[str]) -> Iterator[can.Message]:
+_QUOTED = 3
+
+
+@dataclass
+class SkippedFrames:
+    """Lines and frames of a CAN log left out as malformed or impossible, the first few quoted."""
+
+    count: int = 0
+    examples: list[str] = field(default_factory=list)
+    rest_unreadable: str = ""
+    """Set when a binary log breaks off: what stopped the reading (the frames after are lost)."""
+
+    def add(self, where: str, text: str, why: str) -> None:
+        """Count one skipped line or frame; quote it if it is among the first few."""
+        self.count += 1
+        if len(self.examples) < _QUOTED:
+            quoted = text.strip()
+            if len(quoted) > 80:
+                quoted = quoted[:77] + "..."
+            self.examples.append(f"{where}: {quoted!r}: {why}")
+
+    def summary(self) -> str:
+        """One line: how many were skipped, and the first ones."""
+        parts = [f"{self.count} malformed lines or frames skipped"]
+        if self.examples:
+            parts.append("first: " + "; ".join(self.examples))
+        if self.rest_unreadable:
+            parts.append(f"the rest is unreadable: {self.rest_unreadable}")
+        return "; ".join(parts)
+
+
+class _Lines:
+    """The lines handed to a python-can text reader, counted so a failure names its line."""
+
+    def __init__(self, prelude: list[str], source: Iterator[str]) -> None:
+        self._prelude = prelude
+        self._source = source
+        self.pulled: list[str] = []
+        self.from_file = 0
+        self.last = ""
+
+    def __iter__(self) -> _Lines:
+        return self
+
+    def __next__(self) -> str:
+        if len(self.pulled) < len(self._prelude):
+            line = self._prelude[len(self.pulled)]
+        else:
+            line = next(self._source)
+            self.from_file += 1
+        self.pulled.append(line)
+        self.last = line
+        return line
+
+    def readline(self) -> str:
+        """The next line, or ``""`` at the end (what readers that read lines expect)."""
+        try:
+            return next(self)
+        except StopIteration:
+            return ""
+
+    def close(self) -> None:
+        """The real file is closed by ``read_log``."""
+
+
+def read_log(
+    path: str | os.PathLike[str], *, skipped: SkippedFrames | None = None
+) -> Iterator[can.Message]:
     """Open a CAN log (ASC, BLF, candump .log, TRC, CSV) and iterate over its frames.
 
-    The file is opened before this returns, so a missing file fails here; a corrupt one
-    fails when iteration reaches the damage. Both raise CanError naming the path.
+    A malformed line, a frame that cannot be real (NaN or huge timestamp, an id over 29 bits,
+    a classic frame of more than 8 bytes) or a BLF that breaks off raises ``CanError`` naming
+    the path and the line, unless ``skipped`` is given: then it is counted there and the
+    reading goes on with the next line. The file is opened before this returns, so a missing
+    file fails here.
     """
     name = os.fspath(path)
     suffix = pathlib.PurePath(name).suffix.lower()
     if suffix not in LOG_FORMATS:
         raise CanError(f"unsupported CAN log format {name!r}; accepted: {_formats()}")
     try:
-        reader = can.LogReader(name)
+        if suffix == ".blf":
+            return _iterate_binary(can.LogReader(name), name, suffix, skipped)
+        stream = open(name, encoding="utf-8", errors="replace", newline=None)  # noqa: SIM115
     except _READ_ERRORS as err:
         raise CanError(f"cannot read CAN log {name!r} ({LOG_FORMATS[suffix]}): {err}") from err
-    return _iterate(reader, name, suffix)
+    return _iterate_text(stream, name, suffix, skipped)
 
 
-def _iterate(reader: Any, name: str, suffix: str) -> Iterator[can.Message]:
+def _reject(skipped: SkippedFrames | None, name: str, suffix: str, where: str, text: str,
+            why: str) -> None:  # fmt: skip
+    if skipped is None:
+        raise CanError(f"{name!r} ({LOG_FORMATS[suffix]}) {where}: {text.strip()[:80]!r}: {why}")
+    skipped.add(where, text, why)
+
+
+def _iterate_text(
+    stream: TextIO, name: str, suffix: str, skipped: SkippedFrames | None
+) -> Iterator[can.Message]:
+    """Read a text log with python-can's reader, restarting it after each bad line.
+
+    The lines a reader consumed before its first frame (a header: ASC base and date, TRC
+    version and columns, the CSV column names) are fed again to each restarted reader.
+    """
+    cls = _TEXT_READERS[suffix]
+    source = iter(stream)
+    prelude: list[str] | None = None
+    line_number = 0  # lines of the file consumed by readers before the current one
+    with stream:
+        while True:
+            lines = _Lines(prelude or [], source)
+            reader = cls(file=lines)
+            try:
+                for msg in reader:
+                    if prelude is None:
+                        prelude = lines.pulled[:-1]
+                    problem = frame_problem(msg)
+                    if problem is None and suffix == ".log":
+                        problem = _candump_id_problem(lines.last)
+                    if problem is not None:
+                        where = f"line {line_number + lines.from_file}"
+                        _reject(skipped, name, suffix, where, lines.last, problem)
+                        continue
+                    yield msg
+                return
+            except _READ_ERRORS as err:
+                if prelude is None:
+                    prelude = lines.pulled[:-1]
+                if lines.from_file == 0:
+                    # The header itself fails when read again: nothing more can be read.
+                    raise CanError(f"corrupt CAN log {name!r}: its header fails: {err}") from err
+                where = f"line {line_number + lines.from_file}"
+                detail = f"{type(err).__name__}: {err}".strip()
+                _reject(skipped, name, suffix, where, lines.last, detail.splitlines()[0])
+            line_number += lines.from_file
+
+
+_CAN_ERR_FLAG = 0x2000_0000
+_CAN_ERR_BUSERROR = 0x80
+
+
+def _candump_id_problem(line: str) -> str | None:
+    """An id python-can would silently cut to 29 bits (it masks them), as the log wrote it."""
+    token = next((t for t in line.split() if "#" in t), "")
+    text = token.split("#", 1)[0]
+    try:
+        value = int(text, 16)
+    except ValueError:
+        return None
+    error_frame = value & _CAN_ERR_FLAG and value & _CAN_ERR_BUSERROR and value <= 0x3FFF_FFFF
+    if len(text) > 8 or (value > 0x1FFF_FFFF and not error_frame):
+        return f"identifier {text} has more than 29 bits"
+    return None
+
+
+def _iterate_binary(
+    reader: Any, name: str, suffix: str, skipped: SkippedFrames | None
+) -> Iterator[can.Message]:
+    index = 0
     with reader:
         try:
-            yield from reader
+            for msg in reader:
+                index += 1
+                problem = frame_problem(msg)
+                if problem is not None:
+                    _reject(skipped, name, suffix, f"frame {index}", repr(msg), problem)
+                    continue
+                yield msg
         except _READ_ERRORS as err:
             # Anything else is a bug and should keep its traceback.
-            raise CanError(
-                f"corrupt CAN log {name!r} ({LOG_FORMATS[suffix]}): {type(err).__name__}: {err}"
-            ) from err
+            detail = f"{type(err).__name__}: {err}"
+            if skipped is None:
+                raise CanError(
+                    f"corrupt CAN log {name!r} ({LOG_FORMATS[suffix]}) after frame {index}: "
+                    f"{detail}"
+                ) from err
+            skipped.rest_unreadable = f"after frame {index}: {detail}"

@@ -1,0 +1,141 @@
+"""Malformed CAN logs: the good part is kept, bad lines are counted and quoted, never decoded."""
+
+from __future__ import annotations
+
+import itertools
+import subprocess
+from pathlib import Path
+
+import can
+import pytest
+from click.testing import CliRunner
+
+from zsd_replay.cli import main
+from zsd_replay.config import load_config
+from zsd_replay.errors import CanError, ConfigError
+from zsd_replay.recording import RecordingReader, topics
+from zsd_replay.vehicle import CanDecoder
+from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
+from zsd_replay.vehicle.sources import SkippedFrames, read_log
+
+FFMPEG = "/usr/bin/ffmpeg"
+CCVS1_ID = build_id(CCVS1_PGN, 0, priority=6)
+T0 = 1_700_000_000.0
+
+# What went wrong in the logs of the issue, one line each.
+BAD_LINES = {
+    "nan timestamp": f"(nan) can0 {CCVS1_ID:08X}#0000200000000000",
+    "huge timestamp": f"(1e30) can0 {CCVS1_ID:08X}#0000200000000000",
+    "37-bit id": "(1700000000.500000) can0 1FFFFFFFFF#0000200000000000",
+    "12-byte classic frame": f"(1700000000.600000) can0 {CCVS1_ID:08X}#000020000000000000000000",
+    "garbage": "this is not a candump line",
+}
+
+
+def _candump(path: Path, good: int, bad: list[str], *, every: int = 40) -> None:
+    lines = []
+    for k in range(good):
+        data = encode_ccvs1(10.0).hex().upper()
+        lines.append(f"({T0 + k * 0.01:.6f}) can0 {CCVS1_ID:08X}#{data}")
+        if k % every == every - 1 and bad:
+            lines.append(bad.pop(0))
+    lines.extend(bad)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_malformed_candump_lines_are_skipped_counted_and_quoted(tmp_path: Path) -> None:
+    path = tmp_path / "bad.log"
+    _candump(path, 200, list(BAD_LINES.values()))
+    skipped = SkippedFrames()
+    frames = list(read_log(path, skipped=skipped))
+    assert len(frames) == 200
+    assert skipped.count == len(BAD_LINES)
+    assert len(skipped.examples) == 3
+    assert "line 41: '(nan)" in skipped.examples[0] and "not finite" in skipped.examples[0]
+    assert "out of range" in skipped.examples[1]
+    assert "more than 29 bits" in skipped.examples[2]
+    assert "5 malformed lines or frames skipped" in skipped.summary()
+
+
+@pytest.mark.parametrize("name", sorted(BAD_LINES))
+def test_each_bad_line_is_one_can_error_when_strict(tmp_path: Path, name: str) -> None:
+    path = tmp_path / "bad.log"
+    _candump(path, 50, [BAD_LINES[name]], every=20)
+    with pytest.raises(CanError, match=r"line 21") as info:
+        list(read_log(path))
+    assert "\n" not in str(info.value)
+
+
+def test_a_malformed_asc_line_keeps_the_header_and_every_other_frame(tmp_path: Path) -> None:
+    path = tmp_path / "log.asc"
+    with can.Logger(str(path)) as log:
+        for k in range(30):
+            log.on_message_received(
+                can.Message(
+                    timestamp=T0 + k * 0.01, arbitration_id=CCVS1_ID, data=encode_ccvs1(5.0)
+                )
+            )
+    lines = path.read_text().splitlines()
+    first_frame = next(i for i, line in enumerate(lines) if "Rx" in line)
+    lines.insert(first_frame + 10, "   0.100000 1  18FEF100x       Rx   d 8 ZZ 00 00")
+    lines.insert(first_frame + 5, "   0.050000 1  18FEF100x       Rx   d 8 00 00 00 00 00 00 00")
+    path.write_text("\n".join(lines) + "\n")
+    skipped = SkippedFrames()
+    frames = list(read_log(path, skipped=skipped))
+    assert len(frames) == 30 and skipped.count == 2
+    # The restarted reader still knows the header: times are relative to the same start.
+    spacing = [round(b.timestamp - a.timestamp, 6) for a, b in itertools.pairwise(frames)]
+    assert set(spacing) == {0.01}
+
+
+def test_an_impossible_frame_is_never_decoded_into_a_speed() -> None:
+    decoder = CanDecoder()
+    good = can.Message(arbitration_id=CCVS1_ID, data=encode_ccvs1(25.0))
+    assert decoder.decode(good)
+    long_classic = can.Message(arbitration_id=CCVS1_ID, data=encode_ccvs1(25.0) + bytes(4))
+    wide_id = can.Message(arbitration_id=CCVS1_ID | (1 << 33), data=encode_ccvs1(25.0))
+    nan_time = can.Message(timestamp=float("nan"), arbitration_id=CCVS1_ID, data=bytes(8))
+    for msg in (long_classic, wide_id, nan_time):
+        assert decoder.decode(msg) == ()
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("import") / "clip.mp4"
+    subprocess.run(
+        [FFMPEG, "-loglevel", "error", "-y", "-f", "lavfi", "-i", "testsrc2=size=160x120:rate=10",
+         "-frames:v", "20", "-c:v", "mpeg4", str(path)],
+        check=True,
+    )  # fmt: skip
+    return path
+
+
+def test_import_keeps_the_good_frames_and_warns_unless_strict(tmp_path: Path, video: Path) -> None:
+    log = tmp_path / "bad.log"
+    _candump(log, 200, list(BAD_LINES.values()))
+    out = tmp_path / "out.mcap"
+    runner = CliRunner()
+    result = runner.invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "200 CAN frames" in result.stdout
+    assert "warning" in result.stderr and "5 malformed lines or frames skipped" in result.stderr
+    counts = {t.topic: t.message_count for t in RecordingReader(out.open("rb")).summary().topics}
+    assert counts[topics.CAN_RAW] == 200 and counts[topics.VEHICLE_SPEED] == 200
+    strict_out = tmp_path / "strict.mcap"
+    strict = runner.invoke(
+        main, ["import", str(video), "--can", str(log), "-o", str(strict_out), "--strict"]
+    )
+    assert strict.exit_code == 1
+    assert strict.output.count("\n") == 1 and "line 41" in strict.output
+    assert not strict_out.exists()
+
+
+def test_a_config_that_is_not_utf8_is_one_config_error(tmp_path: Path) -> None:
+    path = tmp_path / "latin1.toml"
+    path.write_bytes("[detector]\n# réglage\n".encode("latin-1"))
+    with pytest.raises(ConfigError, match="not UTF-8") as info:
+        load_config(path)
+    assert "\n" not in str(info.value)
+    result = CliRunner().invoke(main, ["detect", "x.mp4", "--config", str(path)])
+    assert result.exit_code == 1
+    assert result.output.startswith("zsd-replay: error:") and "not UTF-8" in result.output
