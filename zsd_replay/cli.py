@@ -698,7 +698,12 @@ def _can_id(value: str | None) -> int | None:
 )
 @click.option("--segment-seconds", type=click.FloatRange(min=0.1), default=60.0, show_default=True)
 @click.option("--segment-bytes", type=click.IntRange(min=0), default=0, help="0: no limit.")
-@click.option("--min-free-mb", type=click.FloatRange(min=0), default=0.0, help="Disk floor.")
+@click.option(
+    "--min-free-mb",
+    type=click.FloatRange(min=0),
+    help="Disk floor: oldest non-event segments go below it (default: 300 MiB or 5 % of the "
+    "disk, whichever is less; 0: off).",
+)
 @click.option("--snapshot-before", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
 @click.option("--snapshot-after", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
 @click.option("--trigger-can-id", help="A CAN id (0x.. or decimal) that triggers a snapshot.")
@@ -722,7 +727,7 @@ def record(
     output_dir: Path,
     segment_seconds: float,
     segment_bytes: int,
-    min_free_mb: float,
+    min_free_mb: float | None,
     snapshot_before: float,
     snapshot_after: float,
     trigger_can_id: str | None,
@@ -759,7 +764,7 @@ def record(
         roi_profile=cfg.name,
         segment_seconds=segment_seconds,
         segment_bytes=segment_bytes,
-        min_free_bytes=round(min_free_mb * 1024 * 1024),
+        min_free_bytes=None if min_free_mb is None else round(min_free_mb * 1024 * 1024),
         snapshot_before_s=snapshot_before,
         snapshot_after_s=snapshot_after,
         trigger_can_id=_can_id(trigger_can_id),

@@ -93,7 +93,8 @@ def _positive(name: str, value: float, *, allow_zero: bool = True) -> None:
 class RecorderConfig:
     """How the recorder runs: where, how segments are cut, snapshot mode and rates.
 
-    ``segment_bytes`` 0 and ``min_free_bytes`` 0 switch those limits off; snapshot mode is
+    ``segment_bytes`` 0 and ``min_free_bytes`` 0 switch those limits off (``min_free_bytes``
+    ``None``, the default, is 300 MiB or 5 % of the disk, whichever is less); snapshot mode is
     on when ``snapshot_before_s`` or ``snapshot_after_s`` is above 0.
     """
 
@@ -103,7 +104,7 @@ class RecorderConfig:
     roi_profile: str = "default"
     segment_seconds: float = 60.0
     segment_bytes: int = 0
-    min_free_bytes: int = 0
+    min_free_bytes: int | None = None
     snapshot_before_s: float = 0.0
     snapshot_after_s: float = 0.0
     trigger_can_id: int | None = None
@@ -126,7 +127,7 @@ class RecorderConfig:
             _positive(name, getattr(self, name))
         for name in ("flush_interval_s", "can_silence_s", "camera_retry_max_s"):
             _positive(name, getattr(self, name), allow_zero=False)
-        if self.segment_bytes < 0 or self.min_free_bytes < 0:
+        if self.segment_bytes < 0 or (self.min_free_bytes or 0) < 0:
             raise ConfigError(
                 f"recorder segment_bytes and min_free_bytes must be >= 0, got "
                 f"{self.segment_bytes!r} and {self.min_free_bytes!r}"
@@ -362,7 +363,9 @@ class Recorder:
             recording_id=f"{cfg.vehicle_id}-{self.clock.anchor_ns}",
         )
         mode = "snapshot" if cfg.snapshot_mode else "continuous"
-        self._status(Kind.KIND_STARTED, f"recording {camera.name!r} ({mode})")
+        floor = self._guard.min_free_bytes
+        guard = f"disk floor {floor / 2**20:.0f} MiB" if floor else "no disk floor"
+        self._status(Kind.KIND_STARTED, f"recording {camera.name!r} ({mode}, {guard})")
         for seg in recovered:
             self._status(
                 Kind.KIND_STARTED,
@@ -704,7 +707,7 @@ class _Writer:
             names = ", ".join(p.name for p in deleted)
             rec._status(
                 Kind.KIND_DISK_GUARD_DELETED,
-                f"free space below {self.cfg.min_free_bytes} bytes: deleted {names}",
+                f"free space below {rec._guard.min_free_bytes} bytes: deleted {names}",
             )
 
     def _open(self, start_ns: int, *, event: bool) -> SegmentFile:

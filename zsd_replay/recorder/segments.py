@@ -18,12 +18,14 @@ from zsd_replay.recording.messages import ProtoMessage
 
 __all__ = [
     "BROKEN_SUFFIX",
+    "DEFAULT_FLOOR_BYTES",
     "EVENT_TAG",
     "OPEN_SUFFIX",
     "DiskGuard",
     "RecoveredSegment",
     "SegmentFile",
     "closed_segments",
+    "default_floor_bytes",
     "disk_free_bytes",
     "is_event_segment",
     "recover_open_segments",
@@ -114,26 +116,50 @@ def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
     return done
 
 
+DEFAULT_FLOOR_BYTES = 300 * 1024 * 1024
+"""The default disk floor, unless a twentieth of the disk is less (a small SD card)."""
+DEFAULT_FLOOR_SHARE = 0.05
+
+
+def default_floor_bytes(directory: Path) -> int:
+    """300 MiB or 5 % of the file system holding ``directory``, whichever is less."""
+    probe = directory
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    total = shutil.disk_usage(probe).total
+    return min(DEFAULT_FLOOR_BYTES, int(total * DEFAULT_FLOOR_SHARE))
+
+
 class DiskGuard:
     """Keeps free space above a floor by deleting the oldest closed, non-event segments.
 
-    ``free_bytes`` is injectable so the policy can be exercised without filling a disk.
+    ``min_free_bytes`` ``None`` is the default floor (:func:`default_floor_bytes`), worked
+    out when first needed; 0 switches the guard off. ``free_bytes`` is injectable so the
+    policy can be exercised without filling a disk.
     """
 
     def __init__(
         self,
         directory: Path,
-        min_free_bytes: int,
+        min_free_bytes: int | None,
         *,
         free_bytes: Callable[[Path], int] = disk_free_bytes,
     ) -> None:
         self.directory = directory
-        self.min_free_bytes = min_free_bytes
+        self._floor = min_free_bytes
         self._free = free_bytes
+
+    @property
+    def min_free_bytes(self) -> int:
+        """The floor in bytes (0: off)."""
+        if self._floor is None:
+            self._floor = default_floor_bytes(self.directory)
+        return self._floor
 
     def below_floor(self) -> bool:
         """Whether free space is under the floor."""
-        return self.min_free_bytes > 0 and self._free(self.directory) < self.min_free_bytes
+        floor = self.min_free_bytes
+        return floor > 0 and self._free(self.directory) < floor
 
     def enforce(self, keep: Iterable[Path] = ()) -> list[Path]:
         """Delete oldest deletable segments until free space is at the floor; return them."""
