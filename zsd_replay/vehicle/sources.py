@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import pathlib
 import struct
@@ -192,9 +193,10 @@ def _iterate_text(
     source = iter(stream)
     prelude: list[str] | None = None
     line_number = 0  # lines of the file consumed by readers before the current one
-    with stream:
+    with stream, _ReaderWarnings() as warned:
         while True:
             lines = _Lines(prelude or [], source)
+            warned.lines = lines
             reader = cls(file=lines)
             try:
                 for msg in reader:
@@ -203,11 +205,18 @@ def _iterate_text(
                     problem = frame_problem(msg)
                     if problem is None and suffix == ".log":
                         problem = _candump_id_problem(lines.last)
+                    for where, text, why, this_frame in warned.drain(line_number):
+                        if this_frame and problem is None:
+                            problem = why  # python-can warned and went on with a guess
+                        else:
+                            _reject(skipped, name, suffix, where, text, why)
                     if problem is not None:
                         where = f"line {line_number + lines.from_file}"
                         _reject(skipped, name, suffix, where, lines.last, problem)
                         continue
                     yield msg
+                for where, text, why, _ in warned.drain(line_number):
+                    _reject(skipped, name, suffix, where, text, why)
                 return
             except _READ_ERRORS as err:
                 if prelude is None:
@@ -219,6 +228,49 @@ def _iterate_text(
                 detail = f"{type(err).__name__}: {err}".strip()
                 _reject(skipped, name, suffix, where, lines.last, detail.splitlines()[0])
             line_number += lines.from_file
+
+
+class _ReaderWarnings(logging.Handler):
+    """Turns python-can's reader warnings into skipped lines, rather than a log line lost.
+
+    Its text readers log a line they cannot parse (TRC) or a DLC they doubt (ASC) and go on.
+    """
+
+    _LOGGERS = ("can.io.trc", "can.io.asc")
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.lines: _Lines | None = None
+        self._pending: list[tuple[str, str, str, bool]] = []
+        self._saved: list[tuple[logging.Logger, bool]] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        """Keep the warning with the line the reader was on."""
+        lines = self.lines
+        text = lines.last if lines is not None else ""
+        # TRC drops the line it warns about; ASC warns about the frame it is building.
+        this_frame = record.name == "can.io.asc"
+        self._pending.append((str(lines.from_file if lines else 0), text, record.getMessage(),
+                              this_frame))  # fmt: skip
+
+    def drain(self, offset: int) -> list[tuple[str, str, str, bool]]:
+        """The warnings since the last call, with their file line numbers."""
+        out = [(f"line {offset + int(n)}", t, w, f) for n, t, w, f in self._pending]
+        self._pending.clear()
+        return out
+
+    def __enter__(self) -> _ReaderWarnings:
+        for name in self._LOGGERS:
+            logger = logging.getLogger(name)
+            self._saved.append((logger, logger.propagate))
+            logger.addHandler(self)
+            logger.propagate = False
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        for logger, propagate in self._saved:
+            logger.removeHandler(self)
+            logger.propagate = propagate
 
 
 _CAN_ERR_FLAG = 0x2000_0000
