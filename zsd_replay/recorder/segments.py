@@ -92,6 +92,8 @@ def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
         try:
             with open_path.open("rb") as src, tmp.open("wb") as dst:
                 report = recover(src, dst)
+                dst.flush()
+                os.fsync(dst.fileno())  # the recovered file, not the torn one, on the disk
         except (RecordingError, OSError) as err:
             tmp.unlink(missing_ok=True)
             broken = open_path.with_name(open_path.name + BROKEN_SUFFIX)
@@ -107,6 +109,7 @@ def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
         else:
             os.replace(tmp, target)
             open_path.unlink()
+            fsync_dir(directory)
             path = target
         done.append(
             RecoveredSegment(

@@ -236,7 +236,12 @@ def _body(data: bytes) -> ReadDataStream:
     return ReadDataStream(io.BytesIO(data))
 
 
+_MAX_CHUNK = 1 << 31  # a chunk's declared size beyond this is damage, not data
+
+
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if size > _MAX_CHUNK:
+        raise RecordingError(f"chunk declares {size} uncompressed bytes: not plausible")
     if compression == "zstd":
         out: bytes = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
     elif compression == "lz4":
@@ -254,7 +259,10 @@ def _chunk_records(body: bytes) -> tuple[bytes, int, int]:
     """Decompress a chunk record body; return (records, start, end); raise on corruption."""
     start, end, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
     (comp_len,) = struct.unpack_from("<I", body, 28)
-    compression = bytes(body[32 : 32 + comp_len]).decode("utf-8")
+    try:
+        compression = bytes(body[32 : 32 + comp_len]).decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise RecordingError(f"chunk compression name is not UTF-8: {err}") from err
     pos = 32 + comp_len
     (data_len,) = struct.unpack_from("<Q", body, pos)
     data = body[pos + 8 : pos + 8 + data_len]
@@ -364,10 +372,12 @@ class RecordingReader:
     # -- low-level I/O -------------------------------------------------------------------
 
     def _read_at(self, offset: int, length: int) -> bytes:
+        # A damaged length field may ask for exabytes: never ask for more than the file has.
+        length = max(0, min(length, self._size - offset))
         try:
             self._stream.seek(offset)
             return self._stream.read(length)
-        except OSError as err:
+        except (OSError, OverflowError) as err:
             raise RecordingError(f"cannot read {length} bytes at byte {offset}: {err}") from err
 
     def _read_record(self, offset: int, expected: int | None = None) -> tuple[int, bytes]:

@@ -236,10 +236,9 @@ class _ReaderWarnings(logging.Handler):
     Its text readers log a line they cannot parse (TRC) or a DLC they doubt (ASC) and go on.
     """
 
-    _LOGGERS = ("can.io.trc", "can.io.asc")
-
-    def __init__(self) -> None:
+    def __init__(self, loggers: tuple[str, ...] = ("can.io.trc", "can.io.asc")) -> None:
         super().__init__(logging.WARNING)
+        self._loggers = loggers
         self.lines: _Lines | None = None
         self._pending: list[tuple[str, str, str, bool]] = []
         self._saved: list[tuple[logging.Logger, bool]] = []
@@ -260,7 +259,7 @@ class _ReaderWarnings(logging.Handler):
         return out
 
     def __enter__(self) -> _ReaderWarnings:
-        for name in self._LOGGERS:
+        for name in self._loggers:
             logger = logging.getLogger(name)
             self._saved.append((logger, logger.propagate))
             logger.addHandler(self)
@@ -295,15 +294,20 @@ def _iterate_binary(
     reader: Any, name: str, suffix: str, skipped: SkippedFrames | None
 ) -> Iterator[can.Message]:
     index = 0
-    with reader:
+    with reader, _ReaderWarnings(("can.io.blf",)) as warned:
         try:
             for msg in reader:
                 index += 1
+                for _, _, why, _ in warned.drain(0):
+                    # BLF skips an object it cannot read (an unknown compression...) and says so.
+                    _reject(skipped, name, suffix, f"before frame {index}", "", why)
                 problem = frame_problem(msg)
                 if problem is not None:
                     _reject(skipped, name, suffix, f"frame {index}", repr(msg), problem)
                     continue
                 yield msg
+            for _, _, why, _ in warned.drain(0):
+                _reject(skipped, name, suffix, f"after frame {index}", "", why)
         except _READ_ERRORS as err:
             # Anything else is a bug and should keep its traceback.
             detail = f"{type(err).__name__}: {err}"
