@@ -45,8 +45,12 @@ class KillResult:
 
     @property
     def reported(self) -> bool:
-        """Every recovered open segment says that something was lost (exit 3), none is silent."""
-        return all(r.outcome.exit_code == 3 for r in self.recovered)
+        """Every recovered open segment says something was lost (exit 3, or 1: nothing read).
+
+        A segment opened at a rotation and killed before its first flush holds a header and
+        no message: it is kept as ``.broken`` with "nothing read", never called whole.
+        """
+        return all(r.outcome.exit_code != 0 for r in self.recovered)
 
 
 def _record_command(clip: Path, out: Path, channel: str, segment_seconds: float) -> list[str]:
