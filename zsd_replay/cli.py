@@ -247,6 +247,8 @@ def _format_info(path: Path, result: RecordingInfo) -> list[str]:
     lines.append(f"file:      {report.bytes_total} bytes, {state}, library {result.library!r}")
     for problem in report.problems:
         lines.append(f"  problem: {problem}")
+    for name in result.damaged_attachments:
+        lines.append(f"  problem: attachment {name!r} is damaged (CRC mismatch)")
     lines.append(
         f"messages:  {result.message_count} in {result.chunk_count} chunks, "
         f"duration {_ns(result.duration_ns)}, log time {result.start_time} .. {result.end_time}"

@@ -15,8 +15,10 @@ from collections import Counter
 from dataclasses import dataclass
 
 import pytest
+from click.testing import CliRunner
 from mcap.reader import make_reader
 
+from zsd_replay.cli import main
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordingReader, recover
 from zsd_replay.recording.recover import RecoverOutcome
@@ -140,12 +142,14 @@ def test_truncation_inside_any_record_kind_reports_the_loss(small_chunks_file, k
             assert outcome is RecoverOutcome.NOTHING_LOST, (kind, at)
 
 
-def test_a_flipped_attachment_byte_is_kept_out_and_reported(small_chunks_file) -> None:
+def test_a_flipped_attachment_byte_is_kept_out_and_reported(small_chunks_file, tmp_path) -> None:
     data, _ = small_chunks_file
     _, offset, length = next(r for r in records(data) if r[0] == "ATTACHMENT")
     broken = bytearray(data)
     broken[offset + length - 10] ^= 0x20  # inside the attached config's text
     reader = RecordingReader(io.BytesIO(bytes(broken)))
+    assert reader.report.complete  # the summary is whole: only the attachment's CRC tells
+    assert reader.damaged_attachments() == ("config.toml",)
     with pytest.raises(RecordingError, match="CRC mismatch"):
         reader.config_text()
     dst = io.BytesIO()
@@ -154,6 +158,10 @@ def test_a_flipped_attachment_byte_is_kept_out_and_reported(small_chunks_file) -
     assert report.read.lost_by_kind() == {"ATTACHMENT": 1}
     assert report.attachments_written == 0
     assert RecordingReader(io.BytesIO(dst.getvalue())).config_text() is None
+    path = tmp_path / "flipped.mcap"
+    path.write_bytes(bytes(broken))
+    info = CliRunner().invoke(main, ["info", str(path)])
+    assert "problem: attachment 'config.toml' is damaged (CRC mismatch)" in info.output
 
 
 def test_a_flipped_metadata_byte_is_reported_not_dropped_in_silence(small_chunks_file) -> None:

@@ -69,6 +69,8 @@ class RecordingInfo:
     attachments: tuple[AttachmentInfo, ...]
     camera_can: CameraCanOffset | None
     report: ReadReport
+    damaged_attachments: tuple[str, ...] = ()
+    """Attachments that fail their CRC: their content is not what was written."""
 
 
 def _stats(topic: str, schema: str, encoding: str, times: npt.NDArray[np.int64]) -> TopicStats:
@@ -147,4 +149,5 @@ def recording_info(reader: RecordingReader) -> RecordingInfo:
         attachments=reader.attachments(),
         camera_can=offset,
         report=reader.report,
+        damaged_attachments=reader.damaged_attachments(),
     )

@@ -858,6 +858,19 @@ class RecordingReader:
         names = [a.info.name for a in self._attachments]
         raise RecordingError(f"no attachment named {name!r}; the recording has {names!r}")
 
+    def damaged_attachments(self) -> tuple[str, ...]:
+        """Names of the attachments whose CRC does not match (a summary does not check them)."""
+        out = []
+        for ref in self._attachments:
+            try:
+                _, body = self._read_record(ref.offset, Opcode.ATTACHMENT)
+            except RecordingError:
+                out.append(ref.info.name)
+                continue
+            if attachment_crc_ok(body) is False:
+                out.append(ref.info.name)
+        return tuple(out)
+
     def config_text(self) -> str | None:
         """Return the attached ``config.toml`` text, or ``None`` if there is none."""
         if not any(a.info.name == CONFIG_ATTACHMENT for a in self._attachments):
