@@ -117,3 +117,19 @@ def test_check_update_and_import_write_through_the_same_helper(tmp_path: Path) -
     assert result.exit_code == 0, result.output
     assert expected.read_text() == (ROOT / "recordings" / expected.name).read_text()
     assert not list(tmp_path.glob(f".*{TMP_SUFFIX}"))
+
+
+def test_replay_allowed_past_a_corrupt_chunk_of_a_whole_file_leaves_it_out(tmp_path: Path) -> None:
+    data = bytearray(SAMPLE.read_bytes())
+    summary = make_reader(io.BytesIO(bytes(data))).get_summary()
+    assert summary is not None
+    last = summary.chunk_indexes[-1]
+    data[last.chunk_start_offset + last.chunk_length - 20] ^= 0xFF  # inside the compressed data
+    broken = tmp_path / "flipped.mcap"
+    broken.write_bytes(bytes(data))
+    runner = CliRunner()
+    refused = runner.invoke(main, ["replay", str(broken)])
+    assert refused.exit_code == 1 and "corrupt" in refused.output
+    allowed = runner.invoke(main, ["replay", str(broken), "--allow-damaged"])
+    assert allowed.exit_code == 0, allowed.output
+    assert "CHUNK at byte" in allowed.stderr and "does not decompress" in allowed.stderr

@@ -212,10 +212,10 @@ def bench(frames: int, profiles: tuple[str, ...], as_json: bool) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def _open_reader(path: Path, stream: BinaryIO) -> RecordingReader:
+def _open_reader(path: Path, stream: BinaryIO, *, scan: bool = False) -> RecordingReader:
     """Open a ``RecordingReader`` on ``stream``; errors name ``path``."""
     try:
-        return RecordingReader(stream)
+        return RecordingReader(stream, scan=scan)
     except RecordingError as err:
         raise RecordingError(f"{path}: {err}") from err
 
@@ -454,7 +454,8 @@ def replay(
     cfg = _detector_config(config_path, profile)
     with contextlib.ExitStack() as stack:
         stream = stack.enter_context(_open_binary(recording, "rb"))
-        reader = _open_reader(recording, stream)
+        # Going on past damage: check every chunk first, so a corrupt one is left out, not fatal.
+        reader = _open_reader(recording, stream, scan=allow_damaged)
         first = reader.summary().start_time or 0
         options = ReplayOptions(
             camera_topic=camera_topic,
