@@ -195,3 +195,13 @@ def test_a_damaged_chunk_length_loses_only_that_chunk(small_chunks_file) -> None
     assert report.read.chunks_read == len(chunks) - 1
     assert set(report.read.lost_by_kind()) <= {"CHUNK", "BYTES"}
     assert 0 < len(items) - report.messages_written < len(items) // 4
+
+
+def test_garbage_after_the_last_chunk_is_counted_once(small_chunks_file) -> None:
+    data, _ = small_chunks_file
+    data_end = next(o for k, o, _ in records(data) if k == "DATA_END")
+    garbage = b"\x42" * 100  # not an opcode: no record starts here
+    report = recover(io.BytesIO(data[:data_end] + garbage), io.BytesIO())
+    assert report.outcome is RecoverOutcome.SOME_LOST
+    assert report.read.bytes_unread == len(garbage)
+    assert report.read.lost_by_kind() == {"BYTES": 1}

@@ -277,6 +277,12 @@ def _chunk_records(body: bytes) -> tuple[bytes, int, int]:
     return records, start, end
 
 
+def _unread(lost: list[LostRecord], tail: int, size: int) -> int:
+    """Bytes not read: those skipped to find a chunk again, and a torn tail from ``tail`` on."""
+    skipped = sum(r.length for r in lost if r.kind == "BYTES" and r.offset < tail)
+    return skipped + (size - tail)
+
+
 def _index_matches(body: bytes, positions: Mapping[int, tuple[int, int]]) -> bool:
     """Whether a MESSAGE_INDEX record body names only messages its chunk holds."""
     try:
@@ -699,8 +705,7 @@ class RecordingReader:
             complete=False,
             data_section_closed=data_end,
             bytes_total=self._size,
-            bytes_unread=sum(r.length for r in lost if r.kind == "BYTES")
-            + (self._size - pos if torn else 0),
+            bytes_unread=_unread(lost, pos if torn else self._size, self._size),
             chunks_read=chunks_read,
             chunks_lost=chunks_lost,
             messages_recovered=sum(self._counts.values()),
