@@ -26,6 +26,7 @@ from typing import Any, BinaryIO, TextIO, TypeVar, cast
 import click
 
 from zsd_replay import __version__
+from zsd_replay.atomic import atomic_binary, atomic_path, atomic_text, write_text
 from zsd_replay.bench.detector import run_bench
 from zsd_replay.bench.recorder import run_recorder_bench
 from zsd_replay.bench.replay import format_replay_bench, run_replay_bench
@@ -40,8 +41,10 @@ from zsd_replay.recording import (
     RecordingInfo,
     RecordingReader,
     RecoverOutcome,
+    describe_loss,
     recording_info,
     recover,
+    require_intact,
     topics,
 )
 from zsd_replay.replay import ReplayOptions, ReplayReport, run_replay
@@ -162,24 +165,19 @@ def detect(
     cfg = _detector_config(config_path, profile)
     video = VideoSource(source, max_frames=max_frames)
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
-    out = sys.stdout if to_stdout else _open_text(jsonl_path)  # type: ignore[arg-type]
     summary_stream = sys.stderr if to_stdout else sys.stdout
-    try:
+    with contextlib.ExitStack() as stack:
+        out = sys.stdout if to_stdout else stack.enter_context(_open_text(jsonl_path))  # type: ignore[arg-type]
         summary = detect_video(video, ZeroSpeedDetector(cfg), lambda line: out.write(line + "\n"))
-    finally:
-        if not to_stdout:
-            out.close()
     if as_json:
         click.echo(json.dumps({"profile": cfg.name, **summary.to_json()}), file=summary_stream)
     else:
         click.echo(format_summary(summary, profile=cfg.name), file=summary_stream)
 
 
-def _open_text(path: Path) -> TextIO:
-    try:
-        return path.open("w", encoding="utf-8")
-    except OSError as err:
-        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+def _open_text(path: Path) -> contextlib.AbstractContextManager[TextIO]:
+    # Written beside under a temporary name, renamed when whole: never a torn file.
+    return atomic_text(path)
 
 
 # --- bench ------------------------------------------------------------------------------
@@ -225,6 +223,7 @@ def _open_reader(
     path: Path,
     stream: BinaryIO,
     *,
+    scan: bool = False,
     topic_map: Path | None = None,
     camera_topic: str | None = None,
 ) -> RecordingReader:
@@ -237,7 +236,7 @@ def _open_reader(
         raise SourceError(f"{path}: --topic-map is for ROS bags")
     mapping = load_topic_map(topic_map) if topic_map is not None else None
     try:
-        return open_recording(path, stream, topic_map=mapping, camera_topic=camera_topic)
+        return open_recording(path, stream, scan=scan, topic_map=mapping, camera_topic=camera_topic)
     except RecordingError as err:
         raise RecordingError(f"{path}: {err}") from err
 
@@ -269,6 +268,8 @@ def _format_info(path: Path, result: RecordingInfo) -> list[str]:
     lines.append(f"file:      {report.bytes_total} bytes, {state}, library {result.library!r}")
     for problem in report.problems:
         lines.append(f"  problem: {problem}")
+    for name in result.damaged_attachments:
+        lines.append(f"  problem: attachment {name!r} is damaged (CRC mismatch)")
     lines.append(
         f"messages:  {result.message_count} in {result.chunk_count} chunks, "
         f"duration {_ns(result.duration_ns)}, log time {result.start_time} .. {result.end_time}"
@@ -338,24 +339,25 @@ def recover_command(broken: Path, output: Path) -> None:
         raise RecordingError(f"{output}: the output must not be the damaged file itself")
     with broken.open("rb") as src:
         try:
-            with output.open("wb") as dst:
+            with atomic_binary(output) as dst:
                 result = recover(src, dst)
         except RecordingError as err:
-            output.unlink(missing_ok=True)
             raise RecordingError(f"{broken}: {err}") from err
         except OSError as err:
             raise RecordingError(f"{output}: cannot write: {err}") from err
     read = result.read
     for problem in read.problems:
         click.echo(f"{broken}: {problem}", err=True)
+    for note in read.notes:
+        click.echo(f"{broken}: note: {note}", err=True)
     if result.outcome is RecoverOutcome.NOTHING_READ:
         output.unlink(missing_ok=True)
         click.echo(f"zsd-replay: error: {broken}: no messages could be read", err=True)
     else:
         click.echo(
             f"{output}: {result.messages_written} messages on {result.channels_written} "
-            f"channels, {result.attachments_written} attachments; "
-            f"{read.chunks_lost} chunks lost, {read.bytes_unread} bytes unreadable"
+            f"channels, {result.metadata_written} metadata, {result.attachments_written} "
+            f"attachments; {describe_loss(result)}"
         )
     sys.exit(result.outcome.exit_code)
 
@@ -392,9 +394,7 @@ def format_replay(report: ReplayReport, source: Path) -> str:
     if report.undecodable_frames:
         lines.append(f"undecodable frames skipped: {report.undecodable_frames}")
     if not report.input_complete:
-        lines.append(
-            "input was damaged; replayed what was readable: " + "; ".join(report.input_problems)
-        )
+        lines.append("input was damaged (see stderr); replayed what was readable")
     live = report.live
     if live is not None:
         lines.append(
@@ -447,6 +447,11 @@ def format_replay(report: ReplayReport, source: Path) -> str:
     is_flag=True,
     help="Copy every input topic into the results MCAP, so it opens with everything.",
 )
+@click.option(
+    "--allow-damaged",
+    is_flag=True,
+    help="Replay what is readable of a damaged recording (the damage is said on stderr).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @handle_errors
 def replay(
@@ -461,6 +466,7 @@ def replay(
     topic_map: Path | None,
     rate: float | None,
     copy_inputs: bool,
+    allow_damaged: bool,
     as_json: bool,
 ) -> None:
     """Replay RECORDING through the detector, deterministically, in log-time order.
@@ -473,7 +479,10 @@ def replay(
     bag = is_ros_bag(recording)
     with contextlib.ExitStack() as stack:
         stream = stack.enter_context(_open_binary(recording, "rb"))
-        reader = _open_reader(recording, stream, topic_map=topic_map, camera_topic=camera_topic)
+        # Going on past damage: check every chunk first, so a corrupt one is left out, not fatal.
+        reader = _open_reader(
+            recording, stream, scan=allow_damaged, topic_map=topic_map, camera_topic=camera_topic
+        )
         bag_camera = camera_topic
         if bag:
             camera_topic = None  # the bag's camera topic chose what its import holds
@@ -484,7 +493,9 @@ def replay(
             end=parse_time(end, first) if end else None,
             rate=rate,
         )
-        final = stack.enter_context(_open_binary(output, "wb")) if output else None
+        if not allow_damaged:
+            require_intact(reader.report, str(recording), "replay")
+        final = stack.enter_context(atomic_binary(output)) if output else None
         results = final
         if bag and copy_inputs and final is not None:
             # The bag's own channels are added to the finished results below.
@@ -509,6 +520,8 @@ def replay(
             results.seek(0)
             mapping = load_topic_map(topic_map) if topic_map is not None else None
             add_bag_channels(results, recording, final, topic_map=mapping, camera_topic=bag_camera)
+    for problem in report.input_problems:
+        click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
     if as_json:
         click.echo(json.dumps({"recording": str(recording), **report.to_json()}, indent=2))
     else:
@@ -540,7 +553,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _write_synth(spec: ClipSpec, path: Path, quality: int) -> SynthWriteReport:
-    with _open_binary(path, "wb") as stream:
+    with atomic_binary(path) as stream:
         return write_synth_recording(generate_clip(spec), stream, jpeg_quality=quality)
 
 
@@ -732,7 +745,12 @@ def _can_id(value: str | None) -> int | None:
 )
 @click.option("--segment-seconds", type=click.FloatRange(min=0.1), default=60.0, show_default=True)
 @click.option("--segment-bytes", type=click.IntRange(min=0), default=0, help="0: no limit.")
-@click.option("--min-free-mb", type=click.FloatRange(min=0), default=0.0, help="Disk floor.")
+@click.option(
+    "--min-free-mb",
+    type=click.FloatRange(min=0),
+    help="Disk floor: oldest non-event segments go below it (default: 300 MiB or 5 % of the "
+    "disk, whichever is less; 0: off).",
+)
 @click.option("--snapshot-before", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
 @click.option("--snapshot-after", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
 @click.option("--trigger-can-id", help="A CAN id (0x.. or decimal) that triggers a snapshot.")
@@ -756,7 +774,7 @@ def record(
     output_dir: Path,
     segment_seconds: float,
     segment_bytes: int,
-    min_free_mb: float,
+    min_free_mb: float | None,
     snapshot_before: float,
     snapshot_after: float,
     trigger_can_id: str | None,
@@ -793,7 +811,7 @@ def record(
         roi_profile=cfg.name,
         segment_seconds=segment_seconds,
         segment_bytes=segment_bytes,
-        min_free_bytes=round(min_free_mb * 1024 * 1024),
+        min_free_bytes=None if min_free_mb is None else round(min_free_mb * 1024 * 1024),
         snapshot_before_s=snapshot_before,
         snapshot_after_s=snapshot_after,
         trigger_can_id=_can_id(trigger_can_id),
@@ -870,6 +888,7 @@ def record(
 @click.option("--camera-topic", help="A bag's camera topic (else the topic map's, else by type).")
 @click.option("--vehicle-id", default="imported", show_default=True)
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--strict", is_flag=True, help="Fail on a malformed CAN log line (default: skip).")
 @handle_errors
 def import_command(
     video: Path,
@@ -881,6 +900,7 @@ def import_command(
     camera_topic: str | None,
     vehicle_id: str,
     output: Path,
+    strict: bool,
 ) -> None:
     """Turn VIDEO, a CAN log (ASC, BLF, .log, TRC, CSV, MF4) and labels into one recording.
 
@@ -911,36 +931,33 @@ def import_command(
     # Read again only once it parsed: kept in the recording beside the data it mapped.
     mapping_toml = topic_map.read_text(encoding="utf-8") if topic_map is not None else None
     db = load_dbc(dbc) if dbc is not None else None
-    try:
-        out = output.open("wb")
-    except OSError as err:
-        raise RecordingError(f"{output}: cannot write: {err}") from err
-    try:
-        with out:
-            if bag:
-                report = import_bag(
-                    video,
-                    out,
-                    topic_map=mapping,
-                    topic_map_toml=mapping_toml,
-                    camera_topic=camera_topic,
-                    labels=parsed,
-                    dbc=db,
-                    vehicle_id=vehicle_id,
-                )
-            else:
-                report = import_recording(
-                    str(video),
-                    out,
-                    can_log=str(can_log) if can_log is not None else None,
-                    labels=parsed,
-                    can_offset_s=can_offset,
-                    dbc=db,
-                    vehicle_id=vehicle_id,
-                )
-    except BaseException:
-        output.unlink(missing_ok=True)
-        raise
+    with atomic_binary(output) as out:
+        if bag:
+            report = import_bag(
+                video,
+                out,
+                topic_map=mapping,
+                topic_map_toml=mapping_toml,
+                camera_topic=camera_topic,
+                labels=parsed,
+                dbc=db,
+                vehicle_id=vehicle_id,
+            )
+        else:
+            report = import_recording(
+                str(video),
+                out,
+                can_log=str(can_log) if can_log is not None else None,
+                labels=parsed,
+                can_offset_s=can_offset,
+                dbc=db,
+                vehicle_id=vehicle_id,
+                strict=strict,
+            )
+    if report.can_skipped is not None and (
+        report.can_skipped.count or report.can_skipped.rest_unreadable
+    ):
+        click.echo(f"zsd-replay: warning: {can_log}: {report.can_skipped.summary()}", err=True)
     click.echo(
         f"{output}: {report.frames} frames ({report.width}x{report.height} at "
         f"{report.fps:g} fps), {report.can_frames} CAN frames, {report.vehicle_messages} "
@@ -1093,10 +1110,7 @@ def check(
                 old_text = target.read_text(encoding="utf-8") if expected is not None else None
                 entry["updated"] = new_text != old_text
                 if entry["updated"]:
-                    try:
-                        target.write_text(new_text, encoding="utf-8")
-                    except OSError as err:
-                        raise ZsdError(f"{target}: cannot write: {err.strerror or err}") from err
+                    write_text(target, new_text)
                     text += f"\n  updated {target}"
             checks.append(entry)
             if not as_json:
@@ -1446,6 +1460,7 @@ def view(
         stream = stack.enter_context(_open_binary(recording, "rb"))
         reader = _open_reader(recording, stream, topic_map=topic_map)
         options = _window(reader, start, end)
+        rrd_tmp = None if web or save_path is None else stack.enter_context(atomic_path(save_path))
         progress = stack.enter_context(_frame_progress(_camera_count(reader, None), "viewing"))
         try:
             review = view_recording(
@@ -1453,7 +1468,7 @@ def view(
                 cfg,
                 options,
                 mode=ViewMode.SAVE if save_path is not None else ViewMode.SPAWN,
-                rrd_path=save_path,
+                rrd_path=rrd_tmp or save_path,
                 use_results=_use_results(force_replay),
                 on_frame=progress,
             )

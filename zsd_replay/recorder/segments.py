@@ -11,18 +11,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
+from zsd_replay.atomic import fsync_dir
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, RecoverOutcome, recover
 from zsd_replay.recording.messages import ProtoMessage
 
 __all__ = [
     "BROKEN_SUFFIX",
+    "DEFAULT_FLOOR_BYTES",
     "EVENT_TAG",
     "OPEN_SUFFIX",
     "DiskGuard",
     "RecoveredSegment",
     "SegmentFile",
     "closed_segments",
+    "default_floor_bytes",
     "disk_free_bytes",
     "is_event_segment",
     "recover_open_segments",
@@ -89,6 +92,8 @@ def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
         try:
             with open_path.open("rb") as src, tmp.open("wb") as dst:
                 report = recover(src, dst)
+                dst.flush()
+                os.fsync(dst.fileno())  # the recovered file, not the torn one, on the disk
         except (RecordingError, OSError) as err:
             tmp.unlink(missing_ok=True)
             broken = open_path.with_name(open_path.name + BROKEN_SUFFIX)
@@ -104,6 +109,7 @@ def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
         else:
             os.replace(tmp, target)
             open_path.unlink()
+            fsync_dir(directory)
             path = target
         done.append(
             RecoveredSegment(
@@ -113,26 +119,50 @@ def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
     return done
 
 
+DEFAULT_FLOOR_BYTES = 300 * 1024 * 1024
+"""The default disk floor, unless a twentieth of the disk is less (a small SD card)."""
+DEFAULT_FLOOR_SHARE = 0.05
+
+
+def default_floor_bytes(directory: Path) -> int:
+    """300 MiB or 5 % of the file system holding ``directory``, whichever is less."""
+    probe = directory
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    total = shutil.disk_usage(probe).total
+    return min(DEFAULT_FLOOR_BYTES, int(total * DEFAULT_FLOOR_SHARE))
+
+
 class DiskGuard:
     """Keeps free space above a floor by deleting the oldest closed, non-event segments.
 
-    ``free_bytes`` is injectable so the policy can be exercised without filling a disk.
+    ``min_free_bytes`` ``None`` is the default floor (:func:`default_floor_bytes`), worked
+    out when first needed; 0 switches the guard off. ``free_bytes`` is injectable so the
+    policy can be exercised without filling a disk.
     """
 
     def __init__(
         self,
         directory: Path,
-        min_free_bytes: int,
+        min_free_bytes: int | None,
         *,
         free_bytes: Callable[[Path], int] = disk_free_bytes,
     ) -> None:
         self.directory = directory
-        self.min_free_bytes = min_free_bytes
+        self._floor = min_free_bytes
         self._free = free_bytes
+
+    @property
+    def min_free_bytes(self) -> int:
+        """The floor in bytes (0: off)."""
+        if self._floor is None:
+            self._floor = default_floor_bytes(self.directory)
+        return self._floor
 
     def below_floor(self) -> bool:
         """Whether free space is under the floor."""
-        return self.min_free_bytes > 0 and self._free(self.directory) < self.min_free_bytes
+        floor = self.min_free_bytes
+        return floor > 0 and self._free(self.directory) < floor
 
     def enforce(self, keep: Iterable[Path] = ()) -> list[Path]:
         """Delete oldest deletable segments until free space is at the floor; return them."""
@@ -185,6 +215,9 @@ class SegmentFile:
             )
             for name, data, media_type in attachments:
                 self.writer.add_attachment(name, data, media_type=media_type, log_time=start_ns)
+            # Header, metadata and attachments on disk now, not with the first chunk.
+            self._sync()
+            fsync_dir(directory)
         except RecordingError:
             self._stream.close()
             raise
@@ -199,14 +232,21 @@ class SegmentFile:
         self.writer.write(topic, message, log_time=log_time, publish_time=publish_time)
         self._pending += message.ByteSize() + _MESSAGE_OVERHEAD
 
-    def flush(self) -> None:
-        """Close the chunk in progress and push it to the operating system."""
-        self.writer.flush()
-        self._pending = 0
+    def _sync(self) -> None:
         try:
             self._stream.flush()
+            # fdatasync: the data (and the size) to the disk, so a power cut, not only a kill,
+            # keeps every closed chunk; the inode's times can wait.
+            sync = getattr(os, "fdatasync", os.fsync)
+            sync(self._stream.fileno())
         except OSError as err:
             raise RecordingError(f"{self.open_path}: cannot flush: {err}") from err
+
+    def flush(self) -> None:
+        """Close the chunk in progress and push it to the disk (a power cut keeps it)."""
+        self.writer.flush()
+        self._pending = 0
+        self._sync()
 
     def close(self) -> Path:
         """Finish (summary, footer), fsync, rename to the closed name; return that path."""
@@ -219,4 +259,5 @@ class SegmentFile:
         finally:
             self._stream.close()
         os.replace(self.open_path, self.path)
+        fsync_dir(self.path.parent)
         return self.path

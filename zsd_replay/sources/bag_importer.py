@@ -236,13 +236,17 @@ def open_recording(
     path: str | os.PathLike[str],
     stream: BinaryIO,
     *,
+    scan: bool = False,
     topic_map: TopicMap | None = None,
     camera_topic: str | None = None,
 ) -> RecordingReader:
-    """A reader of ``path``: a ROS bag through :func:`open_bag`, else ``stream`` as it is."""
+    """A reader of ``path``: a ROS bag through :func:`open_bag`, else ``stream`` as it is.
+
+    ``scan`` (check every chunk first) is for a recording; a bag is read whole at import.
+    """
     if is_ros_bag(path):
         return open_bag(path, topic_map=topic_map, camera_topic=camera_topic)
-    return RecordingReader(stream)
+    return RecordingReader(stream, scan=scan)
 
 
 def add_bag_channels(
