@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import importlib.util
+import io
 import logging
 import os
 import pathlib
@@ -190,7 +192,53 @@ def _quiet_asammdf(unraisable: Any) -> None:
         sys.__unraisablehook__(unraisable)
 
 
-def _open_mdf(name: str) -> Any:
+@contextlib.contextmanager
+def _quiet_mdf() -> Iterator[None]:
+    """Keep asammdf quiet: the CanError says what went wrong, in one line.
+
+    It logs each damaged block with a traceback, and prints some tracebacks itself.
+    """
+    logger = logging.getLogger("asammdf")
+    disabled, logger.disabled = logger.disabled, True
+    sink = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            yield
+    finally:
+        logger.disabled = disabled
+
+
+class _MdfReader:
+    """python-can's MF4 reader, every failure of asammdf on a damaged file a ValueError.
+
+    asammdf is a third-party parser of the whole file: found by fuzzing, a damaged MF4
+    raises UnboundLocalError, IsalError and more besides its MdfException.
+    """
+
+    def __init__(self, reader: Any) -> None:
+        self._reader = reader
+
+    def __enter__(self) -> _MdfReader:
+        self._reader.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._reader.__exit__(*exc)
+
+    def __iter__(self) -> Iterator[can.Message]:
+        frames = iter(self._reader)
+        while True:
+            try:
+                with _quiet_mdf():
+                    msg = next(frames)
+            except StopIteration:
+                return
+            except Exception as err:  # see the class docstring
+                raise ValueError(f"{type(err).__name__}: {err}") from err
+            yield msg
+
+
+def _open_mdf(name: str) -> _MdfReader:
     if importlib.util.find_spec("asammdf") is None:
         raise CanError(f"reading the ASAM MDF4 log {name!r} needs asammdf: {MDF_INSTALL}")
     message = ""
@@ -198,13 +246,12 @@ def _open_mdf(name: str) -> Any:
     # comes with "Exception ignored in MDF4.__del__" and its traceback on stderr.
     hook, sys.unraisablehook = sys.unraisablehook, _quiet_asammdf
     try:
-        try:
-            return can.LogReader(name)
-        except Exception as err:  # asammdf's MdfException is a bare Exception
-            if not isinstance(err, _READ_ERRORS) and type(err).__name__ != "MdfException":
-                raise
-            message = f"{type(err).__name__}: {err}".splitlines()[0]
-        gc.collect()  # the failed reader dies here, under the quiet hook
+        with _quiet_mdf():
+            try:
+                return _MdfReader(can.LogReader(name))
+            except Exception as err:  # any failure of the parser is a damaged file (above)
+                message = f"{type(err).__name__}: {err}".splitlines()[0]
+            gc.collect()  # the failed reader dies here, under the quiet hook
     finally:
         sys.unraisablehook = hook
     raise CanError(f"cannot read CAN log {name!r} (ASAM MDF4): {message}")
