@@ -46,7 +46,7 @@ def test_every_profile_lists_every_parameter(name):
     import tomllib
 
     table = tomllib.loads(profile_path(name).read_text())
-    for section in ("enhance", "features", "matching", "tracks", "decision"):
+    for section in ("enhance", "features", "matching", "tracks", "decision", "flow"):
         cls = type(getattr(DetectorConfig(), section))
         assert set(table[section]) == {f.name for f in dataclasses.fields(cls)}, section
 

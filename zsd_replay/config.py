@@ -30,6 +30,7 @@ __all__ = [
     "DetectorConfig",
     "EnhanceConfig",
     "FeaturesConfig",
+    "FlowConfig",
     "MatchingConfig",
     "RoiConfig",
     "RoiProfile",
@@ -152,6 +153,40 @@ class TracksConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class FlowConfig:
+    """Ours: how points go from frame to frame (the paper: SIFT + KNN on every frame).
+
+    ``lk`` tracks Shi-Tomasi corners with pyramidal Lucas-Kanade on the work image
+    (``enhance.work_width``) and detects corners only to replace the points lost; the
+    matching stage's RANSAC and everything after it are the same. Lengths are in pixels
+    of the work image.
+    """
+
+    method: str = field(default="sift", metadata=_choices("sift", "lk"))
+    # Which image Lucas-Kanade tracks: "raw" is the work image before CLAHE, "enhanced"
+    # after it. CLAHE's tiles are fixed to the image, so equalised frames carry a pattern
+    # that stays put and pulls the measured motion toward zero (0.2-0.6 % on a test
+    # texture). Corners are always found in the enhanced image, where CLAHE spreads them.
+    track_on: str = field(default="raw", metadata=_choices("raw", "enhanced"))
+    # How many points to keep; the trajectories' statistics average over them.
+    max_points: int = field(default=400, metadata=_range(10, 100_000))
+    # Shi-Tomasi: a corner's smaller eigenvalue at least this share of the strongest's.
+    quality: float = field(default=0.01, metadata=_range(0.0, 1.0, lo_open=True))
+    # Corners (new ones against the tracked ones too) at least this far apart.
+    min_distance_px: float = field(default=7.0, metadata=_range(1.0, 100.0))
+    block_px: int = field(default=5, metadata=_range(3, 31))  # corner measure's window
+    # Lucas-Kanade window, and pyramid levels: a level doubles the reach.
+    win_px: int = field(default=13, metadata=_range(5, 99))
+    levels: int = field(default=3, metadata=_range(0, 8))
+    # A point whose backward track lands further than this from its start is dropped.
+    fb_max_px: float = field(default=0.5, metadata=_range(0.0, 50.0, lo_open=True))
+    # Detect new corners every redetect_every frames, or when fewer than redetect_below
+    # points are left.
+    redetect_every: int = field(default=5, metadata=_range(1, 10_000))
+    redetect_below: int = field(default=300, metadata=_range(0, 100_000))
+
+
+@dataclass(frozen=True, slots=True)
 class DecisionConfig:
     """Displacement statistics and the dual-threshold decision matrix (paper section 3.4)."""
 
@@ -240,6 +275,9 @@ class DetectorConfig:
     matching: MatchingConfig = MatchingConfig()
     tracks: TracksConfig = TracksConfig()
     decision: DecisionConfig = DecisionConfig()
+    # Off (the paper's SIFT + KNN) it stays out of the digest, so that adding the stage
+    # left every earlier configuration's digest, and its expected outputs, as they were.
+    flow: FlowConfig = field(default=FlowConfig(), metadata={"digest_unless": FlowConfig()})
 
 
 _T = TypeVar("_T")
@@ -374,6 +412,12 @@ def _validate(cfg: DetectorConfig) -> None:
         raise ConfigError(
             f"enhance.clip_min = {e.clip_min!r} must not exceed enhance.clip_max = {e.clip_max!r}"
         )
+    fl = cfg.flow
+    if fl.redetect_below > fl.max_points:
+        raise ConfigError(
+            f"flow.redetect_below = {fl.redetect_below!r} must not exceed "
+            f"flow.max_points = {fl.max_points!r}"
+        )
     f = cfg.features
     if f.target_min > f.max_features:
         raise ConfigError(
@@ -438,7 +482,11 @@ def _plain(value: Any) -> Any:
 
 def config_digest(cfg: DetectorConfig) -> str:
     """SHA-256 of the configuration's canonical JSON form: equal settings, equal digest."""
-    text = json.dumps(_plain(cfg), sort_keys=True, separators=(",", ":"))
+    plain = _plain(cfg)
+    for f in dataclasses.fields(cfg):
+        if "digest_unless" in f.metadata and getattr(cfg, f.name) == f.metadata["digest_unless"]:
+            del plain[f.name]
+    text = json.dumps(plain, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
 

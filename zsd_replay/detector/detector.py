@@ -21,12 +21,14 @@ from zsd_replay.detector.decision import (
 )
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
-from zsd_replay.detector.matching import MatchResult, match_frames
+from zsd_replay.detector.flow import PointTracker, to_frame
+from zsd_replay.detector.matching import MatchResult, match_frames, verify_matches
 from zsd_replay.detector.result import (
     DetectorResult,
     Latency,
     MotionState,
     Overlay,
+    Roi,
     UnknownReason,
     VehicleSignals,
 )
@@ -93,6 +95,22 @@ class ZeroSpeedDetector:
             gate_px=t.gate_px,
             predict_missed=t.predict_missed,
         )
+        fl = self.config.flow
+        self._flow = (
+            PointTracker(
+                max_points=fl.max_points,
+                quality=fl.quality,
+                min_distance_px=fl.min_distance_px,
+                block_px=fl.block_px,
+                win_px=fl.win_px,
+                levels=fl.levels,
+                fb_max_px=fl.fb_max_px,
+                redetect_every=fl.redetect_every,
+                redetect_below=fl.redetect_below,
+            )
+            if fl.method == "lk"
+            else None
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -114,6 +132,8 @@ class ZeroSpeedDetector:
         self._launch: _Launch | None = None
         self._adapter.reset()
         self._tracks.reset()
+        if self._flow is not None:
+            self._flow.reset()
 
     def process(
         self,
@@ -154,39 +174,41 @@ class ZeroSpeedDetector:
         t2 = time.perf_counter_ns()
 
         contrast, edge = self._adapter.thresholds
-        feats = (
-            Features.empty()
-            if blank
-            else detect_sift(
-                enhanced,
-                max_features=cfg.features.max_features,
-                contrast_threshold=contrast,
-                edge_threshold=edge,
-                offset=(roi.x0, roi.y0),
-                scale=scale,
-            )
-        )
-        self._adapter.update(len(feats))
-        t3 = time.perf_counter_ns()
-
         m = cfg.matching
         prev = self._prev
-        if prev is not None and len(prev) and len(feats):
-            match = match_frames(
-                prev.points,
-                prev.descriptors,
-                feats.points,
-                feats.descriptors,
-                ratio=m.ratio,
-                model=m.model,
-                threshold_px=m.ransac_threshold_px,
-                max_iters=m.ransac_max_iters,
-                confidence=m.ransac_confidence,
-                seed=m.seed,
-                min_matches=m.min_matches,
-            )
+        if self._flow is not None:
+            feats, match, t3 = self._track_flow(work, enhanced, blank, roi, scale)
         else:
-            match = MatchResult.none()
+            feats = (
+                Features.empty()
+                if blank
+                else detect_sift(
+                    enhanced,
+                    max_features=cfg.features.max_features,
+                    contrast_threshold=contrast,
+                    edge_threshold=edge,
+                    offset=(roi.x0, roi.y0),
+                    scale=scale,
+                )
+            )
+            self._adapter.update(len(feats))
+            t3 = time.perf_counter_ns()
+            if prev is not None and len(prev) and len(feats):
+                match = match_frames(
+                    prev.points,
+                    prev.descriptors,
+                    feats.points,
+                    feats.descriptors,
+                    ratio=m.ratio,
+                    model=m.model,
+                    threshold_px=m.ransac_threshold_px,
+                    max_iters=m.ransac_max_iters,
+                    confidence=m.ransac_confidence,
+                    seed=m.seed,
+                    min_matches=m.min_matches,
+                )
+            else:
+                match = MatchResult.none()
         t4 = time.perf_counter_ns()
 
         d = cfg.decision
@@ -313,6 +335,47 @@ class ZeroSpeedDetector:
         self._frame += 1
         self._since_reset += 1
         return result
+
+    def _track_flow(
+        self,
+        work: npt.NDArray[np.uint8],
+        enhanced: npt.NDArray[np.uint8],
+        blank: bool,
+        roi: Roi,
+        scale: float,
+    ) -> tuple[Features, MatchResult, int]:
+        """The features and matching stages by Lucas-Kanade.
+
+        This frame's points, the pairs from the last frame's verified by RANSAC, and when
+        the features stage ended.
+        """
+        flow = self._flow
+        assert flow is not None
+        m = self.config.matching
+        if blank:
+            flow.reset()
+            return Features.empty(), MatchResult.none(), time.perf_counter_ns()
+        tracked = enhanced if self.config.flow.track_on == "enhanced" else work
+        found, prev_idx, cur_idx = flow.step(tracked, (roi, enhanced.shape), enhanced)
+        points = to_frame(found, offset=(roi.x0, roi.y0), scale=scale)
+        feats = Features(points, np.zeros((points.shape[0], 0), np.float32))
+        t3 = time.perf_counter_ns()
+        prev = self._prev
+        if prev is None or not len(prev) or not prev_idx.shape[0]:
+            return feats, MatchResult.none(), t3
+        match = verify_matches(
+            prev.points,
+            points,
+            prev_idx,
+            cur_idx,
+            model=m.model,
+            threshold_px=m.ransac_threshold_px,
+            max_iters=m.ransac_max_iters,
+            confidence=m.ransac_confidence,
+            seed=m.seed,
+            min_matches=m.min_matches,
+        )
+        return feats, match, t3
 
     def _hold_launch(
         self,

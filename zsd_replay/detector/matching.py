@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["MatchResult", "knn_ratio_match", "match_frames", "ransac_inliers"]
+__all__ = ["MatchResult", "knn_ratio_match", "match_frames", "ransac_inliers", "verify_matches"]
 
 F32Array = npt.NDArray[np.float32]
 I32Array = npt.NDArray[np.int32]
@@ -141,6 +141,34 @@ def match_frames(
 ) -> MatchResult:
     """Match two frames' features and verify them against one global motion."""
     prev_idx, cur_idx = knn_ratio_match(prev_desc, cur_desc, ratio=ratio)
+    if prev_idx.shape[0] < min_matches:
+        return MatchResult(prev_idx, cur_idx, np.zeros(prev_idx.shape[0], bool), None, False)
+    h, inlier = ransac_inliers(
+        prev_points[prev_idx],
+        cur_points[cur_idx],
+        model=model,
+        threshold_px=threshold_px,
+        max_iters=max_iters,
+        confidence=confidence,
+        seed=seed,
+    )
+    return MatchResult(prev_idx, cur_idx, inlier, h, h is not None)
+
+
+def verify_matches(
+    prev_points: F32Array,
+    cur_points: F32Array,
+    prev_idx: I32Array,
+    cur_idx: I32Array,
+    *,
+    model: str = "homography",
+    threshold_px: float = 1.0,
+    max_iters: int = 2000,
+    confidence: float = 0.995,
+    seed: int = 0,
+    min_matches: int = 8,
+) -> MatchResult:
+    """Verify pairs found some other way (tracked points) against one global motion."""
     if prev_idx.shape[0] < min_matches:
         return MatchResult(prev_idx, cur_idx, np.zeros(prev_idx.shape[0], bool), None, False)
     h, inlier = ransac_inliers(
