@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,7 +17,19 @@ from zsd_replay.machine import MachineInfo, describe_machine
 
 __all__ = ["BenchCase", "BenchReport", "StageFigures", "bench_frames", "run_bench"]
 
-STAGES = ("enhance", "roi", "features", "matching", "tracks", "statistics", "decision", "total")
+STAGES = (
+    "enhance",
+    "roi",
+    "features",
+    "matching",
+    "tracks",
+    "statistics",
+    "decision",
+    "total",
+    "cpu",
+)
+"""The detector's own stages, then ``cpu``: the thread's CPU time for the frame, which other
+processes on a shared machine inflate far less than the wall-clock ``total``."""
 SIZES: tuple[tuple[int, int], ...] = ((704, 576), (1280, 720))
 
 
@@ -112,10 +125,13 @@ def run_bench(
             det = ZeroSpeedDetector(load_profile(name))
             samples: dict[str, list[float]] = {k: [] for k in STAGES}
             for i, image in enumerate(clip):
+                cpu0 = time.thread_time_ns()
                 r = det.process(image, i * 40_000_000)
+                cpu = (time.thread_time_ns() - cpu0) / 1e6
                 if i >= warmup:
                     for k, v in r.latency.as_dict().items():
                         samples[k].append(v)
+                    samples["cpu"].append(cpu)
             stages = {k: StageFigures.of(v) for k, v in samples.items()}
             report.cases.append(BenchCase(name, width, height, frames, stages))
     return report
