@@ -163,11 +163,14 @@ class FlowConfig:
     """
 
     method: str = field(default="sift", metadata=_choices("sift", "lk"))
-    # Which image Lucas-Kanade tracks: "raw" is the work image before CLAHE, "enhanced"
-    # after it. CLAHE's tiles are fixed to the image, so equalised frames carry a pattern
-    # that stays put and pulls the measured motion toward zero (0.2-0.6 % on a test
-    # texture). Corners are always found in the enhanced image, where CLAHE spreads them.
-    track_on: str = field(default="raw", metadata=_choices("raw", "enhanced"))
+    # Which image Lucas-Kanade tracks: "enhanced" after CLAHE, "raw" the work image before
+    # it, "normalised" the work image with its grey levels scaled to a mean of 128 and a
+    # standard deviation of enhance.target_std. CLAHE's tiles are fixed to the image, so
+    # equalised frames carry a pattern that stays put and pulls the measured motion toward
+    # zero (0.2-0.6 % on a test texture); raw frames break Lucas-Kanade's constant
+    # brightness under flicker; one gain and offset for the whole frame does neither.
+    # Corners are always found in the enhanced image, where CLAHE spreads them.
+    track_on: str = field(default="enhanced", metadata=_choices("enhanced", "raw", "normalised"))
     # How many points to keep; the trajectories' statistics average over them.
     max_points: int = field(default=400, metadata=_range(10, 100_000))
     # Shi-Tomasi: a corner's smaller eigenvalue at least this share of the strongest's.

@@ -297,11 +297,16 @@ def test_features_stuck_to_a_heavily_compressed_image_leave_a_pull_away_its_moti
     ones that moved less than stuck_px (0.1 px at 352 wide) out of the global motion
     brings it near the truth and keeps the onset rule itself (its hold off here) saying
     moving on the second moving frame; with every inlier, the median is a third of the
-    truth and the state drops."""
+    truth and the state drops. On SIFT's path: Lucas-Kanade, tracking each point's own
+    patch, is not held back by the block pattern, with or without the rule."""
     start = 9
     frames = list(_jpeg(clip(lambda i: (0.3 * max(0, i - start + 1), 0.0), frames=14), 20))
     profile = load_profile("default")
-    cfg = dataclasses.replace(profile, decision=dataclasses.replace(profile.decision, onset_hold=0))
+    cfg = dataclasses.replace(
+        profile,
+        decision=dataclasses.replace(profile.decision, onset_hold=0),
+        flow=dataclasses.replace(profile.flow, method="sift"),
+    )
     default = run(frames, config=cfg)
     off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, stuck_px=0.0))
     without = run(frames, config=off)
@@ -349,10 +354,15 @@ def test_a_creep_under_heavy_jpeg_stays_moving_on_its_steady_global_motion():
     """The benchmark's creep (seed 3) under quality-20 JPEG, 0.37-0.55 km/h: few
     trajectories last the window and their mean falls under the threshold now and then,
     so the mean rule alone calls those frames vibration while the image keeps moving
-    steadily one way. With the steady rule they are moving, and it turns nothing else."""
+    steadily one way. With the steady rule they are moving, and it turns nothing else.
+    That is SIFT's path; Lucas-Kanade's trajectories last the window and read moving on
+    their own."""
     spec = ClipSpec("creep", 3, 4.0, (704, 576), 25.0, ("jpeg",))
     frames = [f.image for f in generate_clip(spec).frames(20, 60)]
-    cfg = load_profile("default")
+    lk = load_profile("default")
+    off_lk = dataclasses.replace(lk, decision=dataclasses.replace(lk.decision, steady_moving=False))
+    assert {r.state for r in run(frames, config=off_lk)[WINDOW - 1 :]} == {MotionState.MOVING}
+    cfg = dataclasses.replace(lk, flow=dataclasses.replace(lk.flow, method="sift"))
     off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, steady_moving=False))
     with_rule = [r.state for r in run(frames, config=cfg)][WINDOW - 1 :]
     without = [r.state for r in run(frames, config=off)][WINDOW - 1 :]

@@ -9,7 +9,7 @@ from tests.factories import make_result
 from tests.framegen import quantize, shifted, texture
 from zsd_replay.config import RoiConfig, RoiProfile, RoiRule, load_profile
 from zsd_replay.detector.decision import came_back, decide, explain, frame_thresholds
-from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
+from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, grey_std, to_gray
 from zsd_replay.detector.features import ThresholdAdapter, detect_sift
 from zsd_replay.detector.matching import knn_ratio_match, match_frames
 from zsd_replay.detector.result import MotionState, VehicleSignals
@@ -52,6 +52,15 @@ def test_to_gray_accepts_gray_bgr_bgra():
     assert to_gray(np.full((4, 5), 9, np.uint8))[0, 0] == 9
     with pytest.raises(ValueError, match="shape"):
         to_gray(np.zeros((4, 5, 2), np.uint8))
+
+
+def test_grey_std_is_numpys_standard_deviation_on_crops_of_any_shape(tex):
+    rng = np.random.default_rng(5)
+    img = quantize(tex, rng, 3.0)
+    for y0, x0, y1, x1 in [(0, 0, 288, 352), (17, 33, 200, 301), (5, 5, 6, 9), (3, 3, 3, 9)]:
+        crop = img[y0:y1, x0:x1]
+        expected = float(crop.std()) if crop.size else 0.0
+        assert grey_std(crop) == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
 
 def test_adaptive_clip_raises_for_flat_and_lowers_for_contrasty_images(tex):

@@ -19,9 +19,9 @@ from zsd_replay.detector.decision import (
     frame_thresholds,
     onset_fires,
 )
-from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
+from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, grey_std, to_gray
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
-from zsd_replay.detector.flow import PointTracker, to_frame
+from zsd_replay.detector.flow import PointTracker, normalise, to_frame
 from zsd_replay.detector.matching import MatchResult, match_frames, verify_matches
 from zsd_replay.detector.result import (
     DetectorResult,
@@ -163,7 +163,7 @@ class ZeroSpeedDetector:
             clip_max=e.clip_max,
             adaptive=e.adaptive,
         )
-        blank = float(crop.std()) < _BLANK_STD
+        blank = grey_std(crop) < _BLANK_STD
         scale = 1.0
         work = crop
         if 0 < e.work_width < crop.shape[1]:
@@ -355,7 +355,14 @@ class ZeroSpeedDetector:
         if blank:
             flow.reset()
             return Features.empty(), MatchResult.none(), time.perf_counter_ns()
-        tracked = enhanced if self.config.flow.track_on == "enhanced" else work
+        track_on = self.config.flow.track_on
+        tracked = (
+            enhanced
+            if track_on == "enhanced"
+            else normalise(work, target_std=self.config.enhance.target_std)
+            if track_on == "normalised"
+            else work
+        )
         found, prev_idx, cur_idx = flow.step(tracked, (roi, enhanced.shape), enhanced)
         points = to_frame(found, offset=(roi.x0, roi.y0), scale=scale)
         feats = Features(points, np.zeros((points.shape[0], 0), np.float32))

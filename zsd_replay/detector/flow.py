@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["PointTracker", "detect_corners", "to_frame", "track_points"]
+__all__ = ["PointTracker", "detect_corners", "normalise", "to_frame", "track_points"]
 
 F32Array = npt.NDArray[np.float32]
 I32Array = npt.NDArray[np.int32]
@@ -93,6 +93,18 @@ def track_points(
     inside = (nxt[:, 0] >= 0) & (nxt[:, 0] <= w - 1) & (nxt[:, 1] >= 0) & (nxt[:, 1] <= h - 1)
     ok = (st1.ravel() == 1) & (st2.ravel() == 1) & (fb <= fb_max_px) & inside
     return nxt, ok
+
+
+def normalise(image: U8Array, *, target_std: float = 48.0) -> U8Array:
+    """``image`` under one gain and offset: grey levels of mean 128 and std ``target_std``.
+
+    A flicker or a change of exposure scales the whole frame; undoing it keeps
+    Lucas-Kanade's constant brightness without CLAHE's pattern fixed to the image.
+    """
+    mean, std = cv2.meanStdDev(image)
+    m, s = float(mean[0, 0]), float(std[0, 0])
+    gain = target_std / s if s > 1e-6 else 1.0
+    return np.asarray(cv2.convertScaleAbs(image, alpha=gain, beta=128.0 - gain * m), np.uint8)
 
 
 def to_frame(points: F32Array, *, offset: tuple[int, int], scale: float) -> F32Array:
