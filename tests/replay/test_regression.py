@@ -36,6 +36,13 @@ STATES = ("static", "vibration", "moving", "unknown")
 FRAMES = 16
 
 
+def _set_cell(line: str, column: str, value: str) -> str:
+    """``line`` of an expected file with ``column`` set to ``value``."""
+    cells = line.split("\t")
+    cells[COLUMNS.index(column)] = value
+    return "\t".join(cells)
+
+
 def _motion(i: int) -> tuple[float, float]:
     return (0.5 * i if i > 8 else 0.0, 0.0)
 
@@ -65,10 +72,10 @@ def recs(base, tmp_path) -> Path:
 
 @pytest.fixture(scope="module")
 def strict_config(tmp_path_factory) -> Path:
-    """The default profile with a tighter sigma threshold: some static frames become vibration."""
+    """The default profile with no room for spread: every static frame becomes vibration."""
     text = (ROOT / "configs" / "default.toml").read_text(encoding="utf-8")
     lines = [
-        "sigma_threshold_px = 0.11" if ln.startswith("sigma_threshold_px") else ln
+        "sigma_threshold_px = 0.0" if ln.startswith("sigma_threshold_px") else ln
         for ln in text.splitlines()
     ]
     path = tmp_path_factory.mktemp("cfg") / "strict.toml"
@@ -280,7 +287,7 @@ CORRUPT = {
         ":2: header line '# vehicle: x'",
     ),
     "bad_number": (
-        lambda lines: [*lines[:11], lines[11].replace("\t1000\t", "\tmany\t", 1), *lines[12:]],
+        lambda lines: [*lines[:11], _set_cell(lines[11], "keypoints", "many"), *lines[12:]],
         ":12: column keypoints: bad value 'many'",
     ),
 }
