@@ -26,17 +26,15 @@ from typing import Any, BinaryIO, TextIO, TypeVar, cast
 import click
 
 from zsd_replay import __version__
-from zsd_replay.bench import run_bench
-from zsd_replay.bench_recorder import run_recorder_bench
-from zsd_replay.bench_replay import format_replay_bench, run_replay_bench
+from zsd_replay.bench.detector import run_bench
+from zsd_replay.bench.recorder import run_recorder_bench
+from zsd_replay.bench.replay import format_replay_bench, run_replay_bench
 from zsd_replay.config import PROFILES, DetectorConfig, config_to_toml, load_config, load_profile
-from zsd_replay.detect import detect_video
 from zsd_replay.detector import ZeroSpeedDetector
 from zsd_replay.errors import ConfigError, RecordingError, SourceError, ZsdError
 from zsd_replay.evaluation import evaluate
 from zsd_replay.evaluation.report import format_tables, write_report
 from zsd_replay.formatting import format_bench, format_summary
-from zsd_replay.importer import import_recording, read_labels
 from zsd_replay.recorder import CvCamera, Recorder, RecorderConfig
 from zsd_replay.recording import (
     RecordingInfo,
@@ -48,6 +46,7 @@ from zsd_replay.recording import (
 )
 from zsd_replay.replay import ReplayOptions, ReplayReport, run_replay
 from zsd_replay.replay.batch import BatchEngine, batch_replay
+from zsd_replay.replay.detect import detect_video
 from zsd_replay.replay.regression import (
     ExpectedOutput,
     compare,
@@ -65,12 +64,13 @@ from zsd_replay.replay.review import (
     event_record,
     review_recording,
 )
+from zsd_replay.sources.importer import import_recording, read_label_csv
+from zsd_replay.sources.video import VideoSource
 from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
 from zsd_replay.synth.confounders import parse_confounders
 from zsd_replay.synth.record import SynthWriteReport, write_synth_recording
 from zsd_replay.timespec import parse_time
 from zsd_replay.vehicle import CanDecoder, SimulatedTruckEcu, load_dbc, open_bus
-from zsd_replay.video import VideoSource
 
 __all__ = ["main"]
 
@@ -685,7 +685,13 @@ def _can_id(value: str | None) -> int | None:
 @click.option("--can-channel", help="CAN channel, e.g. can0 (needed with --can-interface).")
 @click.option("--can-bitrate", type=click.IntRange(min=1), help="CAN bitrate in bit/s.")
 @click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
-@click.option("--obd-poll-hz", type=click.FloatRange(0, 100), default=0.0, show_default=True)
+@click.option(
+    "--obd-poll-hz",
+    type=click.FloatRange(0, 100),
+    default=2.0,
+    show_default=True,
+    help="Poll OBD-II speed (PID 0x0D) this often; 0: never. 2 Hz keeps it fresh for the gate.",
+)
 @click.option(
     "-o", "--output", "output_dir", required=True, type=click.Path(path_type=Path, file_okay=False)
 )
@@ -844,7 +850,7 @@ def import_command(
     if labels is not None:
         try:
             with labels.open(encoding="utf-8", newline="") as stream:
-                parsed = read_labels(stream, source=str(labels))
+                parsed = read_label_csv(stream, source=str(labels))
         except (OSError, UnicodeDecodeError) as err:
             raise SourceError(f"{labels}: cannot read labels: {err}") from err
     db = load_dbc(dbc) if dbc is not None else None
