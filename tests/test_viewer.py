@@ -134,8 +134,10 @@ def test_keypoints_carry_inlier_and_outlier_colours(saved: tuple[Path, Path]) ->
             for cell in chunk.to_record_batch().to_pydict()["Points2D:colors"]:
                 colours.update(cell)
     green, red = 0x19E633FF, 0xF23333FF
-    assert set(colours) == {green, red}
-    assert colours[green] > colours[red]  # RANSAC keeps most matches on a standing truck
+    # Only the two colours; on a standing truck RANSAC keeps most matches, and with the
+    # default's Lucas-Kanade tracks (checked forward and backward) often every one.
+    assert set(colours) <= {green, red}
+    assert colours[green] > colours[red]
 
 
 def test_a_results_file_gives_the_same_view_without_replaying(saved: tuple[Path, Path]) -> None:
