@@ -88,12 +88,16 @@ def resolve_camera_topic(reader: RecordingReader, wanted: str | None) -> str:
     return cameras[0]
 
 
-def decode_image(data: bytes) -> npt.NDArray[np.uint8] | None:
-    """A BGR image from JPEG/PNG bytes, or ``None`` when they do not decode."""
+def decode_image(data: bytes, *, gray: bool = False) -> npt.NDArray[np.uint8] | None:
+    """A BGR (or, with ``gray``, grey) image from JPEG/PNG bytes; None when they do not decode.
+
+    The detector works on grey: decoding a JPEG straight to its luma plane skips the colour
+    conversion and half the decoding (2 ms of 4 a 704x576 frame here).
+    """
     buf = np.frombuffer(data, np.uint8)
     if buf.size == 0:
         return None
-    image = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    image = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR)
     return None if image is None else np.asarray(image, np.uint8)
 
 
@@ -153,7 +157,7 @@ def replay_steps(
             if on_message is not None:
                 on_message(msg)
             continue
-        image = decode_image(bytes(msg.message.data))
+        image = decode_image(bytes(msg.message.data), gray=True)
         if image is None:
             if on_undecodable is not None:
                 on_undecodable(msg)
