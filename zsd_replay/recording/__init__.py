@@ -2,6 +2,7 @@
 
 from zsd_replay.recording.info import CameraCanOffset, RecordingInfo, TopicStats, recording_info
 from zsd_replay.recording.metadata import CONFIG_ATTACHMENT, METADATA_NAME, RecordingMetadata
+from zsd_replay.recording.open import camera_message_count, open_binary, open_recording
 from zsd_replay.recording.reader import (
     AttachmentInfo,
     ChannelInfo,
@@ -36,7 +37,10 @@ __all__ = [
     "RecoverReport",
     "TopicInfo",
     "TopicStats",
+    "camera_message_count",
     "camera_topics",
+    "open_binary",
+    "open_recording",
     "read_messages",
     "recording_info",
     "recover",
