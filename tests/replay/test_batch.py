@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 from pathlib import Path
@@ -17,7 +18,18 @@ from zsd_replay.errors import ZsdError
 from zsd_replay.recording import RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.replay import run_replay
-from zsd_replay.replay.batch import CSV_NAME, TABLE_COLUMNS, batch_replay, ray_session
+from zsd_replay.replay.batch import (
+    CSV_NAME,
+    TABLE_COLUMNS,
+    BatchEngine,
+    BatchProgress,
+    BatchRow,
+    batch_replay,
+    collect_recordings,
+    engine_for,
+    ray_session,
+    run_batch,
+)
 
 GOOD = {
     "parked": lambda i: (0.0, 0.0),
@@ -121,6 +133,39 @@ def test_recordings_with_one_name_are_refused_before_any_work(fleet, tmp_path):
             config=load_profile("default"),
         )
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_run_batch_collects_tracks_progress_and_uses_the_pool(fleet, single_digests, tmp_path):
+    paths = collect_recordings([fleet])
+    assert [p.stem for p in paths] == sorted([*GOOD, *BAD])
+    totals: list[int] = []
+    tally: list[BatchProgress] = []
+
+    @contextlib.contextmanager
+    def progress(total: int):
+        totals.append(total)
+        tally.append(BatchProgress(total))
+        yield tally[0].add
+
+    report = run_batch(
+        paths, tmp_path / "out", config=load_profile("default"), workers=2, progress=progress
+    )
+    assert totals == [5] and report.engine is BatchEngine.POOL
+    assert tally[0].done == 5 and tally[0].frames == 36 and tally[0].frames_per_second > 0
+    _assert_batch(report.to_json(), tmp_path / "out", single_digests)
+
+
+def test_the_engine_follows_the_ray_address() -> None:
+    assert engine_for(None) is BatchEngine.POOL
+    assert engine_for("local") is BatchEngine.RAY
+    assert engine_for("127.0.0.1:6379") is BatchEngine.RAY
+
+
+def test_batch_progress_counts_rows() -> None:
+    tally = BatchProgress(total=2)
+    tally.add(BatchRow(name="a", path="a.mcap", frames=10))
+    tally.add(BatchRow(name="b", path="b.mcap", error="b.mcap: broken"))
+    assert (tally.done, tally.frames, tally.total) == (2, 10, 2)
 
 
 @pytest.fixture(scope="module")

@@ -29,17 +29,22 @@ from typing import Any
 from zsd_replay.config import DetectorConfig, config_digest
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError, ZsdError
+from zsd_replay.replay.regression import find_recordings
 
 __all__ = [
     "CSV_NAME",
     "PARQUET_NAME",
     "BatchEngine",
+    "BatchProgress",
     "BatchReport",
     "BatchRow",
     "TableFormat",
     "batch_replay",
+    "collect_recordings",
+    "engine_for",
     "ray_session",
     "replay_one",
+    "run_batch",
 ]
 
 CSV_NAME = "batch.csv"
@@ -420,3 +425,74 @@ def batch_replay(
         csv_path=str(csv_path),
         parquet_path=None if parquet_path is None else str(parquet_path),
     )
+
+
+def collect_recordings(roots: Sequence[Path]) -> list[Path]:
+    """The ``.mcap`` recordings under ``roots`` (files, or directories giving their own).
+
+    A root that does not exist, or roots holding no recording at all, is a ``ZsdError``.
+    """
+    for root in roots:
+        if not root.exists():
+            raise ZsdError(f"{root}: no such file or directory")
+    paths = find_recordings(roots)
+    if not paths:
+        raise ZsdError(f"no .mcap recordings in {', '.join(str(r) for r in roots)}")
+    return paths
+
+
+def engine_for(ray_address: str | None) -> BatchEngine:
+    """The engine a batch runs on: Ray when given an address (``"local"`` too), else the pool."""
+    return BatchEngine.POOL if ray_address is None else BatchEngine.RAY
+
+
+@dataclass(slots=True)
+class BatchProgress:
+    """Recordings done of ``total`` and frames replayed so far: the figures of a progress bar."""
+
+    total: int
+    done: int = 0
+    frames: int = 0
+    start: float = field(default_factory=time.perf_counter)
+
+    def add(self, row: BatchRow) -> None:
+        """Count a finished recording."""
+        self.done += 1
+        self.frames += row.frames
+
+    @property
+    def frames_per_second(self) -> float:
+        """Frames replayed per second of wall time since ``start``."""
+        return self.frames / max(time.perf_counter() - self.start, 1e-9)
+
+
+ProgressFactory = Callable[[int], contextlib.AbstractContextManager[Done]]
+"""Given how many recordings there are, a context whose value sees each finished row."""
+
+
+def run_batch(
+    paths: Sequence[Path],
+    outdir: Path,
+    *,
+    config: DetectorConfig,
+    workers: int = 1,
+    ray_address: str | None = None,
+    table_format: TableFormat | str = TableFormat.CSV,
+    progress: ProgressFactory | None = None,
+) -> BatchReport:
+    """``batch_replay`` of ``paths`` (see ``collect_recordings``), on Ray given ``ray_address``.
+
+    ``progress`` is entered with the number of recordings, before any work.
+    """
+    track = progress or (lambda _total: contextlib.nullcontext(lambda _row: None))
+    with track(len(paths)) as on_done:
+        return batch_replay(
+            paths,
+            outdir,
+            config=config,
+            workers=workers,
+            engine=engine_for(ray_address),
+            ray_address=ray_address,
+            on_done=on_done,
+            table_format=table_format,
+        )
