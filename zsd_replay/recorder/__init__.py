@@ -10,6 +10,7 @@ from zsd_replay.recorder.recorder import (
     RecorderStats,
     RecordResult,
 )
+from zsd_replay.recorder.run import RecordOptions, run_recorder
 from zsd_replay.recorder.segments import (
     DiskGuard,
     RecoveredSegment,
@@ -31,6 +32,7 @@ __all__ = [
     "Envelope",
     "FrameDetector",
     "MessageRing",
+    "RecordOptions",
     "RecordResult",
     "Recorder",
     "RecorderClock",
@@ -43,5 +45,6 @@ __all__ = [
     "encode_jpeg",
     "is_event_segment",
     "recover_open_segments",
+    "run_recorder",
     "segment_name",
 ]
