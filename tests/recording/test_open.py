@@ -13,8 +13,10 @@ from zsd_replay.recording import (
     camera_message_count,
     open_binary,
     open_recording,
+    recover_file,
     topics,
 )
+from zsd_replay.recording.recover import RecoverOutcome
 
 SAMPLE = Path(__file__).resolve().parents[2] / "recordings" / "static_osd.mcap"
 
@@ -76,3 +78,39 @@ def test_open_binary_for_writing_into_a_missing_folder_is_one_error(tmp_path: Pa
     with open_binary(tmp_path / "out.bin", "wb") as f:
         f.write(b"ok")
     assert (tmp_path / "out.bin").read_bytes() == b"ok"
+
+
+def test_recover_file_copies_a_whole_recording(tmp_path: Path) -> None:
+    out = tmp_path / "fixed.mcap"
+    report = recover_file(SAMPLE, out)
+    assert report.outcome is RecoverOutcome.NOTHING_LOST
+    with open_recording(out) as reader:
+        assert reader.report.complete
+        assert sum(t.message_count for t in reader.summary().topics) == report.messages_written
+
+
+def test_recover_file_refuses_to_overwrite_its_input(tmp_path: Path) -> None:
+    copy = tmp_path / "rec.mcap"
+    copy.write_bytes(SAMPLE.read_bytes())
+    with pytest.raises(RecordingError, match="must not be the damaged file itself"):
+        recover_file(copy, tmp_path / "." / "rec.mcap")
+    assert copy.read_bytes() == SAMPLE.read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("content", "outcome"),
+    [(b"GIF89a" + bytes(100), None), (SAMPLE.read_bytes()[:200], RecoverOutcome.NOTHING_READ)],
+    ids=["not-mcap", "header-only"],
+)
+def test_recover_file_leaves_no_output_when_nothing_was_read(
+    tmp_path: Path, content: bytes, outcome: RecoverOutcome | None
+) -> None:
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(content)
+    out = tmp_path / "fixed.mcap"
+    if outcome is None:
+        with pytest.raises(RecordingError, match="^" + re.escape(f"{broken}: ")):
+            recover_file(broken, out)
+    else:
+        assert recover_file(broken, out).outcome is outcome
+    assert not out.exists()

@@ -2,7 +2,12 @@
 
 from zsd_replay.recording.info import CameraCanOffset, RecordingInfo, TopicStats, recording_info
 from zsd_replay.recording.metadata import CONFIG_ATTACHMENT, METADATA_NAME, RecordingMetadata
-from zsd_replay.recording.open import camera_message_count, open_binary, open_recording
+from zsd_replay.recording.open import (
+    camera_message_count,
+    open_binary,
+    open_recording,
+    recover_file,
+)
 from zsd_replay.recording.reader import (
     AttachmentInfo,
     ChannelInfo,
@@ -44,4 +49,5 @@ __all__ = [
     "read_messages",
     "recording_info",
     "recover",
+    "recover_file",
 ]

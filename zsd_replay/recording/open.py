@@ -14,8 +14,9 @@ from typing import BinaryIO, cast
 from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.recording import topics
 from zsd_replay.recording.reader import RecordingReader
+from zsd_replay.recording.recover import RecoverOutcome, RecoverReport, recover
 
-__all__ = ["camera_message_count", "open_binary", "open_recording"]
+__all__ = ["camera_message_count", "open_binary", "open_recording", "recover_file"]
 
 
 def open_binary(path: Path, mode: str) -> BinaryIO:
@@ -56,3 +57,25 @@ def camera_message_count(reader: RecordingReader, topic: str | None = None) -> i
         if ti.topic == wanted or (topic is None and ti.schema_name == image):
             return ti.message_count
     return None
+
+
+def recover_file(broken: Path, output: Path) -> RecoverReport:
+    """``recover`` from the file ``broken`` into a new file ``output``.
+
+    ``output`` must not be ``broken`` itself; it is removed again when nothing could be
+    read or the recovery failed, so that no empty or partial file is left behind.
+    """
+    if output.exists() and output.resolve() == broken.resolve():
+        raise RecordingError(f"{output}: the output must not be the damaged file itself")
+    with open_binary(broken, "rb") as src:
+        try:
+            with output.open("wb") as dst:
+                result = recover(src, dst)
+        except RecordingError as err:
+            output.unlink(missing_ok=True)
+            raise RecordingError(f"{broken}: {err}") from err
+        except OSError as err:
+            raise RecordingError(f"{output}: cannot write: {err}") from err
+    if result.outcome is RecoverOutcome.NOTHING_READ:
+        output.unlink(missing_ok=True)
+    return result
