@@ -10,67 +10,41 @@ os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 import contextlib
-import dataclasses
-import enum
 import json
-import signal
 import sys
 import tempfile
-import threading
-import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Sequence
 from functools import wraps
 from pathlib import Path
-from typing import Any, BinaryIO, TextIO, TypeVar, cast
+from typing import TYPE_CHECKING, Any, TextIO, TypeVar
 
 import click
 
+# Only what every command needs is imported here: `--help` and `info` start in a fraction
+# of a second. Each command imports the rest (cv2, rerun, ray, python-can, cantools, synth,
+# the benchmarks) in its body.
 from zsd_replay import __version__
-from zsd_replay.bench.detector import run_bench
-from zsd_replay.bench.recorder import run_recorder_bench
-from zsd_replay.bench.replay import format_replay_bench, run_replay_bench
-from zsd_replay.config import PROFILES, DetectorConfig, config_to_toml, load_config, load_profile
-from zsd_replay.detector import ZeroSpeedDetector
+from zsd_replay.config import PROFILES, DetectorConfig, load_config, load_profile
 from zsd_replay.errors import ConfigError, RecordingError, SourceError, ZsdError
-from zsd_replay.evaluation import evaluate
-from zsd_replay.evaluation.report import format_tables, write_report
-from zsd_replay.formatting import format_bench, format_summary
-from zsd_replay.recorder import CvCamera, Recorder, RecorderConfig
-from zsd_replay.recording import (
-    RecordingInfo,
-    RecordingReader,
-    RecoverOutcome,
-    recording_info,
-    recover,
-    topics,
+from zsd_replay.formatting import (
+    format_batch,
+    format_bench,
+    format_check,
+    format_events,
+    format_info,
+    format_record,
+    format_recorder_bench,
+    format_replay,
+    format_summary,
+    jsonable,
 )
-from zsd_replay.replay import ReplayOptions, ReplayReport, run_replay
-from zsd_replay.replay.batch import BatchEngine, batch_replay
-from zsd_replay.replay.detect import detect_video
-from zsd_replay.replay.regression import (
-    ExpectedOutput,
-    compare,
-    expected_path,
-    expected_profiles,
-    find_recordings,
-    format_diff,
-    format_expected,
-    parse_expected,
-)
-from zsd_replay.replay.review import (
-    Review,
-    ReviewSource,
-    clock_time,
-    event_record,
-    review_recording,
-)
-from zsd_replay.sources.importer import import_recording, read_labels
-from zsd_replay.sources.video import VideoSource
-from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
-from zsd_replay.synth.confounders import parse_confounders
-from zsd_replay.synth.record import SynthWriteReport, write_synth_recording
-from zsd_replay.timespec import parse_time
-from zsd_replay.vehicle import CanDecoder, SimulatedTruckEcu, load_dbc, open_bus
+
+if TYPE_CHECKING:
+    from zsd_replay.recording import RecordingReader
+    from zsd_replay.replay import ReplayOptions
+    from zsd_replay.replay.batch import BatchRow
+    from zsd_replay.synth import ClipSpec
+    from zsd_replay.synth.record import SynthWriteReport
 
 __all__ = ["main"]
 
@@ -152,6 +126,10 @@ def detect(
     Per-frame results go out as JSON lines; the state spans follow as a summary (on stderr
     when the JSON lines take stdout).
     """
+    from zsd_replay.detector import ZeroSpeedDetector
+    from zsd_replay.replay.detect import detect_video
+    from zsd_replay.sources.video import VideoSource
+
     cfg = _detector_config(config_path, profile)
     video = VideoSource(source, max_frames=max_frames)
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
@@ -197,6 +175,7 @@ def _open_text(path: Path) -> TextIO:
 @handle_errors
 def bench(frames: int, profiles: tuple[str, ...], as_json: bool) -> None:
     """Time the detector per stage at 704x576 and 1280x720 (p50 / p95 / p99, ms)."""
+    from zsd_replay.bench.detector import run_bench
 
     def on_case(name: str, w: int, h: int) -> None:
         if _progress_enabled():
@@ -214,88 +193,20 @@ def bench(frames: int, profiles: tuple[str, ...], as_json: bool) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def _open_reader(path: Path, stream: BinaryIO) -> RecordingReader:
-    """Open a ``RecordingReader`` on ``stream``; errors name ``path``."""
-    try:
-        return RecordingReader(stream)
-    except RecordingError as err:
-        raise RecordingError(f"{path}: {err}") from err
-
-
-def _jsonable(value: Any) -> Any:
-    """Plain JSON types of dataclasses, enums, mappings and tuples."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, enum.Enum):
-        return value.value
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    return value
-
-
-def _ns(value: int | None) -> str:
-    return "-" if value is None else f"{value / 1e9:.6f} s"
-
-
-def _format_info(path: Path, result: RecordingInfo) -> list[str]:
-    """Human-readable lines of a ``RecordingInfo``."""
-    lines = [f"recording: {path}"]
-    report = result.report
-    state = (
-        "complete" if report.complete else "INCOMPLETE (no valid summary; read record by record)"
-    )
-    lines.append(f"file:      {report.bytes_total} bytes, {state}, library {result.library!r}")
-    for problem in report.problems:
-        lines.append(f"  problem: {problem}")
-    lines.append(
-        f"messages:  {result.message_count} in {result.chunk_count} chunks, "
-        f"duration {_ns(result.duration_ns)}, log time {result.start_time} .. {result.end_time}"
-    )
-    meta = result.metadata
-    if meta is not None:
-        lines.append(
-            f"vehicle:   {meta.vehicle_id!r}, camera {meta.camera_name!r} {meta.resolution}, "
-            f"roi profile {meta.roi_profile!r}, software {meta.software_version!r}"
-        )
-        lines.append(f"config:    sha256 {meta.config_hash or '-'}")
-    for name, record in result.metadata_records:
-        if name != "zsd_replay":
-            lines.append(f"metadata:  {name}: {dict(record)!r}")
-    for att in result.attachments:
-        lines.append(f"attached:  {att.name} ({att.media_type}, {att.size} bytes)")
-    lines.append("topics:")
-    width = max((len(t.topic) for t in result.topics), default=5)
-    for t in result.topics:
-        rate = "-" if t.rate_hz is None else f"{t.rate_hz:.2f} Hz"
-        gap = "-" if t.largest_gap_ns is None else f"{t.largest_gap_ns / 1e6:.1f} ms"
-        lines.append(
-            f"  {t.topic:<{width}}  {t.schema_name:<26} {t.message_count:>8}  {rate:>11}  "
-            f"largest gap {gap:>10}  gaps>3x {t.gaps}"
-        )
-    offset = result.camera_can
-    if offset is not None:
-        lines.append(
-            f"camera-CAN: first {offset.camera_topic} - first {offset.can_topic} = "
-            f"{offset.first_offset_ns / 1e6:.3f} ms; median to nearest CAN frame "
-            f"{offset.median_nearest_offset_ns / 1e6:.3f} ms"
-        )
-    return lines
-
-
 @main.command()
 @click.argument("recording", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @handle_errors
 def info(recording: Path, as_json: bool) -> None:
     """Show the topics, rates, gaps, camera-to-CAN offset and metadata of RECORDING."""
-    with recording.open("rb") as stream:
-        result = recording_info(_open_reader(recording, stream))
+    from zsd_replay.recording import open_recording, recording_info
+
+    with open_recording(recording) as reader:
+        result = recording_info(reader)
     if as_json:
-        click.echo(json.dumps({"path": str(recording), **_jsonable(result)}, indent=2))
+        click.echo(json.dumps({"path": str(recording), **jsonable(result)}, indent=2))
     else:
-        click.echo("\n".join(_format_info(recording, result)))
+        click.echo(format_info(recording, result))
 
 
 @main.command(name="recover")
@@ -313,22 +224,13 @@ def recover_command(broken: Path, output: Path) -> None:
 
     Exit 0 when nothing was lost, 3 when some data was lost, 1 when nothing could be read.
     """
-    if output.exists() and output.resolve() == broken.resolve():
-        raise RecordingError(f"{output}: the output must not be the damaged file itself")
-    with broken.open("rb") as src:
-        try:
-            with output.open("wb") as dst:
-                result = recover(src, dst)
-        except RecordingError as err:
-            output.unlink(missing_ok=True)
-            raise RecordingError(f"{broken}: {err}") from err
-        except OSError as err:
-            raise RecordingError(f"{output}: cannot write: {err}") from err
+    from zsd_replay.recording import RecoverOutcome, recover_file
+
+    result = recover_file(broken, output)
     read = result.read
     for problem in read.problems:
         click.echo(f"{broken}: {problem}", err=True)
     if result.outcome is RecoverOutcome.NOTHING_READ:
-        output.unlink(missing_ok=True)
         click.echo(f"zsd-replay: error: {broken}: no messages could be read", err=True)
     else:
         click.echo(
@@ -352,44 +254,6 @@ def _frame_progress(total: int | None, label: str) -> Iterator[Callable[[Any], N
         length=total or 0, label=label, file=sys.stderr, show_pos=True, show_eta=True
     ) as bar:
         yield lambda _step: bar.update(1)
-
-
-def _camera_count(reader: RecordingReader, topic: str | None) -> int | None:
-    wanted = topic or topics.CAMERA_IMAGE
-    for ti in reader.summary().topics:
-        if ti.topic == wanted or (topic is None and ti.schema_name == "foxglove.CompressedImage"):
-            return ti.message_count
-    return None
-
-
-def format_replay(report: ReplayReport, source: Path) -> str:
-    """The replay summary for a terminal."""
-    lines = [f"{source}: camera {report.camera_topic}"]
-    lines.append(
-        format_summary(report.summary, profile=report.profile, origin=report.recording_start)
-    )
-    if report.undecodable_frames:
-        lines.append(f"undecodable frames skipped: {report.undecodable_frames}")
-    if not report.input_complete:
-        lines.append(
-            "input was damaged; replayed what was readable: " + "; ".join(report.input_problems)
-        )
-    live = report.live
-    if live is not None:
-        lines.append(
-            f"live results: {live.live_results}, compared {live.compared}, "
-            f"differing {live.differing}"
-        )
-        for d in live.first:
-            lines.append(
-                f"  frame {d.frame} at {d.log_time}: live {d.live_state} -> replay "
-                f"{d.replay_state} ({', '.join(d.fields)})"
-            )
-    if report.gate_decisions:
-        lines.append(
-            f"gate: {report.gate_decisions} brake requests, {report.gate_suppressions} suppressed"
-        )
-    return "\n".join(lines)
 
 
 @main.command()
@@ -446,49 +310,31 @@ def replay(
     with the digest of the results: the same recording and configuration give the same
     digest in any run, process or thread count.
     """
+    from zsd_replay.recording import camera_message_count, open_binary, open_recording
+    from zsd_replay.replay import run_replay
+
     cfg = _detector_config(config_path, profile)
     with contextlib.ExitStack() as stack:
-        stream = stack.enter_context(_open_binary(recording, "rb"))
-        reader = _open_reader(recording, stream)
-        first = reader.summary().start_time or 0
-        options = ReplayOptions(
-            camera_topic=camera_topic,
-            start=parse_time(start, first) if start else None,
-            end=parse_time(end, first) if end else None,
-            rate=rate,
-        )
-        results = stack.enter_context(_open_binary(output, "wb")) if output else None
+        reader = stack.enter_context(open_recording(recording))
+        options = _window(reader, start, end, camera_topic=camera_topic, rate=rate)
+        results = stack.enter_context(open_binary(output, "wb")) if output else None
         lines = stack.enter_context(_open_text(jsonl_path)) if jsonl_path else None
         progress = stack.enter_context(
-            _frame_progress(_camera_count(reader, camera_topic), "replaying")
+            _frame_progress(camera_message_count(reader, camera_topic), "replaying")
         )
-        try:
-            report = run_replay(
-                reader,
-                cfg,
-                options,
-                results=results,
-                jsonl=lines,
-                copy_inputs=copy_inputs,
-                on_frame=progress,
-            )
-        except RecordingError as err:
-            raise RecordingError(f"{recording}: {err}") from err
+        report = run_replay(
+            reader,
+            cfg,
+            options,
+            results=results,
+            jsonl=lines,
+            copy_inputs=copy_inputs,
+            on_frame=progress,
+        )
     if as_json:
         click.echo(json.dumps({"recording": str(recording), **report.to_json()}, indent=2))
     else:
         click.echo(format_replay(report, recording))
-
-
-def _open_binary(path: Path, mode: str) -> BinaryIO:
-    try:
-        return cast(BinaryIO, path.open(mode))
-    except FileNotFoundError as err:
-        raise ZsdError(f"{path}: no such file") from err
-    except IsADirectoryError as err:
-        raise ZsdError(f"{path}: is a directory") from err
-    except OSError as err:
-        raise ZsdError(f"{path}: cannot open: {err.strerror or err}") from err
 
 
 # --- synth and eval ---------------------------------------------------------------------
@@ -505,12 +351,48 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _write_synth(spec: ClipSpec, path: Path, quality: int) -> SynthWriteReport:
-    with _open_binary(path, "wb") as stream:
+    from zsd_replay.recording import open_binary
+    from zsd_replay.synth import generate_clip
+    from zsd_replay.synth.record import write_synth_recording
+
+    with open_binary(path, "wb") as stream:
         return write_synth_recording(generate_clip(spec), stream, jpeg_quality=quality)
 
 
+class _LazyChoice(click.Choice[str]):
+    """A ``click.Choice`` whose choices are looked up when first needed, not at start-up."""
+
+    def __init__(self, choices: Callable[[], Sequence[str]]) -> None:
+        self._load = choices
+        self._choices: tuple[str, ...] | None = None
+        self.case_sensitive = True
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        """The choices, loaded once."""
+        if self._choices is None:
+            self._choices = tuple(self._load())
+        return self._choices
+
+    @choices.setter
+    def choices(self, value: tuple[str, ...]) -> None:
+        self._choices = tuple(value)
+
+
+def _scenarios() -> list[str]:
+    from zsd_replay.synth import SCENARIOS
+
+    return sorted(SCENARIOS)
+
+
+def _confounders() -> list[str]:
+    from zsd_replay.synth import Confounder
+
+    return [c.value for c in Confounder]
+
+
 @main.command()
-@click.argument("scenario", type=click.Choice(sorted(SCENARIOS)))
+@click.argument("scenario", type=_LazyChoice(_scenarios))
 @click.option(
     "-o",
     "--output",
@@ -528,7 +410,7 @@ def _write_synth(spec: ClipSpec, path: Path, quality: int) -> SynthWriteReport:
     "--confounder",
     "confounders",
     multiple=True,
-    type=click.Choice([c.value for c in Confounder]),
+    type=_LazyChoice(_confounders),
     help="Add a confounder (repeatable).",
 )
 @click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
@@ -547,6 +429,9 @@ def synth(
 
     The same seed gives the same recording, byte for byte.
     """
+    from zsd_replay.synth import ClipSpec
+    from zsd_replay.synth.confounders import parse_confounders
+
     spec = ClipSpec(scenario, seed, seconds, _size(size), fps, parse_confounders(confounders))
     report = _write_synth(spec, output, jpeg_quality)
     click.echo(
@@ -581,6 +466,8 @@ def synth_set(outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality:
     Per seed also idling and stop-and-go under the strongest cab shake (the image swings
     1-1.5 px; the default draws give 0.2-0.6 px).
     """
+    from zsd_replay.synth import benchmark_set
+
     try:
         seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
     except ValueError as err:
@@ -648,6 +535,9 @@ def eval_command(
     confusion matrices, the unknown rate, the unsafe rate (moving frames called static or
     vibration) by true speed band, and latency at the recordings' resolution (table 5).
     """
+    from zsd_replay.evaluation import evaluate
+    from zsd_replay.evaluation.report import format_tables, write_report
+
     paths = _recording_paths(recordings)
     configs = [load_profile(p) for p in (profiles or (() if config_paths else PROFILES))]
     configs += [load_config(p) for p in config_paths]
@@ -736,83 +626,41 @@ def record(
     stop cleanly. --simulate-ecu-kmh (hidden, tests and benchmarks) runs a simulated truck
     ECU on the same virtual bus.
     """
-    if can_interface is not None and can_channel is None:
-        raise ConfigError("--can-interface needs --can-channel")
-    if simulate_ecu_kmh is not None and can_interface != "virtual":
-        raise ConfigError("--simulate-ecu-kmh needs --can-interface virtual")
-    cfg = _detector_config(config_path, profile)
-    db = load_dbc(dbc) if dbc is not None else None
-    attachments = []
-    if dbc is not None:
-        attachments.append((dbc.name, dbc.read_bytes(), "application/x-dbc"))
-    rec_cfg = RecorderConfig(
+    from zsd_replay.recorder import RecordOptions, run_recorder
+
+    options = RecordOptions(
+        camera_source=camera_source,
         output_dir=output_dir,
-        vehicle_id=vehicle_id,
+        config=_detector_config(config_path, profile),
         camera_name=camera_name,
-        roi_profile=cfg.name,
+        can_interface=can_interface,
+        can_channel=can_channel,
+        can_bitrate=can_bitrate,
+        dbc=dbc,
+        obd_poll_hz=obd_poll_hz,
         segment_seconds=segment_seconds,
         segment_bytes=segment_bytes,
-        min_free_bytes=round(min_free_mb * 1024 * 1024),
+        min_free_mb=min_free_mb,
         snapshot_before_s=snapshot_before,
         snapshot_after_s=snapshot_after,
         trigger_can_id=_can_id(trigger_can_id),
-        jpeg_quality=jpeg_quality,
-        obd_poll_hz=obd_poll_hz,
-        can_channel=can_channel or "",
-        config_toml=config_to_toml(cfg),
+        detect=detect,
+        vehicle_id=vehicle_id,
         duration_s=duration,
+        jpeg_quality=jpeg_quality,
+        simulate_ecu_kmh=simulate_ecu_kmh,
     )
-    bus = ecu_bus = ecu = None
-    if can_interface is not None:
-        assert can_channel is not None
-        bus = open_bus(can_interface, can_channel, can_bitrate)
-    detector = ZeroSpeedDetector(cfg) if detect else None
-    recorder = Recorder(
-        rec_cfg,
-        camera=lambda: CvCamera(camera_source),
-        bus=bus,
-        decoder=CanDecoder(db),
-        detector=detector,
-        attachments=attachments,
-    )
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    if hasattr(signal, "SIGUSR1"):
-        signal.signal(signal.SIGUSR1, lambda *_: recorder.trigger_snapshot())
-    try:
-        if simulate_ecu_kmh is not None:
-            assert can_channel is not None
-            ecu_bus = open_bus("virtual", can_channel)
-            speed = simulate_ecu_kmh
-            ecu = SimulatedTruckEcu(ecu_bus, lambda _t: speed)
-            ecu.start()
-        result = recorder.run(stop)
-    finally:
-        if ecu is not None:
-            ecu.stop()
-        for b in (bus, ecu_bus):
-            if b is not None:
-                b.shutdown()
-    s = result.stats
+    result = run_recorder(options)
     if as_json:
         payload = {
             "segments": [str(p) for p in result.segments],
             "recovered": [str(r.path) for r in result.recovered],
             "deleted": [str(p) for p in result.deleted],
-            "stats": _jsonable(s),
+            "stats": jsonable(result.stats),
         }
         click.echo(json.dumps(payload, indent=2))
-        return
-    for seg in result.recovered:
-        click.echo(f"recovered {seg.open_path} -> {seg.path} ({seg.messages} messages)")
-    click.echo(
-        f"{len(result.segments)} segments in {output_dir}: {s.frames_recorded} frames recorded "
-        f"of {s.frames_captured} captured ({s.frames_dropped} dropped), {s.can_recorded} CAN "
-        f"frames ({s.can_dropped} messages dropped, {s.can_errors} errors), "
-        f"{s.detector_results} detector results ({s.detector_skipped} skipped), "
-        f"{s.bytes_written} bytes, {s.files_deleted} old segments deleted"
-    )
+    else:
+        click.echo(format_record(result, output_dir))
 
 
 @main.command(name="import")
@@ -838,6 +686,9 @@ def import_command(
     Frame times come from the video's frame rate, CAN times from the log's timestamps
     relative to its first frame, shifted by --can-offset seconds.
     """
+    from zsd_replay.sources.importer import import_recording, read_labels
+    from zsd_replay.vehicle import load_dbc
+
     if not video.is_file():
         raise SourceError(f"{video}: no such file")
     parsed = None
@@ -885,54 +736,20 @@ def bench_recorder(
     seconds: float, fps: float, width: int, height: int, can_rate: float, as_json: bool
 ) -> None:
     """Run the recorder on generated frames and a simulated ECU; report drops, CPU, bytes."""
+    from zsd_replay.bench.recorder import run_recorder_bench
+
     r = run_recorder_bench(
         seconds=seconds, width=width, height=height, fps=fps, can_rate_hz=can_rate
     )
     if as_json:
-        click.echo(json.dumps({**_jsonable(r), "cpu_cores": r.cpu_cores}, indent=2))
-        return
-    click.echo(
-        f"recorder, {r.width}x{r.height} at {r.fps:g} fps + {r.can_rate_hz:g} CAN frames/s "
-        f"for {r.wall_s:.1f} s\n"
-        f"  camera: {r.frames_captured} captured, {r.frames_recorded} recorded, "
-        f"{r.frames_dropped} dropped\n"
-        f"  CAN:    {r.can_sent} sent, {r.can_received} received, {r.can_recorded} recorded, "
-        f"{r.can_dropped} messages dropped\n"
-        f"  CPU:    {r.cpu_s:.1f} s over {r.wall_s:.1f} s = {r.cpu_cores:.2f} cores "
-        f"(recorder and ECU sim)\n"
-        f"  disk:   {r.bytes_written} bytes in {r.segments} segments "
-        f"({r.bytes_written / r.wall_s / 1e6:.2f} MB/s)"
-    )
+        click.echo(json.dumps({**jsonable(r), "cpu_cores": r.cpu_cores}, indent=2))
+    else:
+        click.echo(format_recorder_bench(r))
 
 
 # ---------------------------------------------------------------------------------------------
 # Regression checks and fleet batch: `check`, `batch`, `bench-replay` (zsd_replay.replay).
 # ---------------------------------------------------------------------------------------------
-
-
-def _check_configs(
-    recording: Path, config: DetectorConfig | None, profiles: tuple[str, ...], update: bool
-) -> list[DetectorConfig]:
-    """The configurations to check ``recording`` with (see ``check``)."""
-    if config is not None:
-        return [config]
-    names = list(profiles) or [p for p in expected_profiles(recording) if p in PROFILES]
-    if not names:
-        names = list(PROFILES) if update else []
-    return [load_profile(n) for n in names]
-
-
-def _read_expected(path: Path) -> Any:
-    """The parsed expected output at ``path``, or ``None`` when there is none yet."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        return None
-    except UnicodeDecodeError as err:
-        raise RecordingError(f"{path}: not UTF-8 text: {err}") from err
-    except OSError as err:
-        raise RecordingError(f"{path}: cannot read: {err.strerror or err}") from err
-    return parse_expected(text, source=str(path))
 
 
 @main.command()
@@ -967,123 +784,45 @@ def check(
     A --config file is checked against the expected output named after its `name`.
     Exit 0 when everything matches, 1 on any difference or missing expected output.
     """
-    roots = recordings or (Path("recordings"),)
-    for root in roots:
-        if not root.exists():
-            raise ZsdError(f"{root}: no such file or directory")
-    paths = find_recordings(roots)
-    if not paths:
-        raise ZsdError(f"no .mcap recordings in {', '.join(str(r) for r in roots)}")
-    custom = load_config(config_path) if config_path is not None else None
-    failed = False
-    checks: list[dict[str, Any]] = []
-    for recording in paths:
-        configs = _check_configs(recording, custom, profiles, update)
-        if not configs:
-            failed = True
-            message = f"{recording}: no expected output (make one with --update)"
-            checks.append({"recording": str(recording), "status": "missing", "error": message})
-            if not as_json:
-                click.echo(message)
-            continue
-        for cfg in configs:
-            target = expected_path(recording, cfg.name)
-            expected = _read_expected(target)
-            with _open_binary(recording, "rb") as stream:
-                reader = _open_reader(recording, stream)
-                label = f"{recording.name} [{cfg.name}]"
-                with _frame_progress(_camera_count(reader, None), label) as progress:
-                    try:
-                        report = run_replay(reader, cfg, keep_results=True, on_frame=progress)
-                    except RecordingError as err:
-                        raise RecordingError(f"{recording}: {err}") from err
-            actual = ExpectedOutput.from_report(report, recording=recording.name)
-            entry: dict[str, Any] = {
-                "recording": str(recording),
-                "profile": cfg.name,
-                "expected_file": str(target),
-            }
-            if expected is None:
-                entry["status"] = "missing"
-                text = f"{recording.name} [{cfg.name}]: no expected output {target}"
-                failed = failed or not update
-            else:
-                diff = compare(expected, actual)
-                entry["status"] = "ok" if diff.passed else "differs"
-                entry["diff"] = diff.to_json()
-                text = format_diff(diff, origin=report.recording_start)
-                failed = failed or not diff.passed
-            if update:
-                new_text = format_expected(actual)
-                old_text = target.read_text(encoding="utf-8") if expected is not None else None
-                entry["updated"] = new_text != old_text
-                if entry["updated"]:
-                    try:
-                        target.write_text(new_text, encoding="utf-8")
-                    except OSError as err:
-                        raise ZsdError(f"{target}: cannot write: {err.strerror or err}") from err
-                    text += f"\n  updated {target}"
-            checks.append(entry)
-            if not as_json:
-                click.echo(text)
-    if as_json:
-        click.echo(json.dumps({"passed": not failed, "checks": checks}, indent=2))
-    sys.exit(0 if update or not failed else 1)
+    from zsd_replay.replay.batch import collect_recordings
+    from zsd_replay.replay.check import check_recordings
 
-
-def _batch_progress(total: int) -> contextlib.AbstractContextManager[Callable[[Any], None]]:
-    """Recordings done / total with frames per second on a terminal; nothing elsewhere."""
-
-    @contextlib.contextmanager
-    def bar() -> Iterator[Callable[[Any], None]]:
-        if not _progress_enabled():
-            yield lambda _row: None
-            return
-        start = time.perf_counter()
-        frames = 0
-
-        def show(_row: Any) -> str:
-            elapsed = max(time.perf_counter() - start, 1e-9)
-            return f"{frames / elapsed:.1f} frames/s"
-
-        with click.progressbar(
-            length=total, label="replaying", file=sys.stderr, show_pos=True, item_show_func=show
-        ) as progress:
-
-            def done(row: Any) -> None:
-                nonlocal frames
-                frames += row.frames
-                progress.update(1, row)
-
-            yield done
-
-    return bar()
-
-
-def format_batch(report: Any) -> str:
-    """The batch summary for a terminal: one line per recording, then the totals."""
-    lines = []
-    width = max((len(r.name) for r in report.rows), default=4)
-    for r in report.rows:
-        if r.ok:
-            counts = " ".join(f"{s} {n}" for s, n in r.states.items())
-            damaged = "" if r.input_complete else " (input damaged)"
-            lines.append(
-                f"{r.name:<{width}}  {r.frames:>6} frames  {r.seconds:>7.2f} s  "
-                f"{r.digest[:16]}  {counts}{damaged}"
-            )
-        else:
-            lines.append(f"{r.name:<{width}}  FAILED: {r.error}")
-    j = report.to_json()
-    lines.append(
-        f"{j['recordings']} recordings, {j['succeeded']} replayed, {j['failed']} failed; "
-        f"{j['frames']} frames in {report.seconds:.2f} s ({report.frames_per_second:.1f} "
-        f"frames/s) on {report.workers} {report.engine.value} workers, profile {j['profile']}"
+    paths = collect_recordings(recordings or (Path("recordings"),))
+    report = check_recordings(
+        paths,
+        profiles=profiles,
+        config=load_config(config_path) if config_path is not None else None,
+        update=update,
+        on_entry=None if as_json else lambda entry: click.echo(format_check(entry)),
+        progress=_frame_progress,
     )
-    tables = [report.csv_path] + ([report.parquet_path] if report.parquet_path else [])
-    lines.append("table: " + ", ".join(tables))
+    if as_json:
+        click.echo(json.dumps(report.to_json(), indent=2))
+    sys.exit(report.exit_code)
 
-    return "\n".join(lines)
+
+@contextlib.contextmanager
+def _batch_progress(total: int) -> Iterator[Callable[[BatchRow], None]]:
+    """Recordings done / total with frames per second on a terminal; nothing elsewhere."""
+    from zsd_replay.replay.batch import BatchProgress
+
+    if not _progress_enabled():
+        yield lambda _row: None
+        return
+    tally = BatchProgress(total)
+
+    def rate(_row: BatchRow | None) -> str:
+        return f"{tally.frames_per_second:.1f} frames/s"
+
+    with click.progressbar(
+        length=total, label="replaying", file=sys.stderr, show_pos=True, item_show_func=rate
+    ) as bar:
+
+        def done(row: BatchRow) -> None:
+            tally.add(row)
+            bar.update(1, row)
+
+        yield done
 
 
 @main.command()
@@ -1139,24 +878,18 @@ def batch(
     and digest as `replay`; one that fails is reported and the others go on. Exit 0 when
     every recording was replayed, 3 when some (or all) failed.
     """
-    for root in recordings:
-        if not root.exists():
-            raise ZsdError(f"{root}: no such file or directory")
-    paths = find_recordings(recordings)
-    if not paths:
-        raise ZsdError(f"no .mcap recordings in {', '.join(str(r) for r in recordings)}")
-    cfg = _detector_config(config_path, profile)
-    with _batch_progress(len(paths)) as progress:
-        report = batch_replay(
-            paths,
-            outdir,
-            config=cfg,
-            workers=workers,
-            engine=BatchEngine.POOL if ray_address is None else BatchEngine.RAY,
-            ray_address=ray_address,
-            on_done=progress,
-            table_format=table_format,
-        )
+    from zsd_replay.replay.batch import collect_recordings, run_batch
+
+    paths = collect_recordings(recordings)
+    report = run_batch(
+        paths,
+        outdir,
+        config=_detector_config(config_path, profile),
+        workers=workers,
+        ray_address=ray_address,
+        table_format=table_format,
+        progress=_batch_progress,
+    )
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))
     else:
@@ -1188,6 +921,8 @@ def bench_replay(
     seconds: float, recordings: int, size: str, profile: str, no_ray: bool, as_json: bool
 ) -> None:
     """Time replay throughput (frames/s, x real time): in process, parallel, pool vs Ray."""
+    from zsd_replay.bench.replay import format_replay_bench, run_replay_bench
+
     try:
         w, h = (int(v) for v in size.lower().split("x"))
     except ValueError as err:
@@ -1215,29 +950,25 @@ def bench_replay(
 # ---------------------------------------------------------------------------------------------
 
 
-def _window(reader: RecordingReader, start: str | None, end: str | None) -> ReplayOptions:
+def _window(
+    reader: RecordingReader,
+    start: str | None,
+    end: str | None,
+    *,
+    camera_topic: str | None = None,
+    rate: float | None = None,
+) -> ReplayOptions:
+    """The replay options of --start/--end (times in the recording's terms) and the rest."""
+    from zsd_replay.replay import ReplayOptions
+    from zsd_replay.timespec import parse_time
+
     first = reader.summary().start_time or 0
     return ReplayOptions(
+        camera_topic=camera_topic,
         start=parse_time(start, first) if start else None,
         end=parse_time(end, first) if end else None,
+        rate=rate,
     )
-
-
-def format_events(review: Review, source: Path) -> str:
-    """The events of a review for a terminal: seconds into the recording and UTC clock time."""
-    origin = review.recording_start
-    how = (
-        "read back from its results"
-        if review.source is ReviewSource.RESULTS
-        else f"replayed with profile {review.config.name!r}"
-    )
-    lines = [
-        f"{source}: {len(review.events)} events in {review.frames} frames ({how}); "
-        f"recording starts {clock_time(origin)} UTC"
-    ]
-    for e in review.events:
-        lines.append(f"  {clock_time(e.start_ns)}-{clock_time(e.end_ns)} UTC  {e.summary(origin)}")
-    return "\n".join(lines)
 
 
 _start_option = click.option(
@@ -1283,22 +1014,21 @@ def events(
     recording (replayed now) or a results file written by 'replay --copy-inputs' (read
     back without replaying).
     """
+    from zsd_replay.recording import camera_message_count, open_recording
+    from zsd_replay.replay.review import clock_time, event_record, review_recording
+
     cfg = _detector_config(config_path, profile)
-    with _open_binary(recording, "rb") as stream:
-        reader = _open_reader(recording, stream)
+    with open_recording(recording) as reader:
         options = _window(reader, start, end)
-        with _frame_progress(_camera_count(reader, None), "replaying") as progress:
-            try:
-                review = review_recording(
-                    reader,
-                    cfg,
-                    options,
-                    use_results=_use_results(force_replay),
-                    overlay=False,
-                    on_frame=progress,
-                )
-            except RecordingError as err:
-                raise RecordingError(f"{recording}: {err}") from err
+        with _frame_progress(camera_message_count(reader), "replaying") as progress:
+            review = review_recording(
+                reader,
+                cfg,
+                options,
+                use_results=_use_results(force_replay),
+                overlay=False,
+                on_frame=progress,
+            )
     if as_json:
         origin = review.recording_start
         payload = {
@@ -1357,6 +1087,7 @@ def view(
     events are listed here too, with their times, to jump to.
     """
     # rerun takes a second to import: only this command pays for it.
+    from zsd_replay.recording import camera_message_count, open_recording
     from zsd_replay.viewer import ViewMode, serve_web, view_recording
 
     cfg = _detector_config(config_path, profile)
@@ -1364,28 +1095,24 @@ def view(
         if web and save_path is None:
             tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="zsd-view-")))
             save_path = tmp / f"{recording.stem}.rrd"
-        stream = stack.enter_context(_open_binary(recording, "rb"))
-        reader = _open_reader(recording, stream)
-        options = _window(reader, start, end)
-        progress = stack.enter_context(_frame_progress(_camera_count(reader, None), "viewing"))
-        try:
+        with (
+            open_recording(recording) as reader,
+            _frame_progress(camera_message_count(reader), "viewing") as progress,
+        ):
             review = view_recording(
                 reader,
                 cfg,
-                options,
+                _window(reader, start, end),
                 mode=ViewMode.SAVE if save_path is not None else ViewMode.SPAWN,
                 rrd_path=save_path,
                 use_results=_use_results(force_replay),
                 on_frame=progress,
             )
-        except RecordingError as err:
-            raise RecordingError(f"{recording}: {err}") from err
         click.echo(format_events(review, recording))
         if save_path is not None and not web:
             click.echo(f"rerun: {save_path}")
         if web:
             assert save_path is not None
-            stream.close()
             serve_web(
                 save_path,
                 web_port=web_port,
