@@ -6,9 +6,6 @@ import enum
 from dataclasses import dataclass
 from typing import BinaryIO
 
-from mcap.writer import CompressionType, IndexType
-from mcap.writer import Writer as McapWriter
-
 from zsd_replay import __version__
 from zsd_replay.recording.reader import ReadReport, RecordingReader
 from zsd_replay.recording.writer import DEFAULT_CHUNK_SIZE
@@ -48,6 +45,10 @@ def recover(src: BinaryIO, dst: BinaryIO, *, chunk_size: int = DEFAULT_CHUNK_SIZ
     chunked, zstd-compressed MCAP with message indexes and a summary. Raises
     ``RecordingError`` when ``src`` is not MCAP at all.
     """
+    # Imported here: mcap.writer reads package metadata on import, which `info` need not pay.
+    from mcap.writer import CompressionType, IndexType
+    from mcap.writer import Writer as McapWriter
+
     reader = RecordingReader(src, scan=True)
     report = reader.report
     summary = reader.summary()

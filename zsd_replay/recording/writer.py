@@ -8,8 +8,6 @@ from types import TracebackType
 from typing import BinaryIO
 
 from mcap.well_known import MessageEncoding, SchemaEncoding
-from mcap.writer import CompressionType, IndexType
-from mcap.writer import Writer as McapWriter
 
 from zsd_replay import __version__
 from zsd_replay.errors import RecordingError
@@ -50,13 +48,6 @@ class Compression(str, enum.Enum):
     ZSTD = "zstd"
     LZ4 = "lz4"
     NONE = "none"
-
-
-_MCAP_COMPRESSION = {
-    Compression.ZSTD: CompressionType.ZSTD,
-    Compression.LZ4: CompressionType.LZ4,
-    Compression.NONE: CompressionType.NONE,
-}
 
 
 class _Channel:
@@ -110,11 +101,16 @@ class RecordingWriter:
         self._channels: dict[str, _Channel] = {}
         self._schemas: dict[str, int] = {}
         self._finished = False
+        # mcap.writer looks its version up in the package metadata when imported (tens of
+        # ms): only a writer pays for that, not a command that only reads.
+        from mcap.writer import CompressionType, IndexType
+        from mcap.writer import Writer as McapWriter
+
         try:
             self._writer = McapWriter(
                 stream,
                 chunk_size=chunk_size,
-                compression=_MCAP_COMPRESSION[comp],
+                compression=CompressionType[comp.name],
                 index_types=IndexType.ALL,
                 enable_crcs=True,
             )
