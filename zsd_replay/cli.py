@@ -12,7 +12,6 @@ os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 import contextlib
 import json
 import sys
-import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from functools import wraps
 from pathlib import Path
@@ -24,7 +23,6 @@ import click
 # of a second. Each command imports the rest (cv2, rerun, ray, python-can, cantools, synth,
 # the benchmarks) in its body.
 from zsd_replay import __version__
-from zsd_replay.config import PROFILES, DetectorConfig, load_config, load_profile
 from zsd_replay.errors import ConfigError, RecordingError, SourceError, ZsdError
 from zsd_replay.formatting import (
     format_batch,
@@ -40,6 +38,7 @@ from zsd_replay.formatting import (
 )
 
 if TYPE_CHECKING:
+    from zsd_replay.config import DetectorConfig
     from zsd_replay.recording import RecordingReader
     from zsd_replay.replay import ReplayOptions
     from zsd_replay.replay.batch import BatchRow
@@ -79,7 +78,35 @@ def _progress_enabled() -> bool:
 
 
 def _detector_config(config: Path | None, profile: str) -> DetectorConfig:
+    from zsd_replay.config import load_config, load_profile
+
     return load_config(config) if config is not None else load_profile(profile)
+
+
+class _LazyChoice(click.Choice[str]):
+    """A ``click.Choice`` whose choices are looked up when first needed, not at start-up."""
+
+    def __init__(self, choices: Callable[[], Sequence[str]]) -> None:
+        self._load = choices
+        self._choices: tuple[str, ...] | None = None
+        self.case_sensitive = True
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        """The choices, loaded once."""
+        if self._choices is None:
+            self._choices = tuple(self._load())
+        return self._choices
+
+    @choices.setter
+    def choices(self, value: tuple[str, ...]) -> None:
+        self._choices = tuple(value)
+
+
+def _profiles() -> tuple[str, ...]:
+    from zsd_replay.config import PROFILES
+
+    return PROFILES
 
 
 _config_option = click.option(
@@ -90,7 +117,7 @@ _config_option = click.option(
 )
 _profile_option = click.option(
     "--profile",
-    type=click.Choice(PROFILES),
+    type=_LazyChoice(_profiles),
     default="default",
     show_default=True,
     help="Shipped configuration: 'paper' as published, 'default' ours.",
@@ -167,7 +194,7 @@ def _open_text(path: Path) -> TextIO:
 @click.option(
     "--profile",
     "profiles",
-    type=click.Choice(PROFILES),
+    type=_LazyChoice(_profiles),
     multiple=True,
     help="Profiles to time (default: both).",
 )
@@ -359,26 +386,6 @@ def _write_synth(spec: ClipSpec, path: Path, quality: int) -> SynthWriteReport:
         return write_synth_recording(generate_clip(spec), stream, jpeg_quality=quality)
 
 
-class _LazyChoice(click.Choice[str]):
-    """A ``click.Choice`` whose choices are looked up when first needed, not at start-up."""
-
-    def __init__(self, choices: Callable[[], Sequence[str]]) -> None:
-        self._load = choices
-        self._choices: tuple[str, ...] | None = None
-        self.case_sensitive = True
-
-    @property
-    def choices(self) -> tuple[str, ...]:
-        """The choices, loaded once."""
-        if self._choices is None:
-            self._choices = tuple(self._load())
-        return self._choices
-
-    @choices.setter
-    def choices(self, value: tuple[str, ...]) -> None:
-        self._choices = tuple(value)
-
-
 def _scenarios() -> list[str]:
     from zsd_replay.synth import SCENARIOS
 
@@ -504,7 +511,7 @@ def _recording_paths(items: tuple[Path, ...]) -> list[Path]:
     "--profile",
     "profiles",
     multiple=True,
-    type=click.Choice(PROFILES),
+    type=_LazyChoice(_profiles),
     help="Profile to score (repeatable; default: paper and default side by side).",
 )
 @click.option(
@@ -535,6 +542,7 @@ def eval_command(
     confusion matrices, the unknown rate, the unsafe rate (moving frames called static or
     vibration) by true speed band, and latency at the recordings' resolution (table 5).
     """
+    from zsd_replay.config import PROFILES, load_config, load_profile
     from zsd_replay.evaluation import evaluate
     from zsd_replay.evaluation.report import format_tables, write_report
 
@@ -757,7 +765,7 @@ def bench_recorder(
 @click.option(
     "--profile",
     "profiles",
-    type=click.Choice(PROFILES),
+    type=_LazyChoice(_profiles),
     multiple=True,
     help="Check with this profile (repeatable; default: each with an expected file).",
 )
@@ -784,6 +792,7 @@ def check(
     A --config file is checked against the expected output named after its `name`.
     Exit 0 when everything matches, 1 on any difference or missing expected output.
     """
+    from zsd_replay.config import load_config
     from zsd_replay.replay.batch import collect_recordings
     from zsd_replay.replay.check import check_recordings
 
@@ -1087,6 +1096,8 @@ def view(
     events are listed here too, with their times, to jump to.
     """
     # rerun takes a second to import: only this command pays for it.
+    import tempfile
+
     from zsd_replay.recording import camera_message_count, open_recording
     from zsd_replay.viewer import ViewMode, serve_web, view_recording
 
