@@ -23,7 +23,7 @@ import click
 # of a second. Each command imports the rest (cv2, rerun, ray, python-can, cantools, synth,
 # the benchmarks) in its body.
 from zsd_replay import __version__
-from zsd_replay.errors import ConfigError, RecordingError, SourceError, ZsdError
+from zsd_replay.errors import ConfigError, ZsdError
 from zsd_replay.formatting import (
     format_batch,
     format_bench,
@@ -694,37 +694,17 @@ def import_command(
     Frame times come from the video's frame rate, CAN times from the log's timestamps
     relative to its first frame, shifted by --can-offset seconds.
     """
-    from zsd_replay.sources.importer import import_recording, read_labels
-    from zsd_replay.vehicle import load_dbc
+    from zsd_replay.sources.import_file import import_file
 
-    if not video.is_file():
-        raise SourceError(f"{video}: no such file")
-    parsed = None
-    if labels is not None:
-        try:
-            with labels.open(encoding="utf-8", newline="") as stream:
-                parsed = read_labels(stream, source=str(labels))
-        except (OSError, UnicodeDecodeError) as err:
-            raise SourceError(f"{labels}: cannot read labels: {err}") from err
-    db = load_dbc(dbc) if dbc is not None else None
-    try:
-        out = output.open("wb")
-    except OSError as err:
-        raise RecordingError(f"{output}: cannot write: {err}") from err
-    try:
-        with out:
-            report = import_recording(
-                str(video),
-                out,
-                can_log=str(can_log) if can_log is not None else None,
-                labels=parsed,
-                can_offset_s=can_offset,
-                dbc=db,
-                vehicle_id=vehicle_id,
-            )
-    except BaseException:
-        output.unlink(missing_ok=True)
-        raise
+    report = import_file(
+        video,
+        output,
+        can_log=can_log,
+        labels=labels,
+        dbc=dbc,
+        can_offset_s=can_offset,
+        vehicle_id=vehicle_id,
+    )
     click.echo(
         f"{output}: {report.frames} frames ({report.width}x{report.height} at "
         f"{report.fps:g} fps), {report.can_frames} CAN frames, {report.vehicle_messages} "
