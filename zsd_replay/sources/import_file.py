@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from zsd_replay.errors import RecordingError, SourceError
-from zsd_replay.sources.importer import ImportReport, import_recording, read_labels
+from zsd_replay.sources.importer import ImportReport, import_recording, read_label_csv
 from zsd_replay.vehicle import load_dbc
 
 __all__ = ["import_file"]
@@ -32,7 +32,7 @@ def import_file(
     if labels is not None:
         try:
             with labels.open(encoding="utf-8", newline="") as stream:
-                parsed = read_labels(stream, source=str(labels))
+                parsed = read_label_csv(stream, source=str(labels))
         except (OSError, UnicodeDecodeError) as err:
             raise SourceError(f"{labels}: cannot read labels: {err}") from err
     db = load_dbc(dbc) if dbc is not None else None
