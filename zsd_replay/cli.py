@@ -42,8 +42,6 @@ if TYPE_CHECKING:
     from zsd_replay.recording import RecordingReader
     from zsd_replay.replay import ReplayOptions
     from zsd_replay.replay.batch import BatchRow
-    from zsd_replay.synth import ClipSpec
-    from zsd_replay.synth.record import SynthWriteReport
 
 __all__ = ["main"]
 
@@ -377,15 +375,6 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def _write_synth(spec: ClipSpec, path: Path, quality: int) -> SynthWriteReport:
-    from zsd_replay.recording import open_binary
-    from zsd_replay.synth import generate_clip
-    from zsd_replay.synth.record import write_synth_recording
-
-    with open_binary(path, "wb") as stream:
-        return write_synth_recording(generate_clip(spec), stream, jpeg_quality=quality)
-
-
 def _scenarios() -> list[str]:
     from zsd_replay.synth import SCENARIOS
 
@@ -438,9 +427,10 @@ def synth(
     """
     from zsd_replay.synth import ClipSpec
     from zsd_replay.synth.confounders import parse_confounders
+    from zsd_replay.synth.record import write_synth_file
 
     spec = ClipSpec(scenario, seed, seconds, _size(size), fps, parse_confounders(confounders))
-    report = _write_synth(spec, output, jpeg_quality)
+    report = write_synth_file(spec, output, jpeg_quality=jpeg_quality)
     click.echo(
         f"{output}: {spec.name}, {report.frames} frames, {report.can_frames} CAN frames, "
         f"{report.brake_events} brake demands ({report.false_braking_events} false)"
@@ -474,20 +464,15 @@ def synth_set(outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality:
     1-1.5 px; the default draws give 0.2-0.6 px).
     """
     from zsd_replay.synth import benchmark_set
+    from zsd_replay.synth.record import write_benchmark_set
 
     try:
         seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
     except ValueError as err:
         raise click.BadParameter(f"{seeds!r}: expected integers like 0,1") from err
     specs = benchmark_set(seconds=seconds, size=_size(size), seeds=seed_list or (0,))
-    try:
-        outdir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise ZsdError(f"{outdir}: cannot create: {err.strerror or err}") from err
     with _frame_progress(len(specs), "simulating") as progress:
-        for spec in specs:
-            _write_synth(spec, outdir / f"{spec.name}.mcap", jpeg_quality)
-            progress(spec)
+        write_benchmark_set(specs, outdir, jpeg_quality=jpeg_quality, on_clip=progress)
     click.echo(f"{outdir}: {len(specs)} recordings")
 
 

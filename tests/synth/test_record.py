@@ -8,10 +8,17 @@ import json
 
 import pytest
 
-from zsd_replay.recording import RecordingReader
+from zsd_replay.errors import ZsdError
+from zsd_replay.recording import RecordingReader, open_recording
 from zsd_replay.recording import topics as t
-from zsd_replay.synth import generate
-from zsd_replay.synth.record import SYNTH_EPOCH_NS, TRUTH_ATTACHMENT, write_synth_recording
+from zsd_replay.synth import ClipSpec, generate
+from zsd_replay.synth.record import (
+    SYNTH_EPOCH_NS,
+    TRUTH_ATTACHMENT,
+    write_benchmark_set,
+    write_synth_file,
+    write_synth_recording,
+)
 from zsd_replay.vehicle import CanDecoder
 from zsd_replay.vehicle.j1939 import WheelSpeed
 
@@ -73,3 +80,32 @@ def test_same_seed_same_bytes_other_seed_other_bytes(idle_bytes):
     digest = hashlib.sha256(idle_bytes).hexdigest()
     assert hashlib.sha256(again.getvalue()).hexdigest() == digest
     assert hashlib.sha256(other.getvalue()).hexdigest() != digest
+
+
+def test_a_file_holds_the_bytes_of_the_stream(tmp_path, idle_bytes):
+    spec = ClipSpec("idle", seed=3, seconds=1.0, size=(160, 128))
+    report = write_synth_file(spec, tmp_path / "idle.mcap")
+    assert (tmp_path / "idle.mcap").read_bytes() == idle_bytes
+    assert report.frames == 25
+
+
+def test_a_benchmark_set_is_one_recording_per_spec_in_order(tmp_path):
+    specs = [
+        ClipSpec("static", seed=1, seconds=0.4, size=(96, 80)),
+        ClipSpec("creep", seed=2, seconds=0.4, size=(96, 80)),
+    ]
+    seen = []
+    paths = write_benchmark_set(specs, tmp_path / "set" / "new", on_clip=seen.append)
+    assert seen == specs
+    assert paths == [tmp_path / "set" / "new" / f"{s.name}.mcap" for s in specs]
+    for path in paths:
+        with open_recording(path) as reader:
+            counts = {ti.topic: ti.message_count for ti in reader.summary().topics}
+        assert counts[t.CAMERA_IMAGE] == 10
+
+
+def test_a_set_that_cannot_create_its_folder_is_one_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(ZsdError, match="cannot create"):
+        write_benchmark_set([ClipSpec("static", seconds=0.4, size=(96, 80))], blocker / "set")

@@ -10,24 +10,32 @@ from __future__ import annotations
 
 import heapq
 import json
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import BinaryIO
 
 import can
 import cv2
 
-from zsd_replay.errors import RecordingError
-from zsd_replay.recording import RecordingMetadata, RecordingWriter
+from zsd_replay.errors import RecordingError, ZsdError
+from zsd_replay.recording import RecordingMetadata, RecordingWriter, open_binary
 from zsd_replay.recording.convert import motion_state_to_proto
 from zsd_replay.recording.messages import GroundTruthLabel
 from zsd_replay.synth.can_model import AebsSample, Signal, SpeedSample, SpeedSource
-from zsd_replay.synth.clip import SynthFrame, SynthRecording
+from zsd_replay.synth.clip import ClipSpec, SynthFrame, SynthRecording, generate_clip
 from zsd_replay.vehicle import j1939, obd2
 from zsd_replay.vehicle.decode import CanDecoder
 from zsd_replay.vehicle.mapping import can_frame_to_proto, vehicle_record_to_protos
 
-__all__ = ["SYNTH_EPOCH_NS", "TRUTH_ATTACHMENT", "SynthWriteReport", "write_synth_recording"]
+__all__ = [
+    "SYNTH_EPOCH_NS",
+    "TRUTH_ATTACHMENT",
+    "SynthWriteReport",
+    "write_benchmark_set",
+    "write_synth_file",
+    "write_synth_recording",
+]
 
 SYNTH_EPOCH_NS = 1_781_000_000 * 1_000_000_000
 """Where a synthetic recording's clock starts (2026-06-09 10:13:20 UTC), the same each time."""
@@ -178,3 +186,33 @@ def write_synth_recording(
         brake_events=len(rec.brake_events),
         false_braking_events=sum(e.false_braking for e in rec.brake_events),
     )
+
+
+def write_synth_file(spec: ClipSpec, path: Path, *, jpeg_quality: int = 85) -> SynthWriteReport:
+    """Simulate ``spec`` and write it as a recording at ``path``."""
+    with open_binary(path, "wb") as stream:
+        return write_synth_recording(generate_clip(spec), stream, jpeg_quality=jpeg_quality)
+
+
+def write_benchmark_set(
+    specs: Sequence[ClipSpec],
+    outdir: Path,
+    *,
+    jpeg_quality: int = 85,
+    on_clip: Callable[[ClipSpec], None] | None = None,
+) -> list[Path]:
+    """Write each of ``specs`` as ``outdir/NAME.mcap`` (``outdir`` is created); their paths.
+
+    ``on_clip`` sees each spec once its recording is written.
+    """
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ZsdError(f"{outdir}: cannot create: {err.strerror or err}") from err
+    paths = []
+    for spec in specs:
+        paths.append(outdir / f"{spec.name}.mcap")
+        write_synth_file(spec, paths[-1], jpeg_quality=jpeg_quality)
+        if on_clip is not None:
+            on_clip(spec)
+    return paths
