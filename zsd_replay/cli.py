@@ -158,24 +158,21 @@ def detect(
     cfg = _detector_config(config_path, profile)
     video = VideoSource(source, max_frames=max_frames)
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
-    out = sys.stdout if to_stdout else _open_text(jsonl_path)  # type: ignore[arg-type]
     summary_stream = sys.stderr if to_stdout else sys.stdout
-    try:
+    with contextlib.ExitStack() as stack:
+        out = sys.stdout if to_stdout else stack.enter_context(_open_text(jsonl_path))  # type: ignore[arg-type]
         summary = detect_video(video, ZeroSpeedDetector(cfg), lambda line: out.write(line + "\n"))
-    finally:
-        if not to_stdout:
-            out.close()
     if as_json:
         click.echo(json.dumps({"profile": cfg.name, **summary.to_json()}), file=summary_stream)
     else:
         click.echo(format_summary(summary, profile=cfg.name), file=summary_stream)
 
 
-def _open_text(path: Path) -> TextIO:
-    try:
-        return path.open("w", encoding="utf-8")
-    except OSError as err:
-        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+def _open_text(path: Path) -> contextlib.AbstractContextManager[TextIO]:
+    # Written beside under a temporary name, renamed when whole: never a torn file.
+    from zsd_replay.atomic import atomic_text
+
+    return atomic_text(path)
 
 
 # --- bench ------------------------------------------------------------------------------
@@ -249,19 +246,21 @@ def recover_command(broken: Path, output: Path) -> None:
 
     Exit 0 when nothing was lost, 3 when some data was lost, 1 when nothing could be read.
     """
-    from zsd_replay.recording import RecoverOutcome, recover_file
+    from zsd_replay.recording import RecoverOutcome, describe_loss, recover_file
 
     result = recover_file(broken, output)
     read = result.read
     for problem in read.problems:
         click.echo(f"{broken}: {problem}", err=True)
+    for note in read.notes:
+        click.echo(f"{broken}: note: {note}", err=True)
     if result.outcome is RecoverOutcome.NOTHING_READ:
         click.echo(f"zsd-replay: error: {broken}: no messages could be read", err=True)
     else:
         click.echo(
             f"{output}: {result.messages_written} messages on {result.channels_written} "
-            f"channels, {result.attachments_written} attachments; "
-            f"{read.chunks_lost} chunks lost, {read.bytes_unread} bytes unreadable"
+            f"channels, {result.metadata_written} metadata, {result.attachments_written} "
+            f"attachments; {describe_loss(result)}"
         )
     sys.exit(result.outcome.exit_code)
 
@@ -314,6 +313,11 @@ def _frame_progress(total: int | None, label: str) -> Iterator[Callable[[Any], N
     is_flag=True,
     help="Copy every input topic into the results MCAP, so it opens with everything.",
 )
+@click.option(
+    "--allow-damaged",
+    is_flag=True,
+    help="Replay what is readable of a damaged recording (the damage is said on stderr).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @handle_errors
 def replay(
@@ -327,6 +331,7 @@ def replay(
     camera_topic: str | None,
     rate: float | None,
     copy_inputs: bool,
+    allow_damaged: bool,
     as_json: bool,
 ) -> None:
     """Replay RECORDING through the detector, deterministically, in log-time order.
@@ -335,14 +340,18 @@ def replay(
     with the digest of the results: the same recording and configuration give the same
     digest in any run, process or thread count.
     """
-    from zsd_replay.recording import camera_message_count, open_binary, open_recording
+    from zsd_replay.atomic import atomic_binary
+    from zsd_replay.recording import camera_message_count, open_recording, require_intact
     from zsd_replay.replay import run_replay
 
     cfg = _detector_config(config_path, profile)
     with contextlib.ExitStack() as stack:
-        reader = stack.enter_context(open_recording(recording))
+        # Going on past damage: check every chunk first, so a corrupt one is left out, not fatal.
+        reader = stack.enter_context(open_recording(recording, scan=allow_damaged))
         options = _window(reader, start, end, camera_topic=camera_topic, rate=rate)
-        results = stack.enter_context(open_binary(output, "wb")) if output else None
+        if not allow_damaged:
+            require_intact(reader.report, str(recording), "replay")
+        results = stack.enter_context(atomic_binary(output)) if output else None
         lines = stack.enter_context(_open_text(jsonl_path)) if jsonl_path else None
         progress = stack.enter_context(
             _frame_progress(camera_message_count(reader, camera_topic), "replaying")
@@ -356,6 +365,8 @@ def replay(
             copy_inputs=copy_inputs,
             on_frame=progress,
         )
+    for problem in report.input_problems:
+        click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
     if as_json:
         click.echo(json.dumps({"recording": str(recording), **report.to_json()}, indent=2))
     else:
@@ -580,7 +591,12 @@ def _can_id(value: str | None) -> int | None:
 )
 @click.option("--segment-seconds", type=click.FloatRange(min=0.1), default=60.0, show_default=True)
 @click.option("--segment-bytes", type=click.IntRange(min=0), default=0, help="0: no limit.")
-@click.option("--min-free-mb", type=click.FloatRange(min=0), default=0.0, help="Disk floor.")
+@click.option(
+    "--min-free-mb",
+    type=click.FloatRange(min=0),
+    help="Disk floor: oldest non-event segments go below it (default: 300 MiB or 5 % of the "
+    "disk, whichever is less; 0: off).",
+)
 @click.option("--snapshot-before", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
 @click.option("--snapshot-after", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
 @click.option("--trigger-can-id", help="A CAN id (0x.. or decimal) that triggers a snapshot.")
@@ -604,7 +620,7 @@ def record(
     output_dir: Path,
     segment_seconds: float,
     segment_bytes: int,
-    min_free_mb: float,
+    min_free_mb: float | None,
     snapshot_before: float,
     snapshot_after: float,
     trigger_can_id: str | None,
@@ -670,6 +686,7 @@ def record(
 @click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
 @click.option("--vehicle-id", default="imported", show_default=True)
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--strict", is_flag=True, help="Fail on a malformed CAN log line (default: skip).")
 @handle_errors
 def import_command(
     video: Path,
@@ -679,6 +696,7 @@ def import_command(
     dbc: Path | None,
     vehicle_id: str,
     output: Path,
+    strict: bool,
 ) -> None:
     """Turn VIDEO, a CAN log (ASC, BLF, .log, TRC, CSV) and labels into one recording.
 
@@ -695,7 +713,12 @@ def import_command(
         dbc=dbc,
         can_offset_s=can_offset,
         vehicle_id=vehicle_id,
+        strict=strict,
     )
+    if report.can_skipped is not None and (
+        report.can_skipped.count or report.can_skipped.rest_unreadable
+    ):
+        click.echo(f"zsd-replay: warning: {can_log}: {report.can_skipped.summary()}", err=True)
     click.echo(
         f"{output}: {report.frames} frames ({report.width}x{report.height} at "
         f"{report.fps:g} fps), {report.can_frames} CAN frames, {report.vehicle_messages} "
@@ -1069,6 +1092,7 @@ def view(
     # rerun takes a second to import: only this command pays for it.
     import tempfile
 
+    from zsd_replay.atomic import atomic_path
     from zsd_replay.recording import camera_message_count, open_recording
     from zsd_replay.viewer import ViewMode, serve_web, view_recording
 
@@ -1077,8 +1101,12 @@ def view(
         if web and save_path is None:
             tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="zsd-view-")))
             save_path = tmp / f"{recording.stem}.rrd"
+        # A saved .rrd is written under a temporary name and renamed when whole.
         with (
             open_recording(recording) as reader,
+            atomic_path(save_path)
+            if save_path is not None and not web
+            else contextlib.nullcontext(None) as rrd_tmp,
             _frame_progress(camera_message_count(reader), "viewing") as progress,
         ):
             review = view_recording(
@@ -1086,7 +1114,7 @@ def view(
                 cfg,
                 _window(reader, start, end),
                 mode=ViewMode.SAVE if save_path is not None else ViewMode.SPAWN,
-                rrd_path=save_path,
+                rrd_path=rrd_tmp or save_path,
                 use_results=_use_results(force_replay),
                 on_frame=progress,
             )

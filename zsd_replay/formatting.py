@@ -103,6 +103,8 @@ def format_info(path: Path, result: RecordingInfo) -> str:
     lines.append(f"file:      {report.bytes_total} bytes, {state}, library {result.library!r}")
     for problem in report.problems:
         lines.append(f"  problem: {problem}")
+    for name in result.damaged_attachments:
+        lines.append(f"  problem: attachment {name!r} is damaged (CRC mismatch)")
     lines.append(
         f"messages:  {result.message_count} in {result.chunk_count} chunks, "
         f"duration {_ns(result.duration_ns)}, log time {result.start_time} .. {result.end_time}"
@@ -147,9 +149,7 @@ def format_replay(report: ReplayReport, source: Path) -> str:
     if report.undecodable_frames:
         lines.append(f"undecodable frames skipped: {report.undecodable_frames}")
     if not report.input_complete:
-        lines.append(
-            "input was damaged; replayed what was readable: " + "; ".join(report.input_problems)
-        )
+        lines.append("input was damaged (see stderr); replayed what was readable")
     live = report.live
     if live is not None:
         lines.append(

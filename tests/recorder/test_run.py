@@ -45,6 +45,9 @@ def test_recorder_config_carries_the_options(tmp_path: Path) -> None:
     assert rc.min_free_bytes == round(1.5 * 1024 * 1024)
     assert rc.trigger_can_id == 0x18F02F00 and rc.can_channel == "c" and rc.duration_s == 2.0
     assert rc.roi_profile == "default" and rc.config_toml is not None
+    # No floor given: the recorder's own default (a share of the disk), not "off".
+    unset = RecordOptions(camera_source="0", output_dir=tmp_path, config=CFG)
+    assert unset.recorder_config().min_free_bytes is None
 
 
 def test_run_records_the_camera_and_the_simulated_ecu(tmp_path: Path, clip: Path) -> None:

@@ -66,6 +66,12 @@ def test_an_error_while_reading_names_the_path_and_the_file_is_closed() -> None:
     assert stream.closed
 
 
+def test_an_error_that_names_the_path_already_is_not_named_twice() -> None:
+    with pytest.raises(RecordingError) as info, open_recording(SAMPLE):
+        raise RecordingError(f"{SAMPLE}: the recording is damaged")
+    assert str(info.value) == f"{SAMPLE}: the recording is damaged"
+
+
 def test_other_errors_pass_unchanged(tmp_path: Path) -> None:
     with pytest.raises(ZsdError, match=r"^--start 'x'$"), open_recording(SAMPLE):
         raise ZsdError("--start 'x'")

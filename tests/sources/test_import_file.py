@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from tests.test_import import FRAMES, _write_log, video  # noqa: F401  (fixture)
-from zsd_replay.errors import RecordingError, SourceError
+from zsd_replay.errors import SourceError, ZsdError
 from zsd_replay.recording import open_recording, topics
 from zsd_replay.sources.import_file import import_file
 
@@ -38,12 +38,17 @@ def test_unreadable_labels_fail_before_the_output_exists(tmp_path: Path, video: 
     assert not out.exists()
 
 
-def test_a_failing_import_removes_its_output(tmp_path: Path, video: Path) -> None:  # noqa: F811
+def test_a_failing_import_leaves_the_output_as_it_was(tmp_path: Path, video: Path) -> None:  # noqa: F811
     labels = tmp_path / "labels.csv"
     labels.write_text("frame,state\n99,static\n", encoding="utf-8")  # beyond the video
     out = tmp_path / "rec.mcap"
     with pytest.raises(SourceError, match="frame 99"):
         import_file(video, out, labels=labels)
-    assert not out.exists()
-    with pytest.raises(RecordingError, match="cannot write"):
+    assert list(tmp_path.iterdir()) == [labels]  # no output, no temporary file
+    out.write_bytes(b"an older recording")
+    with pytest.raises(SourceError, match="frame 99"):
+        import_file(video, out, labels=labels)
+    assert out.read_bytes() == b"an older recording"
+    with pytest.raises(ZsdError, match="cannot write"):
         import_file(video, tmp_path / "no" / "dir" / "rec.mcap")
+    assert not (tmp_path / "no").exists()

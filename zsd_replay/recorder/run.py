@@ -40,7 +40,8 @@ class RecordOptions:
     obd_poll_hz: float = 0.0
     segment_seconds: float = 60.0
     segment_bytes: int = 0
-    min_free_mb: float = 0.0
+    min_free_mb: float | None = None
+    """Disk floor in MiB; ``None``: the recorder's default (see ``RecorderConfig``)."""
     snapshot_before_s: float = 0.0
     snapshot_after_s: float = 0.0
     trigger_can_id: int | None = None
@@ -66,7 +67,9 @@ class RecordOptions:
             roi_profile=self.config.name,
             segment_seconds=self.segment_seconds,
             segment_bytes=self.segment_bytes,
-            min_free_bytes=round(self.min_free_mb * 1024 * 1024),
+            min_free_bytes=None
+            if self.min_free_mb is None
+            else round(self.min_free_mb * 1024 * 1024),
             snapshot_before_s=self.snapshot_before_s,
             snapshot_after_s=self.snapshot_after_s,
             trigger_can_id=self.trigger_can_id,

@@ -1,5 +1,6 @@
 """The recording format: protobuf messages in chunked, indexed MCAP files, and its tools."""
 
+from zsd_replay.recording.damage import LostRecord
 from zsd_replay.recording.info import CameraCanOffset, RecordingInfo, TopicStats, recording_info
 from zsd_replay.recording.metadata import CONFIG_ATTACHMENT, METADATA_NAME, RecordingMetadata
 from zsd_replay.recording.open import (
@@ -20,7 +21,13 @@ from zsd_replay.recording.reader import (
     camera_topics,
     read_messages,
 )
-from zsd_replay.recording.recover import RecoverOutcome, RecoverReport, recover
+from zsd_replay.recording.recover import (
+    RecoverOutcome,
+    RecoverReport,
+    describe_loss,
+    recover,
+    require_intact,
+)
 from zsd_replay.recording.writer import Compression, RecordingWriter
 
 __all__ = [
@@ -30,6 +37,7 @@ __all__ = [
     "CameraCanOffset",
     "ChannelInfo",
     "Compression",
+    "LostRecord",
     "RawMessage",
     "ReadReport",
     "RecordedMessage",
@@ -44,10 +52,12 @@ __all__ = [
     "TopicStats",
     "camera_message_count",
     "camera_topics",
+    "describe_loss",
     "open_binary",
     "open_recording",
     "read_messages",
     "recording_info",
     "recover",
     "recover_file",
+    "require_intact",
 ]

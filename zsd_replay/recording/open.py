@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO, cast
 
+from zsd_replay.atomic import atomic_binary
 from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.recording import topics
 from zsd_replay.recording.reader import RecordingReader
@@ -32,16 +33,19 @@ def open_binary(path: Path, mode: str) -> BinaryIO:
 
 
 @contextlib.contextmanager
-def open_recording(path: Path) -> Iterator[RecordingReader]:
-    """A reader on the recording at ``path``, closed on exit.
+def open_recording(path: Path, *, scan: bool = False) -> Iterator[RecordingReader]:
+    """A reader on the recording at ``path`` (``scan``: see ``RecordingReader``), closed on exit.
 
     A ``RecordingError`` from opening it or from reading it inside the ``with`` block comes
-    out as one ``RecordingError`` whose message starts with ``path``.
+    out as one ``RecordingError`` whose message starts with ``path`` (once: one that names
+    it already passes unchanged).
     """
     with open_binary(path, "rb") as stream:
         try:
-            yield RecordingReader(stream)
+            yield RecordingReader(stream, scan=scan)
         except RecordingError as err:
+            if str(err).startswith(f"{path}: "):
+                raise
             raise RecordingError(f"{path}: {err}") from err
 
 
@@ -62,17 +66,17 @@ def camera_message_count(reader: RecordingReader, topic: str | None = None) -> i
 def recover_file(broken: Path, output: Path) -> RecoverReport:
     """``recover`` from the file ``broken`` into a new file ``output``.
 
-    ``output`` must not be ``broken`` itself; it is removed again when nothing could be
-    read or the recovery failed, so that no empty or partial file is left behind.
+    ``output`` must not be ``broken`` itself. It is written under a temporary name and
+    renamed when whole (``atomic_binary``), and removed again when nothing could be read,
+    so that no empty or partial file is left behind.
     """
     if output.exists() and output.resolve() == broken.resolve():
         raise RecordingError(f"{output}: the output must not be the damaged file itself")
     with open_binary(broken, "rb") as src:
         try:
-            with output.open("wb") as dst:
+            with atomic_binary(output) as dst:
                 result = recover(src, dst)
         except RecordingError as err:
-            output.unlink(missing_ok=True)
             raise RecordingError(f"{broken}: {err}") from err
         except OSError as err:
             raise RecordingError(f"{output}: cannot write: {err}") from err

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from zsd_replay.atomic import write_text
 from zsd_replay.config import PROFILES, DetectorConfig, load_profile
-from zsd_replay.errors import RecordingError, ZsdError
+from zsd_replay.errors import RecordingError
 from zsd_replay.recording.open import camera_message_count, open_recording
 from zsd_replay.replay.engine import FrameStep
 from zsd_replay.replay.regression import (
@@ -170,10 +171,7 @@ def update_expected(path: Path, output: ExpectedOutput) -> bool:
         old = None  # unreadable: overwrite it (the write reports a real failure)
     if text == old:
         return False
-    try:
-        path.write_text(text, encoding="utf-8")
-    except OSError as err:
-        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+    write_text(path, text)  # atomic: a killed update never leaves a torn expected file
     return True
 
 

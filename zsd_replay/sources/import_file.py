@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from zsd_replay.errors import RecordingError, SourceError
+from zsd_replay.atomic import atomic_binary
+from zsd_replay.errors import SourceError
 from zsd_replay.sources.importer import ImportReport, import_recording, read_label_csv
 from zsd_replay.vehicle import load_dbc
 
@@ -20,11 +21,14 @@ def import_file(
     dbc: Path | None = None,
     can_offset_s: float = 0.0,
     vehicle_id: str = "imported",
+    strict: bool = False,
 ) -> ImportReport:
     """``import_recording`` of the files at these paths into a new recording at ``output``.
 
-    Every input is checked before ``output`` is created; if the import fails (or is
-    interrupted) ``output`` is removed, so that no partial recording is left behind.
+    Every input is checked before ``output`` is written. It is written under a temporary
+    name and renamed when whole (``atomic_binary``): a failed or interrupted import leaves
+    no partial recording behind, and ``output`` keeps what it held. ``strict``: see
+    ``import_recording``.
     """
     if not video.is_file():
         raise SourceError(f"{video}: no such file")
@@ -36,21 +40,14 @@ def import_file(
         except (OSError, UnicodeDecodeError) as err:
             raise SourceError(f"{labels}: cannot read labels: {err}") from err
     db = load_dbc(dbc) if dbc is not None else None
-    try:
-        out = output.open("wb")
-    except OSError as err:
-        raise RecordingError(f"{output}: cannot write: {err}") from err
-    try:
-        with out:
-            return import_recording(
-                str(video),
-                out,
-                can_log=str(can_log) if can_log is not None else None,
-                labels=parsed,
-                can_offset_s=can_offset_s,
-                dbc=db,
-                vehicle_id=vehicle_id,
-            )
-    except BaseException:
-        output.unlink(missing_ok=True)
-        raise
+    with atomic_binary(output) as out:
+        return import_recording(
+            str(video),
+            out,
+            can_log=str(can_log) if can_log is not None else None,
+            labels=parsed,
+            can_offset_s=can_offset_s,
+            dbc=db,
+            vehicle_id=vehicle_id,
+            strict=strict,
+        )

@@ -18,8 +18,9 @@ from typing import BinaryIO
 import can
 import cv2
 
+from zsd_replay.atomic import atomic_binary
 from zsd_replay.errors import RecordingError, ZsdError
-from zsd_replay.recording import RecordingMetadata, RecordingWriter, open_binary
+from zsd_replay.recording import RecordingMetadata, RecordingWriter
 from zsd_replay.recording.convert import motion_state_to_proto
 from zsd_replay.recording.messages import GroundTruthLabel
 from zsd_replay.synth.can_model import AebsSample, Signal, SpeedSample, SpeedSource
@@ -190,7 +191,7 @@ def write_synth_recording(
 
 def write_synth_file(spec: ClipSpec, path: Path, *, jpeg_quality: int = 85) -> SynthWriteReport:
     """Simulate ``spec`` and write it as a recording at ``path``."""
-    with open_binary(path, "wb") as stream:
+    with atomic_binary(path) as stream:
         return write_synth_recording(generate_clip(spec), stream, jpeg_quality=jpeg_quality)
 
 
