@@ -11,7 +11,6 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO, cast
 
-from zsd_replay.atomic import atomic_binary
 from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.recording import topics
 from zsd_replay.recording.reader import RecordingReader
@@ -70,6 +69,8 @@ def recover_file(broken: Path, output: Path) -> RecoverReport:
     renamed when whole (``atomic_binary``), and removed again when nothing could be read,
     so that no empty or partial file is left behind.
     """
+    from zsd_replay.atomic import atomic_binary  # tempfile and random: not for `info`
+
     if output.exists() and output.resolve() == broken.resolve():
         raise RecordingError(f"{output}: the output must not be the damaged file itself")
     with open_binary(broken, "rb") as src:
