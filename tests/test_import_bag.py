@@ -297,7 +297,7 @@ def test_commands_read_a_bag_directly(tmp_path: Path) -> None:
 
 
 def test_a_bag_is_told_from_our_recording_by_its_header(tmp_path: Path) -> None:
-    from zsd_replay.sources.ros import is_ros_bag
+    from zsd_replay.sources.ros.kind import is_ros_bag
 
     assert not is_ros_bag(RECORDING)
     for kind in bags.KINDS:

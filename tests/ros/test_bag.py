@@ -12,7 +12,8 @@ import pytest
 
 from tests.ros import bags
 from zsd_replay.errors import SourceError
-from zsd_replay.sources.ros import BagCanFrame, BagImage, BagSpeed, RosBag, is_bag, parse_topic_map
+from zsd_replay.sources.ros.bag import BagCanFrame, BagImage, BagSpeed, RosBag, is_bag
+from zsd_replay.sources.ros.topic_map import parse_topic_map
 from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
 
 T0 = 1_781_000_000_000_000_000

@@ -9,7 +9,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from zsd_replay.errors import ConfigError
-from zsd_replay.sources.ros import SpeedField, TimeSource, TopicMap, load_topic_map, parse_topic_map
+from zsd_replay.sources.ros.topic_map import (
+    SpeedField,
+    TimeSource,
+    TopicMap,
+    load_topic_map,
+    parse_topic_map,
+)
 
 FULL = """
 time = "header"

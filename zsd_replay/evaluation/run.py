@@ -14,7 +14,7 @@ from zsd_replay.evaluation.gate import GateItem, GateScores, gate_items, score_g
 from zsd_replay.evaluation.labels import join_labels, read_labels
 from zsd_replay.evaluation.metrics import EvalScores, LabelledResult, score
 from zsd_replay.replay import run_replay
-from zsd_replay.sources.bag_importer import open_recording
+from zsd_replay.sources.inputs import open_input
 
 __all__ = ["EvalRun", "evaluate", "evaluate_recording", "scenario_of"]
 
@@ -52,14 +52,15 @@ def evaluate_recording(
     the truth at its time.
     """
     try:
-        with path.open("rb") as stream:
-            reader = open_recording(path, stream)  # a ROS bag too
+        with open_input(path) as reader:  # a ROS bag too
             labels = read_labels(reader)
             if not labels:
                 return [], []
             meta = reader.metadata()
             report = run_replay(reader, config, keep_results=True)
     except RecordingError as err:
+        if str(err).startswith(f"{path}: "):
+            raise  # open_input named it already
         raise RecordingError(f"{path}: {err}") from err
     except OSError as err:
         raise RecordingError(f"{path}: cannot read: {err.strerror or err}") from err

@@ -3,6 +3,12 @@
 from zsd_replay.recording.damage import LostRecord
 from zsd_replay.recording.info import CameraCanOffset, RecordingInfo, TopicStats, recording_info
 from zsd_replay.recording.metadata import CONFIG_ATTACHMENT, METADATA_NAME, RecordingMetadata
+from zsd_replay.recording.open import (
+    camera_message_count,
+    open_binary,
+    open_recording,
+    recover_file,
+)
 from zsd_replay.recording.reader import (
     AttachmentInfo,
     ChannelInfo,
@@ -44,10 +50,14 @@ __all__ = [
     "RecoverReport",
     "TopicInfo",
     "TopicStats",
+    "camera_message_count",
     "camera_topics",
     "describe_loss",
+    "open_binary",
+    "open_recording",
     "read_messages",
     "recording_info",
     "recover",
+    "recover_file",
     "require_intact",
 ]

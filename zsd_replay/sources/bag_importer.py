@@ -9,11 +9,11 @@ map's speed field on ``/vehicle/speed`` (source ``import``). Times are the bag's
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import itertools
 import os
 import tempfile
-import weakref
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import BinaryIO
@@ -43,12 +43,11 @@ from zsd_replay.sources.ros.bag import (
     BagRecord,
     BagSpeed,
     RosBag,
-    is_ros_bag,
 )
 from zsd_replay.sources.ros.topic_map import TopicMap
 from zsd_replay.vehicle.decode import CanDecoder
 
-__all__ = ["TOPIC_MAP_ATTACHMENT", "add_bag_channels", "import_bag", "open_bag", "open_recording"]
+__all__ = ["TOPIC_MAP_ATTACHMENT", "add_bag_channels", "import_bag", "open_bag"]
 
 TOPIC_MAP_ATTACHMENT = "topic_map.toml"
 """Name of the attachment that keeps the topic map an import was made with."""
@@ -196,6 +195,7 @@ def import_bag(
     )
 
 
+@contextlib.contextmanager
 def open_bag(
     path: str | os.PathLike[str],
     *,
@@ -203,16 +203,14 @@ def open_bag(
     topic_map_toml: str | None = None,
     camera_topic: str | None = None,
     dbc: cantools.database.Database | None = None,
-) -> RecordingReader:
+) -> Iterator[RecordingReader]:
     """A reader of the bag at ``path`` as a recording, for every command that reads one.
 
     The bag goes through :func:`import_bag` into an anonymous temporary file (not
     compressed: it is read, never kept), so a bag replays exactly as its import does: the
-    same messages, the same digest. The file lives as long as the reader.
+    same messages, the same digest. The file is closed (and gone) on exit.
     """
-    # Owned by the reader (closed when it goes), hence no ``with``.
-    stream = tempfile.TemporaryFile(prefix="zsd-bag-")  # noqa: SIM115
-    try:
+    with tempfile.TemporaryFile(prefix="zsd-bag-") as stream:
         import_bag(
             path,
             stream,
@@ -224,29 +222,7 @@ def open_bag(
             compression="none",
         )
         stream.seek(0)
-        reader = RecordingReader(stream)
-        weakref.finalize(reader, stream.close)
-        return reader
-    except BaseException:
-        stream.close()
-        raise
-
-
-def open_recording(
-    path: str | os.PathLike[str],
-    stream: BinaryIO,
-    *,
-    scan: bool = False,
-    topic_map: TopicMap | None = None,
-    camera_topic: str | None = None,
-) -> RecordingReader:
-    """A reader of ``path``: a ROS bag through :func:`open_bag`, else ``stream`` as it is.
-
-    ``scan`` (check every chunk first) is for a recording; a bag is read whole at import.
-    """
-    if is_ros_bag(path):
-        return open_bag(path, topic_map=topic_map, camera_topic=camera_topic)
-    return RecordingReader(stream, scan=scan)
+        yield RecordingReader(stream)
 
 
 def add_bag_channels(

@@ -33,6 +33,13 @@ from rosbags.typesys.store import Typestore
 
 from zsd_replay.errors import SourceError
 from zsd_replay.sources.ros.images import compressed_format, raw_to_bgr
+from zsd_replay.sources.ros.kind import (
+    BAG_FORMATS,
+    ROS_PROFILES,
+    is_bag,
+    is_ros_bag,
+    mcap_profile,
+)
 from zsd_replay.sources.ros.topic_map import SpeedField, TimeSource, TopicMap
 from zsd_replay.sources.video import encode_jpeg
 
@@ -55,13 +62,6 @@ __all__ = [
     "mcap_profile",
 ]
 
-BAG_FORMATS = {
-    ".bag": "ROS 1 bag",
-    ".mcap": "rosbag2 MCAP",
-    ".db3": "rosbag2 SQLite",
-}
-"""Bag file suffixes read, with the format each names (a rosbag2 directory is read too)."""
-
 COMPRESSED_IMAGE_TYPE = "sensor_msgs/msg/CompressedImage"
 RAW_IMAGE_TYPE = "sensor_msgs/msg/Image"
 CAMERA_TYPES = (COMPRESSED_IMAGE_TYPE, RAW_IMAGE_TYPE)
@@ -78,10 +78,6 @@ bool is_error
 uint8 dlc
 uint8[8] data
 """
-
-_MCAP_MAGIC = b"\x89MCAP0\r\n"
-_MCAP_HEADER_OP = 0x01
-_ROS_PROFILES = frozenset({"ros1", "ros2"})
 
 # What rosbags and the storage below it raise on a damaged, torn or foreign bag.
 _BAG_ERRORS = (
@@ -157,44 +153,6 @@ class BagChannel:
     message_encoding: str
 
 
-def is_bag(path: str | os.PathLike[str]) -> bool:
-    """Whether ``path`` names a bag: a ``.bag``/``.mcap``/``.db3`` file or a rosbag2 folder."""
-    p = Path(path)
-    if p.is_dir():
-        return (p / "metadata.yaml").is_file()
-    return p.suffix.lower() in BAG_FORMATS
-
-
-def mcap_profile(path: str | os.PathLike[str]) -> str | None:
-    """The profile an MCAP file's header names (``"ros2"`` for rosbag2, ``""`` for ours).
-
-    None when ``path`` does not start with an MCAP header.
-    """
-    try:
-        with open(path, "rb") as stream:
-            head = stream.read(8 + 1 + 8 + 4)
-            if len(head) < 21 or head[:8] != _MCAP_MAGIC or head[8] != _MCAP_HEADER_OP:
-                return None
-            (length,) = struct.unpack_from("<I", head, 17)
-            return stream.read(length).decode("utf-8", "replace")
-    except OSError:
-        return None
-
-
-def is_ros_bag(path: str | os.PathLike[str]) -> bool:
-    """Whether ``path`` is a ROS bag rather than one of our recordings.
-
-    A ``.bag`` or ``.db3`` file or a rosbag2 folder is; an MCAP file is when its header
-    names a ROS profile (rosbag2 and mcap-ros2-support write ``ros2``; we write none).
-    """
-    p = Path(path)
-    if p.is_dir():
-        return (p / "metadata.yaml").is_file()
-    if p.suffix.lower() in (".bag", ".db3"):
-        return True
-    return mcap_profile(p) in _ROS_PROFILES
-
-
 def default_typestore() -> Typestore:
     """The types used where a bag carries no definitions: the newest ROS 2 ones and can_msgs."""
     store = get_typestore(Stores.LATEST)
@@ -251,7 +209,7 @@ class RosBag:
         if not self.path.exists():
             raise SourceError(f"{self.path}: no such bag")
         profile = mcap_profile(self.path) if self.path.is_file() else None
-        if profile is not None and profile not in _ROS_PROFILES:
+        if profile is not None and profile not in ROS_PROFILES:
             raise SourceError(
                 f"{self.path}: an MCAP file but not a ROS bag (its profile is {profile!r}, "
                 "not 'ros2'); a zsd-replay recording is read as it is, without import"
