@@ -30,6 +30,7 @@ __all__ = [
     "DetectorConfig",
     "EnhanceConfig",
     "FeaturesConfig",
+    "HealthConfig",
     "MatchingConfig",
     "RoiConfig",
     "RoiProfile",
@@ -230,6 +231,34 @@ class DecisionConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class HealthConfig:
+    """Camera health: frames that are no evidence of the scene (``detector/health.py``).
+
+    Ours (the paper has none); the same in every profile, as a frozen or black camera is
+    no question of the paper's method. No key turns a check off: each range stops short
+    of the value that would.
+    """
+
+    # A frame whose ROI differs from the frame before in at most this share of its pixels
+    # is frozen. A live sensor changes 80-96 % of them between frames, 6-59 % after JPEG
+    # q35 (low texture to asphalt); a frozen buffer none, 0.1-0.25 % with a live clock
+    # burned in after it. Exact equality (0) is always frozen.
+    frozen_share: float = field(default=0.005, metadata=_range(0.0, 0.02))
+    # An ROI with at least extreme_share of its pixels at or below black_level (video
+    # black is 16) is black: a capped lens, a dead sensor, "no signal"; at or above
+    # saturated_level (video white is 235), saturated: blinded.
+    black_level: int = field(default=24, metadata=_range(0, 64))
+    saturated_level: int = field(default=235, metadata=_range(192, 255))
+    extreme_share: float = field(default=0.98, metadata=_range(0.5, 1.0))
+    # An ROI flatter than this (standard deviation, 0..255) is blank: nothing to track.
+    blank_std: float = field(default=2.0, metadata=_range(0.5, 20.0))
+    # A frame more than this many frame periods (the median of the recent ones) after the
+    # window's last frame restarts the window: 2.5 keeps one lost frame and restarts on
+    # two, when the paper discards a trajectory unmatched in 2 consecutive frames.
+    max_gap_periods: float = field(default=2.5, metadata=_range(1.5, 10.0))
+
+
+@dataclass(frozen=True, slots=True)
 class DetectorConfig:
     """Every parameter of the zero-speed detector."""
 
@@ -240,6 +269,7 @@ class DetectorConfig:
     matching: MatchingConfig = MatchingConfig()
     tracks: TracksConfig = TracksConfig()
     decision: DecisionConfig = DecisionConfig()
+    health: HealthConfig = HealthConfig()
 
 
 _T = TypeVar("_T")

@@ -69,12 +69,15 @@ def test_a_large_object_crossing_a_still_background_is_not_moving(profile):
     assert MotionState.STATIC in after
 
 
-@pytest.mark.parametrize("value", [0, 128, 255])
-def test_a_black_or_blank_clip_is_unknown(value):
+@pytest.mark.parametrize(
+    ("value", "reason"),
+    [(0, UnknownReason.BLACK), (128, UnknownReason.BAD_FRAME), (255, UnknownReason.SATURATED)],
+)
+def test_a_black_or_blank_clip_is_unknown(value, reason):
     frames = [np.full((288, 352, 3), value, np.uint8) for _ in range(10)]
     results = run(frames)
     assert {r.state for r in results} == {MotionState.UNKNOWN}
-    assert {r.reason for r in results} == {UnknownReason.BAD_FRAME}
+    assert {r.reason for r in results} == {reason}
     assert not any(r.valid for r in results)
 
 

@@ -21,12 +21,14 @@ from zsd_replay.detector.decision import (
 )
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
+from zsd_replay.detector.health import CameraHealth
 from zsd_replay.detector.matching import MatchResult, match_frames
 from zsd_replay.detector.result import (
     DetectorResult,
     Latency,
     MotionState,
     Overlay,
+    Roi,
     UnknownReason,
     VehicleSignals,
 )
@@ -43,8 +45,6 @@ from zsd_replay.detector.statistics import (
 from zsd_replay.detector.tracks import TrackManager
 
 __all__ = ["ZeroSpeedDetector"]
-
-_BLANK_STD = 2.0  # a region this flat (0..255 grey levels) has nothing to track
 
 
 def _ms(start: int, end: int) -> float:
@@ -93,14 +93,20 @@ class ZeroSpeedDetector:
             gate_px=t.gate_px,
             predict_missed=t.predict_missed,
         )
+        self._health = CameraHealth(self.config.health)
         self.reset()
 
     def reset(self) -> None:
         """Start over as if no frame had been seen."""
         self._frame = 0
+        self._profile: str | None = None
+        self._health.reset()
+        self._restart()
+
+    def _restart(self) -> None:
+        """Restart the window (trajectories, motion history, warm-up); frames keep counting."""
         self._since_reset = 0
         self._prev: Features | None = None
-        self._profile: str | None = None
         self._motions: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
         # The image's position (global motions summed) over the onset and return
         # histories, newest last.
@@ -132,6 +138,14 @@ class ZeroSpeedDetector:
         self._profile = profile
         roi = roi_pixels(cfg.roi.profiles[profile], width, height)
         crop = gray[roi.y0 : roi.y1, roi.x0 : roi.x1]
+        # Camera health first: a frame that is no evidence of the scene stays out of the
+        # window; one that breaks the timeline restarts the window at itself.
+        health = self._health.check(gray, roi, log_time)
+        if not health.feed:
+            return self._no_evidence(health.reason, log_time, roi, profile, switched, t0)
+        if health.restart:
+            self._restart()
+        self._health.fed(gray, log_time)
         t1 = time.perf_counter_ns()
 
         e = cfg.enhance
@@ -143,7 +157,6 @@ class ZeroSpeedDetector:
             clip_max=e.clip_max,
             adaptive=e.adaptive,
         )
-        blank = float(crop.std()) < _BLANK_STD
         scale = 1.0
         work = crop
         if 0 < e.work_width < crop.shape[1]:
@@ -154,17 +167,13 @@ class ZeroSpeedDetector:
         t2 = time.perf_counter_ns()
 
         contrast, edge = self._adapter.thresholds
-        feats = (
-            Features.empty()
-            if blank
-            else detect_sift(
-                enhanced,
-                max_features=cfg.features.max_features,
-                contrast_threshold=contrast,
-                edge_threshold=edge,
-                offset=(roi.x0, roi.y0),
-                scale=scale,
-            )
+        feats = detect_sift(
+            enhanced,
+            max_features=cfg.features.max_features,
+            contrast_threshold=contrast,
+            edge_threshold=edge,
+            offset=(roi.x0, roi.y0),
+            scale=scale,
         )
         self._adapter.update(len(feats))
         t3 = time.perf_counter_ns()
@@ -256,7 +265,7 @@ class ZeroSpeedDetector:
         if held:
             state = MotionState.MOVING
         window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0
-        reason = self._unknown_reason(crop, blank, len(feats), stats.n)
+        reason = self._unknown_reason(crop, len(feats), stats.n)
         steady = (
             len(motions) == cfg.tracks.window - 1
             and steady_motion(motions, th.per_interval) > th.mean
@@ -267,6 +276,9 @@ class ZeroSpeedDetector:
             state, reason = MotionState.MOVING, UnknownReason.NONE
         elif reason is not UnknownReason.NONE:
             state = MotionState.UNKNOWN
+        if health.reason is not UnknownReason.NONE:
+            # The window restarted at this frame: its own fault is why it is unknown.
+            state, reason = MotionState.UNKNOWN, health.reason
         t7 = time.perf_counter_ns()
 
         result = DetectorResult(
@@ -351,8 +363,48 @@ class ZeroSpeedDetector:
         self._launch = replace(launch, left=launch.left - 1)
         return True
 
+    def _no_evidence(
+        self,
+        reason: UnknownReason,
+        log_time: int,
+        roi: Roi,
+        profile: str,
+        switched: bool,
+        t0: int,
+    ) -> DetectorResult:
+        """The result of a frame the health check kept out of the window: unknown, no stats."""
+        total = _ms(t0, time.perf_counter_ns())
+        clip = self.config.enhance.clahe_clip
+        contrast, edge = self._adapter.thresholds
+        result = DetectorResult(
+            frame=self._frame,
+            log_time=log_time,
+            state=MotionState.UNKNOWN,
+            valid=False,
+            reason=reason,
+            mean_displacement_px=0.0,
+            sigma_x_px=0.0,
+            sigma_y_px=0.0,
+            sigma_px=0.0,
+            keypoints=0,
+            matches=0,
+            inliers=0,
+            tracks=len(self._tracks.tracks),
+            full_tracks=0,
+            roi_px=roi,
+            roi_profile=profile,
+            roi_switched=switched,
+            clahe_clip=clip,
+            contrast_threshold=contrast,
+            edge_threshold=edge,
+            latency=Latency(roi=total, total=total),
+            overlay=self._overlay(Features.empty(), MatchResult.none()) if self.overlay else None,
+        )
+        self._frame += 1
+        return result
+
     def _unknown_reason(
-        self, crop: npt.NDArray[np.uint8], blank: bool, keypoints: int, full: int
+        self, crop: npt.NDArray[np.uint8], keypoints: int, full: int
     ) -> UnknownReason:
         d = self.config.decision
         window = self.config.tracks.window
@@ -364,8 +416,6 @@ class ZeroSpeedDetector:
                 self._light_hold = window
             elif self._light_hold > 0:
                 self._light_hold -= 1
-        if blank:
-            return UnknownReason.BAD_FRAME
         if keypoints < d.min_keypoints:
             return UnknownReason.LOW_TEXTURE
         if self._light_hold > 0:

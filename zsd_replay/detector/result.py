@@ -35,7 +35,14 @@ class MotionState(str, enum.Enum):
 
 
 class UnknownReason(str, enum.Enum):
-    """Why a frame is ``unknown``; ``NONE`` on a valid frame."""
+    """Why a frame is ``unknown``; ``NONE`` on a valid frame.
+
+    The camera-health reasons (``detector/health.py``): ``BAD_FRAME`` a blank (uniform) ROI,
+    ``BLACK`` and ``SATURATED`` an ROI almost all at black or at white, ``FROZEN`` the same
+    pixels as the frame before, ``TIME_BACKWARDS`` a frame time not after the one before,
+    ``FRAME_GAP`` a frame time more than a few frame periods after the last frame of the
+    window, ``RESOLUTION_CHANGE`` a frame of another size than the window's.
+    """
 
     NONE = ""
     WARMUP = "warmup"
@@ -43,6 +50,12 @@ class UnknownReason(str, enum.Enum):
     LOW_TEXTURE = "low_texture"
     LIGHT_CHANGE = "light_change"
     BAD_FRAME = "bad_frame"
+    BLACK = "black"
+    SATURATED = "saturated"
+    FROZEN = "frozen"
+    TIME_BACKWARDS = "time_backwards"
+    FRAME_GAP = "frame_gap"
+    RESOLUTION_CHANGE = "resolution_change"
 
 
 @dataclass(frozen=True, slots=True)

@@ -32,6 +32,12 @@ _REASON_TO_PB = MappingProxyType(
         UnknownReason.LOW_TEXTURE: pb.UnknownReason.UNKNOWN_REASON_LOW_TEXTURE,
         UnknownReason.LIGHT_CHANGE: pb.UnknownReason.UNKNOWN_REASON_LIGHT_CHANGE,
         UnknownReason.BAD_FRAME: pb.UnknownReason.UNKNOWN_REASON_BAD_FRAME,
+        UnknownReason.BLACK: pb.UnknownReason.UNKNOWN_REASON_BLACK,
+        UnknownReason.SATURATED: pb.UnknownReason.UNKNOWN_REASON_SATURATED,
+        UnknownReason.FROZEN: pb.UnknownReason.UNKNOWN_REASON_FROZEN,
+        UnknownReason.TIME_BACKWARDS: pb.UnknownReason.UNKNOWN_REASON_TIME_BACKWARDS,
+        UnknownReason.FRAME_GAP: pb.UnknownReason.UNKNOWN_REASON_FRAME_GAP,
+        UnknownReason.RESOLUTION_CHANGE: pb.UnknownReason.UNKNOWN_REASON_RESOLUTION_CHANGE,
     }
 )
 _REASON_FROM_PB = MappingProxyType({v: k for k, v in _REASON_TO_PB.items()})

@@ -15,12 +15,24 @@ class UnknownReason(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     UNKNOWN_REASON_LOW_TEXTURE: _ClassVar[UnknownReason]
     UNKNOWN_REASON_LIGHT_CHANGE: _ClassVar[UnknownReason]
     UNKNOWN_REASON_BAD_FRAME: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_BLACK: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_SATURATED: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_FROZEN: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_TIME_BACKWARDS: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_FRAME_GAP: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_RESOLUTION_CHANGE: _ClassVar[UnknownReason]
 UNKNOWN_REASON_NONE: UnknownReason
 UNKNOWN_REASON_WARMUP: UnknownReason
 UNKNOWN_REASON_FEW_TRACKS: UnknownReason
 UNKNOWN_REASON_LOW_TEXTURE: UnknownReason
 UNKNOWN_REASON_LIGHT_CHANGE: UnknownReason
 UNKNOWN_REASON_BAD_FRAME: UnknownReason
+UNKNOWN_REASON_BLACK: UnknownReason
+UNKNOWN_REASON_SATURATED: UnknownReason
+UNKNOWN_REASON_FROZEN: UnknownReason
+UNKNOWN_REASON_TIME_BACKWARDS: UnknownReason
+UNKNOWN_REASON_FRAME_GAP: UnknownReason
+UNKNOWN_REASON_RESOLUTION_CHANGE: UnknownReason
 
 class Roi(_message.Message):
     __slots__ = ("x0", "y0", "x1", "y1")
