@@ -64,7 +64,7 @@ def test_toml_round_trip(name):
 
 
 BAD = [
-    ("[decision]\nmean_threshold_px = -1.0", "decision.mean_threshold_px = -1.0", "[0, inf]"),
+    ("[decision]\nmean_threshold_px = -1.0", "decision.mean_threshold_px = -1.0", "[0, 16]"),
     ("[decision]\nsigma_threshold_px = -0.1", "decision.sigma_threshold_px = -0.1", "[0"),
     ("[roi.profiles.default]\ntop = 1.5", "roi.profiles.default.top = 1.5", "[0, 1]"),
     ("[roi.profiles.default]\nleft = -0.2", "roi.profiles.default.left = -0.2", "[0, 1]"),
@@ -112,7 +112,7 @@ def test_unknown_profile_is_a_config_error():
 
 @settings(max_examples=60, deadline=None)
 @given(
-    mean=st.floats(0.0, 50.0, allow_nan=False),
+    mean=st.floats(0.0, 16.0, allow_nan=False),
     sigma=st.floats(0.0, 5.0, allow_nan=False),
     window=st.integers(2, 100),
     top=st.floats(0.0, 0.49),

@@ -156,14 +156,19 @@ class TracksConfig:
 class DecisionConfig:
     """Displacement statistics and the dual-threshold decision matrix (paper section 3.4)."""
 
-    mean_threshold_px: float = field(default=2.05, metadata=_range(0.0))  # kCumulativeThresh
-    sigma_threshold_px: float = field(default=0.23, metadata=_range(0.0))  # kSdThresh
+    # The gate suppresses brakes only on standing, so the mean threshold bounds what the
+    # camera can still call moving: CCVS1 reads 0 below 3 km/h, where a truck moves about
+    # 32 px over the window at 704 px and 25 fps (0.3 km/h: 0.8 px a frame). Above 16 px
+    # (8 x the paper's) the camera would miss creeping that CAN cannot see either.
+    mean_threshold_px: float = field(default=2.05, metadata=_range(0.0, 16.0))  # kCumulative
+    # Static against vibration, both standing; a spread of 5 px is no localisation noise.
+    sigma_threshold_px: float = field(default=0.23, metadata=_range(0.0, 5.0))  # kSdThresh
     # The paper does not say how sigma_x and sigma_y combine; "max" makes either axis
     # count, "norm" is sqrt(sx^2 + sy^2).
     sigma_combine: str = field(default="max", metadata=_choices("max", "norm"))
     # Ours: "robust" uses the median displacement and 1.4826 * MAD instead of mean and std.
     statistics: str = field(default="paper", metadata=_choices("paper", "robust"))
-    min_tracks: int = field(default=10, metadata=_range(1, 100_000))
+    min_tracks: int = field(default=10, metadata=_range(4, 100_000))
     # Ours: with fewer than min_tracks full trajectories, a window whose frame-to-frame
     # global motions each exceed mean_threshold_px / (window - 1), all one way, and sum to
     # more than mean_threshold_px is moving rather than unknown (moving is the safe side).
@@ -177,15 +182,16 @@ class DecisionConfig:
     # Ours: rigid cab shake moves all features together, which the spread cannot see. The
     # RMS of the frame-to-frame global motion about its mean over the window, in px, above
     # shake_threshold_px is vibration. 0 disables it.
-    shake_threshold_px: float = field(default=0.0, metadata=_range(0.0))
+    shake_threshold_px: float = field(default=0.0, metadata=_range(0.0, 5.0))
     # Ours: the frame-to-frame global motion (the median of the inliers' displacements,
     # which the shake, onset, return and steady rules use) leaves out inliers that moved
     # less than stuck_px while they are no more than half of them: features stuck to the
     # image (heavy compression's block pattern, burned-in text, the truck's body) stay put
     # while the road creeps by and would pull the median toward 0. Scaled with width like
     # the motion thresholds, not with the frame rate: it sits on the localisation noise of
-    # a feature that did not move. 0 keeps every inlier.
-    stuck_px: float = field(default=0.0, metadata=_range(0.0, 100.0))
+    # a feature that did not move. 0 keeps every inlier; 2 px a frame (0.75 km/h at 704 px)
+    # is no feature at rest.
+    stuck_px: float = field(default=0.0, metadata=_range(0.0, 2.0))
     # Ours: motion onset. The image's position (the frame-to-frame global motions summed)
     # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
     # latest motion above onset_rate times the mean threshold's per-interval share
@@ -196,9 +202,9 @@ class DecisionConfig:
     # start or a lost frame) the rule runs only on a window whose motions all go one
     # way. 0 frames disables it.
     onset_history: int = field(default=0, metadata=_range(0, 1000))
-    onset_rate: float = field(default=1.0, metadata=_range(0.0, 100.0))
-    onset_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
-    onset_envelope_share: float = field(default=0.4, metadata=_range(0.0, 100.0))
+    onset_rate: float = field(default=1.0, metadata=_range(0.0, 10.0))
+    onset_margin: float = field(default=0.5, metadata=_range(0.0, 10.0))
+    onset_envelope_share: float = field(default=0.4, metadata=_range(0.0, 10.0))
     # Ours: once the onset rule says moving, the truck stays moving for up to onset_hold
     # frames while the image stays past the edge of the envelope it left by the bar it
     # cleared. A truck pulling away keeps going while the window's mean catches up; out
@@ -214,17 +220,19 @@ class DecisionConfig:
     # return_history and return_recent frames ago, it has been here before: not moving
     # by the mean rule (the onset rule may still say moving). A truck at 0.3 km/h
     # (about 0.8 px per frame at 704 px) is 6 px past where it was 8 frames ago, more than
-    # a 1.5 px shake can take back. 0 frames disables it.
+    # a 1.5 px shake can take back. 0 frames disables it. The rule withholds moving, so it
+    # is bounded: at least 4 recent frames (a 0.3 km/h truck is 3.2 px on) and a margin of
+    # at most 2 shares (1 px at 704 px).
     return_history: int = field(default=0, metadata=_range(0, 1000))
-    return_recent: int = field(default=8, metadata=_range(1, 1000))
-    return_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
+    return_recent: int = field(default=8, metadata=_range(4, 1000))
+    return_margin: float = field(default=0.5, metadata=_range(0.0, 2.0))
     # Ours: the motion thresholds (mean, shake) hold at reference_width px and scale with
     # frame width / reference_width; the spread threshold does not, as it sits on the
     # localisation noise floor. 0 disables scaling (thresholds in raw pixels, as the paper).
-    reference_width: int = field(default=0, metadata=_range(0, 100_000))
+    reference_width: int = field(default=0, metadata=_range(0, 4096))
     # Ours: the mean threshold holds at reference_fps; at another frame rate it is scaled by
     # the window's real duration over (window - 1) / reference_fps. 0 disables it.
-    reference_fps: float = field(default=0.0, metadata=_range(0.0, 1000.0))
+    reference_fps: float = field(default=0.0, metadata=_range(0.0, 60.0))
     # Ours: a jump of the ROI's mean brightness larger than this (0..255) between frames
     # makes the next window frames unknown. 0 disables it.
     light_jump: float = field(default=0.0, metadata=_range(0.0, 255.0))
@@ -411,6 +419,15 @@ def _validate(cfg: DetectorConfig) -> None:
             f"features.max_features = {f.max_features!r}"
         )
     d = cfg.decision
+    # The motion thresholds are multiplied by width / reference_width and by the frame
+    # period x reference_fps: a reference far from any camera's would scale them out of
+    # reach (reference_width = 1 makes 2.05 px at 704 px wide 1443 px).
+    for key, value, lo, hi in (
+        ("reference_width", d.reference_width, 160, 4096),
+        ("reference_fps", d.reference_fps, 5.0, 60.0),
+    ):
+        if value != 0 and not lo <= value <= hi:
+            raise ConfigError(f"decision.{key} = {value!r}: must be 0 (off) or in [{lo:g}, {hi:g}]")
     if d.return_history > 0 and d.return_recent >= d.return_history:
         raise ConfigError(
             f"decision.return_recent = {d.return_recent!r} must be less than "
