@@ -65,7 +65,14 @@ from zsd_replay.replay.review import (
     event_record,
     review_recording,
 )
-from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate_clip
+from zsd_replay.synth import (
+    SCENARIOS,
+    ClipSpec,
+    Confounder,
+    benchmark_set,
+    fault_set,
+    generate_clip,
+)
 from zsd_replay.synth.confounders import parse_confounders
 from zsd_replay.synth.record import SynthWriteReport, write_synth_recording
 from zsd_replay.timespec import parse_time
@@ -574,18 +581,29 @@ def synth(
 @click.option("--size", default="704x576", show_default=True, help="WIDTHxHEIGHT.")
 @click.option("--seeds", default="0,1", show_default=True, help="Comma-separated seeds.")
 @click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@click.option(
+    "--faults",
+    is_flag=True,
+    help="Write the fault matrix instead: camera and bus faults, expected states in the labels.",
+)
 @handle_errors
-def synth_set(outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality: int) -> None:
+def synth_set(
+    outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality: int, faults: bool
+) -> None:
     """Write the whole benchmark set: every scenario, every confounder, some combinations.
 
     Per seed also idling and stop-and-go under the strongest cab shake (the image swings
-    1-1.5 px; the default draws give 0.2-0.6 px).
+    1-1.5 px; the default draws give 0.2-0.6 px). With --faults, the fault matrix: a
+    frozen camera (whole clip, halfway), dropped and duplicated frames, a camera clock
+    that jumps, a covered lens, CAN silence, a stuck speed, CCVS1 "not available", an
+    AEBS1 demand held across a launch, OBD-II polled slowly.
     """
     try:
         seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
     except ValueError as err:
         raise click.BadParameter(f"{seeds!r}: expected integers like 0,1") from err
-    specs = benchmark_set(seconds=seconds, size=_size(size), seeds=seed_list or (0,))
+    make = fault_set if faults else benchmark_set
+    specs = make(seconds=seconds, size=_size(size), seeds=seed_list or (0,))
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as err:

@@ -19,15 +19,25 @@ from zsd_replay.synth.clip import (
     SynthFrame,
     SynthRecording,
     benchmark_set,
+    fault_set,
     generate,
     generate_clip,
 )
-from zsd_replay.synth.confounders import Confounder, parse_confounders
+from zsd_replay.synth.confounders import (
+    CAMERA_FAULTS,
+    CAN_FAULTS,
+    Confounder,
+    Fault,
+    parse_confounders,
+    parse_faults,
+)
 from zsd_replay.synth.scenarios import SCENARIOS, MotionProfile, Scenario, scenario
 from zsd_replay.synth.scene import CameraOffset, CameraSpec, GroundScene, ShakeModel, ShakeSpec
 from zsd_replay.synth.texture import TextureStyle
 
 __all__ = [
+    "CAMERA_FAULTS",
+    "CAN_FAULTS",
     "SCENARIOS",
     "AebsSample",
     "BrakeDemand",
@@ -39,6 +49,7 @@ __all__ = [
     "ClipSpec",
     "Confounder",
     "Dropout",
+    "Fault",
     "FrameLabel",
     "GroundScene",
     "MotionProfile",
@@ -53,9 +64,11 @@ __all__ = [
     "TextureStyle",
     "XbrSample",
     "benchmark_set",
+    "fault_set",
     "generate",
     "generate_clip",
     "parse_confounders",
+    "parse_faults",
     "scenario",
     "simulate_can",
 ]

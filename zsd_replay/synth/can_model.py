@@ -91,6 +91,9 @@ class BrakeEvent:
     system_state: int
     false_braking: bool
     max_true_speed_kmh: float
+    # The first time the truck truly moves while the demand is on (a demand held across a
+    # launch), ns; None when it stands throughout or moves from the start.
+    launch_ns: int | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,6 +134,14 @@ class CanModelSpec:
     # where the profile has them; () for none.
     brake_demands: tuple[BrakeDemand, ...] | None = None
     false_below_kmh: float = 3.0  # a demand while the truck is slower than this is false
+    # Faults. From stuck_from_s on, every speed source repeats the value it had then.
+    stuck_from_s: float | None = None
+    # In [start_s, end_s), CCVS1 sends its speed as "not available" (0xFFFF).
+    ccvs1_not_available: tuple[float, float] | None = None
+    # Instead of the drawn demands: one from hold_lead_s before the first launch from
+    # standing to hold_lead_s after it (an AEBS1 demand held while the truck pulls away).
+    hold_across_launch: bool = False
+    hold_lead_s: float = 1.0
 
     def validate(self) -> None:
         """Reject rates and thresholds that no bus would have."""
@@ -150,6 +161,13 @@ class CanModelSpec:
         for d in self.dropouts:
             if not 0.0 <= d.start_s < d.end_s:
                 raise ConfigError(f"can.dropouts: {d!r}: need 0 <= start_s < end_s")
+        if self.stuck_from_s is not None and self.stuck_from_s < 0.0:
+            raise ConfigError(f"can.stuck_from_s={self.stuck_from_s!r}: expected >= 0")
+        na = self.ccvs1_not_available
+        if na is not None and not 0.0 <= na[0] < na[1]:
+            raise ConfigError(f"can.ccvs1_not_available={na!r}: need 0 <= start_s < end_s")
+        if not 0.1 <= self.hold_lead_s <= 10.0:
+            raise ConfigError(f"can.hold_lead_s={self.hold_lead_s!r}: expected 0.1..10 s")
         for b in self.brake_demands or ():
             if b.system_state not in (AEBS_WARNING_WITH_BRAKING, AEBS_EMERGENCY_BRAKING):
                 raise ConfigError(f"can.brake_demands: {b!r}: system_state must be 6 or 7")
@@ -216,6 +234,42 @@ def _auto_demands(
     return tuple(sorted(demands, key=lambda d: d.start_s))
 
 
+def _launch_demand(profile: SpeedProfile, spec: CanModelSpec) -> tuple[BrakeDemand, ...]:
+    """A demand from standing held across the launch after the longest stand.
+
+    It starts ``hold_lead_s`` before the launch, or halfway through the stand when that
+    is shorter (so the stand before it can be confirmed), and ends ``hold_lead_s`` after.
+    """
+    dt = 0.001
+    t = np.arange(0.0, profile.seconds, dt)
+    moving = profile.speed_kmh_at(t) > 0.0
+    starts = np.flatnonzero(~moving[:-1] & moving[1:]) + 1
+    stops = np.flatnonzero(moving[:-1] & ~moving[1:]) + 1
+    best: tuple[float, float] | None = None  # (stand, launch), s
+    for k in starts:
+        before = stops[stops < k]
+        stand = float(t[k] - (t[before[-1]] if len(before) else 0.0))
+        if best is None or stand > best[0]:
+            best = (stand, float(t[k]))
+    if best is None:
+        return ()
+    stand, launch = best
+    lead = min(spec.hold_lead_s, 0.5 * stand)
+    return (BrakeDemand(round(launch - lead, 3), round(lead + spec.hold_lead_s, 3)),)
+
+
+def _first_launch(profile: SpeedProfile, start_s: float, end_s: float) -> int | None:
+    """The first time in ``[start_s, end_s)`` the truck moves after standing, ns; or None."""
+    t = np.arange(start_s, end_s, 0.001)
+    if len(t) < 2:
+        return None
+    moving = profile.speed_kmh_at(t) > 0.0
+    if moving[0]:
+        return None
+    k = np.flatnonzero(moving)
+    return _to_ns(float(t[k[0]])) if len(k) else None
+
+
 def _xbr_demand(state: int) -> float:
     return -2.5 if state == AEBS_WARNING_WITH_BRAKING else -5.0
 
@@ -242,6 +296,7 @@ def simulate_can(profile: SpeedProfile, spec: CanModelSpec, *, seed: int = 0) ->
         )
         true_v = profile.speed_kmh_at(times)
         noise = rng.normal(0.0, spec.ccvs1_noise_kmh, len(times))
+        held: float | None = None
         for t, v, n in zip(times, true_v, noise, strict=True):
             if _in_dropout(float(t), SpeedSource.CCVS1, spec.dropouts):
                 continue
@@ -249,24 +304,40 @@ def simulate_can(profile: SpeedProfile, spec: CanModelSpec, *, seed: int = 0) ->
                 reading = 0.0
             else:
                 reading = max(0.0, round((v + n) * 256.0) / 256.0)
+            if spec.stuck_from_s is not None and t >= spec.stuck_from_s:
+                held = reading if held is None else held
+                reading = held
+            na = spec.ccvs1_not_available
+            if na is not None and na[0] <= t < na[1]:
+                signals.append(
+                    (_to_ns(t), 0, SpeedSample(_to_ns(t), SpeedSource.CCVS1, 0.0, valid=False))
+                )
+                continue
             signals.append((_to_ns(t), 0, SpeedSample(_to_ns(t), SpeedSource.CCVS1, reading)))
 
     if spec.obd2:
         polls = _ticks(seconds, spec.obd2_period_ms, 0.0)
         latency = rng.uniform(*spec.obd2_latency_ms, len(polls)) / 1000.0
         true_v = profile.speed_kmh_at(polls)
+        held_obd: float | None = None
         for t, lat, v in zip(polls, latency, true_v, strict=True):
             answer = float(t + lat)
             if answer >= seconds or _in_dropout(answer, SpeedSource.OBD2, spec.dropouts):
                 continue
             reading = float(min(255, math.floor(v)))
+            if spec.stuck_from_s is not None and answer >= spec.stuck_from_s:
+                held_obd = reading if held_obd is None else held_obd
+                reading = held_obd
             signals.append(
                 (_to_ns(answer), 1, SpeedSample(_to_ns(answer), SpeedSource.OBD2, reading))
             )
 
-    demands = (
-        _auto_demands(profile, spec, rng) if spec.brake_demands is None else spec.brake_demands
-    )
+    if spec.hold_across_launch:
+        demands = _launch_demand(profile, spec)
+    elif spec.brake_demands is None:
+        demands = _auto_demands(profile, spec, rng)
+    else:
+        demands = spec.brake_demands
     events: list[BrakeEvent] = []
     for d in demands:
         end = min(d.start_s + d.duration_s, seconds)
@@ -276,7 +347,12 @@ def simulate_can(profile: SpeedProfile, spec: CanModelSpec, *, seed: int = 0) ->
         vmax = float(np.max(profile.speed_kmh_at(span)))
         events.append(
             BrakeEvent(
-                _to_ns(d.start_s), _to_ns(end), d.system_state, vmax < spec.false_below_kmh, vmax
+                _to_ns(d.start_s),
+                _to_ns(end),
+                d.system_state,
+                vmax < spec.false_below_kmh,
+                vmax,
+                _first_launch(profile, d.start_s, end),
             )
         )
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import cv2
@@ -13,12 +13,14 @@ import numpy.typing as npt
 
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError
-from zsd_replay.synth.can_model import BrakeEvent, CanModelSpec, Signal, simulate_can
+from zsd_replay.synth.can_model import BrakeEvent, CanModelSpec, Dropout, Signal, simulate_can
 from zsd_replay.synth.confounders import (
     COLOURED,
     Confounder,
     ConfounderRenderer,
+    Fault,
     parse_confounders,
+    parse_faults,
 )
 from zsd_replay.synth.scenarios import SCENARIOS, MotionProfile, scenario, true_state
 from zsd_replay.synth.scene import CameraSpec, GroundScene, ShakeModel, ShakeSpec
@@ -30,6 +32,7 @@ __all__ = [
     "SynthFrame",
     "SynthRecording",
     "benchmark_set",
+    "fault_set",
     "generate",
     "generate_clip",
 ]
@@ -57,11 +60,13 @@ class ClipSpec:
     camera: CameraSpec = field(default_factory=CameraSpec)
     shake: ShakeSpec = field(default_factory=ShakeSpec)
     can: CanModelSpec = field(default_factory=CanModelSpec)
+    faults: tuple[Fault, ...] = ()
 
     def __post_init__(self) -> None:
-        """Normalize the confounders and reject impossible values."""
+        """Normalize the confounders and faults and reject impossible values."""
         scenario(self.scenario)  # raises on an unknown name
         object.__setattr__(self, "confounders", parse_confounders(self.confounders))
+        object.__setattr__(self, "faults", parse_faults(self.faults))
         if not 0.2 <= self.seconds <= 3600.0:
             raise ConfigError(f"seconds={self.seconds!r}: expected 0.2..3600")
         if not 1.0 <= self.fps <= 240.0:
@@ -87,6 +92,8 @@ class ClipSpec:
         name = f"{self.scenario}-s{self.seed}" + (f"-{tail}" if tail else "")
         if self.shake != ShakeSpec():
             name += f"-shake{self.shake.min_px:g}-{self.shake.max_px:g}"
+        if self.faults:
+            name += "-fault-" + "+".join(f.value for f in self.faults)
         return name
 
 
@@ -98,6 +105,11 @@ class FrameLabel:
     5-frame window ending at this frame (4 frame intervals; shorter at the clip's start), from
     the truck's travel alone: what the detector's mean displacement would be without shake.
     ``shake_px``: the image offset that cab shake adds at the ROI centre in this frame.
+    ``faults``: the clip's faults that act on this frame. ``expected`` and
+    ``expected_reason``: what the detector must say of this frame because of them (a
+    frozen frame is ``unknown``, ``frozen``), or None and "" where the truth decides.
+    The state, speed and engine are the truck's at the frame's true time, which a camera
+    clock that jumped no longer stamps it with.
     """
 
     frame_index: int
@@ -109,6 +121,81 @@ class FrameLabel:
     confounders: tuple[Confounder, ...]
     ground_disp_5f_px: float
     shake_px: float
+    faults: tuple[Fault, ...] = ()
+    expected: MotionState | None = None
+    expected_reason: str = ""
+
+
+_JUMP_NS = NS // 2  # the camera clock's step forward under Fault.TIME_JUMP
+_COVER_GAIN = 0.04  # what a hand or a cap over the lens lets through
+
+
+def _fault_can(can: CanModelSpec, faults: tuple[Fault, ...], seconds: float) -> CanModelSpec:
+    """The bus spec with the clip's CAN faults applied."""
+    if Fault.CAN_SILENCE in faults:
+        can = replace(can, dropouts=(*can.dropouts, Dropout(0.4 * seconds, 0.7 * seconds)))
+    if Fault.CAN_STUCK in faults:
+        can = replace(can, stuck_from_s=0.3 * seconds)
+    if Fault.CCVS1_NOT_AVAILABLE in faults:
+        can = replace(can, ccvs1_not_available=(0.3 * seconds, 0.7 * seconds))
+    if Fault.AEBS_HELD_LAUNCH in faults:
+        can = replace(can, hold_across_launch=True, hold_lead_s=min(1.0, 0.2 * seconds))
+    if Fault.OBD2_SLOW in faults:
+        can = replace(can, ccvs1=False, obd2_period_ms=1000.0)
+    return can
+
+
+def _frame_plan(
+    n: int, fps: float, faults: tuple[Fault, ...]
+) -> tuple[list[int], list[int], list[int], dict[int, str]]:
+    """Per output frame: its true frame, the frame it shows, its stamped time, what is due.
+
+    Returns, per output frame, the index of the true frame whose moment it is, the index
+    of the true frame whose picture it shows, the time the camera stamps it with (ns),
+    and, by output frame, the reason the detector must give.
+    """
+    period = NS / fps
+    shown = list(range(n))
+    kept = list(range(n))
+    due: dict[int, str] = {}
+    third, two_thirds, half = n // 3, 2 * n // 3, n // 2
+    if Fault.DROPPED_FRAMES in faults:
+        # One frame lost (the window carries on), then three (it restarts).
+        lost = {third, two_thirds, two_thirds + 1, two_thirds + 2}
+        kept = [i for i in kept if i not in lost]
+        shown = list(kept)
+    if Fault.DUPLICATED_FRAMES in faults:
+        for at in (third, two_thirds):
+            if 0 < at < len(shown):
+                shown[at] = shown[at - 1]
+    if Fault.FROZEN in faults:
+        shown = [shown[0]] * len(shown)
+    if Fault.FROZEN_HALF in faults:
+        shown = [shown[min(k, half)] for k in range(len(shown))]
+    stamped = [round(i * period) for i in kept]
+    if Fault.TIME_JUMP in faults:
+        stamped = [t + (_JUMP_NS if i >= half else 0) for i, t in zip(kept, stamped, strict=True)]
+    for k in range(1, len(shown)):
+        if shown[k] == shown[k - 1]:
+            due[k] = "frozen"
+    restart: list[int | None] = []
+    if Fault.DROPPED_FRAMES in faults:
+        restart.append(kept.index(two_thirds + 3) if two_thirds + 3 in kept else None)
+    if Fault.TIME_JUMP in faults:
+        restart.append(kept.index(half) if half in kept else None)
+    if Fault.LENS_COVERED in faults:
+        for k, i in enumerate(kept):
+            if third <= i < two_thirds:
+                due[k] = "black"
+        restart.append(kept.index(two_thirds) if two_thirds in kept else None)
+    for first in restart:
+        if first is None:
+            continue
+        due[first] = "frame_gap"
+        # The restarting frame and the next WINDOW - 2 are unknown while the window fills.
+        for j in range(first + 1, min(first + WINDOW - 1, len(kept))):
+            due.setdefault(j, "warmup")
+    return kept, shown, stamped, due
 
 
 class SynthFrame(NamedTuple):
@@ -140,22 +227,28 @@ class SynthRecording:
         self.confounders = ConfounderRenderer(
             spec.confounders, spec.size, seed=spec.seed, seconds=spec.seconds
         )
-        trace = simulate_can(self.profile, spec.can, seed=spec.seed)
+        self.can = _fault_can(spec.can, spec.faults, spec.seconds)
+        trace = simulate_can(self.profile, self.can, seed=spec.seed)
         self.signals: tuple[Signal, ...] = trace.signals
         self.brake_events: tuple[BrakeEvent, ...] = trace.brake_events
-        self.frame_times_ns: tuple[int, ...] = tuple(
-            round(i * NS / spec.fps) for i in range(spec.n_frames)
-        )
-        self.labels: tuple[FrameLabel, ...] = tuple(self._label(i) for i in range(spec.n_frames))
+        kept, shown, stamped, due = _frame_plan(spec.n_frames, spec.fps, spec.faults)
+        # Output frame k is the moment of true frame kept[k], shows the picture of true
+        # frame shown[k] and is stamped stamped[k] ns.
+        self._true = tuple(kept)
+        self._shown = tuple(shown)
+        self.frame_times_ns: tuple[int, ...] = tuple(stamped)
+        self._due = due
+        self.labels: tuple[FrameLabel, ...] = tuple(self._label(k) for k in range(len(stamped)))
 
     def __len__(self) -> int:
-        """Return the number of frames."""
-        return self.spec.n_frames
+        """Return the number of frames (fewer than the spec's when frames are dropped)."""
+        return len(self.frame_times_ns)
 
     def _t(self, index: int) -> float:
         return index / self.spec.fps
 
-    def _label(self, index: int) -> FrameLabel:
+    def _label(self, k: int) -> FrameLabel:
+        index = self._true[k]
         t = self._t(index)
         speed = float(self.profile.speed_kmh_at(t))
         engine = bool(self.profile.engine_on_at(t))
@@ -164,9 +257,10 @@ class SynthRecording:
         )
         disp = self.scene.ground_displacement_px(self.scene.roi_center, travel) if travel else 0.0
         dx, dy = self.scene.image_shift_px(self.shake.offset_at(t)) if engine else (0.0, 0.0)
+        reason = self._due.get(k, "")
         return FrameLabel(
-            frame_index=index,
-            log_time=self.frame_times_ns[index],
+            frame_index=k,
+            log_time=self.frame_times_ns[k],
             state=true_state(speed, engine),
             speed_kmh=speed,
             engine_on=engine,
@@ -174,7 +268,28 @@ class SynthRecording:
             confounders=self.confounders.active(t),
             ground_disp_5f_px=disp,
             shake_px=math.hypot(dx, dy),
+            faults=self._faults_at(index),
+            expected=MotionState.UNKNOWN if reason else None,
+            expected_reason=reason,
         )
+
+    def _covered(self, index: int) -> bool:
+        n = self.spec.n_frames
+        return Fault.LENS_COVERED in self.spec.faults and n // 3 <= index < 2 * n // 3
+
+    def _faults_at(self, index: int) -> tuple[Fault, ...]:
+        """The clip's faults that act at true frame ``index`` (the bus's over their span)."""
+        n, t = self.spec.n_frames, self._t(index)
+        seconds = self.spec.seconds
+        span = {
+            Fault.FROZEN: True,
+            Fault.FROZEN_HALF: index >= n // 2,
+            Fault.LENS_COVERED: self._covered(index),
+            Fault.CAN_SILENCE: 0.4 * seconds <= t < 0.7 * seconds,
+            Fault.CAN_STUCK: t >= 0.3 * seconds,
+            Fault.CCVS1_NOT_AVAILABLE: 0.3 * seconds <= t < 0.7 * seconds,
+        }
+        return tuple(f for f in self.spec.faults if span.get(f, True))
 
     def render(self, index: int) -> U8Image:
         """Render frame ``index`` as BGR uint8 (in any order: each frame has its own seed)."""
@@ -185,6 +300,9 @@ class SynthRecording:
         engine = bool(self.profile.engine_on_at(t))
         offset = self.shake.offset_at(t, 1.0 if engine else 0.0)
         lum = self.scene.render(float(self.profile.position_m_at(t)), offset)
+        if self._covered(index):
+            # Light through a hand or a cap: a dim blur of the scene, before the sensor.
+            lum = np.asarray(cv2.GaussianBlur(lum, (0, 0), 25.0), np.float32) * _COVER_GAIN
         conf = self.confounders
         coloured = bool(conf.enabled & COLOURED)
         img = lum
@@ -207,13 +325,15 @@ class SynthRecording:
         return conf.compress(out)
 
     def frame(self, index: int) -> SynthFrame:
-        """Frame ``index`` with its time and label."""
-        image = self.render(index)
+        """Output frame ``index`` with its time and label (faults: what the camera sent)."""
+        if not 0 <= index < len(self):
+            raise ConfigError(f"frame index {index!r}: expected 0..{len(self) - 1}")
+        image = self.render(self._shown[index])
         return SynthFrame(index, self.frame_times_ns[index], image, self.labels[index])
 
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[SynthFrame]:
         """Frames ``start <= i < stop`` in order, rendered one at a time."""
-        end = self.spec.n_frames if stop is None else min(stop, self.spec.n_frames)
+        end = len(self) if stop is None else min(stop, len(self))
         for i in range(max(0, start), end):
             yield self.frame(i)
 
@@ -295,3 +415,37 @@ def benchmark_set(
         for name in ("idle", "stop_and_go"):
             specs.append(ClipSpec(name, seed, seconds, size, fps, (), shake=STRONG_SHAKE))
     return tuple(specs)
+
+
+# Each fault on the scenarios where it matters: a frozen or covered camera on a standing
+# truck (where it reads as standing) and on a creeping one (where it hides the motion);
+# the bus's faults on stop-and-go, which has launches from standing, and on a creep.
+_FAULT_MATRIX: tuple[tuple[Fault, tuple[str, ...]], ...] = (
+    (Fault.FROZEN, ("static", "idle", "creep")),
+    (Fault.FROZEN_HALF, ("idle", "creep", "stop_and_go")),
+    (Fault.DROPPED_FRAMES, ("idle", "creep")),
+    (Fault.DUPLICATED_FRAMES, ("idle", "creep")),
+    (Fault.TIME_JUMP, ("idle", "creep")),
+    (Fault.LENS_COVERED, ("idle", "creep")),
+    (Fault.CAN_SILENCE, ("stop_and_go", "creep")),
+    (Fault.CAN_STUCK, ("stop_and_go",)),
+    (Fault.CCVS1_NOT_AVAILABLE, ("stop_and_go",)),
+    (Fault.AEBS_HELD_LAUNCH, ("stop_and_go",)),
+    (Fault.OBD2_SLOW, ("stop_and_go", "creep")),
+)
+
+
+def fault_set(
+    *,
+    seconds: float = 4.0,
+    size: tuple[int, int] = (704, 576),
+    fps: float = 25.0,
+    seeds: tuple[int, ...] = (0,),
+) -> tuple[ClipSpec, ...]:
+    """List the fault matrix: every fault on the scenarios it matters on, per seed (21 each)."""
+    return tuple(
+        ClipSpec(name, seed, seconds, size, fps, faults=(fault,))
+        for seed in seeds
+        for fault, names in _FAULT_MATRIX
+        for name in names
+    )

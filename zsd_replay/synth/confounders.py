@@ -15,7 +15,16 @@ import numpy.typing as npt
 
 from zsd_replay.errors import ConfigError
 
-__all__ = ["Confounder", "ConfounderRenderer", "SensorModel", "parse_confounders"]
+__all__ = [
+    "CAMERA_FAULTS",
+    "CAN_FAULTS",
+    "Confounder",
+    "ConfounderRenderer",
+    "Fault",
+    "SensorModel",
+    "parse_confounders",
+    "parse_faults",
+]
 
 FloatImage = npt.NDArray[np.float32]
 U8Image = npt.NDArray[np.uint8]
@@ -50,6 +59,53 @@ def parse_confounders(names: Iterable[str | Confounder]) -> tuple[Confounder, ..
             known = ", ".join(repr(c.value) for c in Confounder)
             raise ConfigError(f"confounder {name!r} is unknown: expected one of {known}") from err
     return tuple(c for c in Confounder if c in chosen)
+
+
+class Fault(str, enum.Enum):
+    """A fault of the camera or the bus: what the system must survive, not what fools it.
+
+    Kept apart from :class:`Confounder` so that the benchmark set, which walks every
+    confounder, stays as it was; ``synth-set --faults`` walks these.
+    """
+
+    FROZEN = "frozen"  # the capture hangs on the first frame: every frame repeats it
+    FROZEN_HALF = "frozen_half"  # ... halfway through: the last frame repeats from there
+    DROPPED_FRAMES = "dropped_frames"  # one frame lost at a third, three at two thirds
+    DUPLICATED_FRAMES = "duplicated_frames"  # a buffer handed out twice, at a third and 2/3
+    TIME_JUMP = "time_jump"  # the camera clock steps 0.5 s forward halfway
+    LENS_COVERED = "lens_covered"  # covered (a hand, a cap, mud) from a third to 2/3
+    CAN_SILENCE = "can_silence"  # no speed message at all from 0.4 to 0.7 of the clip
+    CAN_STUCK = "can_stuck"  # every speed source repeats its value at 0.3 of the clip
+    CCVS1_NOT_AVAILABLE = "ccvs1_not_available"  # CCVS1 sends 0xFFFF from 0.3 to 0.7
+    AEBS_HELD_LAUNCH = "aebs_held_launch"  # a demand from standing held across the launch
+    OBD2_SLOW = "obd2_slow"  # no CCVS1; OBD-II speed polled once a second
+
+
+CAMERA_FAULTS = frozenset(
+    {
+        Fault.FROZEN,
+        Fault.FROZEN_HALF,
+        Fault.DROPPED_FRAMES,
+        Fault.DUPLICATED_FRAMES,
+        Fault.TIME_JUMP,
+        Fault.LENS_COVERED,
+    }
+)
+"""Faults of the picture or its timing: the detector's health check must see them."""
+CAN_FAULTS = frozenset(set(Fault) - CAMERA_FAULTS)
+"""Faults of the vehicle bus: the gate's speed rule must see them."""
+
+
+def parse_faults(names: Iterable[str | Fault]) -> tuple[Fault, ...]:
+    """Return unique faults in declaration order; ``ConfigError`` on an unknown name."""
+    chosen: set[Fault] = set()
+    for name in names:
+        try:
+            chosen.add(Fault(name))
+        except ValueError as err:
+            known = ", ".join(repr(f.value) for f in Fault)
+            raise ConfigError(f"fault {name!r} is unknown: expected one of {known}") from err
+    return tuple(f for f in Fault if f in chosen)
 
 
 def _gaussian_lut() -> npt.NDArray[np.float32]:

@@ -20,7 +20,7 @@ import cv2
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordingMetadata, RecordingWriter
 from zsd_replay.recording.convert import motion_state_to_proto
-from zsd_replay.recording.messages import GroundTruthLabel
+from zsd_replay.recording.messages import GroundTruthLabel, MotionState
 from zsd_replay.synth.can_model import AebsSample, Signal, SpeedSample, SpeedSource
 from zsd_replay.synth.clip import SynthFrame, SynthRecording
 from zsd_replay.vehicle import j1939, obd2
@@ -88,9 +88,37 @@ def _truth_json(rec: SynthRecording, start: int) -> bytes:
             "system_state": e.system_state,
             "false_braking": e.false_braking,
             "max_true_speed_kmh": e.max_true_speed_kmh,
+            "launch_ns": None if e.launch_ns is None else start + e.launch_ns,
         }
         for e in rec.brake_events
     ]
+    # What the detector must say of each frame a fault acts on, for the gate's tests.
+    expected = [
+        {
+            "frame": lab.frame_index,
+            "log_time": start + lab.log_time,
+            "state": lab.expected.value,
+            "reason": lab.expected_reason,
+        }
+        for lab in rec.labels
+        if lab.expected is not None
+    ]
+    can = rec.can
+    faults = {
+        "faults": [f.value for f in spec.faults],
+        "can_dropouts_ns": [
+            [start + round(d.start_s * 1e9), start + round(d.end_s * 1e9)] for d in can.dropouts
+        ],
+        "can_stuck_from_ns": None
+        if can.stuck_from_s is None
+        else start + round(can.stuck_from_s * 1e9),
+        "ccvs1_not_available_ns": None
+        if can.ccvs1_not_available is None
+        else [start + round(t * 1e9) for t in can.ccvs1_not_available],
+        "ccvs1": can.ccvs1,
+        "obd2_period_ms": can.obd2_period_ms,
+        "expected": expected,
+    }
     body = {
         "clip": spec.name,
         "scenario": spec.scenario,
@@ -101,6 +129,8 @@ def _truth_json(rec: SynthRecording, start: int) -> bytes:
         "confounders": [c.value for c in spec.confounders],
         "brake_events": events,
     }
+    if spec.faults:
+        body.update(faults)
     return json.dumps(body, indent=1, sort_keys=True).encode()
 
 
@@ -168,6 +198,11 @@ def write_synth_recording(
                     scenario=label.scenario,
                     confounders=[c.value for c in label.confounders],
                     frame=label.frame_index,
+                    faults=[f.value for f in label.faults],
+                    expected_state=motion_state_to_proto(label.expected)
+                    if label.expected is not None
+                    else MotionState.MOTION_STATE_UNSPECIFIED,
+                    expected_reason=label.expected_reason,
                 ),
                 log_time=t,
             )

@@ -25,7 +25,7 @@ _sym_db = _symbol_database.Default()
 from zsd_replay.recording._generated.zsd import common_pb2 as zsd_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x16zsd/ground_truth.proto\x12\x03zsd\x1a\x10zsd/common.proto\"\x8f\x01\n\x10GroundTruthLabel\x12\x11\n\ttimestamp\x18\x01 \x01(\x03\x12\x1f\n\x05state\x18\x02 \x01(\x0e\x32\x10.zsd.MotionState\x12\x11\n\tspeed_kmh\x18\x03 \x01(\x01\x12\x10\n\x08scenario\x18\x04 \x01(\t\x12\x13\n\x0b\x63onfounders\x18\x05 \x03(\t\x12\r\n\x05\x66rame\x18\x06 \x01(\x03\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x16zsd/ground_truth.proto\x12\x03zsd\x1a\x10zsd/common.proto\"\xe2\x01\n\x10GroundTruthLabel\x12\x11\n\ttimestamp\x18\x01 \x01(\x03\x12\x1f\n\x05state\x18\x02 \x01(\x0e\x32\x10.zsd.MotionState\x12\x11\n\tspeed_kmh\x18\x03 \x01(\x01\x12\x10\n\x08scenario\x18\x04 \x01(\t\x12\x13\n\x0b\x63onfounders\x18\x05 \x03(\t\x12\r\n\x05\x66rame\x18\x06 \x01(\x03\x12\x0e\n\x06\x66\x61ults\x18\x07 \x03(\t\x12(\n\x0e\x65xpected_state\x18\x08 \x01(\x0e\x32\x10.zsd.MotionState\x12\x17\n\x0f\x65xpected_reason\x18\t \x01(\tb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -33,5 +33,5 @@ _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'zsd.ground_truth_pb2', _glo
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_GROUNDTRUTHLABEL']._serialized_start=50
-  _globals['_GROUNDTRUTHLABEL']._serialized_end=193
+  _globals['_GROUNDTRUTHLABEL']._serialized_end=276
 # @@protoc_insertion_point(module_scope)
