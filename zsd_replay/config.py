@@ -192,6 +192,17 @@ class DecisionConfig:
     # a feature that did not move. 0 keeps every inlier; 2 px a frame (0.75 km/h at 704 px)
     # is no feature at rest.
     stuck_px: float = field(default=0.0, metadata=_range(0.0, 2.0))
+    # Ours: and out of the trajectories' statistics. While at least half of the frame's
+    # inliers moved stuck_px or more (the image moves), a full trajectory none of whose
+    # steps reached stuck_px is stuck to the image and is left out of the mean and the
+    # spread: four stuck features must not outvote a moving road. Too few left: unknown.
+    stuck_tracks: bool = False
+    # Ours: a spread of the trajectories' displacements above spread_max_px is far beyond
+    # any cab shake (a rigid shake moves every feature together: its spread is the
+    # localisation noise, a few tenths of a pixel), so the window is not standing: it is
+    # spread_state ("moving": a forward camera's divergent flow; "unknown"). 0: off.
+    spread_max_px: float = field(default=0.0, metadata=_range(0.0, 5.0))
+    spread_state: str = field(default="moving", metadata=_choices("moving", "unknown"))
     # Ours: motion onset. The image's position (the frame-to-frame global motions summed)
     # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
     # latest motion above onset_rate times the mean threshold's per-interval share

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import cv2
@@ -364,3 +365,82 @@ def test_a_creep_under_heavy_jpeg_stays_moving_on_its_steady_global_motion():
     assert {(a, b) for a, b in zip(with_rule, without, strict=True) if a != b} == {
         (MotionState.MOVING, MotionState.VIBRATION)
     }
+
+
+def _mean_rule_only(cfg, **changes):
+    """``cfg`` with the rules on the global motion off: the trajectories' mean decides."""
+    d = dataclasses.replace(
+        cfg.decision,
+        steady_moving=False,
+        steady_without_tracks=False,
+        onset_history=0,
+        onset_hold=0,
+        return_history=0,
+        **changes,
+    )
+    return dataclasses.replace(cfg, decision=d)
+
+
+def test_features_stuck_to_the_image_do_not_outvote_a_moving_road_in_the_trajectories():
+    """A textured patch burned into a third of the ROI (a hood, a visor, a DVR panel)
+    stays put while the road moves 0.4 px a frame at 352 px wide (0.3 km/h on the
+    benchmark's camera; 1.6 px over the window, over the 1.03 px the threshold scales
+    to): RANSAC keeps the patch's features (within its 1 px), and with them the
+    trajectories' mean is 0.9 px: vibration, unsafe. With the stuck ones left out it is
+    moving."""
+    patch = texture(130, 150, seed=7)
+
+    def paint(i, img):
+        img[40:170, 60:210] = patch  # 150 x 130 of the 249 x 245 ROI at 352 x 288
+
+    frames = list(clip(lambda i: (0.4 * i, 0.0), frames=12, overlay=paint))
+    cfg = load_profile("default")
+    without = run(frames, config=_mean_rule_only(cfg, stuck_tracks=False))
+    with_rule = run(frames, config=_mean_rule_only(cfg, stuck_tracks=True))
+    assert all(r.state.standing for r in without[WINDOW - 1 :])
+    assert {r.state for r in with_rule[WINDOW - 1 :]} == {MotionState.MOVING}
+    assert all(
+        a.full_tracks < b.full_tracks
+        for a, b in zip(with_rule[WINDOW - 1 :], without[WINDOW - 1 :], strict=True)
+    )
+
+
+def test_stuck_tracks_leave_a_still_or_shaking_scene_alone():
+    still = list(clip(lambda i: (0.0, 0.0), noise=1.5))
+    shake = list(clip(lambda i: (0.4 * math.sin(2.1 * i), 0.3 * math.cos(1.7 * i))))
+    cfg = load_profile("default")
+    on = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, stuck_tracks=True))
+    off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, stuck_tracks=False))
+    for frames in (still, shake):
+        a, b = run(frames, config=on), run(frames, config=off)
+        assert [r.state for r in a] == [r.state for r in b]
+        assert all(r.state.standing for r in a[WINDOW - 1 :])
+
+
+@pytest.mark.parametrize(("spread_state", "state"), [("moving", "moving"), ("unknown", "unknown")])
+def test_a_spread_far_beyond_any_cab_shake_is_not_standing(spread_state, state):
+    """A forward camera's divergent flow: the image zooms 0.2 % a frame, features near
+    the edge move 0.35 px a frame out, those at the centre none. The trajectories' mean
+    (0.7 px) stays under the 1.03 px the threshold scales to at 352 px wide and their
+    spread is 0.55 px, which reads vibration. With the spread bound at 0.45 px here (the
+    strongest cab shake of the benchmark spreads 0.42 px at most) it is not standing."""
+    tex = texture(288 + 128, 352 + 128, seed=3)
+    frames = []
+    rng = np.random.default_rng(4)
+    for i in range(12):
+        z = 1.0 + 0.002 * i
+        m = cv2.getRotationMatrix2D((176 + 64, 144 + 64), 0.0, z)
+        m[:, 2] -= 64
+        img = cv2.warpAffine(tex, m, (352, 288), flags=cv2.INTER_CUBIC)
+        frames.append(np.clip(img + rng.normal(0, 1.0, img.shape), 0, 255).astype(np.uint8))
+    cfg = _mean_rule_only(load_profile("default"), spread_max_px=0.45, spread_state=spread_state)
+    off = _mean_rule_only(load_profile("default"), spread_max_px=0.0)
+    plain = run(frames, config=off)[WINDOW - 1 :]
+    assert all(r.state is MotionState.VIBRATION and r.sigma_px > 0.45 for r in plain)
+    ruled = run(frames, config=cfg)[WINDOW - 1 :]
+    for a, b in zip(plain, ruled, strict=True):
+        if a.state.standing and a.sigma_px > 0.45:
+            assert b.state.value == state
+            assert b.reason is (UnknownReason.SPREAD if state == "unknown" else UnknownReason.NONE)
+        else:
+            assert b.state is a.state

@@ -36,6 +36,8 @@ from zsd_replay.detector.roi import roi_pixels, select_profile
 from zsd_replay.detector.statistics import (
     displacement_stats,
     global_motion,
+    moved_share,
+    never_moved,
     onset_excess,
     return_gap,
     reverses,
@@ -201,15 +203,15 @@ class ZeroSpeedDetector:
         d = cfg.decision
         self._times.append(log_time)
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
+        image_moves = False
         if match.valid and prev is not None:
             pi = match.prev_idx[match.inlier]
             ci = match.cur_idx[match.inlier]
             self._tracks.update(prev.points, feats.points, pi, ci, match.model)
-            motion = global_motion(
-                prev.points[pi].astype(np.float64),
-                feats.points[ci].astype(np.float64),
-                th.stuck,
-            )
+            before = prev.points[pi].astype(np.float64)
+            after = feats.points[ci].astype(np.float64)
+            motion = global_motion(before, after, th.stuck)
+            image_moves = th.stuck > 0.0 and moved_share(before, after, th.stuck) >= 0.5
             self._motions.append(motion)
             if not self._positions:
                 self._positions.append((0.0, 0.0))
@@ -222,9 +224,11 @@ class ZeroSpeedDetector:
         self._prev = feats
         t5 = time.perf_counter_ns()
 
-        stats = displacement_stats(
-            self._tracks.displacements(), method=d.statistics, combine=d.sigma_combine
-        )
+        disp = self._tracks.displacements()
+        if d.stuck_tracks and image_moves and len(disp):
+            paths = [np.array(t.points, np.float64) for t in self._tracks.full_window()]
+            disp = disp[~never_moved(paths, th.stuck)]
+        stats = displacement_stats(disp, method=d.statistics, combine=d.sigma_combine)
         motions = list(self._motions)
         shake = shake_rms(motions)
         t6 = time.perf_counter_ns()
@@ -276,6 +280,12 @@ class ZeroSpeedDetector:
             state, reason = MotionState.MOVING, UnknownReason.NONE
         elif reason is not UnknownReason.NONE:
             state = MotionState.UNKNOWN
+        if d.spread_max_px > 0.0 and state.standing and stats.sigma > d.spread_max_px:
+            # Trajectories that disagree this much are no cab shake.
+            if d.spread_state == "moving":
+                state = MotionState.MOVING
+            else:
+                state, reason = MotionState.UNKNOWN, UnknownReason.SPREAD
         if health.reason is not UnknownReason.NONE:
             # The window restarted at this frame: its own fault is why it is unknown.
             state, reason = MotionState.UNKNOWN, health.reason

@@ -41,7 +41,8 @@ class UnknownReason(str, enum.Enum):
     ``BLACK`` and ``SATURATED`` an ROI almost all at black or at white, ``FROZEN`` the same
     pixels as the frame before, ``TIME_BACKWARDS`` a frame time not after the one before,
     ``FRAME_GAP`` a frame time more than a few frame periods after the last frame of the
-    window, ``RESOLUTION_CHANGE`` a frame of another size than the window's.
+    window, ``RESOLUTION_CHANGE`` a frame of another size than the window's. ``SPREAD``:
+    the trajectories disagree far beyond any cab shake (``decision.spread_max_px``).
     """
 
     NONE = ""
@@ -56,6 +57,7 @@ class UnknownReason(str, enum.Enum):
     TIME_BACKWARDS = "time_backwards"
     FRAME_GAP = "frame_gap"
     RESOLUTION_CHANGE = "resolution_change"
+    SPREAD = "spread"
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,6 +13,8 @@ __all__ = [
     "WindowStats",
     "displacement_stats",
     "global_motion",
+    "moved_share",
+    "never_moved",
     "onset_excess",
     "return_gap",
     "reverses",
@@ -82,6 +84,39 @@ def global_motion(prev: F64Array, cur: F64Array, stuck: float = 0.0) -> tuple[fl
             disp = disp[moved]
     d = np.median(disp, axis=0)
     return (float(d[0]), float(d[1]))
+
+
+def moved_share(prev: F64Array, cur: F64Array, stuck: float) -> float:
+    """The share of inliers that moved at least ``stuck`` px between two frames (0 for none).
+
+    ``global_motion`` leaves the others out while this share is at least a half: the image
+    moves, and what stays put is stuck to it.
+    """
+    if prev.shape[0] == 0:
+        return 0.0
+    disp = cur - prev
+    moved = int(np.count_nonzero(np.hypot(disp[:, 0], disp[:, 1]) >= stuck))
+    return moved / int(disp.shape[0])
+
+
+def never_moved(paths: Sequence[F64Array], stuck: float) -> npt.NDArray[np.bool_]:
+    """For each trajectory (k x 2 positions, oldest first): whether it stayed put.
+
+    Stayed put: it ended less than ``stuck`` px from where it began and no step of it
+    reached twice that (its localisation jitter). A feature stuck to the image (burned-in
+    text, the truck's body, a compression block) does; a road feature while the image
+    moves does not, nor one that a cab shake carries some tenths of a pixel a frame.
+    """
+    out = np.zeros(len(paths), np.bool_)
+    for i, path in enumerate(paths):
+        p = np.asarray(path, np.float64)
+        if len(p) < 2:
+            out[i] = True
+            continue
+        steps = np.diff(p, axis=0)
+        net = float(np.hypot(*(p[-1] - p[0])))
+        out[i] = net < stuck and bool((np.hypot(steps[:, 0], steps[:, 1]) < 2.0 * stuck).all())
+    return out
 
 
 def shake_rms(motions: list[tuple[float, float]]) -> float:

@@ -38,6 +38,7 @@ _REASON_TO_PB = MappingProxyType(
         UnknownReason.TIME_BACKWARDS: pb.UnknownReason.UNKNOWN_REASON_TIME_BACKWARDS,
         UnknownReason.FRAME_GAP: pb.UnknownReason.UNKNOWN_REASON_FRAME_GAP,
         UnknownReason.RESOLUTION_CHANGE: pb.UnknownReason.UNKNOWN_REASON_RESOLUTION_CHANGE,
+        UnknownReason.SPREAD: pb.UnknownReason.UNKNOWN_REASON_SPREAD,
     }
 )
 _REASON_FROM_PB = MappingProxyType({v: k for k, v in _REASON_TO_PB.items()})
