@@ -192,10 +192,12 @@ class DecisionConfig:
     # a feature that did not move. 0 keeps every inlier; 2 px a frame (0.75 km/h at 704 px)
     # is no feature at rest.
     stuck_px: float = field(default=0.0, metadata=_range(0.0, 2.0))
-    # Ours: and out of the trajectories' statistics. While at least half of the frame's
-    # inliers moved stuck_px or more (the image moves), a full trajectory none of whose
-    # steps reached stuck_px is stuck to the image and is left out of the mean and the
-    # spread: four stuck features must not outvote a moving road. Too few left: unknown.
+    # Ours: and out of the trajectories' statistics. While the image (its global motions
+    # summed over the window) gets more than 4 x stuck_px from where the window began, a
+    # full trajectory that stayed within 2 x stuck_px (its jitter) of its start did not
+    # move with the scene: it is stuck to the image and is left out of the mean and the
+    # spread, so that four stuck features cannot outvote a moving road. Too few left:
+    # unknown.
     stuck_tracks: bool = False
     # Ours: a spread of the trajectories' displacements above spread_max_px is far beyond
     # any cab shake (a rigid shake moves every feature together: its spread is the

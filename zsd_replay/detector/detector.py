@@ -35,8 +35,8 @@ from zsd_replay.detector.result import (
 from zsd_replay.detector.roi import roi_pixels, select_profile
 from zsd_replay.detector.statistics import (
     displacement_stats,
+    excursion,
     global_motion,
-    moved_share,
     never_moved,
     onset_excess,
     return_gap,
@@ -203,15 +203,15 @@ class ZeroSpeedDetector:
         d = cfg.decision
         self._times.append(log_time)
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
-        image_moves = False
         if match.valid and prev is not None:
             pi = match.prev_idx[match.inlier]
             ci = match.cur_idx[match.inlier]
             self._tracks.update(prev.points, feats.points, pi, ci, match.model)
-            before = prev.points[pi].astype(np.float64)
-            after = feats.points[ci].astype(np.float64)
-            motion = global_motion(before, after, th.stuck)
-            image_moves = th.stuck > 0.0 and moved_share(before, after, th.stuck) >= 0.5
+            motion = global_motion(
+                prev.points[pi].astype(np.float64),
+                feats.points[ci].astype(np.float64),
+                th.stuck,
+            )
             self._motions.append(motion)
             if not self._positions:
                 self._positions.append((0.0, 0.0))
@@ -225,9 +225,13 @@ class ZeroSpeedDetector:
         t5 = time.perf_counter_ns()
 
         disp = self._tracks.displacements()
+        # The image's own path over the window: where it went twice as far as a stuck
+        # feature's jitter (2 x stuck_px), a trajectory that stayed within that jitter of
+        # its start did not move with the scene.
+        image_moves = th.stuck > 0.0 and excursion(list(self._motions)) > 4.0 * th.stuck
         if d.stuck_tracks and image_moves and len(disp):
             paths = [np.array(t.points, np.float64) for t in self._tracks.full_window()]
-            disp = disp[~never_moved(paths, th.stuck)]
+            disp = disp[~never_moved(paths, 2.0 * th.stuck)]
         stats = displacement_stats(disp, method=d.statistics, combine=d.sigma_combine)
         motions = list(self._motions)
         shake = shake_rms(motions)

@@ -12,8 +12,8 @@ import numpy.typing as npt
 __all__ = [
     "WindowStats",
     "displacement_stats",
+    "excursion",
     "global_motion",
-    "moved_share",
     "never_moved",
     "onset_excess",
     "return_gap",
@@ -86,37 +86,28 @@ def global_motion(prev: F64Array, cur: F64Array, stuck: float = 0.0) -> tuple[fl
     return (float(d[0]), float(d[1]))
 
 
-def moved_share(prev: F64Array, cur: F64Array, stuck: float) -> float:
-    """The share of inliers that moved at least ``stuck`` px between two frames (0 for none).
-
-    ``global_motion`` leaves the others out while this share is at least a half: the image
-    moves, and what stays put is stuck to it.
-    """
-    if prev.shape[0] == 0:
-        return 0.0
-    disp = cur - prev
-    moved = int(np.count_nonzero(np.hypot(disp[:, 0], disp[:, 1]) >= stuck))
-    return moved / int(disp.shape[0])
-
-
 def never_moved(paths: Sequence[F64Array], stuck: float) -> npt.NDArray[np.bool_]:
-    """For each trajectory (k x 2 positions, oldest first): whether it stayed put.
+    """For each trajectory (k x 2 positions, oldest first): it stayed within ``stuck`` px.
 
-    Stayed put: it ended less than ``stuck`` px from where it began and no step of it
-    reached twice that (its localisation jitter). A feature stuck to the image (burned-in
-    text, the truck's body, a compression block) does; a road feature while the image
-    moves does not, nor one that a cab shake carries some tenths of a pixel a frame.
+    A feature stuck to the image (burned-in text, the truck's body, a compression block)
+    stays within its localisation noise of where it began, frame after frame; one on the
+    road goes where the image goes, be it away (a drive) or to and fro (a cab shake).
+    ``stuck`` is that noise's allowance (the detector passes twice ``decision.stuck_px``).
     """
     out = np.zeros(len(paths), np.bool_)
     for i, path in enumerate(paths):
         p = np.asarray(path, np.float64)
-        if len(p) < 2:
-            out[i] = True
-            continue
-        steps = np.diff(p, axis=0)
-        net = float(np.hypot(*(p[-1] - p[0])))
-        out[i] = net < stuck and bool((np.hypot(steps[:, 0], steps[:, 1]) < 2.0 * stuck).all())
+        d = p - p[0] if len(p) else p
+        out[i] = bool((np.hypot(d[:, 0], d[:, 1]) < stuck).all()) if len(p) else True
     return out
+
+
+def excursion(motions: Sequence[tuple[float, float]]) -> float:
+    """How far the image got from where it was before these frame-to-frame motions, px."""
+    if not motions:
+        return 0.0
+    p = np.cumsum(np.array(motions, np.float64), axis=0)
+    return float(np.hypot(p[:, 0], p[:, 1]).max())
 
 
 def shake_rms(motions: list[tuple[float, float]]) -> float:
