@@ -88,7 +88,7 @@ def test_detect_with_a_bad_config_fails_with_one_line(tmp_path, still_video):
     cfg.write_text("[decision]\nsigma_threshold_px = -1\n")
     proc = zsd("detect", str(still_video), "--config", str(cfg))
     assert proc.returncode == 1
-    assert proc.stderr.strip().endswith("must be in [0, inf]")
+    assert proc.stderr.strip().endswith("must be in [0, 5]")
     assert proc.stderr.count("\n") == 1
 
 

@@ -353,10 +353,20 @@ def test_a_creep_under_heavy_jpeg_stays_moving_on_its_steady_global_motion():
     """The benchmark's creep (seed 3) under quality-20 JPEG, 0.37-0.55 km/h: few
     trajectories last the window and their mean falls under the threshold now and then,
     so the mean rule alone calls those frames vibration while the image keeps moving
-    steadily one way. With the steady rule they are moving, and it turns nothing else."""
+    steadily one way. With the steady rule they are moving, and it turns nothing else.
+    (Shown with the trajectory rules that came after it as they were: min_tracks 4, every
+    trajectory, no spread bound; the default of now reads no frame here standing: moving,
+    or unknown where fewer than 10 trajectories last the window.)"""
     spec = ClipSpec("creep", 3, 4.0, (704, 576), 25.0, ("jpeg",))
     frames = [f.image for f in generate_clip(spec).frames(20, 60)]
-    cfg = load_profile("default")
+    now = load_profile("default")
+    assert not any(r.state.standing for r in run(frames, config=now)[WINDOW - 1 :])
+    cfg = dataclasses.replace(
+        now,
+        decision=dataclasses.replace(
+            now.decision, min_tracks=4, stuck_tracks=False, spread_max_px=0.0
+        ),
+    )
     off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, steady_moving=False))
     with_rule = [r.state for r in run(frames, config=cfg)][WINDOW - 1 :]
     without = [r.state for r in run(frames, config=off)][WINDOW - 1 :]
