@@ -21,8 +21,8 @@ from zsd_replay.config import (
 )
 from zsd_replay.detector import MotionState, UnknownReason, VehicleSignals, ZeroSpeedDetector
 from zsd_replay.results import summarize
+from zsd_replay.sources.video import VideoSource
 from zsd_replay.synth import ClipSpec, generate_clip
-from zsd_replay.video import VideoSource
 
 DASHCAM = Path(__file__).parents[1] / "data" / "dashcam_highway_1280x720.mp4"
 WINDOW = 5
@@ -301,11 +301,16 @@ def test_features_stuck_to_a_heavily_compressed_image_leave_a_pull_away_its_moti
     ones that moved less than stuck_px (0.1 px at 352 wide) out of the global motion
     brings it near the truth and keeps the onset rule itself (its hold off here) saying
     moving on the second moving frame; with every inlier, the median is a third of the
-    truth and the state drops."""
+    truth and the state drops. On SIFT's path: Lucas-Kanade, tracking each point's own
+    patch, is not held back by the block pattern, with or without the rule."""
     start = 9
     frames = list(_jpeg(clip(lambda i: (0.3 * max(0, i - start + 1), 0.0), frames=14), 20))
     profile = load_profile("default")
-    cfg = dataclasses.replace(profile, decision=dataclasses.replace(profile.decision, onset_hold=0))
+    cfg = dataclasses.replace(
+        profile,
+        decision=dataclasses.replace(profile.decision, onset_hold=0),
+        flow=dataclasses.replace(profile.flow, method="sift"),
+    )
     default = run(frames, config=cfg)
     off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, stuck_px=0.0))
     without = run(frames, config=off)
@@ -354,17 +359,19 @@ def test_a_creep_under_heavy_jpeg_stays_moving_on_its_steady_global_motion():
     trajectories last the window and their mean falls under the threshold now and then,
     so the mean rule alone calls those frames vibration while the image keeps moving
     steadily one way. With the steady rule they are moving, and it turns nothing else.
-    (Shown with the trajectory rules that came after it as they were: min_tracks 4, every
-    trajectory, no spread bound; the default of now reads no frame here standing: moving,
-    or unknown where fewer than 10 trajectories last the window.)"""
+    That is SIFT's path, with the trajectory rules that came after it as they were
+    (min_tracks 4, every trajectory, no spread bound); Lucas-Kanade's trajectories last
+    the window and read no frame standing on their own."""
     spec = ClipSpec("creep", 3, 4.0, (704, 576), 25.0, ("jpeg",))
     frames = [f.image for f in generate_clip(spec).frames(20, 60)]
-    now = load_profile("default")
-    assert not any(r.state.standing for r in run(frames, config=now)[WINDOW - 1 :])
+    lk = load_profile("default")
+    off_lk = dataclasses.replace(lk, decision=dataclasses.replace(lk.decision, steady_moving=False))
+    assert not any(r.state.standing for r in run(frames, config=off_lk)[WINDOW - 1 :])
     cfg = dataclasses.replace(
-        now,
+        lk,
+        flow=dataclasses.replace(lk.flow, method="sift"),
         decision=dataclasses.replace(
-            now.decision, min_tracks=4, stuck_tracks=False, spread_max_px=0.0
+            lk.decision, min_tracks=4, stuck_tracks=False, spread_max_px=0.0
         ),
     )
     off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, steady_moving=False))

@@ -13,22 +13,25 @@ import numpy.typing as npt
 
 from zsd_replay.config import DetectorConfig
 from zsd_replay.detector.decision import (
-    Thresholds,
+    Evidence,
+    Onset,
     came_back,
     decide,
     frame_thresholds,
     onset_fires,
 )
-from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, to_gray
+from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, grey_std, to_gray
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
+from zsd_replay.detector.flow import PointTracker, normalise, to_frame
 from zsd_replay.detector.health import CameraHealth
-from zsd_replay.detector.matching import MatchResult, match_frames
+from zsd_replay.detector.matching import MatchResult, match_frames, verify_matches
 from zsd_replay.detector.result import (
     DetectorResult,
     Latency,
     MotionState,
     Overlay,
     Roi,
+    Thresholds,
     UnknownReason,
     VehicleSignals,
 )
@@ -47,6 +50,8 @@ from zsd_replay.detector.statistics import (
 from zsd_replay.detector.tracks import TrackManager
 
 __all__ = ["ZeroSpeedDetector"]
+
+_BLANK_STD = 2.0  # a region this flat (0..255 grey levels) has nothing to track
 
 
 def _ms(start: int, end: int) -> float:
@@ -95,6 +100,22 @@ class ZeroSpeedDetector:
             gate_px=t.gate_px,
             predict_missed=t.predict_missed,
         )
+        fl = self.config.flow
+        self._flow = (
+            PointTracker(
+                max_points=fl.max_points,
+                quality=fl.quality,
+                min_distance_px=fl.min_distance_px,
+                block_px=fl.block_px,
+                win_px=fl.win_px,
+                levels=fl.levels,
+                fb_max_px=fl.fb_max_px,
+                redetect_every=fl.redetect_every,
+                redetect_below=fl.redetect_below,
+            )
+            if fl.method == "lk"
+            else None
+        )
         self._health = CameraHealth(self.config.health)
         self.reset()
 
@@ -122,6 +143,8 @@ class ZeroSpeedDetector:
         self._launch: _Launch | None = None
         self._adapter.reset()
         self._tracks.reset()
+        if self._flow is not None:
+            self._flow.reset()
 
     def process(
         self,
@@ -159,6 +182,7 @@ class ZeroSpeedDetector:
             clip_max=e.clip_max,
             adaptive=e.adaptive,
         )
+        blank = grey_std(crop) < _BLANK_STD
         scale = 1.0
         work = crop
         if 0 < e.work_width < crop.shape[1]:
@@ -169,35 +193,41 @@ class ZeroSpeedDetector:
         t2 = time.perf_counter_ns()
 
         contrast, edge = self._adapter.thresholds
-        feats = detect_sift(
-            enhanced,
-            max_features=cfg.features.max_features,
-            contrast_threshold=contrast,
-            edge_threshold=edge,
-            offset=(roi.x0, roi.y0),
-            scale=scale,
-        )
-        self._adapter.update(len(feats))
-        t3 = time.perf_counter_ns()
-
         m = cfg.matching
         prev = self._prev
-        if prev is not None and len(prev) and len(feats):
-            match = match_frames(
-                prev.points,
-                prev.descriptors,
-                feats.points,
-                feats.descriptors,
-                ratio=m.ratio,
-                model=m.model,
-                threshold_px=m.ransac_threshold_px,
-                max_iters=m.ransac_max_iters,
-                confidence=m.ransac_confidence,
-                seed=m.seed,
-                min_matches=m.min_matches,
-            )
+        if self._flow is not None:
+            feats, match, t3 = self._track_flow(work, enhanced, blank, roi, scale)
         else:
-            match = MatchResult.none()
+            feats = (
+                Features.empty()
+                if blank
+                else detect_sift(
+                    enhanced,
+                    max_features=cfg.features.max_features,
+                    contrast_threshold=contrast,
+                    edge_threshold=edge,
+                    offset=(roi.x0, roi.y0),
+                    scale=scale,
+                )
+            )
+            self._adapter.update(len(feats))
+            t3 = time.perf_counter_ns()
+            if prev is not None and len(prev) and len(feats):
+                match = match_frames(
+                    prev.points,
+                    prev.descriptors,
+                    feats.points,
+                    feats.descriptors,
+                    ratio=m.ratio,
+                    model=m.model,
+                    threshold_px=m.ransac_threshold_px,
+                    max_iters=m.ransac_max_iters,
+                    confidence=m.ransac_confidence,
+                    seed=m.seed,
+                    min_matches=m.min_matches,
+                )
+            else:
+                match = MatchResult.none()
         t4 = time.perf_counter_ns()
 
         d = cfg.decision
@@ -246,7 +276,7 @@ class ZeroSpeedDetector:
         ready = d.onset_history > 0 and (
             len(positions) > d.onset_history or (len(positions) >= cfg.tracks.window and not swings)
         )
-        onset = onset_excess(positions[-d.onset_history - 1 :]) if ready else (0.0, 0.0, 0.0)
+        onset = Onset(*onset_excess(positions[-d.onset_history - 1 :])) if ready else Onset()
         # The return rule, like the onset rule's envelope, needs its whole history.
         full = th.return_margin is not None and len(positions) > d.return_history
         gap = (
@@ -255,35 +285,27 @@ class ZeroSpeedDetector:
             else 0.0
         )
         returned = full and came_back(th, stats.mean_displacement, gap, swings)
-        state = decide(
-            stats.mean_displacement,
-            stats.sigma,
-            mean_threshold=th.mean,
-            sigma_threshold=th.sigma,
-            shake=shake,
-            shake_threshold=th.shake,
-            onset=onset,
-            onset_threshold=th.onset,
-            onset_excess=th.onset_excess,
-            onset_envelope_share=th.onset_envelope_share,
-            returned=returned,
-        )
         fired = onset_fires(onset, th.onset, th.onset_excess, th.onset_envelope_share)
-        held = self._hold_launch(fired, onset, positions, th) and state.standing
-        if held:
-            state = MotionState.MOVING
+        holds = self._hold_launch(fired, onset, positions, th)
         window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0
-        reason = self._unknown_reason(crop, len(feats), stats.n)
         steady = (
             len(motions) == cfg.tracks.window - 1
             and steady_motion(motions, th.per_interval) > th.mean
         )
-        if d.steady_moving and steady and state.standing:
-            state = MotionState.MOVING
-        if reason is UnknownReason.FEW_TRACKS and d.steady_without_tracks and steady:
-            state, reason = MotionState.MOVING, UnknownReason.NONE
-        elif reason is not UnknownReason.NONE:
-            state = MotionState.UNKNOWN
+        decision = decide(
+            Evidence(
+                mean=stats.mean_displacement,
+                sigma=stats.sigma,
+                shake=shake,
+                onset=onset,
+                returned=returned,
+                launch_holds=holds,
+                steady=steady,
+                problem=self._unknown_reason(crop, blank, len(feats), stats.n),
+            ),
+            th,
+        )
+        state, reason = decision.state, decision.reason
         if d.spread_max_px > 0.0 and state.standing and stats.sigma > d.spread_max_px:
             # Trajectories that disagree this much are no cab shake.
             if d.spread_state == "moving":
@@ -318,12 +340,13 @@ class ZeroSpeedDetector:
             edge_threshold=edge,
             shake_px=shake,
             last_motion_px=float(np.hypot(*motions[-1])) if motions else 0.0,
-            onset_excess_px=onset[1],
-            onset_envelope_px=onset[2],
+            onset_excess_px=onset.excess,
+            onset_envelope_px=onset.envelope,
             window_motion_px=window_motion,
             return_gap_px=gap,
             returned=returned and state is not MotionState.UNKNOWN,
-            onset_held=held and state is not MotionState.UNKNOWN,
+            onset_held=decision.held and state is not MotionState.UNKNOWN,
+            thresholds=th,
             latency=Latency(
                 enhance=_ms(t1, t2),
                 roi=_ms(t0, t1),
@@ -340,10 +363,58 @@ class ZeroSpeedDetector:
         self._since_reset += 1
         return result
 
+    def _track_flow(
+        self,
+        work: npt.NDArray[np.uint8],
+        enhanced: npt.NDArray[np.uint8],
+        blank: bool,
+        roi: Roi,
+        scale: float,
+    ) -> tuple[Features, MatchResult, int]:
+        """The features and matching stages by Lucas-Kanade.
+
+        This frame's points, the pairs from the last frame's verified by RANSAC, and when
+        the features stage ended.
+        """
+        flow = self._flow
+        assert flow is not None
+        m = self.config.matching
+        if blank:
+            flow.reset()
+            return Features.empty(), MatchResult.none(), time.perf_counter_ns()
+        track_on = self.config.flow.track_on
+        tracked = (
+            enhanced
+            if track_on == "enhanced"
+            else normalise(work, target_std=self.config.enhance.target_std)
+            if track_on == "normalised"
+            else work
+        )
+        found, prev_idx, cur_idx = flow.step(tracked, (roi, enhanced.shape), enhanced)
+        points = to_frame(found, offset=(roi.x0, roi.y0), scale=scale)
+        feats = Features(points, np.zeros((points.shape[0], 0), np.float32))
+        t3 = time.perf_counter_ns()
+        prev = self._prev
+        if prev is None or not len(prev) or not prev_idx.shape[0]:
+            return feats, MatchResult.none(), t3
+        match = verify_matches(
+            prev.points,
+            points,
+            prev_idx,
+            cur_idx,
+            model=m.model,
+            threshold_px=m.ransac_threshold_px,
+            max_iters=m.ransac_max_iters,
+            confidence=m.ransac_confidence,
+            seed=m.seed,
+            min_matches=m.min_matches,
+        )
+        return feats, match, t3
+
     def _hold_launch(
         self,
         fired: bool,
-        onset: tuple[float, float, float],
+        onset: Onset,
         positions: list[tuple[float, float]],
         th: Thresholds,
     ) -> bool:
@@ -361,7 +432,7 @@ class ZeroSpeedDetector:
             return False
         x, y = positions[-1]
         if fired:
-            last, excess, envelope = onset
+            last, excess, envelope = onset.last, onset.excess, onset.envelope
             px, py = positions[-2]
             u = ((x - px) / last, (y - py) / last)
             edge = x * u[0] + y * u[1] - excess
@@ -418,7 +489,7 @@ class ZeroSpeedDetector:
         return result
 
     def _unknown_reason(
-        self, crop: npt.NDArray[np.uint8], keypoints: int, full: int
+        self, crop: npt.NDArray[np.uint8], blank: bool, keypoints: int, full: int
     ) -> UnknownReason:
         d = self.config.decision
         window = self.config.tracks.window
@@ -430,6 +501,8 @@ class ZeroSpeedDetector:
                 self._light_hold = window
             elif self._light_hold > 0:
                 self._light_hold -= 1
+        if blank:  # the health check keeps blank frames out; this stays as a second guard
+            return UnknownReason.BAD_FRAME
         if keypoints < d.min_keypoints:
             return UnknownReason.LOW_TEXTURE
         if self._light_hold > 0:

@@ -7,6 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from zsd_replay.atomic import write_bytes, write_text
 from zsd_replay.evaluation.metrics import Confusion, EvalScores
 from zsd_replay.evaluation.run import EvalRun
 
@@ -42,7 +43,7 @@ def _class_table(title: str, key: str, run: EvalRun) -> list[str]:
         for n in names:
             s = getattr(run.scores[n], key)[c]
             cells += [_f(s.precision), _f(s.recall), _f(s.f1)]
-        paper = PAPER[key].get(c, (None, None, None))  # type: ignore[attr-defined]
+        paper = PAPER.get(key, {}).get(c, (None, None, None))  # type: ignore[attr-defined]
         cells += [_f(v) for v in paper]
         lines.append(f"| {c:<10} | " + " | ".join(cells) + " |")
     return lines
@@ -109,14 +110,56 @@ def _latency_table(run: EvalRun) -> list[str]:
     return lines
 
 
+def _gate_table(run: EvalRun) -> list[str]:
+    """Brake messages held back while truly moving (harm) and at standstill (benefit)."""
+    if not run.gate:
+        return []
+    names = list(run.gate)
+    lines = [
+        "### The AEB gate: brake messages held back (held / messages)",
+        "",
+        "| truth | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+
+    def cell(held: int, messages: int) -> str:
+        return f"{held} / {messages}"
+
+    first = run.gate[names[0]]
+    for band in first.moving_by_band:
+        cells = [
+            cell(g.moving_by_band[band].held, g.moving_by_band[band].messages)
+            for g in run.gate.values()
+        ]
+        lines.append(f"| moving {band} km/h | " + " | ".join(cells) + " |")
+    cells = [cell(g.standing.held, g.standing.messages) for g in run.gate.values()]
+    lines.append("| standing (benefit) | " + " | ".join(cells) + " |")
+    groups = sorted({k for g in run.gate.values() for k in g.by_group})
+    for group in groups:
+        row = []
+        for g in run.gate.values():
+            m, st = g.by_group.get(group, (None, None))
+            row.append(
+                "-"
+                if m is None or st is None
+                else f"moving {cell(m.held, m.messages)}, standing {cell(st.held, st.messages)}"
+            )
+        lines.append(f"| {group} | " + " | ".join(row) + " |")
+    return lines
+
+
 def format_tables(run: EvalRun) -> str:
     """Every table of an evaluation as Markdown text (readable on a terminal too)."""
     parts = [
         _class_table("Three classes (paper table 3)", "three_class", run),
         _class_table("Two classes (paper table 4)", "two_class", run),
+        _class_table("Three classes, unknown counted as a miss", "three_class_strict", run),
+        _class_table("Two classes, unknown counted as a miss", "two_class_strict", run),
         _other_table(run),
         _latency_table(run),
+        _gate_table(run),
     ]
+    parts = [p for p in parts if p]
     for name, s in run.scores.items():
         parts.append(_confusion_table(f"{name}, 3 classes", s.confusion3))
     return "\n\n".join("\n".join(p) for p in parts)
@@ -172,8 +215,8 @@ def write_report(run: EvalRun, directory: Path) -> Path:
     for name, s in run.scores.items():
         for key, c in (("3class", s.confusion3), ("2class", s.confusion2)):
             png = directory / f"confusion_{name}_{key}.png"
-            png.write_bytes(confusion_png(c, f"{name}: {key}, true (rows) x predicted"))
+            write_bytes(png, confusion_png(c, f"{name}: {key}, true (rows) x predicted"))
             lines.append(f"![{name} {key}]({png.name})")
     out = directory / "report.md"
-    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(out, "\n".join(lines) + "\n")
     return out

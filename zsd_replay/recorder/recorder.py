@@ -38,9 +38,10 @@ from zsd_replay.recorder.snapshot import Envelope, MessageRing, SnapshotWindow, 
 from zsd_replay.recording import RecordingMetadata, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import detector_result_to_proto
+from zsd_replay.recording.records import speed_source_name
 from zsd_replay.vehicle.decode import CanDecoder
+from zsd_replay.vehicle.mapping import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.vehicle.obd2 import build_speed_request
-from zsd_replay.vehicle_map import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 
 __all__ = [
     "CanBus",
@@ -53,11 +54,6 @@ __all__ = [
 
 Kind = pb.RecorderStatus.Kind
 _NS = 1_000_000_000
-_SPEED_SOURCES = {
-    pb.SpeedSource.SPEED_SOURCE_CCVS1: "ccvs1",
-    pb.SpeedSource.SPEED_SOURCE_OBD2: "obd2",
-    pb.SpeedSource.SPEED_SOURCE_DBC: "dbc",
-}
 
 
 class CanBus(Protocol):
@@ -93,7 +89,8 @@ def _positive(name: str, value: float, *, allow_zero: bool = True) -> None:
 class RecorderConfig:
     """How the recorder runs: where, how segments are cut, snapshot mode and rates.
 
-    ``segment_bytes`` 0 and ``min_free_bytes`` 0 switch those limits off; snapshot mode is
+    ``segment_bytes`` 0 and ``min_free_bytes`` 0 switch those limits off (``min_free_bytes``
+    ``None``, the default, is 300 MiB or 5 % of the disk, whichever is less); snapshot mode is
     on when ``snapshot_before_s`` or ``snapshot_after_s`` is above 0.
     """
 
@@ -103,7 +100,7 @@ class RecorderConfig:
     roi_profile: str = "default"
     segment_seconds: float = 60.0
     segment_bytes: int = 0
-    min_free_bytes: int = 0
+    min_free_bytes: int | None = None
     snapshot_before_s: float = 0.0
     snapshot_after_s: float = 0.0
     trigger_can_id: int | None = None
@@ -112,7 +109,9 @@ class RecorderConfig:
     can_channel: str = ""
     compression: str = "zstd"
     config_toml: str | None = None
-    flush_interval_s: float = 1.0
+    # A kill or power cut loses at most the open chunk, so at most this long of data plus the
+    # writer loop's 50 ms wait and the queue's latency: 0.4 s keeps the whole under 0.5 s.
+    flush_interval_s: float = 0.4
     queue_size: int = 4096
     can_silence_s: float = 1.0
     camera_retry_max_s: float = 4.0
@@ -124,7 +123,7 @@ class RecorderConfig:
             _positive(name, getattr(self, name))
         for name in ("flush_interval_s", "can_silence_s", "camera_retry_max_s"):
             _positive(name, getattr(self, name), allow_zero=False)
-        if self.segment_bytes < 0 or self.min_free_bytes < 0:
+        if self.segment_bytes < 0 or (self.min_free_bytes or 0) < 0:
             raise ConfigError(
                 f"recorder segment_bytes and min_free_bytes must be >= 0, got "
                 f"{self.segment_bytes!r} and {self.min_free_bytes!r}"
@@ -360,7 +359,9 @@ class Recorder:
             recording_id=f"{cfg.vehicle_id}-{self.clock.anchor_ns}",
         )
         mode = "snapshot" if cfg.snapshot_mode else "continuous"
-        self._status(Kind.KIND_STARTED, f"recording {camera.name!r} ({mode})")
+        floor = self._guard.min_free_bytes
+        guard = f"disk floor {floor / 2**20:.0f} MiB" if floor else "no disk floor"
+        self._status(Kind.KIND_STARTED, f"recording {camera.name!r} ({mode}, {guard})")
         for seg in recovered:
             self._status(
                 Kind.KIND_STARTED,
@@ -545,7 +546,7 @@ class Recorder:
                 record, timestamp=device, arbitration_id=msg.arbitration_id, data=bytes(msg.data)
             ):
                 if isinstance(item.message, pb.VehicleSpeed) and item.message.valid:
-                    source = _SPEED_SOURCES.get(item.message.source, "can")
+                    source = speed_source_name(item.message.source)
                     self._speed = (item.message.speed_kmh, source)
                 if not self._offer(Envelope(item.topic, item.message, now, device)):
                     counters.can_dropped += 1
@@ -702,7 +703,7 @@ class _Writer:
             names = ", ".join(p.name for p in deleted)
             rec._status(
                 Kind.KIND_DISK_GUARD_DELETED,
-                f"free space below {self.cfg.min_free_bytes} bytes: deleted {names}",
+                f"free space below {rec._guard.min_free_bytes} bytes: deleted {names}",
             )
 
     def _open(self, start_ns: int, *, event: bool) -> SegmentFile:

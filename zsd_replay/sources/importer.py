@@ -14,24 +14,23 @@ import cantools.database
 
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import SourceError
-from zsd_replay.recorder.camera import encode_jpeg
-from zsd_replay.recorder.snapshot import Envelope
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import motion_state_to_proto
+from zsd_replay.recording.envelope import Envelope
+from zsd_replay.sources.video import VideoSource, encode_jpeg
 from zsd_replay.vehicle.decode import CanDecoder
-from zsd_replay.vehicle.sources import read_log
-from zsd_replay.vehicle_map import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
-from zsd_replay.video import VideoSource
+from zsd_replay.vehicle.mapping import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
+from zsd_replay.vehicle.sources import SkippedFrames, read_log
 
-__all__ = ["FrameLabel", "ImportReport", "import_recording", "read_labels"]
+__all__ = ["CsvLabel", "ImportReport", "import_recording", "read_label_csv"]
 
 _NS = 1_000_000_000
 
 
 @dataclass(frozen=True, slots=True)
-class FrameLabel:
-    """The true state of one video frame, and optionally the true speed."""
+class CsvLabel:
+    """One row of a labels CSV: the true state of a video frame, optionally its true speed."""
 
     frame: int
     state: MotionState
@@ -51,9 +50,11 @@ class ImportReport:
     labels: int
     start_time: int
     end_time: int
+    can_skipped: SkippedFrames | None = None
+    """Malformed lines and impossible frames of the CAN log left out (``None``: no log)."""
 
 
-def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameLabel]:
+def read_label_csv(stream: TextIO, *, source: str = "<labels>") -> dict[int, CsvLabel]:
     """Parse a labels CSV with columns ``frame,state`` and optionally ``speed_kmh``.
 
     ``state`` is one of static, vibration, moving, unknown. Raises ``SourceError`` naming
@@ -68,7 +69,7 @@ def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameL
             f"needs frame,state and optionally speed_kmh)"
         )
     allowed = [s.value for s in MotionState]
-    labels: dict[int, FrameLabel] = {}
+    labels: dict[int, CsvLabel] = {}
     for row in reader:
         line = reader.line_num
         cells = {k.strip(): (v or "").strip() for k, v in row.items() if k is not None}
@@ -97,7 +98,7 @@ def read_labels(stream: TextIO, *, source: str = "<labels>") -> dict[int, FrameL
                 raise SourceError(f"{source}:{line}: speed_kmh {text!r} must be >= 0")
         if frame in labels:
             raise SourceError(f"{source}:{line}: frame {frame} is labelled twice")
-        labels[frame] = FrameLabel(frame, state, speed)
+        labels[frame] = CsvLabel(frame, state, speed)
     return labels
 
 
@@ -127,7 +128,7 @@ def _can_envelopes(
 
 def _video_envelopes(
     video: VideoSource,
-    labels: Mapping[int, FrameLabel],
+    labels: Mapping[int, CsvLabel],
     *,
     camera_name: str,
     quality: int,
@@ -157,7 +158,7 @@ def import_recording(
     out: BinaryIO,
     *,
     can_log: str | None = None,
-    labels: Mapping[int, FrameLabel] | None = None,
+    labels: Mapping[int, CsvLabel] | None = None,
     can_offset_s: float = 0.0,
     dbc: cantools.database.Database | None = None,
     vehicle_id: str = "imported",
@@ -166,13 +167,16 @@ def import_recording(
     config_toml: str | None = None,
     jpeg_quality: int = 90,
     compression: str = "zstd",
+    strict: bool = False,
 ) -> ImportReport:
     """Write ``video_path`` (and ``can_log``, ``labels``) to ``out`` as one recording.
 
     Frame ``i`` is at ``i / fps`` after the video start; a CAN frame at its log timestamp
     minus the log's first one, plus ``can_offset_s``. The timeline starts at 0 at the
     earlier of the two (a negative offset puts CAN before the video). Labels naming a
-    frame the video does not have are an error (``SourceError``).
+    frame the video does not have are an error (``SourceError``). A malformed line or an
+    impossible frame of the CAN log is skipped and counted in ``can_skipped``; with
+    ``strict`` it is an error (``CanError``) instead.
     """
     if not math.isfinite(can_offset_s):
         raise SourceError(f"CAN offset {can_offset_s!r} s is not a finite number")
@@ -182,9 +186,12 @@ def import_recording(
     labels = labels or {}
     can_stream: Iterator[Envelope] = iter(())
     can_counts = [0, 0]
+    skipped = None
     if can_log is not None:
+        skipped = None if strict else SkippedFrames()
         # Opened here, not lazily, so a missing or unknown log fails before anything is written.
-        can_stream = _can_envelopes(read_log(can_log), CanDecoder(dbc), can_start, can_counts)
+        log_frames = read_log(can_log, skipped=skipped)
+        can_stream = _can_envelopes(log_frames, CanDecoder(dbc), can_start, can_counts)
     video = VideoSource(video_path, start_time=video_start)
     metadata = RecordingMetadata(
         vehicle_id=vehicle_id,
@@ -230,4 +237,5 @@ def import_recording(
         labels=video_counts[1],
         start_time=start if start is not None else 0,
         end_time=end,
+        can_skipped=skipped,
     )
