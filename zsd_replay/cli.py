@@ -491,21 +491,32 @@ def synth(
 @click.option("--size", default="704x576", show_default=True, help="WIDTHxHEIGHT.")
 @click.option("--seeds", default="0,1", show_default=True, help="Comma-separated seeds.")
 @click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@click.option(
+    "--faults",
+    is_flag=True,
+    help="Write the fault matrix instead: camera and bus faults, expected states in the labels.",
+)
 @handle_errors
-def synth_set(outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality: int) -> None:
+def synth_set(
+    outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality: int, faults: bool
+) -> None:
     """Write the whole benchmark set: every scenario, every confounder, some combinations.
 
     Per seed also idling and stop-and-go under the strongest cab shake (the image swings
-    1-1.5 px; the default draws give 0.2-0.6 px).
+    1-1.5 px; the default draws give 0.2-0.6 px). With --faults, the fault matrix: a
+    frozen camera (whole clip, halfway), dropped and duplicated frames, a camera clock
+    that jumps, a covered lens, CAN silence, a stuck speed, CCVS1 "not available", an
+    AEBS1 demand held across a launch, OBD-II polled slowly.
     """
-    from zsd_replay.synth import benchmark_set
+    from zsd_replay.synth import benchmark_set, fault_set
     from zsd_replay.synth.record import write_benchmark_set
 
     try:
         seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
     except ValueError as err:
         raise click.BadParameter(f"{seeds!r}: expected integers like 0,1") from err
-    specs = benchmark_set(seconds=seconds, size=_size(size), seeds=seed_list or (0,))
+    make = fault_set if faults else benchmark_set
+    specs = make(seconds=seconds, size=_size(size), seeds=seed_list or (0,))
     with _frame_progress(len(specs), "simulating") as progress:
         write_benchmark_set(specs, outdir, jpeg_quality=jpeg_quality, on_clip=progress)
     click.echo(f"{outdir}: {len(specs)} recordings")

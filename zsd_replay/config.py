@@ -31,6 +31,7 @@ __all__ = [
     "EnhanceConfig",
     "FeaturesConfig",
     "FlowConfig",
+    "HealthConfig",
     "MatchingConfig",
     "RoiConfig",
     "RoiProfile",
@@ -193,14 +194,19 @@ class FlowConfig:
 class DecisionConfig:
     """Displacement statistics and the dual-threshold decision matrix (paper section 3.4)."""
 
-    mean_threshold_px: float = field(default=2.05, metadata=_range(0.0))  # kCumulativeThresh
-    sigma_threshold_px: float = field(default=0.23, metadata=_range(0.0))  # kSdThresh
+    # The gate suppresses brakes only on standing, so the mean threshold bounds what the
+    # camera can still call moving: CCVS1 reads 0 below 3 km/h, where a truck moves about
+    # 32 px over the window at 704 px and 25 fps (0.3 km/h: 0.8 px a frame). Above 16 px
+    # (8 x the paper's) the camera would miss creeping that CAN cannot see either.
+    mean_threshold_px: float = field(default=2.05, metadata=_range(0.0, 16.0))  # kCumulative
+    # Static against vibration, both standing; a spread of 5 px is no localisation noise.
+    sigma_threshold_px: float = field(default=0.23, metadata=_range(0.0, 5.0))  # kSdThresh
     # The paper does not say how sigma_x and sigma_y combine; "max" makes either axis
     # count, "norm" is sqrt(sx^2 + sy^2).
     sigma_combine: str = field(default="max", metadata=_choices("max", "norm"))
     # Ours: "robust" uses the median displacement and 1.4826 * MAD instead of mean and std.
     statistics: str = field(default="paper", metadata=_choices("paper", "robust"))
-    min_tracks: int = field(default=10, metadata=_range(1, 100_000))
+    min_tracks: int = field(default=10, metadata=_range(4, 100_000))
     # Ours: with fewer than min_tracks full trajectories, a window whose frame-to-frame
     # global motions each exceed mean_threshold_px / (window - 1), all one way, and sum to
     # more than mean_threshold_px is moving rather than unknown (moving is the safe side).
@@ -214,15 +220,31 @@ class DecisionConfig:
     # Ours: rigid cab shake moves all features together, which the spread cannot see. The
     # RMS of the frame-to-frame global motion about its mean over the window, in px, above
     # shake_threshold_px is vibration. 0 disables it.
-    shake_threshold_px: float = field(default=0.0, metadata=_range(0.0))
+    shake_threshold_px: float = field(default=0.0, metadata=_range(0.0, 5.0))
     # Ours: the frame-to-frame global motion (the median of the inliers' displacements,
     # which the shake, onset, return and steady rules use) leaves out inliers that moved
     # less than stuck_px while they are no more than half of them: features stuck to the
     # image (heavy compression's block pattern, burned-in text, the truck's body) stay put
     # while the road creeps by and would pull the median toward 0. Scaled with width like
     # the motion thresholds, not with the frame rate: it sits on the localisation noise of
-    # a feature that did not move. 0 keeps every inlier.
-    stuck_px: float = field(default=0.0, metadata=_range(0.0, 100.0))
+    # a feature that did not move. 0 keeps every inlier; 2 px a frame (0.75 km/h at 704 px)
+    # is no feature at rest.
+    stuck_px: float = field(default=0.0, metadata=_range(0.0, 2.0))
+    # Ours: and out of the trajectories' statistics. While the image (its global motions
+    # summed over the window) gets more than 4 x stuck_px from where the window began, a
+    # full trajectory that stayed within 2 x stuck_px (its jitter) of its start did not
+    # move with the scene: it is stuck to the image and is left out of the mean and the
+    # spread, so that four stuck features cannot outvote a moving road. Too few left:
+    # unknown.
+    stuck_tracks: bool = field(default=False, metadata={"digest_unless": False})
+    # Ours: a spread of the trajectories' displacements above spread_max_px is far beyond
+    # any cab shake (a rigid shake moves every feature together: its spread is the
+    # localisation noise, a few tenths of a pixel), so the window is not standing: it is
+    # spread_state ("moving": a forward camera's divergent flow; "unknown"). 0: off.
+    spread_max_px: float = field(default=0.0, metadata={**_range(0.0, 5.0), "digest_unless": 0.0})
+    spread_state: str = field(
+        default="moving", metadata={**_choices("moving", "unknown"), "digest_unless": "moving"}
+    )
     # Ours: motion onset. The image's position (the frame-to-frame global motions summed)
     # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
     # latest motion above onset_rate times the mean threshold's per-interval share
@@ -233,9 +255,9 @@ class DecisionConfig:
     # start or a lost frame) the rule runs only on a window whose motions all go one
     # way. 0 frames disables it.
     onset_history: int = field(default=0, metadata=_range(0, 1000))
-    onset_rate: float = field(default=1.0, metadata=_range(0.0, 100.0))
-    onset_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
-    onset_envelope_share: float = field(default=0.4, metadata=_range(0.0, 100.0))
+    onset_rate: float = field(default=1.0, metadata=_range(0.0, 10.0))
+    onset_margin: float = field(default=0.5, metadata=_range(0.0, 10.0))
+    onset_envelope_share: float = field(default=0.4, metadata=_range(0.0, 10.0))
     # Ours: once the onset rule says moving, the truck stays moving for up to onset_hold
     # frames while the image stays past the edge of the envelope it left by the bar it
     # cleared. A truck pulling away keeps going while the window's mean catches up; out
@@ -251,20 +273,50 @@ class DecisionConfig:
     # return_history and return_recent frames ago, it has been here before: not moving
     # by the mean rule (the onset rule may still say moving). A truck at 0.3 km/h
     # (about 0.8 px per frame at 704 px) is 6 px past where it was 8 frames ago, more than
-    # a 1.5 px shake can take back. 0 frames disables it.
+    # a 1.5 px shake can take back. 0 frames disables it. The rule withholds moving, so it
+    # is bounded: at least 4 recent frames (a 0.3 km/h truck is 3.2 px on) and a margin of
+    # at most 2 shares (1 px at 704 px).
     return_history: int = field(default=0, metadata=_range(0, 1000))
-    return_recent: int = field(default=8, metadata=_range(1, 1000))
-    return_margin: float = field(default=0.5, metadata=_range(0.0, 100.0))
+    return_recent: int = field(default=8, metadata=_range(4, 1000))
+    return_margin: float = field(default=0.5, metadata=_range(0.0, 2.0))
     # Ours: the motion thresholds (mean, shake) hold at reference_width px and scale with
     # frame width / reference_width; the spread threshold does not, as it sits on the
     # localisation noise floor. 0 disables scaling (thresholds in raw pixels, as the paper).
-    reference_width: int = field(default=0, metadata=_range(0, 100_000))
+    reference_width: int = field(default=0, metadata=_range(0, 4096))
     # Ours: the mean threshold holds at reference_fps; at another frame rate it is scaled by
     # the window's real duration over (window - 1) / reference_fps. 0 disables it.
-    reference_fps: float = field(default=0.0, metadata=_range(0.0, 1000.0))
+    reference_fps: float = field(default=0.0, metadata=_range(0.0, 60.0))
     # Ours: a jump of the ROI's mean brightness larger than this (0..255) between frames
     # makes the next window frames unknown. 0 disables it.
     light_jump: float = field(default=0.0, metadata=_range(0.0, 255.0))
+
+
+@dataclass(frozen=True, slots=True)
+class HealthConfig:
+    """Camera health: frames that are no evidence of the scene (``detector/health.py``).
+
+    Ours (the paper has none); the same in every profile, as a frozen or black camera is
+    no question of the paper's method. No key turns a check off: each range stops short
+    of the value that would.
+    """
+
+    # A frame whose ROI differs from the frame before in at most this share of its pixels
+    # is frozen. A live sensor changes 80-96 % of them between frames, 6-59 % after JPEG
+    # q35 (low texture to asphalt); a frozen buffer none, 0.1-0.25 % with a live clock
+    # burned in after it. Exact equality (0) is always frozen.
+    frozen_share: float = field(default=0.005, metadata=_range(0.0, 0.02))
+    # An ROI with at least extreme_share of its pixels at or below black_level (video
+    # black is 16) is black: a capped lens, a dead sensor, "no signal"; at or above
+    # saturated_level (video white is 235), saturated: blinded.
+    black_level: int = field(default=24, metadata=_range(0, 64))
+    saturated_level: int = field(default=235, metadata=_range(192, 255))
+    extreme_share: float = field(default=0.98, metadata=_range(0.5, 1.0))
+    # An ROI flatter than this (standard deviation, 0..255) is blank: nothing to track.
+    blank_std: float = field(default=2.0, metadata=_range(0.5, 20.0))
+    # A frame more than this many frame periods (the median of the recent ones) after the
+    # window's last frame restarts the window: 2.5 keeps one lost frame and restarts on
+    # two, when the paper discards a trajectory unmatched in 2 consecutive frames.
+    max_gap_periods: float = field(default=2.5, metadata=_range(1.5, 10.0))
 
 
 @dataclass(frozen=True, slots=True)
@@ -281,9 +333,13 @@ class DetectorConfig:
     # Off (the paper's SIFT + KNN) it stays out of the digest, so that adding the stage
     # left every earlier configuration's digest, and its expected outputs, as they were.
     flow: FlowConfig = field(default=FlowConfig(), metadata={"digest_unless": FlowConfig()})
+    # At its defaults (every profile's) it stays out of the digest, like the keys below
+    # marked so: adding them left the paper's digest and expected outputs as they were.
+    health: HealthConfig = field(default=HealthConfig(), metadata={"digest_unless": HealthConfig()})
 
 
 _T = TypeVar("_T")
+_NO_DEFAULT = object()  # no "digest_unless": the key is always in the digest
 
 
 def _type_name(tp: Any) -> str:
@@ -428,6 +484,15 @@ def _validate(cfg: DetectorConfig) -> None:
             f"features.max_features = {f.max_features!r}"
         )
     d = cfg.decision
+    # The motion thresholds are multiplied by width / reference_width and by the frame
+    # period x reference_fps: a reference far from any camera's would scale them out of
+    # reach (reference_width = 1 makes 2.05 px at 704 px wide 1443 px).
+    for key, value, lo, hi in (
+        ("reference_width", d.reference_width, 160, 4096),
+        ("reference_fps", d.reference_fps, 5.0, 60.0),
+    ):
+        if value != 0 and not lo <= value <= hi:
+            raise ConfigError(f"decision.{key} = {value!r}: must be 0 (off) or in [{lo:g}, {hi:g}]")
     if d.return_history > 0 and d.return_recent >= d.return_history:
         raise ConfigError(
             f"decision.return_recent = {d.return_recent!r} must be less than "
@@ -492,8 +557,14 @@ def config_digest(cfg: DetectorConfig) -> str:
     """SHA-256 of the configuration's canonical JSON form: equal settings, equal digest."""
     plain = _plain(cfg)
     for f in dataclasses.fields(cfg):
-        if "digest_unless" in f.metadata and getattr(cfg, f.name) == f.metadata["digest_unless"]:
+        value = getattr(cfg, f.name)
+        if "digest_unless" in f.metadata and value == f.metadata["digest_unless"]:
             del plain[f.name]
+        elif dataclasses.is_dataclass(value):
+            for sub in dataclasses.fields(value):
+                unless = sub.metadata.get("digest_unless", _NO_DEFAULT)
+                if getattr(value, sub.name) == unless:
+                    del plain[f.name][sub.name]
     text = json.dumps(plain, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 

@@ -511,7 +511,7 @@ def test_explain_names_the_rule_that_decided():
         MotionState.MOVING, mean_displacement_px=0.0, full_tracks=2, window_motion_px=9.0
     )
     assert explain(steady, th) == (
-        "moving: 2 full tracks < 4, but the image moved steadily 9.00 px over the window > 2.05"
+        "moving: 2 full tracks < 10, but the image moved steadily 9.00 px over the window > 2.05"
     )
     back = make_result(
         MotionState.VIBRATION, mean_displacement_px=2.4, returned=True, return_gap_px=0.1

@@ -23,6 +23,7 @@ from zsd_replay.detector.decision import (
 from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, grey_std, to_gray
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
 from zsd_replay.detector.flow import PointTracker, normalise, to_frame
+from zsd_replay.detector.health import CameraHealth
 from zsd_replay.detector.matching import MatchResult, match_frames, verify_matches
 from zsd_replay.detector.result import (
     DetectorResult,
@@ -37,7 +38,9 @@ from zsd_replay.detector.result import (
 from zsd_replay.detector.roi import roi_pixels, select_profile
 from zsd_replay.detector.statistics import (
     displacement_stats,
+    excursion,
     global_motion,
+    never_moved,
     onset_excess,
     return_gap,
     reverses,
@@ -113,14 +116,20 @@ class ZeroSpeedDetector:
             if fl.method == "lk"
             else None
         )
+        self._health = CameraHealth(self.config.health)
         self.reset()
 
     def reset(self) -> None:
         """Start over as if no frame had been seen."""
         self._frame = 0
+        self._profile: str | None = None
+        self._health.reset()
+        self._restart()
+
+    def _restart(self) -> None:
+        """Restart the window (trajectories, motion history, warm-up); frames keep counting."""
         self._since_reset = 0
         self._prev: Features | None = None
-        self._profile: str | None = None
         self._motions: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
         # The image's position (global motions summed) over the onset and return
         # histories, newest last.
@@ -154,6 +163,14 @@ class ZeroSpeedDetector:
         self._profile = profile
         roi = roi_pixels(cfg.roi.profiles[profile], width, height)
         crop = gray[roi.y0 : roi.y1, roi.x0 : roi.x1]
+        # Camera health first: a frame that is no evidence of the scene stays out of the
+        # window; one that breaks the timeline restarts the window at itself.
+        health = self._health.check(gray, roi, log_time)
+        if not health.feed:
+            return self._no_evidence(health.reason, log_time, roi, profile, switched, t0)
+        if health.restart:
+            self._restart()
+        self._health.fed(gray, log_time)
         t1 = time.perf_counter_ns()
 
         e = cfg.enhance
@@ -237,9 +254,15 @@ class ZeroSpeedDetector:
         self._prev = feats
         t5 = time.perf_counter_ns()
 
-        stats = displacement_stats(
-            self._tracks.displacements(), method=d.statistics, combine=d.sigma_combine
-        )
+        disp = self._tracks.displacements()
+        # The image's own path over the window: where it went twice as far as a stuck
+        # feature's jitter (2 x stuck_px), a trajectory that stayed within that jitter of
+        # its start did not move with the scene.
+        image_moves = th.stuck > 0.0 and excursion(list(self._motions)) > 4.0 * th.stuck
+        if d.stuck_tracks and image_moves and len(disp):
+            paths = [np.array(t.points, np.float64) for t in self._tracks.full_window()]
+            disp = disp[~never_moved(paths, 2.0 * th.stuck)]
+        stats = displacement_stats(disp, method=d.statistics, combine=d.sigma_combine)
         motions = list(self._motions)
         shake = shake_rms(motions)
         t6 = time.perf_counter_ns()
@@ -283,6 +306,15 @@ class ZeroSpeedDetector:
             th,
         )
         state, reason = decision.state, decision.reason
+        if d.spread_max_px > 0.0 and state.standing and stats.sigma > d.spread_max_px:
+            # Trajectories that disagree this much are no cab shake.
+            if d.spread_state == "moving":
+                state = MotionState.MOVING
+            else:
+                state, reason = MotionState.UNKNOWN, UnknownReason.SPREAD
+        if health.reason is not UnknownReason.NONE:
+            # The window restarted at this frame: its own fault is why it is unknown.
+            state, reason = MotionState.UNKNOWN, health.reason
         t7 = time.perf_counter_ns()
 
         result = DetectorResult(
@@ -416,6 +448,46 @@ class ZeroSpeedDetector:
         self._launch = replace(launch, left=launch.left - 1)
         return True
 
+    def _no_evidence(
+        self,
+        reason: UnknownReason,
+        log_time: int,
+        roi: Roi,
+        profile: str,
+        switched: bool,
+        t0: int,
+    ) -> DetectorResult:
+        """The result of a frame the health check kept out of the window: unknown, no stats."""
+        total = _ms(t0, time.perf_counter_ns())
+        clip = self.config.enhance.clahe_clip
+        contrast, edge = self._adapter.thresholds
+        result = DetectorResult(
+            frame=self._frame,
+            log_time=log_time,
+            state=MotionState.UNKNOWN,
+            valid=False,
+            reason=reason,
+            mean_displacement_px=0.0,
+            sigma_x_px=0.0,
+            sigma_y_px=0.0,
+            sigma_px=0.0,
+            keypoints=0,
+            matches=0,
+            inliers=0,
+            tracks=len(self._tracks.tracks),
+            full_tracks=0,
+            roi_px=roi,
+            roi_profile=profile,
+            roi_switched=switched,
+            clahe_clip=clip,
+            contrast_threshold=contrast,
+            edge_threshold=edge,
+            latency=Latency(roi=total, total=total),
+            overlay=self._overlay(Features.empty(), MatchResult.none()) if self.overlay else None,
+        )
+        self._frame += 1
+        return result
+
     def _unknown_reason(
         self, crop: npt.NDArray[np.uint8], blank: bool, keypoints: int, full: int
     ) -> UnknownReason:
@@ -429,7 +501,7 @@ class ZeroSpeedDetector:
                 self._light_hold = window
             elif self._light_hold > 0:
                 self._light_hold -= 1
-        if blank:
+        if blank:  # the health check keeps blank frames out; this stays as a second guard
             return UnknownReason.BAD_FRAME
         if keypoints < d.min_keypoints:
             return UnknownReason.LOW_TEXTURE

@@ -12,7 +12,9 @@ import numpy.typing as npt
 __all__ = [
     "WindowStats",
     "displacement_stats",
+    "excursion",
     "global_motion",
+    "never_moved",
     "onset_excess",
     "return_gap",
     "reverses",
@@ -82,6 +84,30 @@ def global_motion(prev: F64Array, cur: F64Array, stuck: float = 0.0) -> tuple[fl
             disp = disp[moved]
     d = np.median(disp, axis=0)
     return (float(d[0]), float(d[1]))
+
+
+def never_moved(paths: Sequence[F64Array], stuck: float) -> npt.NDArray[np.bool_]:
+    """For each trajectory (k x 2 positions, oldest first): it stayed within ``stuck`` px.
+
+    A feature stuck to the image (burned-in text, the truck's body, a compression block)
+    stays within its localisation noise of where it began, frame after frame; one on the
+    road goes where the image goes, be it away (a drive) or to and fro (a cab shake).
+    ``stuck`` is that noise's allowance (the detector passes twice ``decision.stuck_px``).
+    """
+    out = np.zeros(len(paths), np.bool_)
+    for i, path in enumerate(paths):
+        p = np.asarray(path, np.float64)
+        d = p - p[0] if len(p) else p
+        out[i] = bool((np.hypot(d[:, 0], d[:, 1]) < stuck).all()) if len(p) else True
+    return out
+
+
+def excursion(motions: Sequence[tuple[float, float]]) -> float:
+    """How far the image got from where it was before these frame-to-frame motions, px."""
+    if not motions:
+        return 0.0
+    p = np.cumsum(np.array(motions, np.float64), axis=0)
+    return float(np.hypot(p[:, 0], p[:, 1]).max())
 
 
 def shake_rms(motions: list[tuple[float, float]]) -> float:
