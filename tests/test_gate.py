@@ -354,7 +354,10 @@ def test_decision_json() -> None:
         ("max_can_speed_kmh", 50.0),  # no standstill gate at 50 km/h
         ("confirm_ns", 86_400_000 * MS),  # a confirm time of a day
         ("stale_ns", 10_000 * MS),  # a result 10 s old says nothing of now
-        ("can_veto_ns", 1_000 * MS),  # from 10 km/h a truck needs 1.1 s to stop
+        ("can_veto_ns", 1_900 * MS),  # never under 2 s
+        ("confirm_ns", 100 * MS),  # not even one trajectory window
+        ("stale_ns", 20 * MS),
+        ("release_frames", 6),
         ("can_veto_ns", 0),
         ("speed_stale_ns", 5_000 * MS),
         ("has_can_speed", "yes"),

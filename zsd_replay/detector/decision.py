@@ -54,6 +54,7 @@ class Evidence:
     launch_holds: bool = False  # the image is still past the envelope a launch left
     steady: bool = False  # a full window of steady one-way global motion over the mean bar
     problem: UnknownReason = UnknownReason.NONE  # why the evidence cannot decide, if it cannot
+    health: UnknownReason = UnknownReason.NONE  # a camera fault at this frame (health.py)
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,6 +108,8 @@ def frame_thresholds(
     return Thresholds(
         steady_moving=d.steady_moving,
         steady_without_tracks=d.steady_without_tracks,
+        spread_max=d.spread_max_px,
+        spread_state=d.spread_state,
         mean=mean,
         sigma=d.sigma_threshold_px,
         shake=d.shake_threshold_px * k,
@@ -136,7 +139,9 @@ def decide(ev: Evidence, th: Thresholds) -> Decision:
     In order: the matrix (:func:`classify`); a launch the onset rule saw that still holds
     turns standing into moving; with ``steady_moving`` a steady one-way global motion
     does too. Then the evidence's problem: with too few trajectories a steady motion is
-    still moving (``steady_without_tracks``), and any other problem is ``unknown``.
+    still moving (``steady_without_tracks``), and any other problem is ``unknown``. A
+    standing window spread wider than ``spread_max`` is ``spread_state``; last, a camera
+    fault makes the frame ``unknown`` whatever the rest says.
     """
     state = classify(
         ev.mean,
@@ -158,9 +163,18 @@ def decide(ev: Evidence, th: Thresholds) -> Decision:
         state = MotionState.MOVING
     reason = ev.problem
     if reason is UnknownReason.FEW_TRACKS and th.steady_without_tracks and ev.steady:
-        return Decision(MotionState.MOVING, UnknownReason.NONE, held)
-    if reason is not UnknownReason.NONE:
-        return Decision(MotionState.UNKNOWN, reason, held)
+        state, reason = MotionState.MOVING, UnknownReason.NONE
+    elif reason is not UnknownReason.NONE:
+        state = MotionState.UNKNOWN
+    if th.spread_max > 0.0 and state.standing and ev.sigma > th.spread_max:
+        # Trajectories that disagree this much are no cab shake.
+        if th.spread_state == "moving":
+            state = MotionState.MOVING
+        else:
+            state, reason = MotionState.UNKNOWN, UnknownReason.SPREAD
+    if ev.health is not UnknownReason.NONE:
+        # The window restarted at this frame: its own fault is why it is unknown.
+        state, reason = MotionState.UNKNOWN, ev.health
     return Decision(state, reason, held)
 
 
@@ -223,6 +237,17 @@ def explain(result: DetectorResult, th: Thresholds | None = None) -> str:
         return (
             f"moving: {result.full_tracks} full tracks < {th.min_tracks}, but the image moved "
             f"steadily {result.window_motion_px:.2f} px over the window > {th.mean:.2f}"
+        )
+    if (
+        result.state is MotionState.MOVING
+        and th.spread_max > 0.0
+        and th.spread_state == "moving"
+        and result.sigma_px > th.spread_max
+        and mean <= th.mean
+    ):
+        return (
+            f"moving: the trajectories spread {result.sigma_px:.3f} px > {th.spread_max:.3f}, "
+            "far beyond any cab shake"
         )
     if result.onset_held:
         return (

@@ -219,6 +219,7 @@ class ZeroSpeedDetector:
                     feats.points,
                     feats.descriptors,
                     ratio=m.ratio,
+                    k=m.knn_k,
                     model=m.model,
                     threshold_px=m.ransac_threshold_px,
                     max_iters=m.ransac_max_iters,
@@ -302,19 +303,11 @@ class ZeroSpeedDetector:
                 launch_holds=holds,
                 steady=steady,
                 problem=self._unknown_reason(crop, blank, len(feats), stats.n),
+                health=health.reason,
             ),
             th,
         )
         state, reason = decision.state, decision.reason
-        if d.spread_max_px > 0.0 and state.standing and stats.sigma > d.spread_max_px:
-            # Trajectories that disagree this much are no cab shake.
-            if d.spread_state == "moving":
-                state = MotionState.MOVING
-            else:
-                state, reason = MotionState.UNKNOWN, UnknownReason.SPREAD
-        if health.reason is not UnknownReason.NONE:
-            # The window restarted at this frame: its own fault is why it is unknown.
-            state, reason = MotionState.UNKNOWN, health.reason
         t7 = time.perf_counter_ns()
 
         result = DetectorResult(

@@ -51,22 +51,25 @@ class MatchResult:
 
 
 def knn_ratio_match(
-    desc_prev: F32Array, desc_cur: F32Array, *, ratio: float = 0.75
+    desc_prev: F32Array, desc_cur: F32Array, *, ratio: float = 0.75, k: int = 2
 ) -> tuple[I32Array, I32Array]:
-    """Brute-force k = 2 matching (paper 3.2) kept by Lowe's ratio test, one-to-one.
+    """Brute-force k-nearest matching (paper 3.2: k = 2) kept by Lowe's ratio test, one-to-one.
 
-    When two previous features pick the same current one, the closer pair is kept, so a
-    current keypoint never extends two trajectories.
+    The ratio test compares the two nearest neighbours, so ``k`` must be at least 2. When
+    two previous features pick the same current one, the closer pair is kept, so a current
+    keypoint never extends two trajectories.
     """
+    if k < 2:
+        raise ValueError(f"k = {k!r}: the ratio test needs the two nearest neighbours")
     if desc_prev.shape[0] < 2 or desc_cur.shape[0] < 2:
         empty = np.zeros(0, np.int32)
         return empty, empty.copy()
-    pairs = _MATCHER.knnMatch(desc_prev, desc_cur, k=2)
+    pairs = _MATCHER.knnMatch(desc_prev, desc_cur, k=k)
     prev_idx: list[int] = []
     cur_idx: list[int] = []
     dist: list[float] = []
     for pair in pairs:
-        if len(pair) == 2 and pair[0].distance < ratio * pair[1].distance:
+        if len(pair) >= 2 and pair[0].distance < ratio * pair[1].distance:
             prev_idx.append(pair[0].queryIdx)
             cur_idx.append(pair[0].trainIdx)
             dist.append(pair[0].distance)
@@ -132,6 +135,7 @@ def match_frames(
     cur_desc: F32Array,
     *,
     ratio: float = 0.75,
+    k: int = 2,
     model: str = "homography",
     threshold_px: float = 1.0,
     max_iters: int = 2000,
@@ -140,7 +144,7 @@ def match_frames(
     min_matches: int = 8,
 ) -> MatchResult:
     """Match two frames' features and verify them against one global motion."""
-    prev_idx, cur_idx = knn_ratio_match(prev_desc, cur_desc, ratio=ratio)
+    prev_idx, cur_idx = knn_ratio_match(prev_desc, cur_desc, ratio=ratio, k=k)
     if prev_idx.shape[0] < min_matches:
         return MatchResult(prev_idx, cur_idx, np.zeros(prev_idx.shape[0], bool), None, False)
     h, inlier = ransac_inliers(

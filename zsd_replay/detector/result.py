@@ -145,6 +145,8 @@ class Thresholds:
     min_tracks: int  # fewer full trajectories: unknown, or moving on steady global motion
     steady_moving: bool = False  # a steady one-way global motion is moving
     steady_without_tracks: bool = False  # ... also with fewer than min_tracks trajectories
+    spread_max: float = 0.0  # a standing window spread wider is no cab shake; 0: off
+    spread_state: str = "moving"  # what such a window is: moving or unknown
 
     def onset_bar(self, envelope: float) -> float:
         """How far past an envelope of this extent (px) the onset rule asks the image to go."""
@@ -165,6 +167,8 @@ class Thresholds:
             "min_tracks": self.min_tracks,
             "steady_moving": self.steady_moving,
             "steady_without_tracks": self.steady_without_tracks,
+            "spread_max": self.spread_max,
+            "spread_state": self.spread_state,
         }
 
 

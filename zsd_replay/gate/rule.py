@@ -121,17 +121,18 @@ class GateConfig:
     has_can_speed: bool = True
 
     def __post_init__(self) -> None:
-        # confirm_ns > 0 so that a single frame can never confirm a stop; a standstill
-        # confirmed for longer than 10 s is no safer, only slower.
-        check_int("gate.confirm_ns", self.confirm_ns, 1, 10_000 * _MS)
-        # A result older than 1 s says nothing of now: a truck launching at 1.5 m/s^2
-        # has moved 0.75 m by then.
-        check_int("gate.stale_ns", self.stale_ns, 1, 1_000 * _MS)
-        check_int("gate.release_frames", self.release_frames, 1, 50)
+        # At least 200 ms (five frames at 25 fps, one trajectory window) so that a single
+        # frame can never confirm a stop; over 5 s is no safer, only slower.
+        check_int("gate.confirm_ns", self.confirm_ns, 200 * _MS, 5_000 * _MS)
+        # A result older than 0.5 s says nothing of now: a truck launching at 1.5 m/s^2
+        # has moved 19 cm by then; under 40 ms (one frame at 25 fps) every frame is stale.
+        check_int("gate.stale_ns", self.stale_ns, 40 * _MS, 500 * _MS)
+        check_int("gate.release_frames", self.release_frames, 1, 5)
         # The gate exists for standstill; above walking pace CAN speed is right.
         check_float("gate.max_can_speed_kmh", self.max_can_speed_kmh, 0.0, 15.0)
-        veto_min = stop_time_ns(self.max_can_speed_kmh)
-        check_int("gate.can_veto_ns", self.can_veto_ns, max(1, veto_min), 60_000 * _MS)
+        # Never under 2 s, nor under the time to stop from the limit at 2.5 m/s^2.
+        veto_min = max(2_000 * _MS, stop_time_ns(self.max_can_speed_kmh))
+        check_int("gate.can_veto_ns", self.can_veto_ns, veto_min, 60_000 * _MS)
         check_int("gate.speed_stale_ns", self.speed_stale_ns, 1, 2_000 * _MS)
         if not isinstance(self.has_can_speed, bool):
             raise ConfigError(f"gate.has_can_speed = {self.has_can_speed!r}: want true or false")

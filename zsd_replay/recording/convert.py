@@ -88,6 +88,8 @@ def _thresholds_from_proto(m: pb.Thresholds) -> Thresholds:
         min_tracks=m.min_tracks,
         steady_moving=m.steady_moving,
         steady_without_tracks=m.steady_without_tracks,
+        spread_max=m.spread_max,
+        spread_state=m.spread_state or "moving",
     )
 
 

@@ -69,7 +69,7 @@ class Latency(_message.Message):
     def __init__(self, enhance: _Optional[float] = ..., roi: _Optional[float] = ..., features: _Optional[float] = ..., matching: _Optional[float] = ..., tracks: _Optional[float] = ..., statistics: _Optional[float] = ..., decision: _Optional[float] = ..., total: _Optional[float] = ...) -> None: ...
 
 class Thresholds(_message.Message):
-    __slots__ = ("mean", "sigma", "shake", "stuck", "per_interval", "onset", "onset_excess", "onset_envelope_share", "return_margin", "min_tracks", "steady_moving", "steady_without_tracks")
+    __slots__ = ("mean", "sigma", "shake", "stuck", "per_interval", "onset", "onset_excess", "onset_envelope_share", "return_margin", "min_tracks", "steady_moving", "steady_without_tracks", "spread_max", "spread_state")
     MEAN_FIELD_NUMBER: _ClassVar[int]
     SIGMA_FIELD_NUMBER: _ClassVar[int]
     SHAKE_FIELD_NUMBER: _ClassVar[int]
@@ -82,6 +82,8 @@ class Thresholds(_message.Message):
     MIN_TRACKS_FIELD_NUMBER: _ClassVar[int]
     STEADY_MOVING_FIELD_NUMBER: _ClassVar[int]
     STEADY_WITHOUT_TRACKS_FIELD_NUMBER: _ClassVar[int]
+    SPREAD_MAX_FIELD_NUMBER: _ClassVar[int]
+    SPREAD_STATE_FIELD_NUMBER: _ClassVar[int]
     mean: float
     sigma: float
     shake: float
@@ -94,7 +96,9 @@ class Thresholds(_message.Message):
     min_tracks: int
     steady_moving: bool
     steady_without_tracks: bool
-    def __init__(self, mean: _Optional[float] = ..., sigma: _Optional[float] = ..., shake: _Optional[float] = ..., stuck: _Optional[float] = ..., per_interval: _Optional[float] = ..., onset: _Optional[float] = ..., onset_excess: _Optional[float] = ..., onset_envelope_share: _Optional[float] = ..., return_margin: _Optional[float] = ..., min_tracks: _Optional[int] = ..., steady_moving: _Optional[bool] = ..., steady_without_tracks: _Optional[bool] = ...) -> None: ...
+    spread_max: float
+    spread_state: str
+    def __init__(self, mean: _Optional[float] = ..., sigma: _Optional[float] = ..., shake: _Optional[float] = ..., stuck: _Optional[float] = ..., per_interval: _Optional[float] = ..., onset: _Optional[float] = ..., onset_excess: _Optional[float] = ..., onset_envelope_share: _Optional[float] = ..., return_margin: _Optional[float] = ..., min_tracks: _Optional[int] = ..., steady_moving: _Optional[bool] = ..., steady_without_tracks: _Optional[bool] = ..., spread_max: _Optional[float] = ..., spread_state: _Optional[str] = ...) -> None: ...
 
 class DetectorResult(_message.Message):
     __slots__ = ("timestamp", "frame", "log_time", "state", "valid", "reason", "mean_displacement_px", "sigma_x_px", "sigma_y_px", "sigma_px", "shake_px", "keypoints", "matches", "inliers", "tracks", "full_tracks", "roi_px", "roi_profile", "roi_switched", "clahe_clip", "contrast_threshold", "edge_threshold", "latency_ms", "last_motion_px", "onset_excess_px", "onset_envelope_px", "window_motion_px", "return_gap_px", "returned", "onset_held", "thresholds")
