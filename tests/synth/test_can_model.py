@@ -5,11 +5,11 @@ import pytest
 
 from zsd_replay.errors import ConfigError
 from zsd_replay.synth import (
-    AebsSample,
+    AebsMessage,
     BrakeDemand,
     CanModelSpec,
     Dropout,
-    SpeedSample,
+    SpeedMessage,
     SpeedSource,
     XbrSample,
     generate,
@@ -27,8 +27,8 @@ def ramp_profile(seconds: float = 6.0, top_kmh: float = 8.0) -> MotionProfile:
     return MotionProfile.from_samples(seconds, v, np.ones(len(t), np.bool_))
 
 
-def speeds(signals: tuple[object, ...], source: SpeedSource) -> list[SpeedSample]:
-    return [s for s in signals if isinstance(s, SpeedSample) and s.source is source]
+def speeds(signals: tuple[object, ...], source: SpeedSource) -> list[SpeedMessage]:
+    return [s for s in signals if isinstance(s, SpeedMessage) and s.source is source]
 
 
 def test_signals_are_time_ordered_with_integer_ns() -> None:
@@ -42,7 +42,7 @@ def test_native_rates() -> None:
     trace = simulate_can(ramp_profile(), CanModelSpec(brake_demands=()), seed=0)
     ccvs = speeds(trace.signals, SpeedSource.CCVS1)
     obd = speeds(trace.signals, SpeedSource.OBD2)
-    aebs = [s for s in trace.signals if isinstance(s, AebsSample)]
+    aebs = [s for s in trace.signals if isinstance(s, AebsMessage)]
     assert np.allclose(np.diff([s.log_time for s in ccvs]), 20_000_000, atol=2)
     assert np.allclose(np.diff([s.log_time for s in aebs]), 50_000_000, atol=2)
     assert 55 <= len(obd) <= 60  # 10 Hz polling over 6 s
@@ -104,7 +104,7 @@ def test_explicit_brake_demands_are_flagged_false_only_at_low_speed() -> None:
     first, second = trace.brake_events
     assert first.false_braking and first.max_true_speed_kmh == 0.0
     assert not second.false_braking and second.max_true_speed_kmh > 7.0
-    aebs = [s for s in trace.signals if isinstance(s, AebsSample)]
+    aebs = [s for s in trace.signals if isinstance(s, AebsMessage)]
     during = {s.system_state for s in aebs if first.start_ns <= s.log_time < first.end_ns}
     assert during == {7}
     assert {s.system_state for s in aebs if second.start_ns <= s.log_time < second.end_ns} == {6}

@@ -16,7 +16,7 @@ from zsd_replay.synth import (
     CAN_FAULTS,
     ClipSpec,
     Fault,
-    SpeedSample,
+    SpeedMessage,
     SpeedSource,
     fault_set,
     generate_clip,
@@ -87,23 +87,23 @@ def test_a_time_jump_stamps_the_second_half_half_a_second_late():
 
 def test_the_bus_faults_shape_the_speed_messages():
     speeds = [s for s in clip("stop_and_go", Fault.CAN_SILENCE, 4.0).signals]
-    speeds = [s for s in speeds if isinstance(s, SpeedSample)]
+    speeds = [s for s in speeds if isinstance(s, SpeedMessage)]
     assert not [s for s in speeds if 1.6 * NS <= s.log_time < 2.8 * NS]
     assert [s for s in speeds if s.log_time >= 2.8 * NS]
 
     stuck = clip("creep", Fault.CAN_STUCK, 4.0)
-    late = [s for s in stuck.signals if isinstance(s, SpeedSample) and s.log_time >= 1.3 * NS]
+    late = [s for s in stuck.signals if isinstance(s, SpeedMessage) and s.log_time >= 1.3 * NS]
     for source in SpeedSource:
         assert len({s.speed_kmh for s in late if s.source is source}) == 1
 
     na = clip("stop_and_go", Fault.CCVS1_NOT_AVAILABLE, 4.0)
-    ccvs1 = [s for s in na.signals if isinstance(s, SpeedSample) and s.source is SpeedSource.CCVS1]
+    ccvs1 = [s for s in na.signals if isinstance(s, SpeedMessage) and s.source is SpeedSource.CCVS1]
     inside = [s for s in ccvs1 if 1.2 * NS <= s.log_time < 2.8 * NS]
     assert inside and not any(s.valid for s in inside)
     assert all(s.valid for s in ccvs1 if s.log_time < 1.2 * NS)
 
     slow = clip("creep", Fault.OBD2_SLOW, 4.0)
-    speed = [s for s in slow.signals if isinstance(s, SpeedSample)]
+    speed = [s for s in slow.signals if isinstance(s, SpeedMessage)]
     assert {s.source for s in speed} == {SpeedSource.OBD2}
     assert len(speed) == 4
 

@@ -48,7 +48,10 @@ class GateCounts:
 
 @dataclass(slots=True)
 class GateScores:
-    """The gate's harm and benefit, overall, per speed band and per scenario or confounder."""
+    """The gate's harm and benefit: overall, per speed band, per scenario, confounder, fault.
+
+    Groups are named by the scenario, ``+confounder`` and ``!fault``.
+    """
 
     moving: GateCounts = field(default_factory=GateCounts)
     standing: GateCounts = field(default_factory=GateCounts)
@@ -102,7 +105,11 @@ def score_gate(items: Sequence[GateItem]) -> GateScores:
     scores = GateScores()
     for item in items:
         moving = item.truth.state == "moving"
-        groups = [item.scenario, *(f"+{c}" for c in item.truth.confounders)]
+        groups = [
+            item.scenario,
+            *(f"+{c}" for c in item.truth.confounders),
+            *(f"!{f}" for f in item.truth.faults),
+        ]
         for group in groups:
             pair = scores.by_group.setdefault(group, (GateCounts(), GateCounts()))
             (pair[0] if moving else pair[1]).add(item.suppressed)

@@ -97,6 +97,7 @@ class Truth:
     state: str
     speed_kmh: float
     confounders: tuple[str, ...]
+    faults: tuple[str, ...] = ()  # simulated camera or bus faults acting on the frame
 
 
 @dataclass(frozen=True, slots=True)
@@ -134,7 +135,12 @@ def _xbr(log_time: int, m: Any) -> XbrSample:
 
 
 def _label(log_time: int, m: Any) -> LabelRecord:
-    truth = Truth(motion_state_from_proto(m.state).value, float(m.speed_kmh), tuple(m.confounders))
+    truth = Truth(
+        motion_state_from_proto(m.state).value,
+        float(m.speed_kmh),
+        tuple(m.confounders),
+        tuple(m.faults),
+    )
     return LabelRecord(log_time, truth)
 
 

@@ -17,17 +17,19 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.errors import ConfigError
+from zsd_replay.recording.records import XbrSample
+from zsd_replay.vehicle.j1939 import XBR_OFFSET, XBR_SCALE, AebsSystemState
 
 __all__ = [
-    "AebsSample",
+    "AebsMessage",
     "BrakeDemand",
     "BrakeEvent",
     "CanModelSpec",
     "CanTrace",
     "Dropout",
     "Signal",
+    "SpeedMessage",
     "SpeedProfile",
-    "SpeedSample",
     "SpeedSource",
     "XbrSample",
     "simulate_can",
@@ -35,14 +37,12 @@ __all__ = [
 
 NS = 1_000_000_000
 
-# AEBS1 SPN 5671 values (system.md).
-AEBS_READY = 3
-AEBS_COLLISION_WARNING = 5
-AEBS_WARNING_WITH_BRAKING = 6
-AEBS_EMERGENCY_BRAKING = 7
-# XBR SPN 2920: 1/2048 m/s^2 per bit, offset -15.687 m/s^2.
-XBR_RESOLUTION = 1.0 / 2048.0
-XBR_OFFSET = -15.687
+# AEBS1 SPN 5671 values and the XBR SPN 2920 scaling, as vehicle/j1939.py defines them.
+AEBS_READY = int(AebsSystemState.READY)
+AEBS_COLLISION_WARNING = int(AebsSystemState.COLLISION_WARNING_ACTIVE)
+AEBS_WARNING_WITH_BRAKING = int(AebsSystemState.COLLISION_WARNING_WITH_BRAKING)
+AEBS_EMERGENCY_BRAKING = int(AebsSystemState.EMERGENCY_BRAKING_ACTIVE)
+XBR_RESOLUTION = 1.0 / XBR_SCALE
 
 
 class SpeedSource(str, enum.Enum):
@@ -53,8 +53,12 @@ class SpeedSource(str, enum.Enum):
 
 
 @dataclass(frozen=True, slots=True)
-class SpeedSample:
-    """One speed message; ``speed_kmh`` is meaningless (0.0) when ``valid`` is false."""
+class SpeedMessage:
+    """One simulated speed message on the bus, before decoding.
+
+    ``records.SpeedSample`` is what a reader decodes from it; ``speed_kmh`` is meaningless
+    (0.0) when not ``valid``.
+    """
 
     log_time: int
     source: SpeedSource
@@ -63,23 +67,15 @@ class SpeedSample:
 
 
 @dataclass(frozen=True, slots=True)
-class AebsSample:
-    """One AEBS1 message: system state (SPN 5671) and collision warning level (SPN 5672)."""
+class AebsMessage:
+    """One simulated AEBS1 message on the bus: system state (SPN 5671), warning (SPN 5672)."""
 
     log_time: int
     system_state: int
     warning_level: int
 
 
-@dataclass(frozen=True, slots=True)
-class XbrSample:
-    """One XBR message: the external acceleration demand in m/s^2 (negative brakes)."""
-
-    log_time: int
-    accel_mps2: float
-
-
-Signal = SpeedSample | AebsSample | XbrSample
+Signal = SpeedMessage | AebsMessage | XbrSample
 
 
 @dataclass(frozen=True, slots=True)
@@ -310,10 +306,10 @@ def simulate_can(profile: SpeedProfile, spec: CanModelSpec, *, seed: int = 0) ->
             na = spec.ccvs1_not_available
             if na is not None and na[0] <= t < na[1]:
                 signals.append(
-                    (_to_ns(t), 0, SpeedSample(_to_ns(t), SpeedSource.CCVS1, 0.0, valid=False))
+                    (_to_ns(t), 0, SpeedMessage(_to_ns(t), SpeedSource.CCVS1, 0.0, valid=False))
                 )
                 continue
-            signals.append((_to_ns(t), 0, SpeedSample(_to_ns(t), SpeedSource.CCVS1, reading)))
+            signals.append((_to_ns(t), 0, SpeedMessage(_to_ns(t), SpeedSource.CCVS1, reading)))
 
     if spec.obd2:
         polls = _ticks(seconds, spec.obd2_period_ms, 0.0)
@@ -329,7 +325,7 @@ def simulate_can(profile: SpeedProfile, spec: CanModelSpec, *, seed: int = 0) ->
                 held_obd = reading if held_obd is None else held_obd
                 reading = held_obd
             signals.append(
-                (_to_ns(answer), 1, SpeedSample(_to_ns(answer), SpeedSource.OBD2, reading))
+                (_to_ns(answer), 1, SpeedMessage(_to_ns(answer), SpeedSource.OBD2, reading))
             )
 
     if spec.hold_across_launch:
@@ -365,7 +361,7 @@ def simulate_can(profile: SpeedProfile, spec: CanModelSpec, *, seed: int = 0) ->
                 level = 3 if d.system_state == AEBS_EMERGENCY_BRAKING else 2
             elif d.start_s - spec.warning_lead_s <= t < d.start_s and state == AEBS_READY:
                 state, level = AEBS_COLLISION_WARNING, 1
-        signals.append((_to_ns(t), 2, AebsSample(_to_ns(t), state, level)))
+        signals.append((_to_ns(t), 2, AebsMessage(_to_ns(t), state, level)))
 
     if spec.xbr:
         for d in demands:

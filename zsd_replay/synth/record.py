@@ -23,7 +23,7 @@ from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.recording import RecordingMetadata, RecordingWriter
 from zsd_replay.recording.convert import motion_state_to_proto
 from zsd_replay.recording.messages import GroundTruthLabel, MotionState
-from zsd_replay.synth.can_model import AebsSample, Signal, SpeedSample, SpeedSource
+from zsd_replay.synth.can_model import AebsMessage, Signal, SpeedMessage, SpeedSource
 from zsd_replay.synth.clip import ClipSpec, SynthFrame, SynthRecording, generate_clip
 from zsd_replay.vehicle import j1939, obd2
 from zsd_replay.vehicle.decode import CanDecoder
@@ -61,14 +61,14 @@ class SynthWriteReport:
 
 def _frames_for(signal: Signal) -> list[can.Message]:
     """The raw CAN frames that carry one signal sample."""
-    if isinstance(signal, SpeedSample):
+    if isinstance(signal, SpeedMessage):
         if signal.source is SpeedSource.CCVS1:
             data = j1939.encode_ccvs1(signal.speed_kmh if signal.valid else None)
             cid = j1939.build_id(j1939.CCVS1_PGN, _TRUCK_SA, priority=6)
             return [can.Message(arbitration_id=cid, data=data, is_extended_id=True)]
         kmh = max(0, min(255, int(signal.speed_kmh)))
         return [obd2.build_speed_request(), obd2.build_speed_response(kmh)]
-    if isinstance(signal, AebsSample):
+    if isinstance(signal, AebsMessage):
         data = j1939.encode_aebs1(j1939.AebsState(signal.system_state, signal.warning_level))
         cid = j1939.build_id(j1939.AEBS1_PGN, _AEB_SA, priority=6)
         return [can.Message(arbitration_id=cid, data=data, is_extended_id=True)]
