@@ -364,3 +364,20 @@ def test_replay_copy_inputs_keeps_the_bags_channels_as_they_are(
         if "- /camera/front/compressed -" in line and "EncodedImage:blob" in line
     ]
     assert sum(int(line.split(" with ")[1].split()[0]) for line in rows) == 5
+
+
+def test_check_and_eval_take_the_topic_map_of_a_two_camera_bag(tmp_path: Path) -> None:
+    """Without the map the bag's two cameras cannot be told apart; with it check passes."""
+    bag = bags.write_bag(tmp_path / "drive", "mcap-ros2", _bag_messages())
+    topic_map = tmp_path / "truck17.toml"
+    topic_map.write_text(TOPIC_MAP)
+    runner = CliRunner()
+    _one_line(runner.invoke(main, ["check", str(bag), "--update"]), "several camera topics")
+    made = runner.invoke(main, ["check", str(bag), "--update", "--topic-map", str(topic_map)])
+    assert made.exit_code == 0, made.output
+    checked = runner.invoke(main, ["check", str(bag), "--topic-map", str(topic_map), "--json"])
+    assert checked.exit_code == 0, checked.output
+    assert {c["status"] for c in json.loads(checked.output)["checks"]} == {"ok"}
+    evaluated = runner.invoke(main, ["eval", str(bag), "--topic-map", str(topic_map), "--json"])
+    assert evaluated.exit_code == 0, evaluated.output
+    assert json.loads(evaluated.output)["unlabelled"] == [str(bag)]

@@ -558,6 +558,7 @@ def _recording_paths(items: tuple[Path, ...]) -> list[Path]:
     type=click.Path(path_type=Path, file_okay=False),
     help="Write a Markdown report with confusion-matrix PNGs here.",
 )
+@_topic_map_option
 @click.option("--json", "as_json", is_flag=True, help="Print the scores as JSON.")
 @handle_errors
 def eval_command(
@@ -565,6 +566,7 @@ def eval_command(
     profiles: tuple[str, ...],
     config_paths: tuple[Path, ...],
     report_dir: Path | None,
+    topic_map: Path | None,
     as_json: bool,
 ) -> None:
     """Score profiles on labelled RECORDINGS (files or directories), side by side.
@@ -582,7 +584,9 @@ def eval_command(
     configs += [load_config(p) for p in config_paths]
     total = len(paths) * len(configs)
     with _frame_progress(total, "evaluating") as progress:
-        run = evaluate(paths, configs, on_progress=lambda name, path: progress(path))
+        run = evaluate(
+            paths, configs, on_progress=lambda name, path: progress(path), topic_map=topic_map
+        )
     if report_dir is not None:
         written = write_report(run, report_dir)
         click.echo(f"report: {written}", err=True)
@@ -816,6 +820,7 @@ def bench_recorder(
     is_flag=True,
     help="Write the actual outputs as the new expected ones (after the report; exit 0).",
 )
+@_topic_map_option
 @click.option("--json", "as_json", is_flag=True, help="Print the reports as JSON.")
 @handle_errors
 def check(
@@ -823,6 +828,7 @@ def check(
     profiles: tuple[str, ...],
     config_path: Path | None,
     update: bool,
+    topic_map: Path | None,
     as_json: bool,
 ) -> None:
     """Replay regression RECORDINGS and compare with their expected outputs.
@@ -845,6 +851,7 @@ def check(
         update=update,
         on_entry=None if as_json else lambda entry: click.echo(format_check(entry)),
         progress=_frame_progress,
+        topic_map=topic_map,
     )
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))

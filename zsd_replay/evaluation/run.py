@@ -44,7 +44,7 @@ def scenario_of(path: Path) -> str:
 
 
 def evaluate_recording(
-    path: Path, config: DetectorConfig
+    path: Path, config: DetectorConfig, *, topic_map: Path | None = None
 ) -> tuple[list[LabelledResult], list[GateItem]]:
     """Replay one recording with ``config``: labelled frames and decided brake messages.
 
@@ -52,7 +52,7 @@ def evaluate_recording(
     the truth at its time.
     """
     try:
-        with open_input(path) as reader:  # a ROS bag too
+        with open_input(path, topic_map=topic_map) as reader:  # a ROS bag too
             labels = read_labels(reader)
             if not labels:
                 return [], []
@@ -78,8 +78,12 @@ def evaluate(
     *,
     fps: float = 25.0,
     on_progress: Callable[[str, Path], None] | None = None,
+    topic_map: Path | None = None,
 ) -> EvalRun:
-    """Every profile over every recording, side by side; recordings without labels are noted."""
+    """Every profile over every recording, side by side; recordings without labels are noted.
+
+    ``topic_map`` is the vehicle's ROS topic map, for recordings that are ROS bags.
+    """
     run = EvalRun(recordings=[str(p) for p in paths])
     items: dict[str, list[LabelledResult]] = {c.name: [] for c in configs}
     brakes: dict[str, list[GateItem]] = {c.name: [] for c in configs}
@@ -87,7 +91,7 @@ def evaluate(
         for cfg in configs:
             if on_progress is not None:
                 on_progress(cfg.name, path)
-            got, gated = evaluate_recording(path, cfg)
+            got, gated = evaluate_recording(path, cfg, topic_map=topic_map)
             if not got:
                 if str(path) not in run.unlabelled:
                     run.unlabelled.append(str(path))

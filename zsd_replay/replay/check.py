@@ -177,11 +177,16 @@ def update_expected(path: Path, output: ExpectedOutput) -> bool:
 
 
 def _check_one(
-    recording: Path, cfg: DetectorConfig, *, update: bool, progress: FrameProgress
+    recording: Path,
+    cfg: DetectorConfig,
+    *,
+    update: bool,
+    progress: FrameProgress,
+    topic_map: Path | None = None,
 ) -> CheckEntry:
     target = expected_path(recording, cfg.name)
     expected = read_expected(target)
-    with open_input(recording) as reader:  # a ROS bag too
+    with open_input(recording, topic_map=topic_map) as reader:  # a ROS bag too
         label = f"{recording.name} [{cfg.name}]"
         with progress(camera_message_count(reader), label) as on_frame:
             report = run_replay(reader, cfg, keep_results=True, on_frame=on_frame)
@@ -212,8 +217,11 @@ def check_recordings(
     update: bool = False,
     on_entry: Callable[[CheckEntry], None] | None = None,
     progress: FrameProgress | None = None,
+    topic_map: Path | None = None,
 ) -> CheckReport:
     """Check every recording of ``paths`` (see ``collect_recordings``), in order.
+
+    ``topic_map``: the vehicle's ROS topic map, for recordings that are ROS bags.
 
     Each is checked with ``check_configs``; ``on_entry`` sees each entry as soon as it is
     done, ``progress`` makes the per-frame callback of each replay. With ``update`` every
@@ -229,7 +237,13 @@ def check_recordings(
             continue
         for cfg in configs:
             entries.append(
-                _check_one(recording, cfg, update=update, progress=progress or _no_progress)
+                _check_one(
+                    recording,
+                    cfg,
+                    update=update,
+                    progress=progress or _no_progress,
+                    topic_map=topic_map,
+                )
             )
             show(entries[-1])
     return CheckReport(tuple(entries), update=update)
