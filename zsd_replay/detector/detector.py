@@ -261,7 +261,7 @@ class ZeroSpeedDetector:
         # its start did not move with the scene.
         image_moves = th.stuck > 0.0 and excursion(list(self._motions)) > 4.0 * th.stuck
         if d.stuck_tracks and image_moves and len(disp):
-            paths = [np.array(t.points, np.float64) for t in self._tracks.full_window()]
+            paths = [t.points for t in self._tracks.full_window()]
             disp = disp[~never_moved(paths, 2.0 * th.stuck)]
         stats = displacement_stats(disp, method=d.statistics, combine=d.sigma_combine)
         motions = list(self._motions)

@@ -86,7 +86,9 @@ def global_motion(prev: F64Array, cur: F64Array, stuck: float = 0.0) -> tuple[fl
     return (float(d[0]), float(d[1]))
 
 
-def never_moved(paths: Sequence[F64Array], stuck: float) -> npt.NDArray[np.bool_]:
+def never_moved(
+    paths: Sequence[F64Array] | Sequence[Sequence[tuple[float, float]]], stuck: float
+) -> npt.NDArray[np.bool_]:
     """For each trajectory (k x 2 positions, oldest first): it stayed within ``stuck`` px.
 
     A feature stuck to the image (burned-in text, the truck's body, a compression block)
@@ -94,6 +96,11 @@ def never_moved(paths: Sequence[F64Array], stuck: float) -> npt.NDArray[np.bool_
     road goes where the image goes, be it away (a drive) or to and fro (a cab shake).
     ``stuck`` is that noise's allowance (the detector passes twice ``decision.stuck_px``).
     """
+    if paths and len(paths[0]) and all(len(p) == len(paths[0]) for p in paths):
+        # Full-window trajectories all have the window's length: one array operation.
+        a = np.asarray(paths, np.float64)
+        d = a - a[:, :1, :]
+        return np.asarray((np.hypot(d[..., 0], d[..., 1]) < stuck).all(axis=1), np.bool_)
     out = np.zeros(len(paths), np.bool_)
     for i, path in enumerate(paths):
         p = np.asarray(path, np.float64)
