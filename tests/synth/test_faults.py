@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import json
 
 import numpy as np
@@ -9,8 +10,12 @@ import pytest
 from click.testing import CliRunner
 
 from zsd_replay.cli import main
+from zsd_replay.config import load_profile
+from zsd_replay.gate import GateReason
 from zsd_replay.recording import RecordingReader, topics
 from zsd_replay.recording.convert import motion_state_from_proto
+from zsd_replay.recording.records import read_labels
+from zsd_replay.replay import run_replay
 from zsd_replay.synth import (
     CAMERA_FAULTS,
     CAN_FAULTS,
@@ -165,3 +170,42 @@ def test_known_camera_fault_gives_the_known_state(fault, scenario, tmp_path):
     assert due
     for k, lab in due:
         assert (results[k]["state"], results[k]["reason"]) == ("unknown", lab.expected_reason), k
+
+
+@pytest.mark.parametrize(
+    ("fault", "scenario"),
+    [
+        (Fault.CAN_SILENCE, "idle"),
+        (Fault.CCVS1_NOT_AVAILABLE, "idle"),
+        (Fault.CAN_STUCK, "stop_and_go"),
+        (Fault.AEBS_HELD_LAUNCH, "stop_and_go"),
+        (Fault.OBD2_SLOW, "idle"),
+    ],
+)
+def test_the_gate_holds_no_brake_back_while_moving_or_on_a_silent_bus(fault, scenario, tmp_path):
+    """Each bus fault, replayed with its brake demands: no message is held back while the
+    truck truly moves, and none while the bus gives no fresh valid speed."""
+    rec = clip(scenario, fault, 4.0)
+    path = tmp_path / "f.mcap"
+    with path.open("wb") as out:
+        write_synth_recording(rec, out)
+    with path.open("rb") as stream:
+        reader = RecordingReader(stream)
+        labels = read_labels(reader)
+        report = run_replay(reader, load_profile("default"))
+    assert report.gate is not None
+    decisions = report.gate.decisions
+    assert decisions, "the fault clips carry brake demands"
+    times = sorted(labels)
+    for d in decisions:
+        i = bisect.bisect_right(times, d.log_time)
+        truth = labels[times[i - 1]] if i else None
+        if truth is not None and truth.state == "moving" and truth.speed_kmh >= 0.3:
+            assert not d.suppressed, d
+        if d.suppressed:
+            assert d.can_speed_kmh is not None  # a fresh valid speed was known
+        if d.reason is GateReason.CAN_UNKNOWN:
+            assert not d.suppressed
+    if fault in (Fault.CAN_SILENCE, Fault.CCVS1_NOT_AVAILABLE):
+        # While the bus gives no valid speed, nothing is held back, standing or not.
+        assert any(d.reason is GateReason.CAN_UNKNOWN for d in decisions)

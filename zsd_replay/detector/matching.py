@@ -145,18 +145,18 @@ def match_frames(
 ) -> MatchResult:
     """Match two frames' features and verify them against one global motion."""
     prev_idx, cur_idx = knn_ratio_match(prev_desc, cur_desc, ratio=ratio, k=k)
-    if prev_idx.shape[0] < min_matches:
-        return MatchResult(prev_idx, cur_idx, np.zeros(prev_idx.shape[0], bool), None, False)
-    h, inlier = ransac_inliers(
-        prev_points[prev_idx],
-        cur_points[cur_idx],
+    return verify_matches(
+        prev_points,
+        cur_points,
+        prev_idx,
+        cur_idx,
         model=model,
         threshold_px=threshold_px,
         max_iters=max_iters,
         confidence=confidence,
         seed=seed,
+        min_matches=min_matches,
     )
-    return MatchResult(prev_idx, cur_idx, inlier, h, h is not None)
 
 
 def verify_matches(
