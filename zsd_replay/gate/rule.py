@@ -49,14 +49,16 @@ import math
 from collections import deque
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, fields
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from zsd_replay.config import check_float, check_int
 from zsd_replay.detector.result import DetectorResult, MotionState
 from zsd_replay.errors import ConfigError
 from zsd_replay.recording.records import SpeedJoin, SpeedSample
 from zsd_replay.vehicle.j1939 import AebsState, WheelSpeed, XbrRequest
-from zsd_replay.vehicle.obd2 import ObdSpeed
+
+if TYPE_CHECKING:
+    from zsd_replay.vehicle.obd2 import ObdSpeed  # imports python-can: not on replay's path
 
 __all__ = [
     "BRAKING_MPS2",
@@ -172,7 +174,7 @@ class GateReason(str, enum.Enum):
 
 def speed_sample(log_time: int, record: WheelSpeed | ObdSpeed) -> SpeedSample:
     """A :class:`SpeedSample` from a decoded CCVS1 wheel speed or an OBD-II PID 0x0D answer."""
-    if isinstance(record, ObdSpeed):
+    if not isinstance(record, WheelSpeed):  # an OBD-II PID 0x0D answer
         return SpeedSample(log_time, float(record.speed_kmh), "obd2")
     return SpeedSample(log_time, record.speed_kmh, "ccvs1")
 
