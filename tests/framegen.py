@@ -36,6 +36,23 @@ def quantize(img: npt.NDArray[np.float32], rng: np.random.Generator, noise: floa
     return np.clip(img + rng.normal(0.0, noise, img.shape), 0, 255).astype(np.uint8)
 
 
+def shifted_pair(
+    tex: npt.NDArray[np.float32],
+    dx: float,
+    dy: float,
+    size: tuple[int, int],
+    *,
+    margin: int = 80,
+    noise: float = 0.5,
+    seed: int = 7,
+) -> tuple[U8, U8]:
+    """Two 8-bit frames of ``tex``, the second shifted by (dx, dy) px, each with sensor noise."""
+    rng = np.random.default_rng(seed)
+    a = quantize(shifted(tex, 0.0, 0.0, size, margin), rng, noise)
+    b = quantize(shifted(tex, dx, dy, size, margin), rng, noise)
+    return a, b
+
+
 def clip(
     motion: Callable[[int], tuple[float, float]],
     *,

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.framegen import clip, quantize, shifted, texture
+from tests.framegen import clip, shifted_pair, texture
 from zsd_replay.config import FlowConfig, load_profile
 from zsd_replay.detector import MotionState, ZeroSpeedDetector
 from zsd_replay.detector.flow import PointTracker, detect_corners, to_frame, track_points
@@ -23,10 +23,7 @@ def tex() -> np.ndarray:
 
 
 def _pair(tex: np.ndarray, dx: float, dy: float, noise: float = 0.5):
-    rng = np.random.default_rng(7)
-    a = quantize(shifted(tex, 0.0, 0.0, SIZE, 80), rng, noise)
-    b = quantize(shifted(tex, dx, dy, SIZE, 80), rng, noise)
-    return a, b
+    return shifted_pair(tex, dx, dy, SIZE, noise=noise)
 
 
 # Half-pixel shifts are exact in the generated frames; other fractions carry the cubic

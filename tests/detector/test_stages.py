@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tests.factories import make_result
-from tests.framegen import quantize, shifted, texture
+from tests.framegen import quantize, shifted, shifted_pair, texture
 from zsd_replay.config import RoiConfig, RoiProfile, RoiRule, load_profile
 from zsd_replay.detector.decision import (
     Decision,
@@ -43,10 +43,7 @@ def tex() -> np.ndarray:
 
 
 def _pair(tex: np.ndarray, dx: float, dy: float, noise: float = 0.5):
-    rng = np.random.default_rng(7)
-    a = quantize(shifted(tex, 0.0, 0.0, SIZE, 80), rng, noise)
-    b = quantize(shifted(tex, dx, dy, SIZE, 80), rng, noise)
-    return a, b
+    return shifted_pair(tex, dx, dy, SIZE, noise=noise)
 
 
 # --- enhance ------------------------------------------------------------------------------
