@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import enum
 import itertools
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -34,7 +34,7 @@ from zsd_replay.gate.rule import (
     GateDecision,
     is_standing,
 )
-from zsd_replay.recording.records import SpeedJoin, SpeedSample
+from zsd_replay.recording.records import SpeedSample, SpeedSeries
 
 __all__ = ["Event", "EventConfig", "EventKind", "Evidence", "find_events"]
 
@@ -215,20 +215,15 @@ def _evidence(points: Sequence[_Point]) -> Evidence:
     )
 
 
-class _SpeedAt:
-    """The speed known at each time, from a list, for queries in non-decreasing time."""
+def _speed_at(speeds: Sequence[SpeedSample], stale_ns: int) -> Callable[[int], float | None]:
+    """The known CAN speed (km/h) at each time, for queries in non-decreasing time."""
+    series = SpeedSeries(speeds, stale_ns)
 
-    def __init__(self, speeds: Sequence[SpeedSample], stale_ns: int) -> None:
-        self._speeds = speeds
-        self._join = SpeedJoin(stale_ns)
-        self._i = 0
-
-    def __call__(self, t: int) -> float | None:
-        while self._i < len(self._speeds) and self._speeds[self._i].log_time <= t:
-            self._join.update(self._speeds[self._i])
-            self._i += 1
-        known = self._join.at(t)
+    def at(t: int) -> float | None:
+        known = series.at(t)
         return None if known is None else known.speed_kmh
+
+    return at
 
 
 def _check_order(items: Sequence[Any], what: str) -> None:
@@ -257,7 +252,7 @@ def _frame_runs(
     results: Sequence[DetectorResult], speeds: Sequence[SpeedSample], config: EventConfig
 ) -> dict[EventKind, list[list[_Point]]]:
     runs: dict[EventKind, list[list[_Point]]] = {kind: [] for kind in _FRAME_KINDS}
-    speed_at = _SpeedAt(speeds, config.speed_stale_ns)
+    speed_at = _speed_at(speeds, config.speed_stale_ns)
     warming_up = not config.include_warmup
     previous: tuple[EventKind | None, int] | None = None
     for result in results:
@@ -288,7 +283,7 @@ def _brake_points(
     config: EventConfig,
 ) -> list[list[_Point]]:
     runs: list[list[_Point]] = []
-    speed_at = _SpeedAt(speeds, config.speed_stale_ns)
+    speed_at = _speed_at(speeds, config.speed_stale_ns)
     i = 0
     for request in requests:
         while i < len(results) and results[i].log_time <= request.log_time:

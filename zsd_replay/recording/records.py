@@ -11,7 +11,7 @@ under a name we use).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
@@ -25,7 +25,6 @@ if TYPE_CHECKING:
     from zsd_replay.recording.reader import RecordedMessage, RecordingReader
 
 __all__ = [
-    "RECORD_TOPICS",
     "SPEED_SOURCE_NAMES",
     "UNTEXTURED",
     "VEHICLE_TOPICS",
@@ -35,6 +34,7 @@ __all__ = [
     "ResultRecord",
     "SpeedJoin",
     "SpeedSample",
+    "SpeedSeries",
     "Truth",
     "XbrSample",
     "decode",
@@ -163,8 +163,6 @@ _DECODERS: Mapping[str, Callable[[int, Any], Record]] = MappingProxyType(
     }
 )
 
-RECORD_TOPICS = tuple(_DECODERS)
-"""The topics :func:`decode` turns into records."""
 VEHICLE_TOPICS = (t.VEHICLE_SPEED, t.AEB_STATE, t.BRAKE_REQUEST)
 """The decoded vehicle signals a replay reads beside the camera (a new signal goes here)."""
 
@@ -223,3 +221,20 @@ class SpeedJoin:
         if log_time - last.log_time > self.stale_ns:
             return None
         return last
+
+
+class SpeedSeries:
+    """The speed join over a stored, time-ordered list of samples, asked in time order."""
+
+    def __init__(self, samples: Sequence[SpeedSample], stale_ns: int) -> None:
+        self._samples = samples
+        self._join = SpeedJoin(stale_ns)
+        self._fed = 0
+
+    def at(self, log_time: int) -> SpeedSample | None:
+        """The speed known at ``log_time`` (see :meth:`SpeedJoin.at`)."""
+        samples = self._samples
+        while self._fed < len(samples) and samples[self._fed].log_time <= log_time:
+            self._join.update(samples[self._fed])
+            self._fed += 1
+        return self._join.at(log_time)

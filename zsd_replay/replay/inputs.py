@@ -23,8 +23,8 @@ from zsd_replay.recording import topics as t
 from zsd_replay.recording.records import (
     AebSample,
     ResultRecord,
-    SpeedJoin,
     SpeedSample,
+    SpeedSeries,
     XbrSample,
     decode,
     present,
@@ -88,8 +88,7 @@ def steps_from_results(
     log time; a frame is complete when its annotations come or a later message does.
     ``speeds`` are the file's speed samples from its start, in time order.
     """
-    join = SpeedJoin(options.speed_stale_ns)
-    fed = 0
+    speed_at = SpeedSeries(speeds, options.speed_stale_ns)
     wanted = [camera, t.CAMERA_ANNOTATIONS, t.DETECTOR_RESULT]
     image: RecordedMessage | None = None
     pending: FrameStep | None = None
@@ -110,10 +109,7 @@ def steps_from_results(
             record = decode(msg)
             if not isinstance(record, ResultRecord):
                 continue
-            while fed < len(speeds) and speeds[fed].log_time <= msg.log_time:
-                join.update(speeds[fed])
-                fed += 1
-            speed = join.at(msg.log_time)
+            speed = speed_at.at(msg.log_time)
             frame = image if image is not None and image.log_time == msg.log_time else None
             pending = FrameStep(
                 index=index,
