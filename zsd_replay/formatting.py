@@ -174,6 +174,8 @@ def format_check(entry: CheckEntry) -> str:
 
     if entry.profile is None:
         return entry.error or ""
+    if entry.message is not None:
+        return f"{entry.recording.name} [{entry.profile}]: ERROR {entry.message}"
     if entry.diff is None:
         text = f"{entry.recording.name} [{entry.profile}]: no expected output {entry.expected_file}"
     else:

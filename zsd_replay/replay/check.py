@@ -11,13 +11,13 @@ from __future__ import annotations
 import contextlib
 import enum
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from zsd_replay.atomic import write_text
 from zsd_replay.config import PROFILES, DetectorConfig, load_profile
-from zsd_replay.errors import RecordingError
+from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.recording.open import camera_message_count
 from zsd_replay.replay.engine import FrameStep
 from zsd_replay.replay.regression import (
@@ -63,6 +63,8 @@ class CheckStatus(str, enum.Enum):
     DIFFERS = "differs"
     MISSING = "missing"
     """No expected output (none for the profile, or no profile to check with at all)."""
+    ERROR = "error"
+    """The recording (or its expected file) could not be read: damaged, unreadable."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,6 +81,12 @@ class CheckEntry:
     recording_start: int = 0
     updated: bool | None = None
     """With ``update``: whether the expected file was (re)written; ``None`` without."""
+    message: str | None = None
+    """Why an ``ERROR`` entry could not be checked (one line naming the file)."""
+    expected: ExpectedOutput | None = field(default=None, compare=False, repr=False)
+    """The expected output compared with, for reports that show every frame."""
+    actual: ExpectedOutput | None = field(default=None, compare=False, repr=False)
+    """What the replay gave, for reports that show every frame."""
 
     def to_json(self) -> dict[str, Any]:
         """The JSON form, as ``check --json`` prints it."""
@@ -90,6 +98,8 @@ class CheckEntry:
             "expected_file": str(self.expected_file),
             "status": self.status.value,
         }
+        if self.message is not None:
+            entry["error"] = self.message
         if self.diff is not None:
             entry["diff"] = self.diff.to_json()
         if self.updated is not None:
@@ -98,7 +108,9 @@ class CheckEntry:
 
     @property
     def error(self) -> str | None:
-        """The one-line reason of an entry without a profile, else ``None``."""
+        """The one-line reason of an entry without a profile or in error, else ``None``."""
+        if self.message is not None:
+            return self.message
         if self.profile is not None:
             return None
         return f"{self.recording}: no expected output (make one with --update)"
@@ -206,6 +218,23 @@ def _check_one(
         diff=diff,
         recording_start=report.recording_start,
         updated=update_expected(target, actual) if update else None,
+        expected=expected,
+        actual=actual,
+    )
+
+
+def _error_entry(recording: Path, cfg: DetectorConfig, err: ZsdError | OSError) -> CheckEntry:
+    """The entry of a recording that could not be checked: failed, with the one-line reason."""
+    text = str(err) if isinstance(err, ZsdError) else (err.strerror or str(err))
+    # Opening a recording names its path already; anything else gets it here.
+    message = text if text.startswith(f"{recording}") else f"{recording}: {text}"
+    return CheckEntry(
+        recording=recording,
+        status=CheckStatus.ERROR,
+        failed=True,
+        profile=cfg.name,
+        expected_file=expected_path(recording, cfg.name),
+        message=message,
     )
 
 
@@ -218,10 +247,13 @@ def check_recordings(
     on_entry: Callable[[CheckEntry], None] | None = None,
     progress: FrameProgress | None = None,
     topic_map: Path | None = None,
+    keep_going: bool = False,
 ) -> CheckReport:
     """Check every recording of ``paths`` (see ``collect_recordings``), in order.
 
     ``topic_map``: the vehicle's ROS topic map, for recordings that are ROS bags.
+    ``keep_going``: a recording that cannot be read (damaged, not MCAP) becomes an
+    ``ERROR`` entry and the others are still checked; without it, its error is raised.
 
     Each is checked with ``check_configs``; ``on_entry`` sees each entry as soon as it is
     done, ``progress`` makes the per-frame callback of each replay. With ``update`` every
@@ -236,14 +268,18 @@ def check_recordings(
             show(entries[-1])
             continue
         for cfg in configs:
-            entries.append(
-                _check_one(
+            try:
+                entry = _check_one(
                     recording,
                     cfg,
                     update=update,
                     progress=progress or _no_progress,
                     topic_map=topic_map,
                 )
-            )
-            show(entries[-1])
+            except (ZsdError, OSError) as err:
+                if not keep_going:
+                    raise
+                entry = _error_entry(recording, cfg, err)
+            entries.append(entry)
+            show(entry)
     return CheckReport(tuple(entries), update=update)
