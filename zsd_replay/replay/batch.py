@@ -2,7 +2,8 @@
 
 Each recording is replayed by ``replay_one`` in a worker of its own (a local process pool
 started with ``spawn`` by default, or Ray tasks on a local or existing cluster) into
-``OUTDIR/NAME.results.mcap`` and ``OUTDIR/NAME.jsonl``; the worker returns a small picklable
+``OUTDIR/NAME.results.mcap``, ``OUTDIR/NAME.jsonl`` and ``OUTDIR/NAME.triage.json`` (what
+the fleet report shows of it, ``replay.triage``); the worker returns a small picklable
 ``BatchRow``. A recording that fails is reported in its row and the others go on. The results
 are those of a single ``replay`` of the same file: the digests match.
 
@@ -15,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import enum
+import json
 import logging
 import os
 import socket
@@ -31,6 +33,7 @@ from zsd_replay.config import DetectorConfig, config_digest
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError, ZsdError
 from zsd_replay.replay.regression import find_recordings
+from zsd_replay.replay.triage import triage_path
 
 __all__ = [
     "CSV_NAME",
@@ -178,6 +181,7 @@ def replay_one(path: str, outdir: str, config: DetectorConfig, cv_threads: int =
     import cv2
 
     from zsd_replay.replay.session import run_replay
+    from zsd_replay.replay.triage import triage_of
     from zsd_replay.sources.inputs import open_input
 
     if cv_threads > 0:
@@ -187,16 +191,21 @@ def replay_one(path: str, outdir: str, config: DetectorConfig, cv_threads: int =
     out = Path(outdir)
     results_path = out / f"{name}.results.mcap"
     jsonl_path = out / f"{name}.jsonl"
+    triage_file = triage_path(out, name)
     start = time.perf_counter()
     try:
         with (
             open_input(src) as reader,  # a ROS bag too
             atomic_binary(results_path) as res,
             atomic_text(jsonl_path) as lines,
+            atomic_text(triage_file) as triage,
         ):
-            report = run_replay(reader, config, results=res, jsonl=lines)
+            report = run_replay(reader, config, results=res, jsonl=lines, keep_results=True)
+            # The fleet report is built from this, so that it never replays again.
+            found = triage_of(reader, report, name=name, path=path)
+            json.dump(found.to_json(), triage, separators=(",", ":"))
     except (ZsdError, OSError) as err:
-        _remove(results_path, jsonl_path)
+        _remove(results_path, jsonl_path, triage_file)
         message = str(err) if isinstance(err, ZsdError) else (err.strerror or str(err))
         # Opening the input names its path already; anything else gets it here.
         error = message if message.startswith(f"{path}: ") else f"{path}: {message}"
