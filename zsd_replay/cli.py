@@ -821,6 +821,18 @@ def bench_recorder(
     help="Write the actual outputs as the new expected ones (after the report; exit 0).",
 )
 @_topic_map_option
+@click.option(
+    "--junit",
+    "junit_path",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Also write a JUnit XML file: one test case per recording and profile.",
+)
+@click.option(
+    "--report",
+    "report_dir",
+    type=click.Path(path_type=Path, file_okay=False),
+    help="Also write an HTML report of the changed recordings (before and after) here.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the reports as JSON.")
 @handle_errors
 def check(
@@ -829,6 +841,8 @@ def check(
     config_path: Path | None,
     update: bool,
     topic_map: Path | None,
+    junit_path: Path | None,
+    report_dir: Path | None,
     as_json: bool,
 ) -> None:
     """Replay regression RECORDINGS and compare with their expected outputs.
@@ -837,7 +851,9 @@ def check(
     output of NAME.mcap with profile P is NAME.P.expected.tsv beside it; each recording is
     checked with every profile that has one (--update with none yet: paper and default).
     A --config file is checked against the expected output named after its `name`.
-    Exit 0 when everything matches, 1 on any difference or missing expected output.
+    With --junit or --report a recording that cannot be read is an error of its own and
+    the others are still checked. Exit 0 when everything matches, 1 on any difference,
+    missing expected output or unreadable recording.
     """
     from zsd_replay.config import load_config
     from zsd_replay.replay.batch import collect_recordings
@@ -852,7 +868,16 @@ def check(
         on_entry=None if as_json else lambda entry: click.echo(format_check(entry)),
         progress=_frame_progress,
         topic_map=topic_map,
+        keep_going=junit_path is not None or report_dir is not None,
     )
+    if junit_path is not None:
+        from zsd_replay.report.junit import write_junit
+
+        write_junit(report, junit_path)
+    if report_dir is not None:
+        from zsd_replay.report.check import write_check_report
+
+        write_check_report(report, report_dir)
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))
     sys.exit(report.exit_code)
@@ -917,6 +942,15 @@ def _batch_progress(total: int) -> Iterator[Callable[[BatchRow], None]]:
     show_default=True,
     help="Also write batch.parquet (needs pyarrow); batch.csv is always written.",
 )
+@click.option(
+    "--report",
+    "report_dir",
+    type=click.Path(path_type=Path, file_okay=False),
+    help="Also write the fleet's HTML triage report here (from the results, no replay).",
+)
+@click.option(
+    "--cuts", is_flag=True, help="With --report: an .rrd of each event beside the report."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @handle_errors
 def batch(
@@ -927,6 +961,8 @@ def batch(
     config_path: Path | None,
     profile: str,
     table_format: str,
+    report_dir: Path | None,
+    cuts: bool,
     as_json: bool,
 ) -> None:
     """Replay many RECORDINGS (.mcap files or directories) in parallel into OUTDIR.
@@ -937,11 +973,14 @@ def batch(
     """
     from zsd_replay.replay.batch import collect_recordings, run_batch
 
+    if cuts and report_dir is None:
+        raise ConfigError("--cuts: needs --report DIR (the cuts are written beside it)")
     paths = collect_recordings(recordings)
+    cfg = _detector_config(config_path, profile)
     report = run_batch(
         paths,
         outdir,
-        config=_detector_config(config_path, profile),
+        config=cfg,
         workers=workers,
         ray_address=ray_address,
         table_format=table_format,
@@ -951,6 +990,13 @@ def batch(
         click.echo(json.dumps(report.to_json(), indent=2))
     else:
         click.echo(format_batch(report))
+    if report_dir is not None:
+        from zsd_replay.report.fleet import write_fleet_report
+
+        fleet = write_fleet_report(outdir, report_dir, cuts=cuts, config=cfg)
+        for problem in fleet.cut_errors:
+            click.echo(f"zsd-replay: cut failed: {problem}", err=True)
+        click.echo(f"report: {fleet.index}", err=as_json)
     sys.exit(3 if report.failed else 0)
 
 
@@ -1054,6 +1100,12 @@ def _use_results(force_replay: bool | None) -> bool | None:
 @_end_option
 @_replay_option
 @_topic_map_option
+@click.option(
+    "--cuts",
+    "cuts_dir",
+    type=click.Path(path_type=Path, file_okay=False),
+    help="Write one .rrd per event here (3 s either side), as view --start/--end --save would.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @handle_errors
 def events(
@@ -1064,6 +1116,7 @@ def events(
     end: str | None,
     force_replay: bool | None,
     topic_map: Path | None,
+    cuts_dir: Path | None,
     as_json: bool,
 ) -> None:
     """List the moments worth a look in RECORDING, sorted by time, with their evidence.
@@ -1089,9 +1142,17 @@ def events(
                 overlay=False,
                 on_frame=progress,
             )
+        cut_paths: list[Path] = []
+        if cuts_dir is not None:
+            from zsd_replay.report.cuts import write_event_cuts
+
+            made = write_event_cuts(
+                reader, review.config, review.events, cuts_dir, stem=recording.stem
+            )
+            cut_paths = [c.path for c in made]
     if as_json:
         origin = review.recording_start
-        payload = {
+        payload: dict[str, Any] = {
             "recording": str(recording),
             "source": review.source.value,
             "profile": review.config.name,
@@ -1100,9 +1161,13 @@ def events(
             "frames": review.frames,
             "events": [event_record(e, origin) for e in review.events],
         }
+        if cuts_dir is not None:
+            payload["cuts"] = [str(p) for p in cut_paths]
         click.echo(json.dumps(payload, indent=2))
     else:
         click.echo(format_events(review, recording))
+        for path in cut_paths:
+            click.echo(f"rerun: {path}")
 
 
 @main.command()

@@ -1,0 +1,149 @@
+"""The fleet report from a real batch: its numbers are those of the batch table and `events`."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.desk_data import DeskData, desk_data, invoke
+from tests.report.pages import Element, parse
+from zsd_replay.replay.triage import read_triage, state_strip, triage_path
+from zsd_replay.report.fleet import INDEX_NAME, write_fleet_report
+
+STATES = ("static", "vibration", "moving", "unknown")
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """A batch of the idle and slow clips and a torn copy, with its report and cuts."""
+    data: DeskData = desk_data()
+    root = tmp_path_factory.mktemp("fleet")
+    recs = root / "recs"
+    recs.mkdir()
+    shutil.copy(data.idle, recs / "idle.mcap")
+    shutil.copy(data.slow, recs / "slow.mcap")
+    whole = data.idle.read_bytes()
+    (recs / "torn.mcap").write_bytes(whole[: len(whole) // 3])
+    out, report = root / "out", root / "report"
+    result = invoke(
+        "batch", str(recs), "-o", str(out), "--workers", "2", "--report", str(report), "--cuts"
+    )
+    assert result.exit_code == 3, result.output  # the torn recording failed
+    assert f"report: {report / INDEX_NAME}" in result.output
+    return {"recs": recs, "out": out, "report": report}
+
+
+def _table(path: Path) -> dict[str, dict[str, str]]:
+    with path.open(encoding="utf-8", newline="") as f:
+        return {r["name"]: r for r in csv.DictReader(f)}
+
+
+def _rows(index: Element) -> dict[str, Element]:
+    [table] = index.all("table", id="fleet")
+    return {tr.attrs["data-name"]: tr for tr in table.all("tr") if "data-name" in tr.attrs}
+
+
+def _cells(tr: Element) -> list[Element]:
+    return [c for c in tr.children if c.tag == "td"]
+
+
+def test_every_recording_has_a_row_and_the_torn_one_is_damaged(fleet: dict[str, Path]) -> None:
+    rows = _rows(parse(fleet["report"] / INDEX_NAME))
+    assert set(rows) == {"idle", "slow", "torn"}
+    torn = rows["torn"]
+    assert torn.attrs["data-damaged"] == "1" and torn.attrs["data-rank"] == "1"  # worst first
+    assert "DAMAGED" in torn.content() and "torn.mcap" in torn.content()
+    assert rows["idle"].attrs["data-damaged"] == "0"
+    page = parse(fleet["report"] / "rec" / "torn.html")
+    assert "DAMAGED" in page.content()
+
+
+def test_the_table_shows_the_batch_tables_counts(fleet: dict[str, Path]) -> None:
+    table = _table(fleet["out"] / "batch.csv")
+    rows = _rows(parse(fleet["report"] / INDEX_NAME))
+    for name in ("idle", "slow"):
+        cells = _cells(rows[name])
+        frames = int(table[name]["frames"])
+        assert int(cells[4].content()) == frames
+        for i, state in enumerate(STATES):
+            share = float(cells[5 + i].attrs["data-sort"])
+            assert share == pytest.approx(int(table[name][state]) / frames, abs=1e-6)
+        strip = rows[name].all("svg")[0].attrs["data-strip"]
+        assert len(strip) == 240 and "-" not in strip  # a 25 fps clip has no gap
+
+
+def _events_json(path: Path) -> dict[str, Any]:
+    out = invoke("events", str(path), "--json")
+    assert out.exit_code == 0, out.output
+    payload: dict[str, Any] = json.loads(out.output)
+    return payload
+
+
+def test_each_page_lists_the_events_of_events_json(fleet: dict[str, Path]) -> None:
+    rows = _rows(parse(fleet["report"] / INDEX_NAME))
+    total = 0
+    for name in ("idle", "slow"):
+        expected = _events_json(fleet["recs"] / f"{name}.mcap")["events"]
+        page = parse(fleet["report"] / "rec" / f"{name}.html")
+        shown = page.all("tr", class_="event")
+        assert [(e["kind"], e["start_ns"], e["end_ns"]) for e in expected] == [
+            (tr.attrs["data-kind"], int(tr.attrs["data-start-ns"]), int(tr.attrs["data-end-ns"]))
+            for tr in shown
+        ]
+        for e, tr in zip(expected, shown, strict=True):
+            text = tr.content()
+            assert e["start_utc"] in text and f"{e['start_s']:.3f}" in text
+            assert f"zsd-replay view {fleet['recs'] / name}.mcap --start" in text
+            assert tr.all("img", class_="thumb"), "every event has its frame"
+            assert tr.all("td", **{"data-key": "mean_displacement_px"})
+        kinds = [e["kind"] for e in expected]
+        cells = _cells(rows[name])
+        assert int(cells[9 + 3].content()) == kinds.count("gate_suppression")
+        assert int(cells[9 + 2].content()) == kinds.count("brake_at_standstill")
+        total += len(expected)
+    [totals] = parse(fleet["report"] / INDEX_NAME).all("p", id="totals")
+    assert int(totals.attrs["data-events"]) == total > 0
+    assert int(totals.attrs["data-damaged"]) == 1
+
+
+def test_the_idle_false_brake_is_held_back_and_has_a_cut(fleet: dict[str, Path]) -> None:
+    triage = read_triage(triage_path(fleet["out"], "idle"))
+    assert triage.held_back > 0 and triage.held_back <= triage.brake_messages
+    page = parse(fleet["report"] / "rec" / "idle.html")
+    links = [a.attrs["href"] for a in page.all("a", class_="cut")]
+    assert len(links) == len(triage.events)
+    for href in links:
+        cut = (fleet["report"] / "rec" / href).resolve()
+        assert cut.is_file() and cut.read_bytes()[:3] == b"RRF"
+
+
+def test_the_report_is_the_same_bytes_from_the_same_batch(
+    fleet: dict[str, Path], tmp_path: Path
+) -> None:
+    again = write_fleet_report(fleet["out"], tmp_path / "again")
+    assert again.damaged == 1
+    before = (fleet["report"] / INDEX_NAME).read_bytes()
+    assert again.index.read_bytes() == before
+    compared = 0
+    for page in again.pages:
+        first = (fleet["report"] / "rec" / page.name).read_bytes()
+        if b'class="cut"' not in first:  # a page with cuts links them; this report has none
+            assert page.read_bytes() == first
+            compared += 1
+    assert compared >= 1
+
+
+def test_a_strip_shows_a_gap_in_the_frames_and_fills_a_short_clip() -> None:
+    from tests.factories import make_result
+    from zsd_replay.detector.result import MotionState
+
+    ns = 1_000_000_000
+    results = [make_result(MotionState.MOVING, i * ns // 25) for i in range(25)]
+    results += [make_result(MotionState.STATIC, 3 * ns + i * ns // 25) for i in range(25)]
+    strip = state_strip(results, 0, 4 * ns)
+    assert strip.startswith("m" * 60) and "-" * 60 in strip
