@@ -40,6 +40,9 @@ def test_every_recording_has_a_row_and_the_torn_one_is_damaged(fleet: dict[str, 
     assert rows["idle"].attrs["data-damaged"] == "0"
     page = parse(fleet["report"] / "rec" / "torn.html")
     assert "DAMAGED" in page.content()
+    # The batch keeps no triage of what it could not replay: the row comes from its table.
+    assert not triage_path(fleet["out"], "torn").exists()
+    assert triage_path(fleet["out"], "idle").exists()
 
 
 def test_the_table_shows_the_batch_tables_counts(fleet: dict[str, Path]) -> None:

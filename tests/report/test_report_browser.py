@@ -86,9 +86,16 @@ def test_the_table_sorts_and_the_strips_and_plots_are_drawn(
 def test_each_event_shows_its_frame(browser: Any, fleet: dict[str, Path], tmp_path: Path) -> None:
     page, requested = _open(browser, fleet["report"] / "rec" / "idle.html")
     widths = page.eval_on_selector_all("img.thumb", "imgs => imgs.map(i => i.naturalWidth)")
-    assert widths and all(w == 160 for w in widths)
+    assert widths and all(w == 128 for w in widths)
     thumb = _shot(page.locator("img.thumb").first, tmp_path / "thumb.png")
     assert thumb.std() > 10  # a picture, not a blank box
     assert page.locator("tr.event").count() == len(widths)
+    starts = lambda: page.eval_on_selector_all(  # noqa: E731
+        "#events > tbody > tr", "rows => rows.map(r => Number(r.dataset.startNs))"
+    )
+    page.click("#events thead th:nth-child(4)")  # seconds into: ascending, then descending
+    assert starts() == sorted(starts())
+    page.click("#events thead th:nth-child(4)")
+    assert starts() == sorted(starts(), reverse=True)
     assert all(u.startswith(("file:", "data:")) for u in requested), requested
     page.close()

@@ -56,7 +56,8 @@ HISTOGRAMS: Mapping[str, tuple[float, int]] = {
 DISAGREEMENTS = (EventKind.CAN_ZERO_CAMERA_MOVING, EventKind.CAN_MOVING_CAMERA_STANDING)
 HOLD_NS = 500_000_000
 """How long a result stands in the strip when no frame follows (a longer gap shows)."""
-THUMB_WIDTH = 160
+THUMB_WIDTH = 128
+"""Thumbnail width (px): about 2 KB a JPEG, so a thousand recordings' events stay a few MB."""
 THUMB_QUALITY = 60
 _NS = 1_000_000_000
 _FIGURES = (

@@ -12,6 +12,7 @@ out. Nothing here prints.
 
 from __future__ import annotations
 
+import base64
 import csv
 import datetime as dt
 import shlex
@@ -287,7 +288,10 @@ def _figure_rows(event: Mapping[str, Any]) -> str:
 
 
 def _recording_page(
-    row: FleetRow, cut_links: Mapping[int, str], cut_failures: Mapping[int, str]
+    row: FleetRow,
+    cut_links: Mapping[int, str],
+    cut_failures: Mapping[int, str],
+    thumbs: Mapping[int, str],
 ) -> str:
     t = row.triage
     back = '<p><a href="../index.html">&larr; fleet</a></p>'
@@ -307,10 +311,9 @@ def _recording_page(
         facts += f"<p class='damage'>DAMAGED: {esc(row.damage)}</p>"
     rows = []
     for i, e in enumerate(t.events, start=1):
-        thumb = e.get("thumbnail_jpeg")
+        thumb = thumbs.get(i)
         img = (
-            f'<img class="thumb" alt="frame {esc(e.get("frame", ""))}" '
-            f'src="data:image/jpeg;base64,{thumb}">'
+            f'<img class="thumb" alt="frame {esc(e.get("frame", ""))}" src="../{esc(thumb)}">'
             if thumb
             else "no image"
         )
@@ -378,6 +381,7 @@ def write_fleet_report(
     ordered = sorted(rows, key=lambda r: (tuple(-v for v in r.severity()), r.name))
     try:
         (report_dir / "rec").mkdir(parents=True, exist_ok=True)
+        (report_dir / "thumbs").mkdir(exist_ok=True)
     except OSError as err:
         raise ZsdError(f"{report_dir}: cannot create: {err.strerror or err}") from err
     written_cuts: list[Path] = []
@@ -396,10 +400,11 @@ def write_fleet_report(
             failures.update(failed)
             cut_errors += list(failed.values())
         target = report_dir / "rec" / f"{row.name}.html"
-        # Pages are plain writes: the index, written last and atomically, is what makes
-        # the report whole (a thousand fsyncs would cost more than the report itself).
+        # Pages and images are plain writes: the index, written last and atomically, is
+        # what makes the report whole (a thousand fsyncs would cost more than the report).
         try:
-            target.write_text(_recording_page(row, links, failures), encoding="utf-8")
+            thumbs = _write_thumbnails(row, report_dir)
+            target.write_text(_recording_page(row, links, failures, thumbs), encoding="utf-8")
         except OSError as err:
             raise ZsdError(f"{target}: cannot write: {err.strerror or err}") from err
         pages.append(target)
@@ -424,6 +429,28 @@ def write_fleet_report(
     except OSError as err:
         raise ZsdError(f"{index}: cannot write: {err.strerror or err}") from err
     return FleetReport(index, tuple(pages), tuple(ordered), tuple(written_cuts), tuple(cut_errors))
+
+
+def _write_thumbnails(row: FleetRow, report_dir: Path) -> dict[int, str]:
+    """Each event's thumbnail as ``thumbs/NAME.eventNN.jpg``: event number -> relative path.
+
+    Files, not data URIs: base64 would add a third to the largest part of the report.
+    """
+    out: dict[int, str] = {}
+    if row.triage is None:
+        return out
+    for i, e in enumerate(row.triage.events, start=1):
+        data = e.get("thumbnail_jpeg")
+        if not data:
+            continue
+        try:
+            jpeg = base64.b64decode(str(data), validate=True)
+        except ValueError:  # binascii.Error too
+            continue  # a damaged thumbnail is left out, the event is still listed
+        rel = f"thumbs/{row.name}.event{i:02d}.jpg"
+        (report_dir / rel).write_bytes(jpeg)
+        out[i] = rel
+    return out
 
 
 def _write_cuts(

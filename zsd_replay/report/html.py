@@ -44,13 +44,16 @@ tr.changed td{background:#fefcbf}code{font-size:12px;background:#f7fafc;padding:
 .legend span{display:inline-block;margin-right:1em}.legend i{display:inline-block;width:.9em;
 height:.9em;margin-right:.3em;vertical-align:-.1em}.meta{color:#718096;font-size:12px}
 .over{color:#c53030;font-weight:600}img.thumb{display:block}
-.side{display:flex;gap:2em;flex-wrap:wrap}
+.side{display:flex;gap:2em;flex-wrap:wrap}svg.strip rect{height:100%}
+svg.strip{outline:1px solid #cbd5e0}
 """
+_CSS += "".join(f"svg.strip .{code}{{fill:{STATE_COLOURS[s]}}}" for code, s in _CODES.items())
+_CSS += f"svg.strip .g{{fill:{GAP_COLOUR}}}\n"
 
 # Sorts a table by the clicked column: numbers by data-sort (else the text), again to reverse.
 _SORT_JS = """
 document.querySelectorAll('table.sortable').forEach(function(t){
- t.querySelectorAll('th').forEach(function(th,i){th.addEventListener('click',function(){
+ Array.from(t.tHead.rows[0].cells).forEach(function(th,i){th.addEventListener('click',function(){
   var b=t.tBodies[0],rows=Array.from(b.rows),d=th.dataset.dir==='asc'?-1:1;
   th.dataset.dir=d===1?'asc':'desc';
   function key(r){var c=r.cells[i],s=c.dataset.sort;return s!==undefined?parseFloat(s):
@@ -85,7 +88,10 @@ def legend() -> str:
 
 
 def strip_svg(strip: str, *, width: int = 240, height: int = 14, label: str = "") -> str:
-    """A state strip (``replay.triage.state_strip`` letters) as an inline SVG of merged runs."""
+    """A state strip (``replay.triage.state_strip`` letters) as an inline SVG of merged runs.
+
+    Runs are coloured by class (``_CSS``), so a thousand strips stay small.
+    """
     if not strip:
         return f'<svg class="strip" width="{width}" height="{height}"></svg>'
     scale = width / len(strip)
@@ -95,11 +101,8 @@ def strip_svg(strip: str, *, width: int = 240, height: int = 14, label: str = ""
         j = i
         while j < len(strip) and strip[j] == strip[i]:
             j += 1
-        colour = STATE_COLOURS.get(_CODES.get(strip[i], ""), GAP_COLOUR)
-        rects.append(
-            f'<rect x="{i * scale:.1f}" width="{(j - i) * scale:.1f}" '
-            f'height="{height}" fill="{colour}"/>'
-        )
+        code = strip[i] if strip[i] in _CODES else "g"
+        rects.append(f'<rect x="{i * scale:.4g}" width="{(j - i) * scale:.4g}" class="{code}"/>')
         i = j
     title = f"<title>{esc(label)}</title>" if label else ""
     return (
