@@ -234,10 +234,12 @@ def _plots(rows: Sequence[FleetRow]) -> str:
                 acc = summed.setdefault(state, [0] * len(values))
                 for i, c in enumerate(values):
                     acc[i] += c
+        label = name.removesuffix("_px").replace("_", " ")
         hists.append(
-            f'<div class="plot" id="plot-{esc(name)}"><h3>{esc(name)} by state (valid frames, '
-            f"each state to its own peak; the last bin holds {width * (bins - 1):g} px and over)"
-            f"</h3>{histogram(summed, width)}</div>"
+            f'<div class="plot" id="plot-{esc(name)}"><h3>{esc(label)} (px) by state</h3>'
+            f"{histogram(summed, width, width=300)}<div class='meta'>valid frames; each state "
+            f"scaled to its peak;<br>the last bin holds {width * (bins - 1):g} px and over</div>"
+            "</div>"
         )
     return (
         '<div class="plots">'

@@ -36,6 +36,7 @@ body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#1a202c;background:#f
 h1{font-size:1.4em;margin:0 0 .3em}h2{font-size:1.15em;margin:1.2em 0 .4em}
 table{border-collapse:collapse;margin:.4em 0}
 th,td{border:1px solid #cbd5e0;padding:2px 6px;text-align:right;vertical-align:middle}
+td{white-space:nowrap}td.damage,td .meta{white-space:normal}td.damage{max-width:26em}
 th{background:#edf2f7;cursor:pointer;user-select:none;position:sticky;top:0}
 td.l,th.l{text-align:left}tr.damaged td{background:#fed7d7}
 tr.changed td{background:#fefcbf}code{font-size:12px;background:#f7fafc;padding:1px 3px}
