@@ -103,3 +103,18 @@ def test_the_html_report_shows_the_changed_frames_before_and_after(
         assert before != after
         assert tr.all("img", class_="thumb")
     assert page.all("div", id="before") and page.all("div", id="after")
+
+
+def test_without_keep_going_an_unreadable_recording_still_stops_the_check(
+    checked: dict[str, Path],
+) -> None:
+    from zsd_replay.errors import ZsdError
+
+    with pytest.raises(ZsdError, match=r"torn\.mcap"):
+        check_recordings([checked["folder"] / "torn.mcap"], profiles=("default",))
+    report = check_recordings(
+        [checked["folder"] / "torn.mcap"], profiles=("default",), keep_going=True
+    )
+    [entry] = report.entries
+    assert entry.failed and entry.to_json()["status"] == "error"
+    assert "torn.mcap" in entry.to_json()["error"] and report.exit_code == 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -129,3 +130,24 @@ def test_a_strip_shows_a_gap_in_the_frames_and_fills_a_short_clip() -> None:
     results += [make_result(MotionState.STATIC, 3 * ns + i * ns // 25) for i in range(25)]
     strip = state_strip(results, 0, 4 * ns)
     assert strip.startswith("m" * 60) and "-" * 60 in strip
+
+
+def test_a_damaged_triage_file_is_a_damaged_row_not_a_missing_one(
+    fleet: dict[str, Path], tmp_path: Path
+) -> None:
+    batch = tmp_path / "batch"
+    shutil.copytree(fleet["out"], batch)
+    triage = triage_path(batch, "slow")
+    triage.write_bytes(triage.read_bytes()[:100])
+    report = write_fleet_report(batch, tmp_path / "report")
+    rows = _rows(parse(report.index))
+    assert set(rows) == {"idle", "slow", "torn"} and report.damaged == 2
+    assert rows["slow"].attrs["data-damaged"] == "1"
+    assert "slow.triage.json" in rows["slow"].content()
+
+
+def test_a_folder_without_a_batch_table_is_one_error(tmp_path: Path) -> None:
+    from zsd_replay.errors import ZsdError
+
+    with pytest.raises(ZsdError, match="no batch table"):
+        write_fleet_report(tmp_path, tmp_path / "report")
