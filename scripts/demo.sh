@@ -27,8 +27,13 @@ echo "== view: the false braking at a standstill, as a rerun recording"
 zsd-replay view recordings/idle_false_brake.mcap --save "$out/idle_false_brake.rrd"
 echo
 
+echo "== batch: the samples as a fleet, with its triage report (open $out/fleet/report/index.html)"
+zsd-replay batch recordings/ -o "$out/fleet" --workers 2 --report "$out/fleet/report"
+echo
+
 echo "== check: the replays match the expected outputs kept beside the recordings"
-zsd-replay check recordings/
+zsd-replay check recordings/ --junit "$out/check.xml"
 echo
 echo "results in $out/: *.results.mcap and *.jsonl per recording, eval/report.md,"
+echo "fleet/report/index.html, check.xml (JUnit),"
 echo "idle_false_brake.rrd (open it with: .venv/bin/rerun $out/idle_false_brake.rrd)"
