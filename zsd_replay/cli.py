@@ -39,6 +39,7 @@ from zsd_replay.formatting import (
 
 if TYPE_CHECKING:
     from zsd_replay.config import DetectorConfig
+    from zsd_replay.gate import GateConfig
     from zsd_replay.recording import RecordingReader
     from zsd_replay.replay import ReplayOptions
     from zsd_replay.replay.batch import BatchRow
@@ -81,6 +82,27 @@ def _detector_config(config: Path | None, profile: str) -> DetectorConfig:
     return load_config(config) if config is not None else load_profile(profile)
 
 
+def _vehicle_name(vehicle: Path) -> str:
+    from zsd_replay.vehicle_config import load_vehicle
+
+    return load_vehicle(vehicle).name
+
+
+def _setup(
+    config: Path | None, profile: str, vehicle: Path | None
+) -> tuple[DetectorConfig, GateConfig | None]:
+    """The detector's and the gate's configuration: a vehicle file's, or the profile's."""
+    if vehicle is None:
+        return _detector_config(config, profile), None
+    from zsd_replay.errors import ConfigError
+    from zsd_replay.vehicle_config import load_vehicle
+
+    if config is not None:
+        raise ConfigError("--vehicle and --config: give one (a vehicle file names its config)")
+    chosen = load_vehicle(vehicle)
+    return chosen.detector, chosen.gate
+
+
 class _LazyChoice(click.Choice[str]):
     """A ``click.Choice`` whose choices are looked up when first needed, not at start-up."""
 
@@ -112,6 +134,12 @@ _config_option = click.option(
     "config_path",
     type=click.Path(path_type=Path, dir_okay=False),
     help="A detector configuration TOML (overrides --profile).",
+)
+_vehicle_option = click.option(
+    "--vehicle",
+    "vehicle_path",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="A vehicle's configuration TOML: its profile, overrides and [gate] (over --profile).",
 )
 _topic_map_option = click.option(
     "--topic-map",
@@ -303,6 +331,7 @@ def _frame_progress(total: int | None, label: str) -> Iterator[Callable[[Any], N
 )
 @_config_option
 @_profile_option
+@_vehicle_option
 @click.option(
     "--start",
     help="Start at this time: seconds into the recording, HH:MM[:SS] UTC, "
@@ -334,6 +363,7 @@ def replay(
     jsonl_path: Path | None,
     config_path: Path | None,
     profile: str,
+    vehicle_path: Path | None,
     start: str | None,
     end: str | None,
     camera_topic: str | None,
@@ -355,7 +385,7 @@ def replay(
     from zsd_replay.sources.inputs import open_input, with_bag_channels
     from zsd_replay.sources.ros.kind import is_ros_bag
 
-    cfg = _detector_config(config_path, profile)
+    cfg, gate_config = _setup(config_path, profile, vehicle_path)
     bag = is_ros_bag(recording)
     with contextlib.ExitStack() as stack:
         # Going on past damage: check every chunk first, so a corrupt one is left out, not fatal.
@@ -388,6 +418,7 @@ def replay(
             jsonl=lines,
             copy_inputs=copy_inputs,
             on_frame=progress,
+            gate_config=gate_config,
         )
     for problem in report.input_problems:
         click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
@@ -642,7 +673,11 @@ def _can_id(value: str | None) -> int | None:
 @click.option("--detect", is_flag=True, help="Run the detector live (/detector/live_result).")
 @_config_option
 @_profile_option
-@click.option("--vehicle-id", default="vehicle", show_default=True)
+@_vehicle_option
+@click.option(
+    "--vehicle-id",
+    help="The vehicle's id in the metadata [default: the vehicle file's name, or 'vehicle'].",
+)
 @click.option("--duration", type=click.FloatRange(min=0, min_open=True), help="Stop after S s.")
 @click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
 @click.option("--simulate-ecu-kmh", type=float, hidden=True, help="Test aid: ECU sim (virtual).")
@@ -666,7 +701,8 @@ def record(
     detect: bool,
     config_path: Path | None,
     profile: str,
-    vehicle_id: str,
+    vehicle_path: Path | None,
+    vehicle_id: str | None,
     duration: float | None,
     jpeg_quality: int,
     simulate_ecu_kmh: float | None,
@@ -682,10 +718,13 @@ def record(
     """
     from zsd_replay.recorder import RecordOptions, run_recorder
 
+    config, _ = _setup(config_path, profile, vehicle_path)
+    if vehicle_id is None:
+        vehicle_id = _vehicle_name(vehicle_path) if vehicle_path is not None else "vehicle"
     options = RecordOptions(
         camera_source=camera_source,
         output_dir=output_dir,
-        config=_detector_config(config_path, profile),
+        config=config,
         camera_name=camera_name,
         can_interface=can_interface,
         can_channel=can_channel,
@@ -1050,6 +1089,7 @@ def _use_results(force_replay: bool | None) -> bool | None:
 @click.argument("recording", type=click.Path(path_type=Path, dir_okay=False))
 @_config_option
 @_profile_option
+@_vehicle_option
 @_start_option
 @_end_option
 @_replay_option
@@ -1060,6 +1100,7 @@ def events(
     recording: Path,
     config_path: Path | None,
     profile: str,
+    vehicle_path: Path | None,
     start: str | None,
     end: str | None,
     force_replay: bool | None,
@@ -1077,7 +1118,7 @@ def events(
     from zsd_replay.replay.review import clock_time, event_record, review_recording
     from zsd_replay.sources.inputs import open_input
 
-    cfg = _detector_config(config_path, profile)
+    cfg, gate_config = _setup(config_path, profile, vehicle_path)
     with open_input(recording, topic_map=topic_map) as reader:
         options = _window(reader, start, end)
         with _frame_progress(camera_message_count(reader), "replaying") as progress:
@@ -1088,6 +1129,7 @@ def events(
                 use_results=_use_results(force_replay),
                 overlay=False,
                 on_frame=progress,
+                gate_config=gate_config,
             )
     if as_json:
         origin = review.recording_start
@@ -1124,6 +1166,7 @@ def events(
 )
 @_config_option
 @_profile_option
+@_vehicle_option
 @_start_option
 @_end_option
 @_replay_option
@@ -1137,6 +1180,7 @@ def view(
     grpc_port: int,
     config_path: Path | None,
     profile: str,
+    vehicle_path: Path | None,
     start: str | None,
     end: str | None,
     force_replay: bool | None,
@@ -1156,7 +1200,7 @@ def view(
     from zsd_replay.sources.inputs import open_input
     from zsd_replay.viewer import ViewMode, serve_web, view_recording
 
-    cfg = _detector_config(config_path, profile)
+    cfg, gate_config = _setup(config_path, profile, vehicle_path)
     with contextlib.ExitStack() as stack:
         if web and save_path is None:
             tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="zsd-view-")))
@@ -1177,6 +1221,7 @@ def view(
                 rrd_path=rrd_tmp or save_path,
                 use_results=_use_results(force_replay),
                 on_frame=progress,
+                gate_config=gate_config,
             )
         click.echo(format_events(review, recording))
         if save_path is not None and not web:

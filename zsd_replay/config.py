@@ -40,11 +40,13 @@ __all__ = [
     "check_float",
     "check_int",
     "config_digest",
+    "config_from_table",
     "config_to_toml",
     "load_config",
     "load_profile",
     "parse_config",
     "profile_path",
+    "read_toml",
 ]
 
 PROFILES = ("default", "paper")
@@ -506,6 +508,11 @@ def parse_config(text: str, *, source: str = "<config>") -> DetectorConfig:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{source}: not valid TOML: {err}") from err
+    return config_from_table(table, source=source)
+
+
+def config_from_table(table: dict[str, Any], *, source: str = "<config>") -> DetectorConfig:
+    """Parse and validate an already-read TOML table (for a vehicle file's merged one)."""
     try:
         cfg = _parse_table(DetectorConfig, table, "")
         _validate(cfg)
@@ -514,8 +521,8 @@ def parse_config(text: str, *, source: str = "<config>") -> DetectorConfig:
     return cfg
 
 
-def load_config(path: Path) -> DetectorConfig:
-    """Read and validate a TOML configuration file."""
+def read_toml(path: Path) -> dict[str, Any]:
+    """A TOML file's table; an unreadable or malformed file is one ConfigError naming it."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
@@ -525,7 +532,15 @@ def load_config(path: Path) -> DetectorConfig:
             f"{path}: not UTF-8 text (byte {err.object[err.start : err.start + 1]!r} at offset "
             f"{err.start}); a configuration is a UTF-8 TOML file"
         ) from err
-    return parse_config(text, source=str(path))
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: not valid TOML: {err}") from err
+
+
+def load_config(path: Path) -> DetectorConfig:
+    """Read and validate a TOML configuration file."""
+    return config_from_table(read_toml(path), source=str(path))
 
 
 def profile_path(name: str) -> Path:
