@@ -115,3 +115,17 @@ def test_frames_written_as_gray_are_decoded_as_bgr(still_video):
     cap = cv2.VideoCapture(str(still_video))
     ok, frame = cap.read()
     assert ok and frame.ndim == 3 and np.asarray(frame).dtype == np.uint8
+
+
+def test_detect_runs_a_vehicle_files_detector(tmp_path, still_video):
+    vehicle = tmp_path / "truck.toml"
+    vehicle.write_text(
+        '[vehicle]\nname = "t"\n[detector.roi.profiles.default]\nleft = 0.5\n', encoding="utf-8"
+    )
+    plain, narrowed = tmp_path / "a.jsonl", tmp_path / "b.jsonl"
+    assert zsd("detect", str(still_video), "--jsonl", str(plain)).returncode == 0
+    proc = zsd("detect", str(still_video), "--jsonl", str(narrowed), "--vehicle", str(vehicle))
+    assert proc.returncode == 0, proc.stderr
+    rois = {json.loads(x)["roi_px"][0] for x in narrowed.read_text().splitlines()}
+    assert rois == {176}  # half of 352 px: the vehicle's ROI, not the profile's 15 %
+    assert {json.loads(x)["roi_px"][0] for x in plain.read_text().splitlines()} == {53}

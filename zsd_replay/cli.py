@@ -168,6 +168,7 @@ _profile_option = click.option(
 )
 @_config_option
 @_profile_option
+@_vehicle_option
 @click.option("--max-frames", type=click.IntRange(min=1), help="Stop after this many frames.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @handle_errors
@@ -176,6 +177,7 @@ def detect(
     jsonl_path: Path | None,
     config_path: Path | None,
     profile: str,
+    vehicle_path: Path | None,
     max_frames: int | None,
     as_json: bool,
 ) -> None:
@@ -188,7 +190,7 @@ def detect(
     from zsd_replay.replay.detect import detect_video
     from zsd_replay.sources.video import VideoSource
 
-    cfg = _detector_config(config_path, profile)
+    cfg, _ = _setup(config_path, profile, vehicle_path)
     video = VideoSource(source, max_frames=max_frames)
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
     summary_stream = sys.stderr if to_stdout else sys.stdout
