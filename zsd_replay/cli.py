@@ -1191,7 +1191,12 @@ def events(
             from zsd_replay.report.cuts import write_event_cuts
 
             made = write_event_cuts(
-                reader, review.config, review.events, cuts_dir, stem=recording.stem
+                reader,
+                review.config,
+                review.events,
+                cuts_dir,
+                stem=recording.stem,
+                gate_config=gate_config,
             )
             cut_paths = [c.path for c in made]
     if as_json:

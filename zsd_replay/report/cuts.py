@@ -15,6 +15,7 @@ from zsd_replay.atomic import atomic_path
 from zsd_replay.config import DetectorConfig
 from zsd_replay.errors import ZsdError
 from zsd_replay.gate.events import Event
+from zsd_replay.gate.rule import GateConfig
 from zsd_replay.recording import RecordingReader
 from zsd_replay.replay.engine import ReplayOptions
 
@@ -49,9 +50,18 @@ def cut_name(stem: str, index: int, kind: str) -> str:
 
 
 def write_cut(
-    reader: RecordingReader, config: DetectorConfig, start_ns: int, end_ns: int, path: Path
+    reader: RecordingReader,
+    config: DetectorConfig,
+    start_ns: int,
+    end_ns: int,
+    path: Path,
+    *,
+    gate_config: GateConfig | None = None,
 ) -> Path:
-    """Write the ``.rrd`` of ``reader`` between two log times to ``path`` (atomically)."""
+    """Write the ``.rrd`` of ``reader`` between two log times to ``path`` (atomically).
+
+    ``gate_config``: the vehicle's gate, as ``view --vehicle`` would run it.
+    """
     from zsd_replay.viewer import ViewMode, view_recording
 
     try:
@@ -63,6 +73,7 @@ def write_cut(
                 ReplayOptions(start=start_ns, end=end_ns),
                 mode=ViewMode.SAVE,
                 rrd_path=tmp,
+                gate_config=gate_config,
             )
     except OSError as err:
         raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
@@ -77,12 +88,14 @@ def write_event_cuts(
     *,
     stem: str,
     pad_s: float = CUT_PAD_S,
+    gate_config: GateConfig | None = None,
 ) -> list[Cut]:
     """One ``.rrd`` per event of ``reader``'s recording in ``outdir``, in the events' order."""
     origin = reader.summary().start_time or 0
     cuts = []
     for i, event in enumerate(events, start=1):
         start, end = cut_window(event.start_ns, event.end_ns, origin, pad_s)
-        path = write_cut(reader, config, start, end, outdir / cut_name(stem, i, event.kind.value))
+        target = outdir / cut_name(stem, i, event.kind.value)
+        path = write_cut(reader, config, start, end, target, gate_config=gate_config)
         cuts.append(Cut(i, start, end, path))
     return cuts
