@@ -1041,6 +1041,39 @@ def batch(
     sys.exit(3 if report.failed else 0)
 
 
+@main.command(name="report")
+@click.argument("batch_dir", type=click.Path(path_type=Path, file_okay=False))
+@click.option(
+    "-o",
+    "--outdir",
+    required=True,
+    type=click.Path(path_type=Path, file_okay=False),
+    help="Where index.html, rec/, thumbs/ (and cuts/) go.",
+)
+@click.option("--cuts", is_flag=True, help="Also write an .rrd of each event (replays its window).")
+@_config_option
+@_profile_option
+@handle_errors
+def report_command(
+    batch_dir: Path, outdir: Path, cuts: bool, config_path: Path | None, profile: str
+) -> None:
+    """The fleet's HTML triage report of a batch already run into BATCH_DIR (no replay).
+
+    Reads BATCH_DIR/batch.csv and each NAME.triage.json; --cuts replays each event's window
+    with --config or --profile (the batch's).
+    """
+    from zsd_replay.report.fleet import write_fleet_report
+
+    cfg = _detector_config(config_path, profile) if cuts else None
+    fleet = write_fleet_report(batch_dir, outdir, cuts=cuts, config=cfg)
+    for problem in fleet.cut_errors:
+        click.echo(f"zsd-replay: cut failed: {problem}", err=True)
+    click.echo(
+        f"{len(fleet.rows)} recordings ({fleet.damaged} damaged), {len(fleet.cuts)} cuts: "
+        f"{fleet.index}"
+    )
+
+
 @main.command(name="bench-replay")
 @click.option(
     "--seconds",

@@ -151,3 +151,16 @@ def test_a_folder_without_a_batch_table_is_one_error(tmp_path: Path) -> None:
 
     with pytest.raises(ZsdError, match="no batch table"):
         write_fleet_report(tmp_path, tmp_path / "report")
+
+
+def test_the_report_command_rebuilds_it_from_the_batch_folder(
+    fleet: dict[str, Path], tmp_path: Path
+) -> None:
+    out = invoke("report", str(fleet["out"]), "-o", str(tmp_path / "r"))
+    assert out.exit_code == 0, out.output
+    assert "3 recordings (1 damaged), 0 cuts" in out.output
+    index = tmp_path / "r" / INDEX_NAME
+    assert index.read_bytes() == (fleet["report"] / INDEX_NAME).read_bytes()
+    missing = invoke("report", str(tmp_path / "nothing"), "-o", str(tmp_path / "r2"))
+    assert missing.exit_code == 1 and missing.output.count("\n") == 1
+    assert "no batch table" in missing.output
