@@ -50,7 +50,7 @@ def main() -> None:
         image = cv2.imread(str(png))
         used = (image < 250).any(axis=(1, 2)).nonzero()[0]  # leave out the blank page below
         image = image[: int(used.max()) + 12] if used.size else image
-        size = (1000, image.shape[0] * 1000 // image.shape[1])
+        size = (900, image.shape[0] * 900 // image.shape[1])  # under 150 KB
         image = cv2.resize(image, size, interpolation=cv2.INTER_AREA)
         cv2.imwrite(str(args.output), image, [cv2.IMWRITE_PNG_COMPRESSION, 9])
     print(f"{args.output}: {args.output.stat().st_size / 1000:.0f} KB")

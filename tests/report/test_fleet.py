@@ -164,3 +164,21 @@ def test_the_report_command_rebuilds_it_from_the_batch_folder(
     missing = invoke("report", str(tmp_path / "nothing"), "-o", str(tmp_path / "r2"))
     assert missing.exit_code == 1 and missing.output.count("\n") == 1
     assert "no batch table" in missing.output
+
+
+def test_the_moments_worth_a_look_link_every_event_held_back_first(
+    fleet: dict[str, Path],
+) -> None:
+    index = parse(fleet["report"] / INDEX_NAME)
+    moments = index.all("tr", class_="moment")
+    [totals] = index.all("p", id="totals")
+    assert len(moments) == int(totals.attrs["data-events"])
+    kinds = [tr.attrs["data-kind"] for tr in moments]
+    assert kinds[0] == "gate_suppression"
+    held = [i for i, k in enumerate(kinds) if k == "gate_suppression"]
+    assert held == list(range(len(held)))  # every held-back brake before anything else
+    for tr in moments:
+        [link] = tr.all("a")
+        page, anchor = link.attrs["href"].split("#")
+        rows = parse(fleet["report"] / page).all("tr", id=anchor)
+        assert len(rows) == 1 and rows[0].attrs["data-kind"] == tr.attrs["data-kind"]

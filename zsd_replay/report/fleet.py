@@ -49,6 +49,15 @@ __all__ = [
 ]
 
 INDEX_NAME = "index.html"
+MOMENTS = 100
+"""Events listed on the index, the most telling kinds first (every one is on its page)."""
+_PRIORITY = (
+    EventKind.GATE_SUPPRESSION.value,
+    EventKind.BRAKE_AT_STANDSTILL.value,
+    EventKind.CAN_ZERO_CAMERA_MOVING.value,
+    EventKind.CAN_MOVING_CAMERA_STANDING.value,
+    EventKind.LONG_UNKNOWN.value,
+)
 STATES = ("static", "vibration", "moving", "unknown")
 KINDS = tuple(k.value for k in EventKind)
 _SHORT = {
@@ -251,6 +260,51 @@ def _plots(rows: Sequence[FleetRow]) -> str:
     )
 
 
+def _moments(ordered: Sequence[FleetRow]) -> str:
+    """The ``MOMENTS`` events to look at first: by kind, then by recording, worst first."""
+    found = []
+    for rank, row in enumerate(ordered):
+        if row.triage is None:
+            continue
+        for i, e in enumerate(row.triage.events, start=1):
+            kind = str(e["kind"])
+            order = _PRIORITY.index(kind) if kind in _PRIORITY else len(_PRIORITY)
+            found.append((order, rank, i, row.triage, e))
+    found.sort(key=lambda f: f[:3])
+    rows = []
+    for _order, _rank, i, t, e in found[:MOMENTS]:
+        kind = str(e["kind"])
+        start_s, end_s = float(e["start_s"]), float(e["end_s"])
+        cmd = view_command(t.path, start_s, end_s, t.profile)
+        rows.append(
+            f'<tr class="moment" data-name="{esc(t.name)}" data-kind="{esc(kind)}">'
+            f'<td class="l"><a href="rec/{esc(t.name)}.html#e{i}">{esc(t.name)} #{i}</a></td>'
+            f'<td class="l">{esc(t.vehicle or "?")}</td>'
+            f'<td class="l">{esc(_SHORT.get(kind, kind))}</td>'
+            f'<td class="l">{esc(e["start_utc"])}</td>'
+            f'<td data-sort="{start_s}">{start_s:.3f}</td>'
+            f'<td data-sort="{end_s - start_s}">{end_s - start_s:.2f}</td>'
+            f'<td class="l"><code>{esc(cmd)}</code></td></tr>'
+        )
+    if not rows:
+        return "<p>no events</p>"
+    shown = f"the first {MOMENTS} of {len(found)}" if len(found) > MOMENTS else "all"
+    headers = [
+        ("event", True),
+        ("vehicle", True),
+        ("kind", True),
+        ("time of day (UTC)", True),
+        ("seconds into", False),
+        ("lasting s", False),
+        ("open it", True),
+    ]
+    note = (
+        f"<p>{esc(shown)} events: the gate's held-back brakes first, then brakes at a "
+        "standstill, disagreements, long unknown.</p>"
+    )
+    return note + table(headers, rows, css_id="moments")
+
+
 def _figure_rows(event: Mapping[str, Any]) -> str:
     figures = event.get("figures") or {}
     th = event.get("thresholds") or {}
@@ -329,7 +383,7 @@ def _recording_page(
         kind = str(e["kind"])
         start_s, end_s = float(e["start_s"]), float(e["end_s"])
         rows.append(
-            f'<tr class="event" data-kind="{esc(kind)}" data-start-ns="{e["start_ns"]}" '
+            f'<tr class="event" id="e{i}" data-kind="{esc(kind)}" data-start-ns="{e["start_ns"]}" '
             f'data-end-ns="{e["end_ns"]}"><td>{i}</td>'
             f'<td class="l">{esc(_SHORT.get(kind, kind))}</td>'
             f'<td class="l">{esc(e["start_utc"])} - {esc(e["end_utc"])}</td>'
@@ -422,7 +476,8 @@ def write_fleet_report(
         f"{esc(', '.join(profiles) or '?')}; from {esc(batch_dir)}. Worst first: damaged, "
         "then brakes held back, disagreements, brakes at standstill, unknown share. Click a "
         "column to sort.</p>"
-        f"{legend()}{_plots(ordered)}<h2>Recordings</h2>"
+        f"{legend()}{_plots(ordered)}<h2>Moments worth a look</h2>{_moments(ordered)}"
+        "<h2>Recordings</h2>"
         f"{table(_HEADERS, [_table_row(r, i) for i, r in enumerate(ordered, 1)], css_id='fleet')}"
     )
     index = report_dir / INDEX_NAME
