@@ -18,7 +18,7 @@ from zsd_replay.errors import ZsdError
 from zsd_replay.replay.check import CheckEntry, CheckReport, CheckStatus
 from zsd_replay.replay.regression import ExpectedOutput, ExpectedRow, format_diff
 from zsd_replay.replay.triage import strip_of, thumbnail
-from zsd_replay.report.html import esc, legend, page, strip_svg, table
+from zsd_replay.report.html import esc, href, legend, page, strip_svg, table
 
 __all__ = ["MAX_THUMBNAILS", "entry_page_name", "write_check_report"]
 
@@ -143,7 +143,7 @@ def write_check_report(report: CheckReport, report_dir: Path) -> Path:
             if shown:
                 target = report_dir / entry_page_name(entry)
                 target.write_text(_entry_page(entry), encoding="utf-8")
-                name = f'<a href="{esc(entry_page_name(entry))}">{name}</a>'
+                name = f'<a href="{href(entry_page_name(entry))}">{name}</a>'
             diff = entry.diff
             changes = diff.state_changes if diff is not None else 0
             frames = diff.actual_frames if diff is not None else 0

@@ -17,7 +17,7 @@ import csv
 import datetime as dt
 import shlex
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ from zsd_replay.report.html import (
     esc,
     heatmap,
     histogram,
+    href,
     legend,
     page,
     strip_svg,
@@ -108,7 +109,7 @@ class FleetReport:
     pages: tuple[Path, ...]
     rows: tuple[FleetRow, ...]
     cuts: tuple[Path, ...] = ()
-    cut_errors: tuple[str, ...] = field(default=())
+    cut_errors: tuple[str, ...] = ()
 
     @property
     def damaged(self) -> int:
@@ -168,7 +169,7 @@ def _num(n: int | float, text: str | None = None) -> str:
 
 
 def _table_row(row: FleetRow, rank: int) -> str:
-    link = f'<a href="rec/{esc(row.name)}.html">{esc(row.name)}</a>'
+    link = f'<a href="{href(f"rec/{row.name}.html")}">{esc(row.name)}</a>'
     t = row.triage
     attrs = f' data-name="{esc(row.name)}" data-rank="{rank}"'
     if t is None:
@@ -278,7 +279,7 @@ def _moments(ordered: Sequence[FleetRow]) -> str:
         cmd = view_command(t.path, start_s, end_s, t.profile)
         rows.append(
             f'<tr class="moment" data-name="{esc(t.name)}" data-kind="{esc(kind)}">'
-            f'<td class="l"><a href="rec/{esc(t.name)}.html#e{i}">{esc(t.name)} #{i}</a></td>'
+            f'<td class="l"><a href="{href(f"rec/{t.name}.html")}#e{i}">{esc(t.name)} #{i}</a></td>'
             f'<td class="l">{esc(t.vehicle or "?")}</td>'
             f'<td class="l">{esc(_SHORT.get(kind, kind))}</td>'
             f'<td class="l">{esc(e["start_utc"])}</td>'
@@ -369,14 +370,14 @@ def _recording_page(
     for i, e in enumerate(t.events, start=1):
         thumb = thumbs.get(i)
         img = (
-            f'<img class="thumb" alt="frame {esc(e.get("frame", ""))}" src="../{esc(thumb)}">'
+            f'<img class="thumb" alt="frame {esc(e.get("frame", ""))}" src="{href("../" + thumb)}">'
             if thumb
             else "no image"
         )
         cmd = view_command(t.path, float(e["start_s"]), float(e["end_s"]), t.profile)
         cut = cut_links.get(i)
         cut_html = (
-            f'<br><a class="cut" href="{esc(cut)}">{esc(Path(cut).name)}</a>'
+            f'<br><a class="cut" href="{href(cut)}">{esc(Path(cut).name)}</a>'
             if cut
             else (f"<br>cut failed: {esc(cut_failures[i])}" if i in cut_failures else "")
         )

@@ -8,6 +8,7 @@ the same inputs give the same bytes.
 from __future__ import annotations
 
 import html
+import urllib.parse
 from collections.abc import Iterable, Mapping, Sequence
 
 from zsd_replay import __version__
@@ -18,6 +19,7 @@ __all__ = [
     "esc",
     "heatmap",
     "histogram",
+    "href",
     "page",
     "strip_svg",
 ]
@@ -67,6 +69,11 @@ document.querySelectorAll('table.sortable').forEach(function(t){
 def esc(value: object) -> str:
     """``value`` as text escaped for HTML (quotes too, for attributes)."""
     return html.escape(str(value), quote=True)
+
+
+def href(relative: str) -> str:
+    """A relative path as a link target: percent-encoded (a name may hold ``#`` or spaces)."""
+    return esc(urllib.parse.quote(relative))
 
 
 def page(title: str, body: str) -> str:
