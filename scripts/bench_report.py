@@ -142,12 +142,14 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--events", type=float, default=3.0)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--keep", type=Path, help="Write the batch and report here and keep them.")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     thumbs = _thumbs()
     with tempfile.TemporaryDirectory(prefix="zsd-bench-report-") as tmp:
-        batch, report = Path(tmp) / "batch", Path(tmp) / "report"
-        batch.mkdir()
+        base = args.keep or Path(tmp)
+        batch, report = base / "batch", base / "report"
+        batch.mkdir(parents=True, exist_ok=True)
         rows = []
         for i in range(args.recordings):
             t = _triage(i, rng, args.minutes, args.events, thumbs)
