@@ -1052,19 +1052,17 @@ def batch(
 )
 @click.option("--cuts", is_flag=True, help="Also write an .rrd of each event (replays its window).")
 @_config_option
-@_profile_option
 @handle_errors
-def report_command(
-    batch_dir: Path, outdir: Path, cuts: bool, config_path: Path | None, profile: str
-) -> None:
+def report_command(batch_dir: Path, outdir: Path, cuts: bool, config_path: Path | None) -> None:
     """The fleet's HTML triage report of a batch already run into BATCH_DIR (no replay).
 
     Reads BATCH_DIR/batch.csv and each NAME.triage.json; --cuts replays each event's window
-    with --config or --profile (the batch's).
+    with the profile the batch ran with (its name in the triage), or with --config FILE.
     """
+    from zsd_replay.config import load_config
     from zsd_replay.report.fleet import write_fleet_report
 
-    cfg = _detector_config(config_path, profile) if cuts else None
+    cfg = load_config(config_path) if cuts and config_path is not None else None
     fleet = write_fleet_report(batch_dir, outdir, cuts=cuts, config=cfg)
     for problem in fleet.cut_errors:
         click.echo(f"zsd-replay: cut failed: {problem}", err=True)
