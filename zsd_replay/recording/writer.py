@@ -149,8 +149,7 @@ class RecordingWriter:
         """Whether ``finish()`` has written the summary and footer."""
         return self._finished
 
-    def _channel(self, topic: str, message: ProtoMessage) -> _Channel:
-        cls = type(message)
+    def _channel(self, topic: str, cls: type[ProtoMessage]) -> _Channel:
         channel = self._channels.get(topic)
         if channel is not None:
             if channel.cls is not cls:
@@ -175,6 +174,27 @@ class RecordingWriter:
 
     def write(self, topic: str, message: ProtoMessage, *, log_time: int, publish_time: int) -> None:
         """Append ``message`` on ``topic``; times are integer nanoseconds (``>= 0``)."""
+        self.write_encoded(
+            topic,
+            type(message),
+            message.SerializeToString(),
+            log_time=log_time,
+            publish_time=publish_time,
+        )
+
+    def write_encoded(
+        self,
+        topic: str,
+        message_type: type[ProtoMessage],
+        data: bytes,
+        *,
+        log_time: int,
+        publish_time: int,
+    ) -> None:
+        """Append a ``message_type`` message already encoded as ``data`` on ``topic``.
+
+        For a caller that encodes faster than protobuf's objects (the replay's overlays).
+        """
         if self._finished:
             raise RecordingError(f"cannot write to {topic!r}: the recording is finished")
         if log_time < 0 or publish_time < 0:
@@ -182,12 +202,12 @@ class RecordingWriter:
                 f"times must be non-negative nanoseconds, got log_time={log_time!r}, "
                 f"publish_time={publish_time!r} on {topic!r}"
             )
-        channel = self._channel(topic, message)
+        channel = self._channel(topic, message_type)
         try:
             self._writer.add_message(
                 channel_id=channel.id,
                 log_time=log_time,
-                data=message.SerializeToString(),
+                data=data,
                 publish_time=publish_time,
                 sequence=channel.sequence,
             )

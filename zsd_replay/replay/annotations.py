@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+import numpy.typing as npt
 from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
 from foxglove_schemas_protobuf.Point2_pb2 import Point2
@@ -9,7 +11,14 @@ from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
 
 from zsd_replay.detector.result import DetectorResult
 
-__all__ = ["INLIER_RGBA", "OUTLIER_RGBA", "ROI_RGBA", "TRACK_RGBA", "result_annotations"]
+__all__ = [
+    "INLIER_RGBA",
+    "OUTLIER_RGBA",
+    "ROI_RGBA",
+    "TRACK_RGBA",
+    "encode_result_annotations",
+    "result_annotations",
+]
 
 ROI_RGBA = (1.0, 0.85, 0.0, 1.0)
 INLIER_RGBA = (0.1, 0.9, 0.2, 1.0)
@@ -22,8 +31,8 @@ def _color(rgba: tuple[float, float, float, float]) -> Color:
     return Color(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
 
 
-def result_annotations(result: DetectorResult, *, timestamp: int) -> ImageAnnotations:
-    """The ROI box, matched keypoints (green inlier, red outlier) and trajectories."""
+def _roi_box(result: DetectorResult, timestamp: int) -> ImageAnnotations:
+    """Annotations holding only the ROI's line loop."""
     ann = ImageAnnotations()
     roi = result.roi_px
     box = ann.points.add(type=PointsAnnotation.LINE_LOOP, thickness=2.0)
@@ -37,6 +46,12 @@ def result_annotations(result: DetectorResult, *, timestamp: int) -> ImageAnnota
             Point2(x=roi.x0, y=roi.y1),
         ]
     )
+    return ann
+
+
+def result_annotations(result: DetectorResult, *, timestamp: int) -> ImageAnnotations:
+    """The ROI box, matched keypoints (green inlier, red outlier) and trajectories."""
+    ann = _roi_box(result, timestamp)
     overlay = result.overlay
     if overlay is None:
         return ann
@@ -55,3 +70,133 @@ def result_annotations(result: DetectorResult, *, timestamp: int) -> ImageAnnota
         line.outline_color.CopyFrom(_color(TRACK_RGBA))
         line.points.extend(Point2(x=x, y=y) for x, y in track.tolist())
     return ann
+
+
+# --- The same message, encoded with numpy ------------------------------------------------------
+#
+# A replay writes one ImageAnnotations a frame with some 400 trajectories and 400 points;
+# building it field by field costs 4-5 ms a frame in protobuf objects, about half of what
+# the detector itself costs. Protobuf's encoding of a message is its fields in number
+# order, and the encoding of two messages one after the other is their merge (repeated
+# fields appended), so the bytes below are put together from pieces that protobuf itself
+# encodes once (headers, colours, thickness) and the points, written by numpy.
+
+_POINT_TAG = 0x1A  # PointsAnnotation.points: field 3, length-delimited
+_COLORS_TAG = 0x2A  # PointsAnnotation.outline_colors: field 5, length-delimited
+_ANNOTATION_TAG = 0x12  # ImageAnnotations.points: field 2, length-delimited
+_POINT_BYTES = 20  # tag, length 18, then x (tag 0x09, 8 bytes) and y (tag 0x11, 8 bytes)
+
+
+def _varint(value: int) -> bytes:
+    out = bytearray()
+    while True:
+        low = value & 0x7F
+        value >>= 7
+        if value:
+            out.append(low | 0x80)
+        else:
+            out.append(low)
+            return bytes(out)
+
+
+def _head(kind: int, timestamp: int) -> bytes:
+    """The encoding of a PointsAnnotation's fields before its points: timestamp, type."""
+    head = PointsAnnotation(type=kind)  # type: ignore[arg-type]
+    head.timestamp.FromNanoseconds(timestamp)
+    return head.SerializeToString()
+
+
+def _tail(rgba: tuple[float, float, float, float] | None, thickness: float) -> bytes:
+    """The encoding of the fields after the points and colours: outline colour, thickness."""
+    tail = PointsAnnotation(thickness=thickness)
+    if rgba is not None:
+        tail.outline_color.CopyFrom(_color(rgba))
+    return tail.SerializeToString()
+
+
+def _color_entry(rgba: tuple[float, float, float, float]) -> bytes:
+    body = _color(rgba).SerializeToString()
+    return bytes([_COLORS_TAG]) + _varint(len(body)) + body
+
+
+_INLIER_ENTRY = _color_entry(INLIER_RGBA)
+_OUTLIER_ENTRY = _color_entry(OUTLIER_RGBA)
+_POINTS_TAIL = _tail(None, 4.0)
+_TRACK_TAIL = _tail(TRACK_RGBA, 1.0)
+
+
+def _point_rows(points: npt.NDArray[np.float64]) -> npt.NDArray[np.uint8]:
+    """``(..., 2)`` positions as encoded ``Point2`` entries, ``(..., 20)`` bytes each."""
+    rows = np.empty((*points.shape[:-1], _POINT_BYTES), np.uint8)
+    rows[..., 0] = _POINT_TAG
+    rows[..., 1] = _POINT_BYTES - 2
+    rows[..., 2] = 0x09
+    rows[..., 11] = 0x11
+    xy = np.ascontiguousarray(points, "<f8")
+    rows[..., 3:11] = xy[..., 0:1].view(np.uint8)
+    rows[..., 12:20] = xy[..., 1:2].view(np.uint8)
+    return rows
+
+
+def _wrapped(body_len: int) -> bytes:
+    return bytes([_ANNOTATION_TAG]) + _varint(body_len)
+
+
+def encode_result_annotations(result: DetectorResult, *, timestamp: int) -> bytes:
+    """The encoded ``foxglove.ImageAnnotations`` of :func:`result_annotations`, byte for byte.
+
+    proto3 leaves a coordinate of exactly 0.0 out of the encoding; an overlay with one
+    (a point on the frame's edge) is encoded by protobuf itself.
+    """
+    overlay = result.overlay
+    box = _roi_box(result, timestamp).SerializeToString()
+    if overlay is None:
+        return box
+    tracks = [tr for tr in overlay.track_points if tr.shape[0] >= 2]
+    flat = np.concatenate(tracks) if tracks else np.zeros((0, 2), np.float32)
+    if not (np.all(overlay.matched) and np.all(flat)):
+        return result_annotations(result, timestamp=timestamp).SerializeToString()
+    pieces = [box]
+    if overlay.matched.shape[0]:
+        head = _head(PointsAnnotation.POINTS, timestamp)
+        points = _point_rows(overlay.matched.astype(np.float64)).tobytes()
+        entries = np.frombuffer(_INLIER_ENTRY + _OUTLIER_ENTRY, np.uint8).reshape(2, -1)
+        colours = entries[np.where(overlay.inlier, 0, 1)].tobytes()
+        body = len(head) + len(points) + len(colours) + len(_POINTS_TAIL)
+        pieces += [_wrapped(body), head, points, colours, _POINTS_TAIL]
+    if tracks:
+        pieces.append(_encode_tracks(tracks, flat, timestamp))
+    return b"".join(pieces)
+
+
+def _encode_tracks(
+    tracks: list[npt.NDArray[np.float32]], flat: npt.NDArray[np.float32], timestamp: int
+) -> bytes:
+    """The LINE_STRIP annotations of ``tracks`` (``flat``: their points one after another).
+
+    Every strip of one length encodes to the same bytes but its points, so each length is
+    one block of rows written at once into its strips' places in the output.
+    """
+    head = _head(PointsAnnotation.LINE_STRIP, timestamp)
+    tail = np.frombuffer(_TRACK_TAIL, np.uint8)
+    lengths = np.array([tr.shape[0] for tr in tracks], np.int64)
+    first = np.concatenate([[0], np.cumsum(lengths)[:-1]])  # each strip's first point in flat
+    rows = _point_rows(flat.astype(np.float64))
+    unique = np.unique(lengths).tolist()
+    prefixes = {
+        n: np.frombuffer(_wrapped(len(head) + n * _POINT_BYTES + tail.size) + head, np.uint8)
+        for n in unique
+    }
+    encoded = lengths * _POINT_BYTES + tail.size
+    for n in unique:
+        encoded[lengths == n] += prefixes[n].size
+    start = np.concatenate([[0], np.cumsum(encoded)[:-1]])  # each strip's place in the output
+    out = np.empty(int(encoded.sum()), np.uint8)
+    for n, prefix in prefixes.items():
+        idx = np.flatnonzero(lengths == n)
+        at = start[idx][:, None]
+        out[at + np.arange(prefix.size)] = prefix
+        pts = rows[first[idx][:, None] + np.arange(n)].reshape(idx.size, -1)
+        out[at + prefix.size + np.arange(n * _POINT_BYTES)] = pts
+        out[at + prefix.size + n * _POINT_BYTES + np.arange(tail.size)] = tail
+    return out.tobytes()

@@ -10,7 +10,7 @@ from zsd_replay.recording import RecordedMessage, RecordingMetadata, RecordingWr
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.convert import detector_result_to_proto, motion_state_to_proto
-from zsd_replay.replay.annotations import result_annotations
+from zsd_replay.replay.annotations import encode_result_annotations
 from zsd_replay.replay.engine import FrameStep
 
 __all__ = ["OUTPUT_TOPICS", "JsonlSink", "ResultsMcapSink", "gate_decision_to_proto"]
@@ -84,9 +84,12 @@ class ResultsMcapSink:
             t.DETECTOR_RESULT, proto, log_time=step.log_time, publish_time=step.publish_time
         )
         if self._annotations:
-            ann = result_annotations(step.result, timestamp=step.publish_time)
-            self._writer.write_annotations(
-                ann, log_time=step.log_time, publish_time=step.publish_time
+            self._writer.write_encoded(
+                t.CAMERA_ANNOTATIONS,
+                pb.ImageAnnotations,
+                encode_result_annotations(step.result, timestamp=step.publish_time),
+                log_time=step.log_time,
+                publish_time=step.publish_time,
             )
 
     def gate(self, decision: GateDecision, *, accel_demand_mps2: float = 0.0) -> None:
