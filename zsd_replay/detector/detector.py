@@ -189,14 +189,17 @@ class ZeroSpeedDetector:
             scale = e.work_width / crop.shape[1]
             size = (e.work_width, max(1, round(crop.shape[0] * scale)))
             work = np.asarray(cv2.resize(crop, size, interpolation=cv2.INTER_AREA), np.uint8)
-        enhanced = apply_clahe(work, clip=clip, grid=e.clahe_grid)
+        # Lucas-Kanade tracks the work image itself unless told to track the enhanced one;
+        # then CLAHE is needed only on the frames that look for new corners (1 in 5 here).
+        lazy = self._flow is not None and cfg.flow.track_on != "enhanced"
+        enhanced = work if lazy else apply_clahe(work, clip=clip, grid=e.clahe_grid)
         t2 = time.perf_counter_ns()
 
         contrast, edge = self._adapter.thresholds
         m = cfg.matching
         prev = self._prev
         if self._flow is not None:
-            feats, match, t3 = self._track_flow(work, enhanced, blank, roi, scale)
+            feats, match, t3 = self._track_flow(work, enhanced, clip, blank, roi, scale)
         else:
             feats = (
                 Features.empty()
@@ -360,14 +363,17 @@ class ZeroSpeedDetector:
         self,
         work: npt.NDArray[np.uint8],
         enhanced: npt.NDArray[np.uint8],
+        clip: float,
         blank: bool,
         roi: Roi,
         scale: float,
     ) -> tuple[Features, MatchResult, int]:
         """The features and matching stages by Lucas-Kanade.
 
-        This frame's points, the pairs from the last frame's verified by RANSAC, and when
-        the features stage ended.
+        ``enhanced`` is the CLAHE image when the points are tracked on it (else the work
+        image, and CLAHE runs only when new corners are looked for). This frame's points,
+        the pairs from the last frame's verified by RANSAC, and when the features stage
+        ended.
         """
         flow = self._flow
         assert flow is not None
@@ -383,7 +389,12 @@ class ZeroSpeedDetector:
             if track_on == "normalised"
             else work
         )
-        found, prev_idx, cur_idx = flow.step(tracked, (roi, enhanced.shape), enhanced)
+        grid = self.config.enhance.clahe_grid
+
+        def corners_in() -> npt.NDArray[np.uint8]:
+            return enhanced if track_on == "enhanced" else apply_clahe(work, clip=clip, grid=grid)
+
+        found, prev_idx, cur_idx = flow.step(tracked, (roi, work.shape), corners_in)
         points = to_frame(found, offset=(roi.x0, roi.y0), scale=scale)
         feats = Features(points, np.zeros((points.shape[0], 0), np.float32))
         t3 = time.perf_counter_ns()
@@ -507,13 +518,18 @@ class ZeroSpeedDetector:
         return UnknownReason.NONE
 
     def _overlay(self, feats: Features, match: MatchResult) -> Overlay:
-        live = self._tracks.tracks
+        seen = [t for t in self._tracks.tracks if t.missed == 0]
+        lengths = [len(t.points) for t in seen]
+        flat = np.array([p for t in seen for p in t.points], np.float32)
         return Overlay(
             keypoints=feats.points.copy(),
             matched=feats.points[match.cur_idx].copy()
             if match.matches
             else np.zeros((0, 2), np.float32),
             inlier=match.inlier.copy(),
-            track_ids=tuple(t.id for t in live if t.missed == 0),
-            track_points=tuple(np.array(t.points, np.float32) for t in live if t.missed == 0),
+            track_ids=tuple(t.id for t in seen),
+            # One array cut into views: an array per trajectory cost 1 ms a frame.
+            track_points=tuple(np.split(flat.reshape(-1, 2), np.cumsum(lengths)[:-1]))
+            if seen
+            else (),
         )

@@ -9,7 +9,7 @@ shrunk); the detector maps positions to full-frame pixels.
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 
 import cv2
 import numpy as np
@@ -161,13 +161,17 @@ class PointTracker:
         self._since_detect = 0
 
     def step(
-        self, image: U8Array, key: Hashable, corners_in: U8Array | None = None
+        self,
+        image: U8Array,
+        key: Hashable,
+        corners_in: U8Array | Callable[[], U8Array] | None = None,
     ) -> tuple[F32Array, I32Array, I32Array]:
         """Track into ``image``: this frame's points and the pairs ``prev_idx -> cur_idx``.
 
         The points tracked from the last frame come first, in their old order, so that
         ``cur_idx`` is ``0, 1, ...``; the new corners follow, found in ``corners_in`` (an
-        image of the same size, ``image`` itself by default).
+        image of the same size, ``image`` itself by default; or a function that makes it,
+        called only on a frame that looks for corners).
         """
         prev_idx = np.zeros(0, np.int32)
         tracked = np.zeros((0, 2), np.float32)
@@ -188,8 +192,9 @@ class PointTracker:
         points = tracked
         due = self._since_detect >= self.redetect_every
         if tracked.shape[0] < self.redetect_below or due:
+            source = corners_in() if callable(corners_in) else corners_in
             new = detect_corners(
-                image if corners_in is None else corners_in,
+                image if source is None else source,
                 tracked,
                 max_corners=self.max_points - tracked.shape[0],
                 quality=self.quality,
