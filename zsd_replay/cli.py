@@ -783,16 +783,33 @@ def import_command(
 @click.option("--width", type=click.IntRange(min=16), default=1280, show_default=True)
 @click.option("--height", type=click.IntRange(min=16), default=720, show_default=True)
 @click.option("--can-rate", type=click.FloatRange(min=0), default=2000.0, show_default=True)
+@click.option(
+    "--detect", is_flag=True, help="Run the detector live (default profile), as record --detect."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
 @handle_errors
 def bench_recorder(
-    seconds: float, fps: float, width: int, height: int, can_rate: float, as_json: bool
+    seconds: float,
+    fps: float,
+    width: int,
+    height: int,
+    can_rate: float,
+    detect: bool,
+    as_json: bool,
 ) -> None:
     """Run the recorder on generated frames and a simulated ECU; report drops, CPU, bytes."""
     from zsd_replay.bench.recorder import run_recorder_bench
+    from zsd_replay.config import load_profile
+    from zsd_replay.detector import ZeroSpeedDetector
 
+    detector = ZeroSpeedDetector(load_profile("default")) if detect else None
     r = run_recorder_bench(
-        seconds=seconds, width=width, height=height, fps=fps, can_rate_hz=can_rate
+        seconds=seconds,
+        width=width,
+        height=height,
+        fps=fps,
+        can_rate_hz=can_rate,
+        detector=detector,
     )
     if as_json:
         click.echo(json.dumps({**jsonable(r), "cpu_cores": r.cpu_cores}, indent=2))

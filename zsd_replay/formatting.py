@@ -247,11 +247,19 @@ def format_record(result: RecordResult, output_dir: Path) -> str:
 
 def format_recorder_bench(r: RecorderBenchReport) -> str:
     """The figures of ``bench-recorder`` for a terminal."""
+    detector = (
+        f"  detector: {r.detector_results} results, {r.detector_dropped} frames dropped; "
+        f"CPU {r.detector_cpu_ms_p50:.1f} ms a frame p50, {r.detector_cpu_ms_p99:.1f} p99, "
+        f"{r.detector_cpu_s:.1f} s in all\n"
+        if r.detect
+        else ""
+    )
     return (
         f"recorder, {r.width}x{r.height} at {r.fps:g} fps + {r.can_rate_hz:g} CAN frames/s "
         f"for {r.wall_s:.1f} s\n"
         f"  camera: {r.frames_captured} captured, {r.frames_recorded} recorded, "
         f"{r.frames_dropped} dropped\n"
+        f"{detector}"
         f"  CAN:    {r.can_sent} sent, {r.can_received} received, {r.can_recorded} recorded, "
         f"{r.can_dropped} messages dropped\n"
         f"  CPU:    {r.cpu_s:.1f} s over {r.wall_s:.1f} s = {r.cpu_cores:.2f} cores "

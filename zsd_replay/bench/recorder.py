@@ -8,18 +8,20 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import can
 import cv2
 import numpy as np
 import numpy.typing as npt
 
+from zsd_replay.detector.result import DetectorResult, VehicleSignals
 from zsd_replay.errors import RecordingError
 from zsd_replay.recorder.camera import CameraFrame
-from zsd_replay.recorder.recorder import Recorder, RecorderConfig, RecordResult
+from zsd_replay.recorder.recorder import FrameDetector, Recorder, RecorderConfig, RecordResult
 from zsd_replay.vehicle.ecu_sim import SimulatedTruckEcu
 
-__all__ = ["RecorderBenchReport", "SyntheticCamera", "run_recorder_bench"]
+__all__ = ["RecorderBenchReport", "SyntheticCamera", "TimedDetector", "run_recorder_bench"]
 
 _CCVS1_HZ, _AEBS1_HZ = 50.0, 20.0
 
@@ -69,6 +71,24 @@ class SyntheticCamera:
         return self._i
 
 
+class TimedDetector:
+    """A live detector that keeps the CPU time of each frame it took (its thread's time)."""
+
+    def __init__(self, detector: FrameDetector) -> None:
+        self._detector = detector
+        self.cpu_ns: list[int] = []
+
+    def process(
+        self, frame: npt.NDArray[Any], log_time: int, signals: VehicleSignals | None = None
+    ) -> DetectorResult:
+        """Classify one frame, timing it."""
+        start = time.thread_time_ns()
+        try:
+            return self._detector.process(frame, log_time, signals)
+        finally:
+            self.cpu_ns.append(time.thread_time_ns() - start)
+
+
 @dataclass(frozen=True, slots=True)
 class RecorderBenchReport:
     """Figures of one recorder benchmark run."""
@@ -89,6 +109,12 @@ class RecorderBenchReport:
     bytes_written: int
     wall_s: float
     cpu_s: float
+    detect: bool = False
+    detector_results: int = 0
+    detector_dropped: int = 0  # frames the detector never took or could not classify
+    detector_cpu_ms_p50: float = 0.0
+    detector_cpu_ms_p99: float = 0.0
+    detector_cpu_s: float = 0.0
 
     @property
     def cpu_cores(self) -> float:
@@ -111,12 +137,16 @@ def run_recorder_bench(
     jpeg_quality: int = 85,
     segment_seconds: float = 60.0,
     output_dir: Path | None = None,
+    detector: FrameDetector | None = None,
 ) -> RecorderBenchReport:
     """Record a synthetic camera and a simulated ECU for ``seconds``; return the figures.
 
     The ECU sim runs in this process (its CPU counts in ``cpu_s``); segments go to a
-    temporary directory (deleted afterwards) unless ``output_dir`` is given.
+    temporary directory (deleted afterwards) unless ``output_dir`` is given. With
+    ``detector`` the recorder runs it live (``record --detect``) and the report counts the
+    frames it dropped and its CPU time a frame.
     """
+    timed = TimedDetector(detector) if detector is not None else None
     channel = f"bench-recorder-{time.monotonic_ns()}"
     rec_bus = can.Bus(interface="virtual", channel=channel)
     ecu_bus = can.Bus(interface="virtual", channel=channel)
@@ -131,7 +161,7 @@ def run_recorder_bench(
             jpeg_quality=jpeg_quality,
             can_channel=channel,
         )
-        recorder = Recorder(cfg, camera=lambda: camera, bus=rec_bus)
+        recorder = Recorder(cfg, camera=lambda: camera, bus=rec_bus, detector=timed)
         ecu = SimulatedTruckEcu(ecu_bus, lambda t: 20.0, filler_rate_hz=filler)
         stop = threading.Event()
         results: list[RecordResult] = []
@@ -172,4 +202,20 @@ def run_recorder_bench(
         bytes_written=s.bytes_written,
         wall_s=wall,
         cpu_s=cpu,
+        **_detector_figures(timed, s.detector_results, s.detector_skipped),
     )
+
+
+def _detector_figures(timed: TimedDetector | None, results: int, skipped: int) -> dict[str, Any]:
+    if timed is None:
+        return {}
+    ms = np.array(timed.cpu_ns, np.float64) / 1e6
+    p50, p99 = (float(v) for v in np.percentile(ms, [50, 99])) if ms.size else (0.0, 0.0)
+    return {
+        "detect": True,
+        "detector_results": results,
+        "detector_dropped": skipped,
+        "detector_cpu_ms_p50": p50,
+        "detector_cpu_ms_p99": p99,
+        "detector_cpu_s": float(ms.sum() / 1e3),
+    }
