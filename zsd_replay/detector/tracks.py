@@ -99,12 +99,19 @@ class TrackManager:
         extended: list[Track] = []
         taken: set[int] = set()
         pending: list[int] = []
-        for i in range(prev_idx.shape[0]):
-            track = by_end.get(int(prev_idx[i]))
+        # Python lists, not numpy scalars, in this loop over every match (400 a frame):
+        # ``tolist`` gives the same floats as ``float()`` of each element, at a third the cost.
+        here = cur_points.tolist()
+        for i, (end, j) in enumerate(zip(prev_idx.tolist(), cur_idx.tolist(), strict=True)):
+            track = by_end.get(end)
             if track is None:
                 pending.append(i)
             else:
-                extended.append(self._extend(track, cur_points, int(cur_idx[i])))
+                x, y = here[j]
+                track.points.append((x, y))
+                track.missed = 0
+                track.end_index = j
+                extended.append(track)
                 taken.add(id(track))
         if pending:
             pending = self._link_near(
