@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections import deque
 from dataclasses import dataclass, replace
@@ -519,8 +520,12 @@ class ZeroSpeedDetector:
 
     def _overlay(self, feats: Features, match: MatchResult) -> Overlay:
         seen = [t for t in self._tracks.tracks if t.missed == 0]
-        lengths = [len(t.points) for t in seen]
-        flat = np.array([p for t in seen for p in t.points], np.float32)
+        ends = list(itertools.accumulate(len(t.points) for t in seen))
+        # One array sliced into views: an array per trajectory cost 1 ms a frame.
+        coords = itertools.chain.from_iterable(
+            itertools.chain.from_iterable(t.points for t in seen)
+        )
+        flat = np.fromiter(coords, np.float32, count=2 * ends[-1] if ends else 0).reshape(-1, 2)
         return Overlay(
             keypoints=feats.points.copy(),
             matched=feats.points[match.cur_idx].copy()
@@ -528,8 +533,5 @@ class ZeroSpeedDetector:
             else np.zeros((0, 2), np.float32),
             inlier=match.inlier.copy(),
             track_ids=tuple(t.id for t in seen),
-            # One array cut into views: an array per trajectory cost 1 ms a frame.
-            track_points=tuple(np.split(flat.reshape(-1, 2), np.cumsum(lengths)[:-1]))
-            if seen
-            else (),
+            track_points=tuple(flat[a:b] for a, b in zip([0, *ends], ends, strict=False)),
         )
