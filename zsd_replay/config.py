@@ -88,6 +88,14 @@ class RoiProfile:
     bottom: float = field(default=0.90, metadata=_range(0.0, 1.0))
     left: float = field(default=0.15, metadata=_range(0.0, 1.0))
     right: float = field(default=0.86, metadata=_range(0.0, 1.0))
+    # Ours: rectangles [left, top, right, bottom] in frame fractions that the detector does
+    # not look at: the vehicle's own hood, cab, mirror arms, visor and burned-in text, which
+    # stand still in the image while the truck moves (``zsd-replay calibrate`` finds them
+    # from a drive and writes them into the vehicle file). Empty (every profile's default)
+    # it stays out of the digest, so that adding it left every expected output as it was.
+    mask: tuple[tuple[float, float, float, float], ...] = field(
+        default=(), metadata={**_range(0.0, 1.0), "digest_unless": ()}
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -453,6 +461,12 @@ def _validate(cfg: DetectorConfig) -> None:
             raise ConfigError(
                 f"{key}: left = {prof.left!r} must be less than right = {prof.right!r}"
             )
+        for i, (x0, y0, x1, y1) in enumerate(prof.mask):
+            if x0 >= x1 or y0 >= y1:
+                raise ConfigError(
+                    f"{key}.mask[{i}] = {[x0, y0, x1, y1]!r}: want [left, top, right, bottom] "
+                    "with left < right and top < bottom"
+                )
     known = ", ".join(sorted(cfg.roi.profiles))
     if cfg.roi.default_profile not in cfg.roi.profiles:
         raise ConfigError(
@@ -568,18 +582,24 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _prune(value: Any, plain: Any) -> None:
+    """Drop from ``plain`` (``value``'s plain form) every key at its ``digest_unless``."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for f in dataclasses.fields(value):
+            sub = getattr(value, f.name)
+            if sub == f.metadata.get("digest_unless", _NO_DEFAULT):
+                del plain[f.name]
+            else:
+                _prune(sub, plain[f.name])
+    elif isinstance(value, dict):
+        for key, sub in value.items():
+            _prune(sub, plain[key])
+
+
 def config_digest(cfg: DetectorConfig) -> str:
     """SHA-256 of the configuration's canonical JSON form: equal settings, equal digest."""
     plain = _plain(cfg)
-    for f in dataclasses.fields(cfg):
-        value = getattr(cfg, f.name)
-        if "digest_unless" in f.metadata and value == f.metadata["digest_unless"]:
-            del plain[f.name]
-        elif dataclasses.is_dataclass(value):
-            for sub in dataclasses.fields(value):
-                unless = sub.metadata.get("digest_unless", _NO_DEFAULT)
-                if getattr(value, sub.name) == unless:
-                    del plain[f.name][sub.name]
+    _prune(cfg, plain)
     text = json.dumps(plain, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -608,7 +628,13 @@ def config_to_toml(cfg: DetectorConfig) -> str:
             if isinstance(sub, dict):
                 for name, prof in sub.items():
                     lines += ["", f"[{section}.{key}.{name}]"]
-                    lines += [f"{k} = {_toml_value(v)}" for k, v in prof.items() if v is not None]
+                    # An empty mask is left out, as from the digest: the attached config
+                    # of a recording stays what it was before masks existed.
+                    lines += [
+                        f"{k} = {_toml_value(v)}"
+                        for k, v in prof.items()
+                        if v is not None and v != []
+                    ]
         for rule in table.get("rules", []) if section == "roi" else []:
             lines += ["", "[[roi.rules]]"]
             lines += [f"{k} = {_toml_value(v)}" for k, v in rule.items() if v is not None]

@@ -35,7 +35,7 @@ from zsd_replay.detector.result import (
     UnknownReason,
     VehicleSignals,
 )
-from zsd_replay.detector.roi import roi_pixels, select_profile
+from zsd_replay.detector.roi import mask_pixels, roi_pixels, select_profile
 from zsd_replay.detector.statistics import (
     displacement_stats,
     excursion,
@@ -52,6 +52,8 @@ from zsd_replay.detector.tracks import TrackManager
 __all__ = ["ZeroSpeedDetector"]
 
 _BLANK_STD = 2.0  # a region this flat (0..255 grey levels) has nothing to track
+
+U8Array = npt.NDArray[np.uint8]
 
 
 def _ms(start: int, end: int) -> float:
@@ -117,6 +119,8 @@ class ZeroSpeedDetector:
             else None
         )
         self._health = CameraHealth(self.config.health)
+        # The vehicle's mask per (profile, frame size, work size): None where it masks nothing.
+        self._masks: dict[tuple[str, int, int], U8Array | None] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -163,9 +167,10 @@ class ZeroSpeedDetector:
         self._profile = profile
         roi = roi_pixels(cfg.roi.profiles[profile], width, height)
         crop = gray[roi.y0 : roi.y1, roi.x0 : roi.x1]
+        keep = self._mask(profile, width, height)
         # Camera health first: a frame that is no evidence of the scene stays out of the
         # window; one that breaks the timeline restarts the window at itself.
-        health = self._health.check(gray, roi, log_time)
+        health = self._health.check(gray, roi, log_time, keep)
         if not health.feed:
             return self._no_evidence(health.reason, log_time, roi, profile, switched, t0)
         if health.restart:
@@ -190,13 +195,19 @@ class ZeroSpeedDetector:
             size = (e.work_width, max(1, round(crop.shape[0] * scale)))
             work = np.asarray(cv2.resize(crop, size, interpolation=cv2.INTER_AREA), np.uint8)
         enhanced = apply_clahe(work, clip=clip, grid=e.clahe_grid)
+        work_keep = keep
+        if keep is not None and keep.shape != work.shape:
+            # A work pixel partly on the mask is masked (INTER_AREA averages it below 255).
+            size = (work.shape[1], work.shape[0])
+            shrunk = cv2.resize(keep, size, interpolation=cv2.INTER_AREA)
+            work_keep = np.where(shrunk >= 255, 255, 0).astype(np.uint8)
         t2 = time.perf_counter_ns()
 
         contrast, edge = self._adapter.thresholds
         m = cfg.matching
         prev = self._prev
         if self._flow is not None:
-            feats, match, t3 = self._track_flow(work, enhanced, blank, roi, scale)
+            feats, match, t3 = self._track_flow(work, enhanced, blank, roi, scale, work_keep)
         else:
             feats = (
                 Features.empty()
@@ -208,6 +219,7 @@ class ZeroSpeedDetector:
                     edge_threshold=edge,
                     offset=(roi.x0, roi.y0),
                     scale=scale,
+                    keep=work_keep,
                 )
             )
             self._adapter.update(len(feats))
@@ -363,6 +375,7 @@ class ZeroSpeedDetector:
         blank: bool,
         roi: Roi,
         scale: float,
+        keep: U8Array | None = None,
     ) -> tuple[Features, MatchResult, int]:
         """The features and matching stages by Lucas-Kanade.
 
@@ -383,7 +396,7 @@ class ZeroSpeedDetector:
             if track_on == "normalised"
             else work
         )
-        found, prev_idx, cur_idx = flow.step(tracked, (roi, enhanced.shape), enhanced)
+        found, prev_idx, cur_idx = flow.step(tracked, (roi, enhanced.shape), enhanced, keep)
         points = to_frame(found, offset=(roi.x0, roi.y0), scale=scale)
         feats = Features(points, np.zeros((points.shape[0], 0), np.float32))
         t3 = time.perf_counter_ns()
@@ -403,6 +416,15 @@ class ZeroSpeedDetector:
             min_matches=m.min_matches,
         )
         return feats, match, t3
+
+    def _mask(self, profile: str, width: int, height: int) -> U8Array | None:
+        """The profile's mask over its ROI crop (255 scene, 0 masked), or None: no mask."""
+        key = (profile, width, height)
+        if key not in self._masks:
+            if len(self._masks) > 16:  # a camera that keeps changing size: do not grow
+                self._masks.clear()
+            self._masks[key] = mask_pixels(self.config.roi.profiles[profile], width, height)
+        return self._masks[key]
 
     def _hold_launch(
         self,

@@ -53,17 +53,19 @@ def detect_sift(
     edge_threshold: float = 15.0,  # paper 3.1
     offset: tuple[int, int] = (0, 0),
     scale: float = 1.0,
+    keep: npt.NDArray[np.uint8] | None = None,
 ) -> Features:
     """SIFT on ``image``; positions are divided by ``scale`` and shifted by ``offset``.
 
     ``scale`` is how much the image was shrunk from the frame, ``offset`` the ROI's corner,
-    so the positions returned are in full-frame pixels.
+    so the positions returned are in full-frame pixels. ``keep`` (the image's size, 0 on
+    the vehicle's mask) limits where keypoints are found.
 
     Keypoints are put in a fixed order (strongest first, ties by position) so that the
     result never depends on how OpenCV's threads happened to interleave.
     """
     sift = _sift(max_features, contrast_threshold, edge_threshold)
-    keypoints, descriptors = sift.detectAndCompute(image, None)
+    keypoints, descriptors = sift.detectAndCompute(image, keep)
     if not keypoints or descriptors is None:
         return Features.empty()
     pts = np.array([kp.pt for kp in keypoints], dtype=np.float32)

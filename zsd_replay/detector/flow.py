@@ -35,15 +35,17 @@ def detect_corners(
     quality: float = 0.01,
     min_distance_px: float = 7.0,
     block_px: int = 5,
+    keep: U8Array | None = None,
 ) -> F32Array:
     """Shi-Tomasi corners of ``image`` at least ``min_distance_px`` from ``existing`` points.
 
+    Only where ``keep`` (the image's size) is non-zero, when given: the vehicle's mask.
     Returned strongest first, ties by position, so that the order never depends on how
     OpenCV's threads interleaved.
     """
     if max_corners <= 0:
         return np.zeros((0, 2), np.float32)
-    mask = np.full(image.shape, 255, np.uint8)
+    mask = np.full(image.shape, 255, np.uint8) if keep is None else keep.copy()
     radius = max(1, round(min_distance_px))
     for x, y in np.rint(existing).astype(np.int32):
         cv2.circle(mask, (int(x), int(y)), radius, 0, -1)
@@ -161,13 +163,19 @@ class PointTracker:
         self._since_detect = 0
 
     def step(
-        self, image: U8Array, key: Hashable, corners_in: U8Array | None = None
+        self,
+        image: U8Array,
+        key: Hashable,
+        corners_in: U8Array | None = None,
+        keep: U8Array | None = None,
     ) -> tuple[F32Array, I32Array, I32Array]:
         """Track into ``image``: this frame's points and the pairs ``prev_idx -> cur_idx``.
 
         The points tracked from the last frame come first, in their old order, so that
         ``cur_idx`` is ``0, 1, ...``; the new corners follow, found in ``corners_in`` (an
-        image of the same size, ``image`` itself by default).
+        image of the same size, ``image`` itself by default). With ``keep`` (the image's
+        size, 0 where the vehicle's mask lies) no corner is found in the mask and a point
+        tracked into it is dropped: the scene there is hidden behind the vehicle's body.
         """
         prev_idx = np.zeros(0, np.int32)
         tracked = np.zeros((0, 2), np.float32)
@@ -180,6 +188,10 @@ class PointTracker:
                 levels=self.levels,
                 fb_max_px=self.fb_max_px,
             )
+            if keep is not None:
+                ix = np.clip(np.rint(nxt[:, 0]).astype(np.int32), 0, keep.shape[1] - 1)
+                iy = np.clip(np.rint(nxt[:, 1]).astype(np.int32), 0, keep.shape[0] - 1)
+                ok &= keep[iy, ix] > 0
             prev_idx = np.flatnonzero(ok).astype(np.int32)
             tracked = nxt[ok]
         else:
@@ -195,6 +207,7 @@ class PointTracker:
                 quality=self.quality,
                 min_distance_px=self.min_distance_px,
                 block_px=self.block_px,
+                keep=keep,
             )
             points = np.concatenate([tracked, new]) if new.shape[0] else tracked
             self._since_detect = 0

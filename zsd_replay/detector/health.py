@@ -96,6 +96,7 @@ class HealthVerdict:
 def frame_fault(
     crop: U8Array,
     *,
+    mask: U8Array | None = None,
     black_level: int = 24,
     saturated_level: int = 235,
     extreme_share: float = 0.98,
@@ -105,8 +106,12 @@ def frame_fault(
 
     Black: at least ``extreme_share`` of the pixels at or below ``black_level``; saturated:
     at or above ``saturated_level``; blank: a standard deviation under ``blank_std`` (a
-    uniform grey, a "no signal" screen). ``NONE`` otherwise.
+    uniform grey, a "no signal" screen). ``NONE`` otherwise. With ``mask`` (255: scene,
+    0: the vehicle's own parts), only the scene's pixels count; an ROI masked whole is
+    ``BAD_FRAME``.
     """
+    if mask is not None:
+        return _masked_fault(crop, mask, black_level, saturated_level, extreme_share, blank_std)
     n = crop.size
     if n == 0:
         return UnknownReason.BAD_FRAME
@@ -121,11 +126,44 @@ def frame_fault(
     return UnknownReason.NONE
 
 
-def changed_share(prev: U8Array, cur: U8Array) -> float:
-    """The share of pixels that differ at all between two equal-sized 8-bit images."""
+def _masked_fault(
+    crop: U8Array,
+    mask: U8Array,
+    black_level: int,
+    saturated_level: int,
+    extreme_share: float,
+    blank_std: float,
+) -> UnknownReason:
+    """:func:`frame_fault` over the pixels ``mask`` keeps."""
+    keep = mask > 0
+    n = int(np.count_nonzero(keep))
+    if n == 0 or mask.shape != crop.shape:
+        return UnknownReason.BAD_FRAME
+    need = extreme_share * n
+    if np.count_nonzero((crop <= black_level) & keep) >= need:
+        return UnknownReason.BLACK
+    if np.count_nonzero((crop >= saturated_level) & keep) >= need:
+        return UnknownReason.SATURATED
+    _, std = cv2.meanStdDev(crop, mask=mask)
+    if float(std[0, 0]) < blank_std:
+        return UnknownReason.BAD_FRAME
+    return UnknownReason.NONE
+
+
+def changed_share(prev: U8Array, cur: U8Array, mask: U8Array | None = None) -> float:
+    """The share of pixels that differ at all between two equal-sized 8-bit images.
+
+    With ``mask``, of the pixels it keeps (255) only.
+    """
     if prev.shape != cur.shape or cur.size == 0:
         return 1.0
-    return float(cv2.countNonZero(cv2.absdiff(prev, cur))) / float(cur.size)
+    diff = cv2.absdiff(prev, cur)
+    if mask is None:
+        return float(cv2.countNonZero(diff)) / float(cur.size)
+    n = cv2.countNonZero(mask)
+    if mask.shape != cur.shape or n == 0:
+        return 1.0
+    return float(cv2.countNonZero(cv2.bitwise_and(diff, mask))) / float(n)
 
 
 def timeline_fault(
@@ -179,14 +217,22 @@ class CameraHealth:
         """
         return float(np.median(self._intervals)) if self._intervals else None
 
-    def check(self, gray: U8Array, roi: Roi, log_time: int) -> HealthVerdict:
-        """Check the gray frame ``gray`` at ``log_time`` (ns) over ``roi``."""
+    def check(
+        self, gray: U8Array, roi: Roi, log_time: int, mask: U8Array | None = None
+    ) -> HealthVerdict:
+        """Check the gray frame ``gray`` at ``log_time`` (ns) over ``roi``.
+
+        ``mask`` (the ROI's size; 255 scene, 0 the vehicle's own parts) keeps the masked
+        pixels out of every check: the thresholds were set on what the camera sees of the
+        scene, and a hood or a burned-in clock says nothing of whether the sensor is live.
+        """
         c = self.config
         crop = gray[roi.y0 : roi.y1, roi.x0 : roi.x1]
         prev = self._prev
         # What the frame shows first: a black frame held frozen is black.
         fault = frame_fault(
             crop,
+            mask=mask,
             black_level=c.black_level,
             saturated_level=c.saturated_level,
             extreme_share=c.extreme_share,
@@ -194,7 +240,7 @@ class CameraHealth:
         )
         if fault is UnknownReason.NONE and prev is not None and prev.shape == gray.shape:
             before = prev[roi.y0 : roi.y1, roi.x0 : roi.x1]
-            if changed_share(before, crop) <= c.frozen_share:
+            if changed_share(before, crop, mask) <= c.frozen_share:
                 fault = UnknownReason.FROZEN
         timeline = timeline_fault(
             log_time,
