@@ -1150,6 +1150,67 @@ def events(
 @main.command()
 @click.argument("recording", type=click.Path(path_type=Path, dir_okay=False))
 @click.option(
+    "-o",
+    "--output",
+    "output",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="The vehicle file to write [default: the --vehicle file, updated in place].",
+)
+@click.option(
+    "--min-pairs",
+    type=click.IntRange(min=1),
+    default=100,
+    show_default=True,
+    help="Fewest frame pairs with the scene moving to learn from (100: 4 s at 25 fps).",
+)
+@_profile_option
+@_vehicle_option
+@_topic_map_option
+@click.option("--json", "as_json", is_flag=True, help="Print what was learned as JSON.")
+@handle_errors
+def calibrate(
+    recording: Path,
+    output: Path | None,
+    min_pairs: int,
+    profile: str,
+    vehicle_path: Path | None,
+    topic_map: Path | None,
+    as_json: bool,
+) -> None:
+    """Learn the vehicle's mask from a drive in RECORDING and write it into a vehicle file.
+
+    The image regions that stay still while the scene moves (CAN speed at or above 5 km/h,
+    or the detector's moving frames without one): hood, cab, mirror arms, visor, burned-in
+    text. The mask goes into every ROI profile of the file's detector; its other keys and
+    comments stay as they were. A short drive can take a vehicle followed at a steady
+    distance for part of the truck: calibrate on a drive of minutes.
+    """
+    from zsd_replay.errors import ConfigError
+    from zsd_replay.replay.calibrate import calibrate_recording, write_vehicle_mask
+    from zsd_replay.sources.inputs import open_input
+
+    target = output if output is not None else vehicle_path
+    if target is None:
+        raise ConfigError("calibrate: give -o VEHICLE.toml or --vehicle FILE (updated in place)")
+    cfg, _ = _setup(None, profile, vehicle_path)
+    with open_input(recording, topic_map=topic_map) as reader:
+        found = calibrate_recording(reader, cfg, min_pairs=min_pairs)
+    profiles = write_vehicle_mask(
+        target, found, base=vehicle_path, name=recording.stem, profile=profile
+    )
+    if as_json:
+        click.echo(json.dumps({**found.to_dict(), "profiles": profiles, "output": str(target)}))
+    else:
+        click.echo(
+            f"{target}: {len(found.rects)} mask rectangles ({found.cells} of "
+            f"{found.grid[0] * found.grid[1]} cells) in ROI profiles {', '.join(profiles)}, "
+            f"from {found.pairs} moving frame pairs ({found.basis})"
+        )
+
+
+@main.command()
+@click.argument("recording", type=click.Path(path_type=Path, dir_okay=False))
+@click.option(
     "--save",
     "save_path",
     type=click.Path(path_type=Path, dir_okay=False),

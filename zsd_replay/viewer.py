@@ -37,7 +37,7 @@ from zsd_replay.errors import ZsdError
 from zsd_replay.gate import GateConfig
 from zsd_replay.gate.events import EventKind
 from zsd_replay.recording import RecordingReader
-from zsd_replay.replay.engine import FrameStep, ReplayOptions
+from zsd_replay.replay.engine import FrameStep, ReplayOptions, decode_image
 from zsd_replay.replay.review import Review, clock_time, review_recording
 
 __all__ = [
@@ -69,6 +69,7 @@ FRAME_TIMELINE = "frame"
 
 IMAGE = "camera/image"
 ROI = "camera/image/roi"
+MASK = "camera/image/mask"  # the vehicle's mask (RoiProfile.mask), logged where it changes
 KEYPOINTS = "camera/image/keypoints"
 MATCHES = "camera/image/matches"
 TRACKS = "camera/image/tracks"
@@ -123,6 +124,7 @@ MOTION_ENTITIES = (SHAKE, SHAKE_THRESHOLD, ONSET, ONSET_THRESHOLD, RETURN_GAP, R
 ENTITY_PATHS = (
     *FRAME_ENTITIES,
     *MOTION_ENTITIES,
+    MASK,
     f"{SPEED}/ccvs1",
     f"{SPEED}/obd2",
     XBR_DEMAND,
@@ -218,8 +220,10 @@ def blueprint() -> rrb.Blueprint:
 class _Logger:
     """Logs frames as they come and the rest of a review at its end."""
 
-    def __init__(self, rec: rr.RecordingStream) -> None:
+    def __init__(self, rec: rr.RecordingStream, config: DetectorConfig | None = None) -> None:
         self.rec = rec
+        self.config = config
+        self.mask_key: tuple[object, ...] | None = None
         self.last_state: str | None = None
         self.frame_times: list[int] = []
         self.frame_numbers: list[int] = []
@@ -300,6 +304,42 @@ class _Logger:
         else:
             self.rec.disable_timeline(FRAME_TIMELINE)
 
+    def _mask(self, step: FrameStep) -> None:
+        """The vehicle's mask of the frame's ROI profile, where it changes (none: cleared).
+
+        The mask is the configuration's (a results file read back shows the mask of the
+        configuration given to ``view``); its fractions are of the frame's size, which the
+        frame's image says.
+        """
+        r = step.result
+        profiles = self.config.roi.profiles if self.config is not None else {}
+        profile = profiles.get(r.roi_profile)
+        rects = profile.mask if profile is not None else ()
+        key = (r.roi_profile, r.roi_px, rects)
+        if key == self.mask_key:
+            return
+        first = self.mask_key is None
+        self.mask_key = key
+        if not rects:
+            if not first:
+                self.rec.log(MASK, rr.Clear(recursive=False))
+            return
+        image = decode_image(step.jpeg, gray=True)
+        if image is None:
+            self.mask_key = None
+            return
+        h, w = image.shape
+        boxes = [[x0 * w, y0 * h, x1 * w, y1 * h] for x0, y0, x1, y1 in rects]
+        self.rec.log(
+            MASK,
+            rr.Boxes2D(
+                array=np.array(boxes, np.float32),
+                array_format=rr.Box2DFormat.XYXY,
+                colors=_RED,
+                labels=["mask"] * len(boxes),
+            ),
+        )
+
     def frame(self, step: FrameStep) -> None:
         """One replayed frame: the image with its overlay, the statistics, the state."""
         r = step.result
@@ -320,6 +360,7 @@ class _Logger:
                     labels=f"ROI {r.roi_profile}",
                 ),
             )
+            self._mask(step)
             ov = r.overlay
             if ov is not None:
                 log(KEYPOINTS, rr.Points2D(ov.keypoints, colors=_GREY, radii=1.0))
@@ -475,7 +516,7 @@ def view_recording(
     except (OSError, RuntimeError) as err:
         raise ZsdError(f"rerun: cannot {mode.value}: {err}") from err
     rec.send_recording_start_time_nanos(start)
-    logger = _Logger(rec)
+    logger = _Logger(rec, config)
 
     def frame(step: FrameStep) -> None:
         logger.frame(step)
