@@ -146,6 +146,12 @@ class MatchingConfig:
     ransac_confidence: float = field(default=0.995, metadata=_range(0.0, 1.0, lo_open=True))
     seed: int = field(default=0, metadata=_range(0, 2**31 - 1))
     min_matches: int = field(default=8, metadata=_range(4, 100_000))
+    # Ours: a still background against independent movers (detector/background.py). When
+    # RANSAC's motion moves and the pairs it rejected hold a translation spread over the
+    # ROI (more than half of a 4 x 4 grid, the mover at most half) with a quarter of the
+    # pairs, for a whole window, and that background went nowhere over it, the background
+    # is the frame's motion: a car filling a third of the view is not the truck moving.
+    background: bool = field(default=False, metadata={"digest_unless": False})
 
 
 @dataclass(frozen=True, slots=True)

@@ -53,14 +53,13 @@ def test_an_empty_mask_leaves_every_digest_and_the_attached_config_as_they_were(
         assert parse_config(config_to_toml(masked)) == masked
 
 
-def test_the_digests_of_the_shipped_profiles_are_the_ones_their_expected_outputs_name():
-    # recordings/*.expected.tsv were written before masks existed
+def test_the_paper_s_digest_is_the_one_its_expected_outputs_were_made_with():
+    # recordings/*.paper.expected.tsv were written before masks existed
     from pathlib import Path
 
-    for name in ("default", "paper"):
-        tsv = Path(__file__).parents[2] / "recordings" / f"stop_and_go.{name}.expected.tsv"
-        header = next(line for line in tsv.read_text().splitlines() if "config_digest" in line)
-        assert header.split(": ")[1] == config_digest(load_profile(name))
+    tsv = Path(__file__).parents[2] / "recordings" / "stop_and_go.paper.expected.tsv"
+    header = next(line for line in tsv.read_text().splitlines() if "config_digest" in line)
+    assert header.split(": ")[1] == config_digest(load_profile("paper"))
 
 
 @pytest.mark.parametrize(

@@ -12,6 +12,13 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.config import DetectorConfig
+from zsd_replay.detector.background import (
+    MAX_MOVER_CELLS,
+    MIN_CELLS,
+    MIN_SHARE,
+    occupied_cells,
+    translation_cluster,
+)
 from zsd_replay.detector.decision import (
     Evidence,
     Onset,
@@ -145,6 +152,8 @@ class ZeroSpeedDetector:
         self._last_brightness: float | None = None
         self._light_hold = 0
         self._launch: _Launch | None = None
+        # The background's translations over the window's intervals (background.py).
+        self._background: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
         self._adapter.reset()
         self._tracks.reset()
         if self._flow is not None:
@@ -246,6 +255,8 @@ class ZeroSpeedDetector:
         d = cfg.decision
         self._times.append(log_time)
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
+        if m.background and match.valid and prev is not None:
+            match = self._still_background(prev, feats, match, roi, th)
         if match.valid and prev is not None:
             pi = match.prev_idx[match.inlier]
             ci = match.cur_idx[match.inlier]
@@ -416,6 +427,44 @@ class ZeroSpeedDetector:
             min_matches=m.min_matches,
         )
         return feats, match, t3
+
+    def _still_background(
+        self, prev: Features, feats: Features, match: MatchResult, roi: Roi, th: Thresholds
+    ) -> MatchResult:
+        """``match``, or its pairs verified against a still background that RANSAC missed.
+
+        See ``detector/background.py``: the background replaces the dominant motion only
+        after a whole window of it, spread over the ROI and gone nowhere.
+        """
+        pi, ci = match.prev_idx, match.cur_idx
+        n = int(pi.shape[0])
+        disp = (feats.points[ci] - prev.points[pi]).astype(np.float64)
+        inl = match.inlier
+        radius = self.config.matching.ransac_threshold_px
+        need = max(th.min_tracks, MIN_SHARE * n)
+        cand = np.zeros(n, bool)
+        outliers = np.flatnonzero(~inl)
+        if outliers.shape[0] >= need and inl.any():
+            cand[outliers[translation_cluster(disp[outliers], radius)]] = True
+        found = int(cand.sum()) >= need
+        if found:
+            t1 = np.median(disp[inl], axis=0)
+            t2 = np.median(disp[cand], axis=0)
+            found = (
+                float(np.hypot(*(t1 - t2))) > 2.0 * radius
+                and occupied_cells(feats.points[ci[cand]], roi) >= MIN_CELLS
+                and occupied_cells(feats.points[ci[inl]], roi) <= MAX_MOVER_CELLS
+            )
+        if not found:
+            self._background.clear()
+            return match
+        self._background.append((float(t2[0]), float(t2[1])))
+        went = np.sum(self._background, axis=0)
+        full = len(self._background) == self._background.maxlen
+        if not full or float(np.hypot(*went)) > th.mean:
+            return match
+        model = np.array([[1.0, 0.0, t2[0]], [0.0, 1.0, t2[1]], [0.0, 0.0, 1.0]], np.float64)
+        return MatchResult(pi, ci, cand, model, True)
 
     def _mask(self, profile: str, width: int, height: int) -> U8Array | None:
         """The profile's mask over its ROI crop (255 scene, 0 masked), or None: no mask."""

@@ -1,0 +1,84 @@
+"""The background against independent movers (ours): which motion is the truck's.
+
+RANSAC keeps the one motion model with the most support (paper section 3.2). A standing
+truck with a car passing close by its camera can see more features on the car than on a
+low-texture road: the car's steady one-way motion then wins RANSAC, becomes the global
+motion and the trajectories, and reads as the truck moving (the mean, onset and steady
+rules all fire). The background of a standing truck does not go anywhere, and it lies all
+over the image, while a mover is one region.
+
+So, when the dominant motion moves, the pairs it rejected are searched for a second
+motion, a translation (a cab shake moves the background rigidly): the densest cluster of
+their displacements. It is the **background** only when all of this holds, and then it
+replaces the dominant motion for the frame:
+
+- it is supported by at least ``MIN_SHARE`` of the tracked pairs and by at least the
+  trajectories that may decide standing (``min_tracks``);
+- its points lie all over the ROI: in at least ``MIN_CELLS`` of the 16 cells of a 4 x 4
+  grid, and the dominant motion's in at most ``MAX_MOVER_CELLS``. The parts of a moving
+  truck that stand still in the image do not: a hood or a visor is a band (4-8 cells), a
+  forward camera's far field the upper half (8);
+- it has been found in each of the window's frame intervals, and the image it carries
+  has gone nowhere over them: its translations summed are within the mean threshold.
+
+Until all of that has held for a whole window, the dominant motion decides, whichever it
+is: a rule here only turns a mover's "moving" into standing on a full window of evidence.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from zsd_replay.detector.result import Roi
+
+__all__ = [
+    "GRID",
+    "MAX_MOVER_CELLS",
+    "MIN_CELLS",
+    "MIN_SHARE",
+    "occupied_cells",
+    "translation_cluster",
+]
+
+F32Array = npt.NDArray[np.float32]
+F64Array = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+GRID = 4  # cells per side of the grid the spread over the ROI is counted on
+MIN_CELLS = 9  # the background: more than half of the ROI's cells
+MAX_MOVER_CELLS = 12  # the mover: not the whole ROI (a road creeping under the truck spans 16)
+MIN_SHARE = 0.1  # of the tracked pairs (a low-texture road has few beside a textured car)
+_CELL_POINTS = 2  # points that make a cell occupied (one stray point does not)
+
+
+def translation_cluster(disp: F64Array, radius: float, *, rounds: int = 3) -> BoolArray:
+    """The pairs whose displacement (n x 2, px) lies within ``radius`` of their densest mode.
+
+    Started at the median displacement and re-centred on the members' median ``rounds``
+    times (a mean shift with a flat kernel): cheap, deterministic, and enough for the one
+    translation a rigid background has.
+    """
+    n = disp.shape[0]
+    if n == 0:
+        return np.zeros(0, bool)
+    centre = np.median(disp, axis=0)
+    members = np.zeros(n, bool)
+    for _ in range(rounds):
+        d = disp - centre
+        members = (d[:, 0] ** 2 + d[:, 1] ** 2) <= radius * radius
+        if not members.any():
+            break
+        centre = np.median(disp[members], axis=0)
+    return members
+
+
+def occupied_cells(points: F32Array | F64Array, roi: Roi) -> int:
+    """How many cells of a ``GRID`` x ``GRID`` grid over ``roi`` hold ``_CELL_POINTS`` points."""
+    if points.shape[0] == 0:
+        return 0
+    w, h = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
+    cx = np.clip(((points[:, 0] - roi.x0) * GRID / w).astype(np.int64), 0, GRID - 1)
+    cy = np.clip(((points[:, 1] - roi.y0) * GRID / h).astype(np.int64), 0, GRID - 1)
+    counts = np.bincount(cy * GRID + cx, minlength=GRID * GRID)
+    return int(np.count_nonzero(counts >= _CELL_POINTS))
