@@ -445,6 +445,12 @@ def _confounders() -> list[str]:
     help="Add a confounder (repeatable).",
 )
 @click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@click.option(
+    "--mount",
+    default="blind_spot",
+    show_default=True,
+    help="Camera mount: blind_spot (down at the ground), side, forward (hood, visor), rear.",
+)
 @handle_errors
 def synth(
     scenario: str,
@@ -455,16 +461,27 @@ def synth(
     fps: float,
     confounders: tuple[str, ...],
     jpeg_quality: int,
+    mount: str,
 ) -> None:
     """Simulate SCENARIO (camera over a road plane, truck-like CAN, labels) into a recording.
 
-    The same seed gives the same recording, byte for byte.
+    The same seed gives the same recording, byte for byte. Confounders depth, traffic,
+    cyclists and crowd put objects in the world at their own depth.
     """
     from zsd_replay.synth import ClipSpec
     from zsd_replay.synth.confounders import parse_confounders
+    from zsd_replay.synth.mounts import parse_mount
     from zsd_replay.synth.record import write_synth_file
 
-    spec = ClipSpec(scenario, seed, seconds, _size(size), fps, parse_confounders(confounders))
+    spec = ClipSpec(
+        scenario,
+        seed,
+        seconds,
+        _size(size),
+        fps,
+        parse_confounders(confounders),
+        mount=parse_mount(mount),
+    )
     report = write_synth_file(spec, output, jpeg_quality=jpeg_quality)
     click.echo(
         f"{output}: {spec.name}, {report.frames} frames, {report.can_frames} CAN frames, "
@@ -496,9 +513,27 @@ def synth(
     is_flag=True,
     help="Write the fault matrix instead: camera and bus faults, expected states in the labels.",
 )
+@click.option(
+    "--mount",
+    "mounts",
+    multiple=True,
+    help="Write the world set for this mount instead (repeatable; 'all' for every mount).",
+)
+@click.option(
+    "--held-out",
+    is_flag=True,
+    help="Use the held-out seeds (seed N becomes 1,000,000 + N): look only after a rule change.",
+)
 @handle_errors
 def synth_set(
-    outdir: Path, seconds: float, size: str, seeds: str, jpeg_quality: int, faults: bool
+    outdir: Path,
+    seconds: float,
+    size: str,
+    seeds: str,
+    jpeg_quality: int,
+    faults: bool,
+    mounts: tuple[str, ...],
+    held_out: bool,
 ) -> None:
     """Write the whole benchmark set: every scenario, every confounder, some combinations.
 
@@ -506,17 +541,31 @@ def synth_set(
     1-1.5 px; the default draws give 0.2-0.6 px). With --faults, the fault matrix: a
     frozen camera (whole clip, halfway), dropped and duplicated frames, a camera clock
     that jumps, a covered lens, CAN silence, a stuck speed, CCVS1 "not available", an
-    AEBS1 demand held across a launch, OBD-II polled slowly.
+    AEBS1 demand held across a launch, OBD-II polled slowly. With --mount, the world set
+    of each mount: every scenario among kerbs, poles, walls, parked vehicles and trees at
+    their depth, with traffic, cyclists and groups of pedestrians passing.
     """
     from zsd_replay.synth import benchmark_set, fault_set
+    from zsd_replay.synth.clip import select_seeds, world_set
     from zsd_replay.synth.record import write_benchmark_set
 
     try:
         seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
     except ValueError as err:
         raise click.BadParameter(f"{seeds!r}: expected integers like 0,1") from err
-    make = fault_set if faults else benchmark_set
-    specs = make(seconds=seconds, size=_size(size), seeds=seed_list or (0,))
+    chosen = select_seeds(seed_list or (0,), held_out=held_out)
+    if mounts:
+        if faults:
+            raise click.UsageError("--faults and --mount are different sets: choose one")
+        names = [m for name in mounts for m in name.split(",") if m.strip()]
+        everything = any(n.strip() == "all" for n in names)
+        from zsd_replay.synth.mounts import Mount
+
+        picked = tuple(Mount) if everything else tuple(n.strip() for n in names)
+        specs = world_set(mounts=picked, seconds=seconds, size=_size(size), seeds=chosen)
+    else:
+        make = fault_set if faults else benchmark_set
+        specs = make(seconds=seconds, size=_size(size), seeds=chosen)
     with _frame_progress(len(specs), "simulating") as progress:
         write_benchmark_set(specs, outdir, jpeg_quality=jpeg_quality, on_clip=progress)
     click.echo(f"{outdir}: {len(specs)} recordings")

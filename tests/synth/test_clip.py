@@ -3,14 +3,18 @@ from __future__ import annotations
 import pytest
 
 from zsd_replay.errors import ConfigError
-from zsd_replay.synth import SCENARIOS, ClipSpec, Confounder, benchmark_set, generate, generate_clip
+from zsd_replay.synth import ClipSpec, Confounder, benchmark_set, generate, generate_clip
+from zsd_replay.synth.confounders import CLASSIC_CONFOUNDERS
+from zsd_replay.synth.scenarios import CLASSIC_SCENARIOS
 
 
 def test_benchmark_covers_every_scenario_and_confounder() -> None:
     specs = benchmark_set(seconds=3.0, size=(704, 576))
     assert 24 <= len(specs) <= 60
-    assert {s.scenario for s in specs} == set(SCENARIOS)
-    assert {c for s in specs for c in s.confounders} == set(Confounder)
+    # The benchmark set stays as it was: the world's scenarios and confounders have their set.
+    assert {s.scenario for s in specs} == set(CLASSIC_SCENARIOS)
+    assert {c for s in specs for c in s.confounders} == set(CLASSIC_CONFOUNDERS)
+    assert len(benchmark_set()) == 43
     assert all(s.seconds == 3.0 and s.size == (704, 576) for s in specs)
     assert len({s.name for s in specs}) == len(specs)  # ids are unique
 

@@ -18,7 +18,16 @@ def states(name: str, seed: int = 0, seconds: float = 2.0) -> list[MotionState]:
 
 
 def test_every_scenario_is_registered() -> None:
-    assert set(SCENARIOS) == {"static", "idle", "creep", "slow", "fast", "stop_and_go", "mixed"}
+    assert set(SCENARIOS) == {
+        "static",
+        "idle",
+        "creep",
+        "slow",
+        "fast",
+        "stop_and_go",
+        "mixed",
+        "highway",
+    }
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -15,6 +15,7 @@ from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError
 from zsd_replay.synth.can_model import BrakeEvent, CanModelSpec, Dropout, Signal, simulate_can
 from zsd_replay.synth.confounders import (
+    CLASSIC_CONFOUNDERS,
     COLOURED,
     Confounder,
     ConfounderRenderer,
@@ -22,11 +23,28 @@ from zsd_replay.synth.confounders import (
     parse_confounders,
     parse_faults,
 )
-from zsd_replay.synth.scenarios import SCENARIOS, MotionProfile, scenario, true_state
-from zsd_replay.synth.scene import CameraSpec, GroundScene, ShakeModel, ShakeSpec
+from zsd_replay.synth.mounts import Mount, mount_spec, parse_mount
+from zsd_replay.synth.props import WORLD_CONFOUNDERS, Scenery, build_scenery
+from zsd_replay.synth.scenarios import (
+    CLASSIC_SCENARIOS,
+    SCENARIOS,
+    MotionProfile,
+    scenario,
+    true_state,
+)
+from zsd_replay.synth.scene import (
+    ZERO_OFFSET,
+    CameraOffset,
+    CameraSpec,
+    GroundScene,
+    ShakeModel,
+    ShakeSpec,
+)
 from zsd_replay.synth.texture import TextureStyle
+from zsd_replay.synth.world import CameraPose, MountScene, TruckParts, draw_quads
 
 __all__ = [
+    "HELD_OUT_SEEDS",
     "ClipSpec",
     "FrameLabel",
     "SynthFrame",
@@ -35,12 +53,42 @@ __all__ = [
     "fault_set",
     "generate",
     "generate_clip",
+    "held_out",
+    "select_seeds",
+    "world_set",
 ]
 
 U8Image = npt.NDArray[np.uint8]
 
 NS = 1_000_000_000
 WINDOW = 5  # the detector's trajectory window (paper: kWindowSize = 5)
+
+HELD_OUT_SEEDS = range(1_000_000, 2_000_000)
+"""Seeds kept for the held-out set (``synth-set --held-out``): never used while choosing
+rules. Development sets use seeds below 1,000,000."""
+
+
+def held_out(seed: int) -> bool:
+    """Whether ``seed`` belongs to the held-out range."""
+    return seed in HELD_OUT_SEEDS
+
+
+def select_seeds(seeds: Iterable[int], *, held_out: bool = False) -> tuple[int, ...]:
+    """The seeds of a set: development seeds as given, or each moved into the held-out range.
+
+    A development set may not use a held-out seed: that is what keeps the held-out set
+    unseen while rules are chosen.
+    """
+    out = []
+    for seed in seeds:
+        if not 0 <= seed < HELD_OUT_SEEDS.start:
+            raise ConfigError(
+                f"seed {seed!r}: expected 0..{HELD_OUT_SEEDS.start - 1} (seeds from "
+                f"{HELD_OUT_SEEDS.start:,} on are the held-out set: use --held-out)"
+            )
+        out.append(HELD_OUT_SEEDS.start + seed if held_out else seed)
+    return tuple(out)
+
 
 # Per-tint BGR gains of the ground: asphalt is a slightly warm grey.
 _TINT = (0.96, 1.0, 1.04)
@@ -61,10 +109,19 @@ class ClipSpec:
     shake: ShakeSpec = field(default_factory=ShakeSpec)
     can: CanModelSpec = field(default_factory=CanModelSpec)
     faults: tuple[Fault, ...] = ()
+    mount: Mount = Mount.BLIND_SPOT
+    # Exposure (motion blur) and readout (rolling shutter) time; None: the mount's own.
+    exposure_ms: float | None = None
+    readout_ms: float | None = None
 
     def __post_init__(self) -> None:
         """Normalize the confounders and faults and reject impossible values."""
         scenario(self.scenario)  # raises on an unknown name
+        object.__setattr__(self, "mount", parse_mount(self.mount))
+        if self.exposure_ms is not None and not 0.0 <= self.exposure_ms <= 40.0:
+            raise ConfigError(f"exposure_ms={self.exposure_ms!r}: expected 0..40 ms")
+        if self.readout_ms is not None and not 0.0 <= self.readout_ms <= 60.0:
+            raise ConfigError(f"readout_ms={self.readout_ms!r}: expected 0..60 ms")
         object.__setattr__(self, "confounders", parse_confounders(self.confounders))
         object.__setattr__(self, "faults", parse_faults(self.faults))
         if not 0.2 <= self.seconds <= 3600.0:
@@ -86,10 +143,25 @@ class ClipSpec:
         return math.ceil(self.seconds * self.fps - 1e-9)
 
     @property
+    def exposure_s(self) -> float:
+        """The exposure time in seconds (the mount's when not given)."""
+        ms = mount_spec(self.mount).exposure_ms if self.exposure_ms is None else self.exposure_ms
+        return ms / 1000.0
+
+    @property
+    def readout_s(self) -> float:
+        """The rolling shutter's top-to-bottom readout time in seconds."""
+        ms = mount_spec(self.mount).readout_ms if self.readout_ms is None else self.readout_ms
+        return ms / 1000.0
+
+    @property
     def name(self) -> str:
         """A file-name-safe id, e.g. ``idle-s3-night+osd``."""
         tail = "+".join(c.value for c in self.confounders)
-        name = f"{self.scenario}-s{self.seed}" + (f"-{tail}" if tail else "")
+        name = f"{self.scenario}-s{self.seed}"
+        if self.mount is not Mount.BLIND_SPOT:
+            name += f"-{self.mount.value}"
+        name += f"-{tail}" if tail else ""
         if self.shake != ShakeSpec():
             name += f"-shake{self.shake.min_px:g}-{self.shake.max_px:g}"
         if self.faults:
@@ -217,13 +289,27 @@ class SynthRecording:
             spec.seconds, np.random.default_rng([spec.seed, 3])
         )
         low = Confounder.LOW_TEXTURE in spec.confounders
-        self.scene = GroundScene(
-            spec.size,
-            seed=spec.seed,
-            camera=spec.camera,
-            style=TextureStyle.LOW_TEXTURE if low else TextureStyle.ASPHALT,
-        )
+        style = TextureStyle.LOW_TEXTURE if low else TextureStyle.ASPHALT
+        self.mount = mount_spec(spec.mount)
+        self.scene: GroundScene | MountScene
+        if spec.mount is Mount.BLIND_SPOT:
+            self.scene = GroundScene(spec.size, seed=spec.seed, camera=spec.camera, style=style)
+        else:
+            self.scene = MountScene(spec.size, self.mount, seed=spec.seed, style=style)
         self.shake = ShakeModel(self.scene, spec.shake, np.random.default_rng([spec.seed, 2]))
+        world = [c for c in spec.confounders if c in WORLD_CONFOUNDERS]
+        self.world: Scenery | None = None
+        if world:
+            self.world = build_scenery(
+                self.mount,
+                world,
+                seed=spec.seed,
+                seconds=spec.seconds,
+                camera_x_at=lambda t: float(self.profile.position_m_at(t)) + self.mount.x_m,
+            )
+        self.parts = (
+            None if spec.mount is Mount.BLIND_SPOT else TruckParts(spec.size, self.mount, spec.seed)
+        )
         self.confounders = ConfounderRenderer(
             spec.confounders, spec.size, seed=spec.seed, seconds=spec.seconds
         )
@@ -258,6 +344,11 @@ class SynthRecording:
         disp = self.scene.ground_displacement_px(self.scene.roi_center, travel) if travel else 0.0
         dx, dy = self.scene.image_shift_px(self.shake.offset_at(t)) if engine else (0.0, 0.0)
         reason = self._due.get(k, "")
+        confounders = self.confounders.active(t)
+        if self.world is not None:
+            pose = self._pose(float(self.profile.position_m_at(t)), ZERO_OFFSET)
+            seen = self.world.active(t, pose, self.spec.size)
+            confounders = tuple(c for c in Confounder if c in seen or c in confounders)
         return FrameLabel(
             frame_index=k,
             log_time=self.frame_times_ns[k],
@@ -265,7 +356,7 @@ class SynthRecording:
             speed_kmh=speed,
             engine_on=engine,
             scenario=self.spec.scenario,
-            confounders=self.confounders.active(t),
+            confounders=confounders,
             ground_disp_5f_px=disp,
             shake_px=math.hypot(dx, dy),
             faults=self._faults_at(index),
@@ -298,8 +389,13 @@ class SynthRecording:
         t = self._t(index)
         rng = np.random.default_rng([self.spec.seed, 6, index])
         engine = bool(self.profile.engine_on_at(t))
-        offset = self.shake.offset_at(t, 1.0 if engine else 0.0)
-        lum = self.scene.render(float(self.profile.position_m_at(t)), offset)
+        gain = 1.0 if engine else 0.0
+        if self.spec.exposure_s == 0.0 and self.spec.readout_s == 0.0:
+            lum = self._scene_at(t, gain)
+        else:
+            lum = self._exposed(t, gain)
+        if self.parts is not None:
+            self.parts.draw(lum)
         if self._covered(index):
             # Light through a hand or a cap: a dim blur of the scene, before the sensor.
             lum = np.asarray(cv2.GaussianBlur(lum, (0, 0), 25.0), np.float32) * _COVER_GAIN
@@ -323,6 +419,55 @@ class SynthRecording:
             raw = cv2.merge([cv2.convertScaleAbs(img, alpha=float(g)) for g in _TINT])
         out = np.asarray(raw, np.uint8)
         return conf.compress(out)
+
+    def _pose(self, position_m: float, offset: CameraOffset) -> CameraPose:
+        """The camera's pose with the truck at ``position_m`` and the shake ``offset``."""
+        scene = self.scene
+        if isinstance(scene, MountScene):
+            return scene.pose(position_m, offset)
+        return CameraPose(scene.K, scene.rotation(offset), scene.centre(position_m, offset))
+
+    def _scene_at(
+        self, t_s: float, gain: float, rows: tuple[int, int] | None = None
+    ) -> npt.NDArray[np.float32]:
+        """Ground and world objects at the instant ``t_s``, rows ``rows`` (all by default)."""
+        offset = self.shake.offset_at(t_s, gain)
+        position = float(self.profile.position_m_at(t_s))
+        scene = self.scene
+        if isinstance(scene, MountScene):
+            lum = scene.render(position, offset, rows)
+            sky = scene.sky_value
+        else:
+            lum = scene.render(position, offset)
+            sky = 200.0
+        if self.world is not None:
+            pose = self._pose(position, offset)
+            draw_quads(lum, self.world.quads(t_s, float(pose.C[0])), pose, rows=rows, sky=sky)
+        return lum
+
+    def _exposed(self, t_s: float, gain: float) -> npt.NDArray[np.float32]:
+        """The frame as a real sensor takes it: rolling shutter, motion blur.
+
+        Rows are read out one band after the other (centred on ``t_s``), each integrated
+        over the exposure.
+        """
+        w, h = self.spec.size
+        readout, exposure = self.spec.readout_s, self.spec.exposure_s
+        speed = float(self.profile.speed_kmh_at(t_s)) / 3.6
+        # A rolling shutter skews what moves across the image during the readout: below a
+        # walking pace the truck's own motion skews it by under a pixel, so one band will do.
+        bands = 6 if readout > 0.0 and speed > 1.5 else 1
+        # Enough sub-frames that the truck moves under ~5 cm between them.
+        samples = 1 if exposure == 0.0 else max(1, min(4, math.ceil(speed * exposure / 0.05)))
+        out = np.zeros((h, w), np.float32)
+        for b in range(bands):
+            r0, r1 = b * h // bands, (b + 1) * h // bands
+            t_row = t_s + ((b + 0.5) / bands - 0.5) * readout
+            for j in range(samples):
+                t_sub = t_row + ((j + 0.5) / samples - 0.5) * exposure
+                lum = self._scene_at(t_sub, gain, (r0, r1))
+                out[r0:r1] += lum[r0:r1] * np.float32(1.0 / samples)
+        return out
 
     def frame(self, index: int) -> SynthFrame:
         """Output frame ``index`` with its time and label (faults: what the camera sent)."""
@@ -400,10 +545,10 @@ def benchmark_set(
     def add(name: str, seed: int, conf: tuple[str, ...]) -> None:
         specs.append(ClipSpec(name, seed, seconds, size, fps, parse_confounders(conf)))
 
-    for name in SCENARIOS:
+    for name in CLASSIC_SCENARIOS:
         for seed in seeds:
             add(name, seed, ())
-    for k, single in enumerate(Confounder):
+    for k, single in enumerate(CLASSIC_CONFOUNDERS):
         seed = seeds[k % len(seeds)]
         add(_UNMOVING[k % 2], seed, (single.value,))
         add(_MOVING[k % 4], seed, (single.value,))
@@ -414,6 +559,49 @@ def benchmark_set(
     for seed in seeds:
         for name in ("idle", "stop_and_go"):
             specs.append(ClipSpec(name, seed, seconds, size, fps, (), shake=STRONG_SHAKE))
+    return tuple(specs)
+
+
+# Per mount and seed: every scenario in a street with depth, then traffic, cyclists and
+# crowds where they fool a detector: a standing truck with the world moving past it, a
+# moving one with movers going its way or the other, and burned-in text on a dashcam.
+_WORLD: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("static", ("traffic",)),
+    ("static", ("depth", "crowd")),
+    ("idle", ("depth", "traffic", "cyclists")),
+    ("creep", ("depth", "traffic")),
+    ("stop_and_go", ("depth", "traffic", "crowd")),
+    ("slow", ("depth", "cyclists", "crowd")),
+    ("fast", ("depth", "traffic")),
+    ("fast", ("depth", "osd", "jpeg")),
+    ("highway", ("depth", "traffic")),
+    ("mixed", ("depth", "traffic", "crowd", "cyclists")),
+)
+
+
+def world_set(
+    *,
+    mounts: Iterable[str | Mount] = tuple(Mount),
+    seconds: float = 4.0,
+    size: tuple[int, int] = (704, 576),
+    fps: float = 25.0,
+    seeds: tuple[int, ...] = (0, 1),
+) -> tuple[ClipSpec, ...]:
+    """List the world set (18 clips per mount and seed).
+
+    Per mount and seed: every scenario among props at their depth, then traffic, cyclists
+    and groups of pedestrians where they fool a detector.
+    """
+    chosen = [parse_mount(m) for m in mounts]
+    specs: list[ClipSpec] = []
+    for mount in chosen:
+        for seed in seeds:
+            for name in SCENARIOS:
+                conf = parse_confounders(("depth",))
+                specs.append(ClipSpec(name, seed, seconds, size, fps, conf, mount=mount))
+            for name, combo in _WORLD:
+                conf = parse_confounders(combo)
+                specs.append(ClipSpec(name, seed, seconds, size, fps, conf, mount=mount))
     return tuple(specs)
 
 

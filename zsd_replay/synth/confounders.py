@@ -18,6 +18,7 @@ from zsd_replay.errors import ConfigError
 __all__ = [
     "CAMERA_FAULTS",
     "CAN_FAULTS",
+    "CLASSIC_CONFOUNDERS",
     "Confounder",
     "ConfounderRenderer",
     "Fault",
@@ -47,6 +48,27 @@ class Confounder(str, enum.Enum):
     NIGHT = "night"
     RAIN = "rain"
     LOW_TEXTURE = "low_texture"
+    # Objects in the world at their own depth (zsd_replay.synth.props); after the others so
+    # that every earlier confounder keeps its seeded stream.
+    DEPTH = "depth"  # kerbs, bollards, poles, parked vehicles, vegetation, building fronts
+    TRAFFIC = "traffic"  # cars, vans, trucks and buses passing at 5-60 km/h, either way
+    CYCLISTS = "cyclists"  # cyclists passing at 10-25 km/h
+    CROWD = "crowd"  # groups of pedestrians walking along or across the road
+
+
+CLASSIC_CONFOUNDERS = (
+    Confounder.PEDESTRIANS,
+    Confounder.VEHICLES,
+    Confounder.BODY,
+    Confounder.OSD,
+    Confounder.JPEG,
+    Confounder.FLICKER,
+    Confounder.LIGHT_CHANGE,
+    Confounder.NIGHT,
+    Confounder.RAIN,
+    Confounder.LOW_TEXTURE,
+)
+"""The confounders drawn into the image (the benchmark set walks these, as it always has)."""
 
 
 def parse_confounders(names: Iterable[str | Confounder]) -> tuple[Confounder, ...]:

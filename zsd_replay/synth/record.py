@@ -24,7 +24,8 @@ from zsd_replay.recording import RecordingMetadata, RecordingWriter
 from zsd_replay.recording.convert import motion_state_to_proto
 from zsd_replay.recording.messages import GroundTruthLabel, MotionState
 from zsd_replay.synth.can_model import AebsMessage, Signal, SpeedMessage, SpeedSource
-from zsd_replay.synth.clip import ClipSpec, SynthFrame, SynthRecording, generate_clip
+from zsd_replay.synth.clip import ClipSpec, SynthFrame, SynthRecording, generate_clip, held_out
+from zsd_replay.synth.mounts import Mount
 from zsd_replay.vehicle import j1939, obd2
 from zsd_replay.vehicle.decode import CanDecoder
 from zsd_replay.vehicle.mapping import can_frame_to_proto, vehicle_record_to_protos
@@ -140,6 +141,13 @@ def _truth_json(rec: SynthRecording, start: int) -> bytes:
     }
     if spec.faults:
         body.update(faults)
+    if spec.mount is not Mount.BLIND_SPOT:
+        # Only beside the default, so that a blind-spot clip's file stays as it was.
+        body["mount"] = spec.mount.value
+        body["exposure_ms"] = 1000.0 * spec.exposure_s
+        body["readout_ms"] = 1000.0 * spec.readout_s
+    if held_out(spec.seed):
+        body["held_out"] = True
     return json.dumps(body, indent=1, sort_keys=True).encode()
 
 
@@ -157,7 +165,9 @@ def write_synth_recording(
     spec = rec.spec
     meta = RecordingMetadata(
         vehicle_id="synthetic",
-        camera_name="blind_spot_sim",
+        camera_name="blind_spot_sim"
+        if spec.mount is Mount.BLIND_SPOT
+        else f"{spec.mount.value}_sim",
         width=spec.size[0],
         height=spec.size[1],
         roi_profile="default",

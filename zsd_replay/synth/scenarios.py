@@ -14,11 +14,14 @@ from zsd_replay.errors import ConfigError
 
 __all__ = [
     "BRAKE_MS2",
+    "CLASSIC_SCENARIOS",
     "CREEP",
     "FAST",
+    "HIGHWAY",
     "LAUNCH_MS2",
     "SCENARIOS",
     "SLOW",
+    "CruiseScenario",
     "DrivingScenario",
     "IdleScenario",
     "MixedScenario",
@@ -249,6 +252,32 @@ FAST = DrivingScenario("fast", 15.0, 40.0)
 """Driving at 15-40 km/h (town traffic)."""
 
 
+@dataclass(frozen=True, slots=True)
+class CruiseScenario:
+    """Cruising at a speed drawn from ``min_kmh``..``max_kmh``, drifting a few km/h about it.
+
+    A wide band drifted over as a whole would take a truck faster than it can accelerate.
+    """
+
+    name: str
+    min_kmh: float
+    max_kmh: float
+    drift_kmh: float = 4.0
+
+    def profile(self, seconds: float, rng: np.random.Generator) -> MotionProfile:
+        """Speed drifting within ``drift_kmh`` of a cruise speed for the whole clip."""
+        _check_range(self.name, self.min_kmh, self.max_kmh)
+        cruise = float(rng.uniform(self.min_kmh + self.drift_kmh, self.max_kmh - self.drift_kmh))
+        tl = _Timeline(seconds)
+        tl.hold(0.0, cruise, True)
+        tl.wander(seconds, cruise - self.drift_kmh, cruise + self.drift_kmh, rng)
+        return tl.build()
+
+
+HIGHWAY = CruiseScenario("highway", 40.0, 90.0)
+"""Driving at 40-90 km/h (open road): tens of pixels a frame near the truck."""
+
+
 def _time_scale(seconds: float) -> float:
     """Segment durations are written for 10 s clips; shorter clips squeeze them."""
     return min(1.0, max(0.1, seconds / 10.0))
@@ -332,8 +361,12 @@ SCENARIOS: dict[str, Scenario] = {
         FAST,
         StopAndGoScenario(),
         MixedScenario(),
+        HIGHWAY,
     )
 }
+
+CLASSIC_SCENARIOS = ("static", "idle", "creep", "slow", "fast", "stop_and_go", "mixed")
+"""The scenarios of the benchmark set (it walks these, as it always has)."""
 
 
 def scenario(name: str) -> Scenario:

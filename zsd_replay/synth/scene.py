@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -22,6 +23,7 @@ __all__ = [
     "CameraSpec",
     "GroundScene",
     "ShakeModel",
+    "ShakeScene",
     "ShakeSpec",
 ]
 
@@ -171,6 +173,15 @@ class GroundScene:
         moved = self.project(g, 0.0, offset)[0]
         return (float(moved[0] - px[0]), float(moved[1] - px[1]))
 
+    def centre_distance_m(self) -> float:
+        """Distance from the camera to the ground under the ROI centre (lateral and height)."""
+        g = self.unproject([self.roi_center], 0.0)[0]
+        return float(np.hypot(g[1], self.camera.height_m))
+
+    def centre(self, position_m: float, offset: CameraOffset = ZERO_OFFSET) -> Mat:
+        """The camera centre in the world with the truck at ``position_m``."""
+        return np.array([position_m + offset.dx_m, offset.dy_m, self.camera.height_m + offset.dz_m])
+
     def _ground_y_extent(self) -> tuple[float, float]:
         """Near and far Y that the image can show, with a margin for shake."""
         w, h = self.size
@@ -276,6 +287,24 @@ class ShakeSpec:
             raise ConfigError(f"shake translation_share={self.translation_share!r}: expected 0..1")
 
 
+class ShakeScene(Protocol):
+    """What the shake model needs of a scene: its size, focal length and viewing distance."""
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """``(width, height)`` in pixels."""
+        ...
+
+    @property
+    def focal_px(self) -> float:
+        """Focal length in pixels."""
+        ...
+
+    def centre_distance_m(self) -> float:
+        """Distance to what the ROI centre sees."""
+        ...
+
+
 # Depth of the slow amplitude modulation; the bounds above include its peak.
 _MOD_DEPTH = 0.2
 
@@ -283,14 +312,13 @@ _MOD_DEPTH = 0.2
 class ShakeModel:
     """Seeded sum of sinusoids on the six pose axes, slowly amplitude-modulated."""
 
-    def __init__(self, scene: GroundScene, spec: ShakeSpec, rng: np.random.Generator) -> None:
+    def __init__(self, scene: ShakeScene, spec: ShakeSpec, rng: np.random.Generator) -> None:
         """Draw frequencies, phases and amplitudes for ``scene``'s camera from ``rng``."""
         spec.validate()
         self.amplitude_px = float(rng.uniform(spec.min_px, spec.max_px))
         self.roll_px = float(rng.uniform(spec.roll_min_px, spec.roll_max_px))
         f = scene.focal_px
-        g = scene.unproject([scene.roi_center], 0.0)[0]
-        distance = float(np.hypot(g[1], scene.camera.height_m))
+        distance = scene.centre_distance_m()
         radius = 0.3 * scene.size[0]
         n = spec.components
         self.freqs = rng.uniform(spec.min_hz, spec.max_hz, n)
