@@ -27,6 +27,7 @@ def join_labels(
                 result=r,
                 textured=not (set(truth.confounders) & UNTEXTURED),
                 size=size,
+                confounders=tuple(truth.confounders),
             )
         )
     return out

@@ -53,6 +53,7 @@ class LabelledResult:
     result: DetectorResult
     textured: bool = True
     size: tuple[int, int] = (0, 0)
+    confounders: tuple[str, ...] = ()  # those acting on the frame, for figures per confounder
 
 
 @dataclass(frozen=True, slots=True)

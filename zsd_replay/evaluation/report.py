@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from zsd_replay.atomic import write_bytes, write_text
-from zsd_replay.evaluation.metrics import Confusion, EvalScores
+from zsd_replay.evaluation.metrics import ClassScores, Confusion, EvalScores
 from zsd_replay.evaluation.run import EvalRun
 
 __all__ = ["PAPER", "confusion_png", "format_tables", "write_report"]
@@ -148,9 +148,74 @@ def _gate_table(run: EvalRun) -> list[str]:
     return lines
 
 
+def _unsafe_cell(s: EvalScores, *, low: bool) -> str:
+    """Moving frames called standing, at or above 0.3 km/h (or below it with ``low``)."""
+    bad = total = 0
+    for band, (b, n) in s.unsafe_by_band.items():
+        if band.startswith("0-") == low:
+            bad, total = bad + b, total + n
+    return f"{bad}/{total}" + (f" ({100 * bad / total:.2f} %)" if total else "")
+
+
+def _f1s(scores: dict[str, ClassScores]) -> str:
+    """F1 per class, ``-`` for a class with no true frame in the group."""
+    return " / ".join(f"{v.f1:.3f}" if v.support else "-" for v in scores.values())
+
+
+def _group_tables(run: EvalRun) -> list[str]:
+    """Per profile, one row per mount, confounder and set: a set's figure cannot hide them."""
+    if not any(run.groups.values()):
+        return []
+    lines = [
+        "### By camera mount, confounder and set",
+        "",
+        "F1 of decided frames, then with unknown counted as a miss (2 classes: unmoving / "
+        "moving; 3 classes: static / vibration / moving); unsafe: truly moving frames called "
+        "static or vibration.",
+    ]
+    for name, groups in run.groups.items():
+        lines += [
+            "",
+            f"**{name}**",
+            "",
+            "| group | frames | 2-class F1 | 2-class F1, unknown a miss | 3-class F1 | "
+            "unknown | unsafe >= 0.3 km/h | unsafe < 0.3 km/h |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for group, s in groups.items():
+            two = _f1s(s.two_class)
+            strict = _f1s(s.two_class_strict)
+            three = _f1s(s.three_class)
+            lines.append(
+                f"| {group} | {s.frames} | {two} | {strict} | {three} | "
+                f"{100 * s.unknown_rate:.1f} % | {_unsafe_cell(s, low=False)} | "
+                f"{_unsafe_cell(s, low=True)} |"
+            )
+    return lines
+
+
+def _set_banner(run: EvalRun) -> list[str]:
+    """Say which set the figures are on: held out, development, or both (then per set)."""
+    if not run.tags:
+        return []
+    sets = {t.set_name for t in run.tags.values()}
+    if run.held_out:
+        return [
+            "**HELD OUT**: every recording is from the held-out seeds (1,000,000 and up). "
+            "Look at these figures only after a rule change is chosen, never while choosing."
+        ]
+    if len(sets) > 1:
+        return [
+            "**Mixed set**: held-out and development recordings together; the figures per "
+            "set are in the group table (`set held out`, `set development`)."
+        ]
+    return ["Development set (seeds under 1,000,000)."]
+
+
 def format_tables(run: EvalRun) -> str:
     """Every table of an evaluation as Markdown text (readable on a terminal too)."""
     parts = [
+        _set_banner(run),
         _class_table("Three classes (paper table 3)", "three_class", run),
         _class_table("Two classes (paper table 4)", "two_class", run),
         _class_table("Three classes, unknown counted as a miss", "three_class_strict", run),
@@ -158,6 +223,7 @@ def format_tables(run: EvalRun) -> str:
         _other_table(run),
         _latency_table(run),
         _gate_table(run),
+        _group_tables(run),
     ]
     parts = [p for p in parts if p]
     for name, s in run.scores.items():

@@ -11,12 +11,13 @@ from typing import Any
 from zsd_replay.config import DetectorConfig
 from zsd_replay.errors import RecordingError
 from zsd_replay.evaluation.gate import GateItem, GateScores, gate_items, score_gate
+from zsd_replay.evaluation.groups import RecordingTags, group_scores, held_out_only, read_tags
 from zsd_replay.evaluation.labels import join_labels, read_labels
 from zsd_replay.evaluation.metrics import EvalScores, LabelledResult, score
 from zsd_replay.replay import run_replay
 from zsd_replay.sources.inputs import open_input
 
-__all__ = ["EvalRun", "evaluate", "evaluate_recording", "scenario_of"]
+__all__ = ["EvalRun", "evaluate", "evaluate_recording", "recording_tags", "scenario_of"]
 
 
 @dataclass(slots=True)
@@ -27,20 +28,44 @@ class EvalRun:
     scores: dict[str, EvalScores] = field(default_factory=dict)
     unlabelled: list[str] = field(default_factory=list)
     gate: dict[str, GateScores] = field(default_factory=dict)
+    # Per profile: scores per mount, confounder and set (see evaluation.groups).
+    groups: dict[str, dict[str, EvalScores]] = field(default_factory=dict)
+    tags: dict[str, RecordingTags] = field(default_factory=dict)
+
+    @property
+    def held_out(self) -> bool:
+        """Whether every labelled recording is from the held-out set."""
+        return held_out_only(self.tags.values())
 
     def to_json(self) -> dict[str, Any]:
         """The JSON form."""
         return {
             "recordings": self.recordings,
             "unlabelled": self.unlabelled,
+            "held_out": self.held_out,
+            "sets": {p: t.set_name for p, t in self.tags.items()},
+            "mounts": {p: t.mount for p, t in self.tags.items()},
             "profiles": {name: s.to_json() for name, s in self.scores.items()},
             "gate": {name: g.to_json() for name, g in self.gate.items()},
+            "groups": {
+                name: {g: s.to_json() for g, s in groups.items()}
+                for name, groups in self.groups.items()
+            },
         }
 
 
 def scenario_of(path: Path) -> str:
     """The scenario a recording shows: its name up to the seed (``stop_and_go-s1-osd``)."""
     return path.name.removesuffix(".mcap").split("-")[0]
+
+
+def recording_tags(path: Path, *, topic_map: Path | None = None) -> RecordingTags:
+    """The mount and set of the recording at ``path`` (``recorded`` when not simulated)."""
+    try:
+        with open_input(path, topic_map=topic_map) as reader:
+            return read_tags(reader)
+    except OSError as err:
+        raise RecordingError(f"{path}: cannot read: {err.strerror or err}") from err
 
 
 def evaluate_recording(
@@ -86,6 +111,7 @@ def evaluate(
     """
     run = EvalRun(recordings=[str(p) for p in paths])
     items: dict[str, list[LabelledResult]] = {c.name: [] for c in configs}
+    tagged: dict[str, list[tuple[LabelledResult, RecordingTags]]] = {c.name: [] for c in configs}
     brakes: dict[str, list[GateItem]] = {c.name: [] for c in configs}
     for path in paths:
         for cfg in configs:
@@ -96,10 +122,15 @@ def evaluate(
                 if str(path) not in run.unlabelled:
                     run.unlabelled.append(str(path))
                 continue
+            tags = run.tags.get(str(path))
+            if tags is None:
+                tags = run.tags[str(path)] = recording_tags(path, topic_map=topic_map)
             items[cfg.name].extend(got)
+            tagged[cfg.name].extend((item, tags) for item in got)
             brakes[cfg.name].extend(gated)
     cores = os.cpu_count() or 1
     for name, labelled in items.items():
         run.scores[name] = score(labelled, fps=fps, cores=cores)
         run.gate[name] = score_gate(brakes[name])
+        run.groups[name] = group_scores(tagged[name], fps=fps, cores=cores)
     return run

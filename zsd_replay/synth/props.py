@@ -43,8 +43,17 @@ _RES = 0.01  # metres per texel of the props' textures (at most; long ones are c
 
 def _noise(rng: np.random.Generator, shape: tuple[int, int], sigma: float) -> FloatImage:
     """Unit-variance white noise blurred by ``sigma`` texels."""
-    white = rng.standard_normal(shape).astype(np.float32)
-    if sigma > 0.3:
+    if sigma > 4.0:
+        # Smooth noise is drawn coarse and enlarged: the same look at a hundredth of the work.
+        k = sigma / 2.0
+        small = (max(2, round(shape[0] / k)), max(2, round(shape[1] / k)))
+        coarse = _noise(rng, small, 2.0)
+        white = np.asarray(
+            cv2.resize(coarse, (shape[1], shape[0]), interpolation=cv2.INTER_CUBIC), np.float32
+        )
+    else:
+        white = rng.standard_normal(shape).astype(np.float32)
+    if 0.3 < sigma <= 4.0:
         white = np.asarray(cv2.GaussianBlur(white, (0, 0), sigma), np.float32)
     std = float(white.std())
     out: FloatImage = white / (std if std > 0 else 1.0)
@@ -60,7 +69,7 @@ def _texels(length_m: float, res: float = _RES, cap: int = 1600) -> tuple[int, f
 
 def brick(rng: np.random.Generator, length_m: float, height_m: float) -> TexturePyramid:
     """A brick wall: bricks of varied tone in mortar, with grime, sometimes windows."""
-    cols, res = _texels(length_m)
+    cols, res = _texels(length_m, 0.02)
     rows = max(4, round(height_m / res))
     yy, xx = np.mgrid[0:rows, 0:cols].astype(np.float32)
     bh, bw = 0.075 / res, 0.24 / res
@@ -477,9 +486,10 @@ def _static_props(rng: np.random.Generator, mount: MountSpec) -> list[Prop]:
                 length = 5.0 * int(rng.integers(1, 4))
                 if rng.uniform() < 0.8:
                     depth = 1.0
+                    # One facade per building, repeating every 5 m as real ones do.
+                    tex = brick(rng, 5.0, height)
+                    ends = concrete(rng, depth, height, 120.0)
                     for k in range(int(length // 5)):
-                        tex = brick(rng, 5.0, height)
-                        ends = concrete(rng, depth, height, 120.0)
                         faces = {"+y": tex, "-y": tex, "+x": ends, "-x": ends}
                         xc = x + 5.0 * k + 2.5
                         quads = box_quads(
