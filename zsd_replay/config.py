@@ -261,6 +261,15 @@ class DecisionConfig:
     spread_state: str = field(
         default="moving", metadata={**_choices("moving", "unknown"), "digest_unless": "moving"}
     )
+    # Ours: a spread that is parallax, not shake. A rigid cab shake moves the image nearly
+    # uniformly; a camera that travels sees near things move more than far ones, and a
+    # forward camera's image expands about where it goes. The trajectories' start-to-end
+    # displacements fitted as an affine function of where they started: when the fitted
+    # field's own spread (RMS about its mean) exceeds parallax_px (at reference_width), a
+    # standing window is moving. Development sets: standing windows at most 0.62 px (the
+    # strongest shake), creeping forward cameras read standing 0.55 px at the median.
+    # 0: off.
+    parallax_px: float = field(default=0.0, metadata={**_range(0.0, 16.0), "digest_unless": 0.0})
     # Ours: motion onset. The image's position (the frame-to-frame global motions summed)
     # over the last onset_history frames draws an envelope; a cab shake stays inside it. A
     # latest motion above onset_rate times the mean threshold's per-interval share

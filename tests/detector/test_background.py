@@ -18,9 +18,13 @@ PERIOD = 40_000_000
 
 
 def _cfg(background: bool):
+    # The parallax rule off: where the car's and the road's trajectories mix (the frames
+    # the car enters) it says moving on two frames more, the safe side, but not this rule.
     cfg = load_profile("default")
     return dataclasses.replace(
-        cfg, matching=dataclasses.replace(cfg.matching, background=background)
+        cfg,
+        matching=dataclasses.replace(cfg.matching, background=background),
+        decision=dataclasses.replace(cfg.decision, parallax_px=0.0),
     )
 
 

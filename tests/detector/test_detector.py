@@ -371,7 +371,7 @@ def test_a_creep_under_heavy_jpeg_stays_moving_on_its_steady_global_motion():
         lk,
         flow=dataclasses.replace(lk.flow, method="sift"),
         decision=dataclasses.replace(
-            lk.decision, min_tracks=4, stuck_tracks=False, spread_max_px=0.0
+            lk.decision, min_tracks=4, stuck_tracks=False, spread_max_px=0.0, parallax_px=0.0
         ),
     )
     off = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, steady_moving=False))
@@ -393,7 +393,7 @@ def _mean_rule_only(cfg, **changes):
         onset_history=0,
         onset_hold=0,
         return_history=0,
-        **changes,
+        **{"parallax_px": 0.0, **changes},
     )
     return dataclasses.replace(cfg, decision=d)
 

@@ -53,6 +53,7 @@ class Evidence:
     returned: bool = False  # the window's motions reverse and the image is back
     launch_holds: bool = False  # the image is still past the envelope a launch left
     steady: bool = False  # a full window of steady one-way global motion over the mean bar
+    parallax: bool = False  # the trajectories' spread is parallax over decision.parallax_px
     problem: UnknownReason = UnknownReason.NONE  # why the evidence cannot decide, if it cannot
     health: UnknownReason = UnknownReason.NONE  # a camera fault at this frame (health.py)
 
@@ -160,6 +161,9 @@ def decide(ev: Evidence, th: Thresholds) -> Decision:
     if held:
         state = MotionState.MOVING
     if th.steady_moving and ev.steady and state.standing:
+        state = MotionState.MOVING
+    if ev.parallax and state.standing:
+        # The image's motion depends on where in it one looks: the camera travels.
         state = MotionState.MOVING
     reason = ev.problem
     if reason is UnknownReason.FEW_TRACKS and th.steady_without_tracks and ev.steady:

@@ -49,6 +49,7 @@ from zsd_replay.detector.statistics import (
     global_motion,
     never_moved,
     onset_excess,
+    parallax_spread,
     return_gap,
     reverses,
     shake_rms,
@@ -283,9 +284,11 @@ class ZeroSpeedDetector:
         # feature's jitter (2 x stuck_px), a trajectory that stayed within that jitter of
         # its start did not move with the scene.
         image_moves = th.stuck > 0.0 and excursion(list(self._motions)) > 4.0 * th.stuck
+        paths = [t.points for t in self._tracks.full_window()] if len(disp) else []
         if d.stuck_tracks and image_moves and len(disp):
-            paths = [t.points for t in self._tracks.full_window()]
-            disp = disp[~never_moved(paths, 2.0 * th.stuck)]
+            moved = ~never_moved(paths, 2.0 * th.stuck)
+            disp = disp[moved]
+            paths = [p for p, k in zip(paths, moved, strict=True) if k]
         stats = displacement_stats(disp, method=d.statistics, combine=d.sigma_combine)
         motions = list(self._motions)
         shake = shake_rms(motions)
@@ -325,6 +328,8 @@ class ZeroSpeedDetector:
                 returned=returned,
                 launch_holds=holds,
                 steady=steady,
+                parallax=d.parallax_px > 0.0
+                and parallax_spread(paths) > d.parallax_px * width / (d.reference_width or width),
                 problem=self._unknown_reason(crop, blank, len(feats), stats.n),
                 health=health.reason,
             ),

@@ -16,6 +16,7 @@ __all__ = [
     "global_motion",
     "never_moved",
     "onset_excess",
+    "parallax_spread",
     "return_gap",
     "reverses",
     "shake_rms",
@@ -107,6 +108,26 @@ def never_moved(
         d = p - p[0] if len(p) else p
         out[i] = bool((np.hypot(d[:, 0], d[:, 1]) < stuck).all()) if len(p) else True
     return out
+
+
+def parallax_spread(paths: Sequence[F64Array] | Sequence[Sequence[tuple[float, float]]]) -> float:
+    """The spread of the trajectories' displacements that their start positions explain, px.
+
+    Each full trajectory's start-to-end displacement is fitted (least squares) as an affine
+    function of where it started; the RMS of the fitted field about its mean is the part
+    of the spread that is parallax or expansion (near things move more, the image grows
+    about where the camera goes), not localisation noise or a rigid shake. Fewer than 10
+    trajectories: 0.
+    """
+    if len(paths) < 10 or any(len(p) != len(paths[0]) for p in paths) or len(paths[0]) < 2:
+        return 0.0
+    a = np.asarray(paths, np.float64)
+    start = a[:, 0, :]
+    disp = a[:, -1, :] - start
+    x = np.column_stack([start - start.mean(axis=0), np.ones(len(start))])
+    coef, *_ = np.linalg.lstsq(x, disp, rcond=None)
+    fitted = x[:, :2] @ coef[:2]  # the position-dependent part; the constant is the mean
+    return float(np.sqrt((fitted**2).sum(axis=1).mean()))
 
 
 def excursion(motions: Sequence[tuple[float, float]]) -> float:
