@@ -17,6 +17,7 @@ from zsd_replay.synth.clip import HELD_OUT_SEEDS, select_seeds, world_set
 from zsd_replay.synth.confounders import parse_confounders
 from zsd_replay.synth.mounts import MOUNTS, Mount
 from zsd_replay.synth.props import Mover, Prop, Scenery, pole, vehicle_side
+from zsd_replay.synth.scene import ZERO_OFFSET
 from zsd_replay.synth.world import MountScene, Quad, box_quads, draw_quads
 
 SIZE = (320, 240)
@@ -190,3 +191,48 @@ def test_world_props_wrap_along_the_road() -> None:
     assert len(near) == len(far) == 1
     assert far[0].origin[0] - near[0].origin[0] == pytest.approx(160.0)
     assert isinstance(far[0], Quad)
+
+
+def test_a_rolling_shutter_reads_lower_rows_later() -> None:
+    """At speed, a pole's lower rows are read later than its upper ones: they sit further
+    back by f * v * (row time difference) / depth, with no motion blur to smear it."""
+    spec = ClipSpec("highway", seed=0, seconds=0.2, size=SIZE, mount=Mount.SIDE, exposure_ms=0.0)
+    rec = generate_clip(spec)
+    assert rec.spec.readout_s > 0.0
+    t = 0.1
+    speed = float(rec.profile.speed_kmh_at(t)) / 3.6
+    mount = MOUNTS[Mount.SIDE]
+    x = float(rec.profile.position_m_at(t)) + mount.x_m
+    y = mount.y_m + 12.0
+    tex = pole(np.random.default_rng(3), 12.0)
+    rec.world = Scenery(props=[Prop(x, tuple(box_quads((x, y), (0.3, 0.3, 12.0), {"-y": tex})), 1)])
+    lit = rec._exposed(t, 0.0)
+    rec.world = Scenery()
+    bare = rec._exposed(t, 0.0)
+    pose = rec._pose(float(rec.profile.position_m_at(t)), ZERO_OFFSET)
+    rows, cols = [], []
+    for height in (6.0, 0.8):
+        point = np.array([[x, y - 0.15, height]])
+        row = round(float(pose.project(point)[0, 1]))
+        rows.append(row)
+        cols.append(_column_centroid(lit - bare, row))
+    bands = 6
+    band_t = [((r * bands // SIZE[1]) + 0.5) / bands * rec.spec.readout_s for r in rows]
+    assert band_t[1] > band_t[0]
+    depth = float(pose.depth(np.array([[x, y - 0.15, mount.height_m]]))[0])
+    expected = scene_focal(rec) * speed * (band_t[1] - band_t[0]) / depth
+    # Read later, the truck has gone further along +X: the pole sits further left.
+    assert cols[0] - cols[1] == pytest.approx(expected, abs=0.3)
+    assert expected > 1.0
+
+
+def scene_focal(rec: object) -> float:
+    return float(rec.scene.focal_px)  # type: ignore[attr-defined]
+
+
+def test_the_truth_does_not_depend_on_the_mount() -> None:
+    def states(mount: Mount) -> list[MotionState]:
+        spec = ClipSpec("stop_and_go", seed=4, seconds=2.0, size=(64, 48), mount=mount)
+        return [lab.state for lab in generate_clip(spec).labels]
+
+    assert states(Mount.BLIND_SPOT) == states(Mount.FORWARD) == states(Mount.REAR)
