@@ -17,7 +17,7 @@ from zsd_replay.synth.clip import HELD_OUT_SEEDS, select_seeds, world_set
 from zsd_replay.synth.confounders import parse_confounders
 from zsd_replay.synth.mounts import MOUNTS, Mount
 from zsd_replay.synth.props import Mover, Prop, Scenery, pole, vehicle_side
-from zsd_replay.synth.scene import ZERO_OFFSET
+from zsd_replay.synth.scene import ZERO_OFFSET, CameraOffset
 from zsd_replay.synth.world import MountScene, Quad, box_quads, draw_quads
 
 SIZE = (320, 240)
@@ -236,3 +236,25 @@ def test_the_truth_does_not_depend_on_the_mount() -> None:
         return [lab.state for lab in generate_clip(spec).labels]
 
     assert states(Mount.BLIND_SPOT) == states(Mount.FORWARD) == states(Mount.REAR)
+
+
+def test_sun_glare_moves_with_the_camera_turning_not_with_the_truck_driving() -> None:
+    spec = ClipSpec(
+        "fast",
+        seed=1,
+        seconds=0.4,
+        size=(96, 80),
+        confounders=(Confounder.GLARE,),
+        mount=Mount.FORWARD,
+    )
+    rec = generate_clip(spec)
+    assert rec.glare is not None
+    scene = rec.scene
+    assert isinstance(scene, MountScene)
+    at_rest = rec.glare.sun_pixel(scene.pose(0.0))
+    driven = rec.glare.sun_pixel(scene.pose(25.0))
+    assert at_rest is not None and at_rest == pytest.approx(driven)
+    shaken = rec.glare.sun_pixel(scene.pose(0.0, CameraOffset(yaw_rad=0.01)))
+    assert shaken is not None
+    # A turn of 0.01 rad moves a direction at infinity f * 0.01 px at the centre, more off it.
+    assert scene.focal_px * 0.01 <= abs(shaken[0] - at_rest[0]) < 2 * scene.focal_px * 0.01

@@ -23,6 +23,7 @@ from zsd_replay.synth.confounders import (
     parse_confounders,
     parse_faults,
 )
+from zsd_replay.synth.light import SunGlare, draw_headlights
 from zsd_replay.synth.mounts import Mount, mount_spec, parse_mount
 from zsd_replay.synth.props import WORLD_CONFOUNDERS, Scenery, build_scenery
 from zsd_replay.synth.scenarios import (
@@ -310,6 +311,11 @@ class SynthRecording:
         self.parts = (
             None if spec.mount is Mount.BLIND_SPOT else TruckParts(spec.size, self.mount, spec.seed)
         )
+        self.glare = (
+            SunGlare(spec.size, self.mount, spec.seed)
+            if Confounder.GLARE in spec.confounders
+            else None
+        )
         self.confounders = ConfounderRenderer(
             spec.confounders, spec.size, seed=spec.seed, seconds=spec.seconds
         )
@@ -409,6 +415,7 @@ class SynthRecording:
         conf.occlude(img, t)
         conf.rain(img, t, rng)
         conf.illuminate(img, t, rng)
+        self._lights(img, t, gain)
         img = conf.sensor().apply(img, rng)
         conf.osd(img, t, index)
         # The one quantization: round to nearest and saturate (values are >= 0 after the max).
@@ -419,6 +426,17 @@ class SynthRecording:
             raw = cv2.merge([cv2.convertScaleAbs(img, alpha=float(g)) for g in _TINT])
         out = np.asarray(raw, np.uint8)
         return conf.compress(out)
+
+    def _lights(self, img: npt.NDArray[np.float32], t_s: float, gain: float) -> None:
+        """The sun's glare and, at night, the traffic's lamps: after the exposure."""
+        night = Confounder.NIGHT in self.spec.confounders and self.world is not None
+        if self.glare is None and not night:
+            return
+        pose = self._pose(float(self.profile.position_m_at(t_s)), self.shake.offset_at(t_s, gain))
+        if self.glare is not None:
+            self.glare.draw(img, pose)
+        if self.world is not None:
+            draw_headlights(img, self.world, pose, t_s, night=night)
 
     def _pose(self, position_m: float, offset: CameraOffset) -> CameraPose:
         """The camera's pose with the truck at ``position_m`` and the shake ``offset``."""

@@ -54,6 +54,7 @@ class Confounder(str, enum.Enum):
     TRAFFIC = "traffic"  # cars, vans, trucks and buses passing at 5-60 km/h, either way
     CYCLISTS = "cyclists"  # cyclists passing at 10-25 km/h
     CROWD = "crowd"  # groups of pedestrians walking along or across the road
+    GLARE = "glare"  # a low sun near the heading: its disc, veil and lens flare
 
 
 CLASSIC_CONFOUNDERS = (
