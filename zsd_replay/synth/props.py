@@ -235,8 +235,7 @@ def person(rng: np.random.Generator, height_m: float, phases: int = 4) -> list[T
 
 def cyclist(rng: np.random.Generator, side_view: bool) -> TexturePyramid:
     """A cyclist seen from the side (1.8 m long) or end-on (0.6 m wide), 1.75 m tall."""
-    res = 0.01
-    rows = 175
+    rows = 175  # a texel a centimetre
     cols = 180 if side_view else 60
     tex = np.zeros((rows, cols), np.float32)
     alpha = np.zeros((rows, cols), np.float32)
@@ -259,7 +258,6 @@ def cyclist(rng: np.random.Generator, side_view: bool) -> TexturePyramid:
             cv2.ellipse(img, (30, 60), (20, 34), 0, 0, 360, val, -1)
             cv2.circle(img, (30, 18), 13, val if img is alpha else 140.0, -1)
     tex *= 1.0 + 0.08 * _noise(rng, (rows, cols), 1.0)
-    del res
     return pyramid(tex, alpha)
 
 

@@ -19,7 +19,14 @@ import numpy.typing as npt
 
 from zsd_replay.errors import ConfigError
 from zsd_replay.synth.mounts import MountSpec
-from zsd_replay.synth.scene import ZERO_OFFSET, CameraOffset, _rotation_x, _rotation_y, _rotation_z
+from zsd_replay.synth.scene import (
+    ROI_FRACTIONS,
+    ZERO_OFFSET,
+    CameraOffset,
+    _rotation_x,
+    _rotation_y,
+    _rotation_z,
+)
 from zsd_replay.synth.texture import RoadTexture, TextureStyle, road_texture
 
 __all__ = [
@@ -328,8 +335,6 @@ class MountScene:
         x_cam = np.cross(d, up)
         y_cam = np.cross(z_cam, x_cam)
         self._r_base = np.array([x_cam, y_cam, z_cam])
-        from zsd_replay.synth.scene import ROI_FRACTIONS
-
         x0, y0, x1, y1 = ROI_FRACTIONS
         self.roi_center = ((x0 + x1) / 2.0 * width, (y0 + y1) / 2.0 * height)
         self.texture: RoadTexture = road_texture(int(seed), style, 0.0, 6.0)
