@@ -168,6 +168,7 @@ _profile_option = click.option(
 )
 @_config_option
 @_profile_option
+@_vehicle_option
 @click.option("--max-frames", type=click.IntRange(min=1), help="Stop after this many frames.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @handle_errors
@@ -176,6 +177,7 @@ def detect(
     jsonl_path: Path | None,
     config_path: Path | None,
     profile: str,
+    vehicle_path: Path | None,
     max_frames: int | None,
     as_json: bool,
 ) -> None:
@@ -188,7 +190,7 @@ def detect(
     from zsd_replay.replay.detect import detect_video
     from zsd_replay.sources.video import VideoSource
 
-    cfg = _detector_config(config_path, profile)
+    cfg, _ = _setup(config_path, profile, vehicle_path)
     video = VideoSource(source, max_frames=max_frames)
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
     summary_stream = sys.stderr if to_stdout else sys.stdout
@@ -871,16 +873,33 @@ def import_command(
 @click.option("--width", type=click.IntRange(min=16), default=1280, show_default=True)
 @click.option("--height", type=click.IntRange(min=16), default=720, show_default=True)
 @click.option("--can-rate", type=click.FloatRange(min=0), default=2000.0, show_default=True)
+@click.option(
+    "--detect", is_flag=True, help="Run the detector live (default profile), as record --detect."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
 @handle_errors
 def bench_recorder(
-    seconds: float, fps: float, width: int, height: int, can_rate: float, as_json: bool
+    seconds: float,
+    fps: float,
+    width: int,
+    height: int,
+    can_rate: float,
+    detect: bool,
+    as_json: bool,
 ) -> None:
     """Run the recorder on generated frames and a simulated ECU; report drops, CPU, bytes."""
     from zsd_replay.bench.recorder import run_recorder_bench
+    from zsd_replay.config import load_profile
+    from zsd_replay.detector import ZeroSpeedDetector
 
+    detector = ZeroSpeedDetector(load_profile("default")) if detect else None
     r = run_recorder_bench(
-        seconds=seconds, width=width, height=height, fps=fps, can_rate_hz=can_rate
+        seconds=seconds,
+        width=width,
+        height=height,
+        fps=fps,
+        can_rate_hz=can_rate,
+        detector=detector,
     )
     if as_json:
         click.echo(json.dumps({**jsonable(r), "cpu_cores": r.cpu_cores}, indent=2))

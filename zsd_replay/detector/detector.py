@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections import deque
 from dataclasses import dataclass, replace
@@ -204,7 +205,10 @@ class ZeroSpeedDetector:
             scale = e.work_width / crop.shape[1]
             size = (e.work_width, max(1, round(crop.shape[0] * scale)))
             work = np.asarray(cv2.resize(crop, size, interpolation=cv2.INTER_AREA), np.uint8)
-        enhanced = apply_clahe(work, clip=clip, grid=e.clahe_grid)
+        # Lucas-Kanade tracks the work image itself unless told to track the enhanced one;
+        # then CLAHE is needed only on the frames that look for new corners (1 in 5 here).
+        lazy = self._flow is not None and cfg.flow.track_on != "enhanced"
+        enhanced = work if lazy else apply_clahe(work, clip=clip, grid=e.clahe_grid)
         work_keep = keep
         if keep is not None and keep.shape != work.shape:
             # A work pixel partly on the mask is masked (INTER_AREA averages it below 255).
@@ -217,7 +221,7 @@ class ZeroSpeedDetector:
         m = cfg.matching
         prev = self._prev
         if self._flow is not None:
-            feats, match, t3 = self._track_flow(work, enhanced, blank, roi, scale, work_keep)
+            feats, match, t3 = self._track_flow(work, enhanced, clip, blank, roi, scale, work_keep)
         else:
             feats = (
                 Features.empty()
@@ -388,6 +392,7 @@ class ZeroSpeedDetector:
         self,
         work: npt.NDArray[np.uint8],
         enhanced: npt.NDArray[np.uint8],
+        clip: float,
         blank: bool,
         roi: Roi,
         scale: float,
@@ -395,8 +400,10 @@ class ZeroSpeedDetector:
     ) -> tuple[Features, MatchResult, int]:
         """The features and matching stages by Lucas-Kanade.
 
-        This frame's points, the pairs from the last frame's verified by RANSAC, and when
-        the features stage ended.
+        ``enhanced`` is the CLAHE image when the points are tracked on it (else the work
+        image, and CLAHE runs only when new corners are looked for). This frame's points,
+        the pairs from the last frame's verified by RANSAC, and when the features stage
+        ended.
         """
         flow = self._flow
         assert flow is not None
@@ -412,7 +419,12 @@ class ZeroSpeedDetector:
             if track_on == "normalised"
             else work
         )
-        found, prev_idx, cur_idx = flow.step(tracked, (roi, enhanced.shape), enhanced, keep)
+        grid = self.config.enhance.clahe_grid
+
+        def corners_in() -> npt.NDArray[np.uint8]:
+            return enhanced if track_on == "enhanced" else apply_clahe(work, clip=clip, grid=grid)
+
+        found, prev_idx, cur_idx = flow.step(tracked, (roi, work.shape), corners_in, keep)
         points = to_frame(found, offset=(roi.x0, roi.y0), scale=scale)
         feats = Features(points, np.zeros((points.shape[0], 0), np.float32))
         t3 = time.perf_counter_ns()
@@ -583,13 +595,19 @@ class ZeroSpeedDetector:
         return UnknownReason.NONE
 
     def _overlay(self, feats: Features, match: MatchResult) -> Overlay:
-        live = self._tracks.tracks
+        seen = [t for t in self._tracks.tracks if t.missed == 0]
+        ends = list(itertools.accumulate(len(t.points) for t in seen))
+        # One array sliced into views: an array per trajectory cost 1 ms a frame.
+        coords = itertools.chain.from_iterable(
+            itertools.chain.from_iterable(t.points for t in seen)
+        )
+        flat = np.fromiter(coords, np.float32, count=2 * ends[-1] if ends else 0).reshape(-1, 2)
         return Overlay(
             keypoints=feats.points.copy(),
             matched=feats.points[match.cur_idx].copy()
             if match.matches
             else np.zeros((0, 2), np.float32),
             inlier=match.inlier.copy(),
-            track_ids=tuple(t.id for t in live if t.missed == 0),
-            track_points=tuple(np.array(t.points, np.float32) for t in live if t.missed == 0),
+            track_ids=tuple(t.id for t in seen),
+            track_points=tuple(flat[a:b] for a, b in zip([0, *ends], ends, strict=False)),
         )
