@@ -594,6 +594,8 @@ _WORLD: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("fast", ("depth", "osd", "jpeg")),
     ("highway", ("depth", "traffic")),
     ("mixed", ("depth", "traffic", "crowd", "cyclists")),
+    ("idle", ("depth", "traffic", "night")),  # headlamps sweeping past a standing truck
+    ("creep", ("depth", "glare")),
 )
 
 
@@ -605,7 +607,7 @@ def world_set(
     fps: float = 25.0,
     seeds: tuple[int, ...] = (0, 1),
 ) -> tuple[ClipSpec, ...]:
-    """List the world set (18 clips per mount and seed).
+    """List the world set (20 clips per mount and seed).
 
     Per mount and seed: every scenario among props at their depth, then traffic, cyclists
     and groups of pedestrians where they fool a detector.
