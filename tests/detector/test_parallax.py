@@ -70,3 +70,10 @@ def test_parallax_spread_is_the_position_dependent_part_of_the_displacements():
     expected = 0.01 * math.sqrt(((start - start.mean(axis=0)) ** 2).sum(axis=1).mean())
     assert math.isclose(parallax_spread(list(zoom)), expected, rel_tol=1e-9)
     assert parallax_spread(list(zoom[:9])) == 0.0  # too few to say
+
+
+def test_explain_names_the_parallax_rule():
+    from zsd_replay.detector import explain
+
+    on = _run(_cfg(0.65), list(_creeping_forward()))[WINDOW - 1 :]
+    assert all("parallax" in explain(r) for r in on)

@@ -259,9 +259,15 @@ def explain(result: DetectorResult, th: Thresholds | None = None) -> str:
             "the envelope it left"
         )
     onset = (result.last_motion_px, result.onset_excess_px, result.onset_envelope_px)
-    if result.state is MotionState.MOVING and not onset_fires(
-        onset, th.onset, th.onset_excess, th.onset_envelope_share
-    ):
+    fired = onset_fires(onset, th.onset, th.onset_excess, th.onset_envelope_share)
+    if result.state is MotionState.MOVING and not fired and result.window_motion_px <= th.mean:
+        # No rule on the global motion said it: the parallax rule did (the result does not
+        # carry its measure).
+        return (
+            f"moving: the trajectories' spread ({result.sigma_px:.3f} px) follows where they "
+            "are in the image (parallax, expansion): a travelling camera"
+        )
+    if result.state is MotionState.MOVING and not fired:
         return (
             f"moving: the image moved steadily {result.window_motion_px:.2f} px over the "
             f"window > {th.mean:.2f}, whatever the trajectories' mean"
