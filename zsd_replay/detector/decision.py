@@ -53,6 +53,7 @@ class Evidence:
     returned: bool = False  # the window's motions reverse and the image is back
     launch_holds: bool = False  # the image is still past the envelope a launch left
     steady: bool = False  # a full window of steady one-way global motion over the mean bar
+    parallax: bool = False  # the trajectories' spread is parallax over decision.parallax_px
     problem: UnknownReason = UnknownReason.NONE  # why the evidence cannot decide, if it cannot
     health: UnknownReason = UnknownReason.NONE  # a camera fault at this frame (health.py)
 
@@ -161,6 +162,9 @@ def decide(ev: Evidence, th: Thresholds) -> Decision:
         state = MotionState.MOVING
     if th.steady_moving and ev.steady and state.standing:
         state = MotionState.MOVING
+    if ev.parallax and state.standing:
+        # The image's motion depends on where in it one looks: the camera travels.
+        state = MotionState.MOVING
     reason = ev.problem
     if reason is UnknownReason.FEW_TRACKS and th.steady_without_tracks and ev.steady:
         state, reason = MotionState.MOVING, UnknownReason.NONE
@@ -255,9 +259,15 @@ def explain(result: DetectorResult, th: Thresholds | None = None) -> str:
             "the envelope it left"
         )
     onset = (result.last_motion_px, result.onset_excess_px, result.onset_envelope_px)
-    if result.state is MotionState.MOVING and not onset_fires(
-        onset, th.onset, th.onset_excess, th.onset_envelope_share
-    ):
+    fired = onset_fires(onset, th.onset, th.onset_excess, th.onset_envelope_share)
+    if result.state is MotionState.MOVING and not fired and result.window_motion_px <= th.mean:
+        # No rule on the global motion said it: the parallax rule did (the result does not
+        # carry its measure).
+        return (
+            f"moving: the trajectories' spread ({result.sigma_px:.3f} px) follows where they "
+            "are in the image (parallax, expansion): a travelling camera"
+        )
+    if result.state is MotionState.MOVING and not fired:
         return (
             f"moving: the image moved steadily {result.window_motion_px:.2f} px over the "
             f"window > {th.mean:.2f}, whatever the trajectories' mean"

@@ -13,6 +13,13 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.config import DetectorConfig
+from zsd_replay.detector.background import (
+    MAX_MOVER_CELLS,
+    MIN_CELLS,
+    MIN_SHARE,
+    occupied_cells,
+    translation_cluster,
+)
 from zsd_replay.detector.decision import (
     Evidence,
     Onset,
@@ -36,13 +43,14 @@ from zsd_replay.detector.result import (
     UnknownReason,
     VehicleSignals,
 )
-from zsd_replay.detector.roi import roi_pixels, select_profile
+from zsd_replay.detector.roi import mask_pixels, roi_pixels, select_profile
 from zsd_replay.detector.statistics import (
     displacement_stats,
     excursion,
     global_motion,
     never_moved,
     onset_excess,
+    parallax_spread,
     return_gap,
     reverses,
     shake_rms,
@@ -53,6 +61,8 @@ from zsd_replay.detector.tracks import TrackManager
 __all__ = ["ZeroSpeedDetector"]
 
 _BLANK_STD = 2.0  # a region this flat (0..255 grey levels) has nothing to track
+
+U8Array = npt.NDArray[np.uint8]
 
 
 def _ms(start: int, end: int) -> float:
@@ -118,6 +128,8 @@ class ZeroSpeedDetector:
             else None
         )
         self._health = CameraHealth(self.config.health)
+        # The vehicle's mask per (profile, frame size, work size): None where it masks nothing.
+        self._masks: dict[tuple[str, int, int], U8Array | None] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -142,6 +154,8 @@ class ZeroSpeedDetector:
         self._last_brightness: float | None = None
         self._light_hold = 0
         self._launch: _Launch | None = None
+        # The background's translations over the window's intervals (background.py).
+        self._background: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
         self._adapter.reset()
         self._tracks.reset()
         if self._flow is not None:
@@ -164,9 +178,10 @@ class ZeroSpeedDetector:
         self._profile = profile
         roi = roi_pixels(cfg.roi.profiles[profile], width, height)
         crop = gray[roi.y0 : roi.y1, roi.x0 : roi.x1]
+        keep = self._mask(profile, width, height)
         # Camera health first: a frame that is no evidence of the scene stays out of the
         # window; one that breaks the timeline restarts the window at itself.
-        health = self._health.check(gray, roi, log_time)
+        health = self._health.check(gray, roi, log_time, keep)
         if not health.feed:
             return self._no_evidence(health.reason, log_time, roi, profile, switched, t0)
         if health.restart:
@@ -194,13 +209,19 @@ class ZeroSpeedDetector:
         # then CLAHE is needed only on the frames that look for new corners (1 in 5 here).
         lazy = self._flow is not None and cfg.flow.track_on != "enhanced"
         enhanced = work if lazy else apply_clahe(work, clip=clip, grid=e.clahe_grid)
+        work_keep = keep
+        if keep is not None and keep.shape != work.shape:
+            # A work pixel partly on the mask is masked (INTER_AREA averages it below 255).
+            size = (work.shape[1], work.shape[0])
+            shrunk = cv2.resize(keep, size, interpolation=cv2.INTER_AREA)
+            work_keep = np.where(shrunk >= 255, 255, 0).astype(np.uint8)
         t2 = time.perf_counter_ns()
 
         contrast, edge = self._adapter.thresholds
         m = cfg.matching
         prev = self._prev
         if self._flow is not None:
-            feats, match, t3 = self._track_flow(work, enhanced, clip, blank, roi, scale)
+            feats, match, t3 = self._track_flow(work, enhanced, clip, blank, roi, scale, work_keep)
         else:
             feats = (
                 Features.empty()
@@ -212,6 +233,7 @@ class ZeroSpeedDetector:
                     edge_threshold=edge,
                     offset=(roi.x0, roi.y0),
                     scale=scale,
+                    keep=work_keep,
                 )
             )
             self._adapter.update(len(feats))
@@ -238,6 +260,8 @@ class ZeroSpeedDetector:
         d = cfg.decision
         self._times.append(log_time)
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
+        if m.background and match.valid and prev is not None:
+            match = self._still_background(prev, feats, match, roi, th)
         if match.valid and prev is not None:
             pi = match.prev_idx[match.inlier]
             ci = match.cur_idx[match.inlier]
@@ -264,9 +288,11 @@ class ZeroSpeedDetector:
         # feature's jitter (2 x stuck_px), a trajectory that stayed within that jitter of
         # its start did not move with the scene.
         image_moves = th.stuck > 0.0 and excursion(list(self._motions)) > 4.0 * th.stuck
+        paths = [t.points for t in self._tracks.full_window()] if len(disp) else []
         if d.stuck_tracks and image_moves and len(disp):
-            paths = [t.points for t in self._tracks.full_window()]
-            disp = disp[~never_moved(paths, 2.0 * th.stuck)]
+            moved = ~never_moved(paths, 2.0 * th.stuck)
+            disp = disp[moved]
+            paths = [p for p, k in zip(paths, moved, strict=True) if k]
         stats = displacement_stats(disp, method=d.statistics, combine=d.sigma_combine)
         motions = list(self._motions)
         shake = shake_rms(motions)
@@ -306,6 +332,8 @@ class ZeroSpeedDetector:
                 returned=returned,
                 launch_holds=holds,
                 steady=steady,
+                parallax=d.parallax_px > 0.0
+                and parallax_spread(paths) > d.parallax_px * width / (d.reference_width or width),
                 problem=self._unknown_reason(crop, blank, len(feats), stats.n),
                 health=health.reason,
             ),
@@ -368,6 +396,7 @@ class ZeroSpeedDetector:
         blank: bool,
         roi: Roi,
         scale: float,
+        keep: U8Array | None = None,
     ) -> tuple[Features, MatchResult, int]:
         """The features and matching stages by Lucas-Kanade.
 
@@ -395,7 +424,7 @@ class ZeroSpeedDetector:
         def corners_in() -> npt.NDArray[np.uint8]:
             return enhanced if track_on == "enhanced" else apply_clahe(work, clip=clip, grid=grid)
 
-        found, prev_idx, cur_idx = flow.step(tracked, (roi, work.shape), corners_in)
+        found, prev_idx, cur_idx = flow.step(tracked, (roi, work.shape), corners_in, keep)
         points = to_frame(found, offset=(roi.x0, roi.y0), scale=scale)
         feats = Features(points, np.zeros((points.shape[0], 0), np.float32))
         t3 = time.perf_counter_ns()
@@ -415,6 +444,53 @@ class ZeroSpeedDetector:
             min_matches=m.min_matches,
         )
         return feats, match, t3
+
+    def _still_background(
+        self, prev: Features, feats: Features, match: MatchResult, roi: Roi, th: Thresholds
+    ) -> MatchResult:
+        """``match``, or its pairs verified against a still background that RANSAC missed.
+
+        See ``detector/background.py``: the background replaces the dominant motion only
+        after a whole window of it, spread over the ROI and gone nowhere.
+        """
+        pi, ci = match.prev_idx, match.cur_idx
+        n = int(pi.shape[0])
+        disp = (feats.points[ci] - prev.points[pi]).astype(np.float64)
+        inl = match.inlier
+        radius = self.config.matching.ransac_threshold_px
+        need = max(th.min_tracks, MIN_SHARE * n)
+        cand = np.zeros(n, bool)
+        outliers = np.flatnonzero(~inl)
+        if outliers.shape[0] >= need and inl.any():
+            cand[outliers[translation_cluster(disp[outliers], radius)]] = True
+        found = int(cand.sum()) >= need
+        if found:
+            t1 = np.median(disp[inl], axis=0)
+            t2 = np.median(disp[cand], axis=0)
+            found = (
+                float(np.hypot(*(t1 - t2))) > 2.0 * radius
+                and occupied_cells(feats.points[ci[cand]], roi) >= MIN_CELLS
+                and occupied_cells(feats.points[ci[inl]], roi) <= MAX_MOVER_CELLS
+            )
+        if not found:
+            self._background.clear()
+            return match
+        self._background.append((float(t2[0]), float(t2[1])))
+        went = np.sum(self._background, axis=0)
+        full = len(self._background) == self._background.maxlen
+        if not full or float(np.hypot(*went)) > th.mean:
+            return match
+        model = np.array([[1.0, 0.0, t2[0]], [0.0, 1.0, t2[1]], [0.0, 0.0, 1.0]], np.float64)
+        return MatchResult(pi, ci, cand, model, True)
+
+    def _mask(self, profile: str, width: int, height: int) -> U8Array | None:
+        """The profile's mask over its ROI crop (255 scene, 0 masked), or None: no mask."""
+        key = (profile, width, height)
+        if key not in self._masks:
+            if len(self._masks) > 16:  # a camera that keeps changing size: do not grow
+                self._masks.clear()
+            self._masks[key] = mask_pixels(self.config.roi.profiles[profile], width, height)
+        return self._masks[key]
 
     def _hold_launch(
         self,
