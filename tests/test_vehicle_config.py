@@ -169,3 +169,22 @@ def test_the_shipped_example_is_the_defaults_written_out() -> None:
     vehicle = load_vehicle(example)
     assert vehicle.gate == GateConfig()
     assert config_digest(vehicle.detector) == config_digest(load_profile("default"))
+
+
+def test_batch_runs_the_vehicles_gate_on_every_recording(
+    tmp_path: Path, standing_without_can: Path
+) -> None:
+    def held_back(*extra: str) -> int:
+        outdir = tmp_path / f"batch{len(extra)}"
+        out = CliRunner().invoke(
+            main,
+            ["batch", str(standing_without_can), "-o", str(outdir), "--workers", "1", *extra],
+            catch_exceptions=False,
+        )
+        assert out.exit_code == 0, out.output
+        triage = json.loads((outdir / "no_can.triage.json").read_text(encoding="utf-8"))
+        return int(triage["held_back"])
+
+    assert held_back() == 0
+    no_can = _file(tmp_path, "[gate]\nhas_can_speed = false\n")
+    assert held_back("--vehicle", str(no_can)) > 0

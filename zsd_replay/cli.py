@@ -1041,6 +1041,7 @@ def _batch_progress(total: int) -> Iterator[Callable[[BatchRow], None]]:
 )
 @_config_option
 @_profile_option
+@_vehicle_option
 @click.option(
     "--format",
     "table_format",
@@ -1067,6 +1068,7 @@ def batch(
     ray_address: str | None,
     config_path: Path | None,
     profile: str,
+    vehicle_path: Path | None,
     table_format: str,
     report_dir: Path | None,
     cuts: bool,
@@ -1083,11 +1085,12 @@ def batch(
     if cuts and report_dir is None:
         raise ConfigError("--cuts: needs --report DIR (the cuts are written beside it)")
     paths = collect_recordings(recordings)
-    cfg = _detector_config(config_path, profile)
+    cfg, gate_config = _setup(config_path, profile, vehicle_path)
     report = run_batch(
         paths,
         outdir,
         config=cfg,
+        gate_config=gate_config,
         workers=workers,
         ray_address=ray_address,
         table_format=table_format,
@@ -1100,7 +1103,9 @@ def batch(
     if report_dir is not None:
         from zsd_replay.report.fleet import write_fleet_report
 
-        fleet = write_fleet_report(outdir, report_dir, cuts=cuts, config=cfg)
+        fleet = write_fleet_report(
+            outdir, report_dir, cuts=cuts, config=cfg, gate_config=gate_config
+        )
         for problem in fleet.cut_errors:
             click.echo(f"zsd-replay: cut failed: {problem}", err=True)
         click.echo(f"report: {fleet.index}", err=as_json)

@@ -32,6 +32,7 @@ from zsd_replay.atomic import atomic_binary, atomic_path, atomic_text
 from zsd_replay.config import DetectorConfig, config_digest
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError, ZsdError
+from zsd_replay.gate.rule import GateConfig
 from zsd_replay.replay.regression import find_recordings
 from zsd_replay.replay.triage import triage_path
 
@@ -171,12 +172,19 @@ def _remove(*paths: Path) -> None:
             p.unlink()
 
 
-def replay_one(path: str, outdir: str, config: DetectorConfig, cv_threads: int = 0) -> BatchRow:
+def replay_one(
+    path: str,
+    outdir: str,
+    config: DetectorConfig,
+    cv_threads: int = 0,
+    gate_config: GateConfig | None = None,
+) -> BatchRow:
     """Replay one recording into ``outdir``; the per-recording task of every engine.
 
     Expected failures (a missing, unreadable or corrupt recording) come back in the row's
     ``error`` and leave no partial output; ``cv_threads`` > 0 caps OpenCV's threads so that
-    parallel workers do not oversubscribe the cores (results do not depend on it).
+    parallel workers do not oversubscribe the cores (results do not depend on it);
+    ``gate_config`` is the vehicle's gate (``None``: the defaults).
     """
     import cv2
 
@@ -200,7 +208,14 @@ def replay_one(path: str, outdir: str, config: DetectorConfig, cv_threads: int =
             atomic_text(jsonl_path) as lines,
             atomic_text(triage_file) as triage,
         ):
-            report = run_replay(reader, config, results=res, jsonl=lines, keep_results=True)
+            report = run_replay(
+                reader,
+                config,
+                results=res,
+                jsonl=lines,
+                keep_results=True,
+                gate_config=gate_config,
+            )
             # The fleet report is built from this, so that it never replays again.
             found = triage_of(reader, report, name=name, path=path)
             json.dump(found.to_json(), triage, separators=(",", ":"))
@@ -236,11 +251,17 @@ Done = Callable[[BatchRow], None]
 
 
 def _run_pool(
-    tasks: Sequence[Task], outdir: str, config: DetectorConfig, workers: int, cv: int, done: Done
+    tasks: Sequence[Task],
+    outdir: str,
+    config: DetectorConfig,
+    gate: GateConfig | None,
+    workers: int,
+    cv: int,
+    done: Done,
 ) -> Iterator[tuple[int, BatchRow]]:
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         pending: dict[Future[BatchRow], Task] = {
-            pool.submit(replay_one, path, outdir, config, cv): (i, path) for i, path in tasks
+            pool.submit(replay_one, path, outdir, config, cv, gate): (i, path) for i, path in tasks
         }
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -307,6 +328,7 @@ def _run_ray(
     tasks: Sequence[Task],
     outdir: str,
     config: DetectorConfig,
+    gate: GateConfig | None,
     workers: int,
     cv: int,
     done: Done,
@@ -315,7 +337,9 @@ def _run_ray(
     with ray_session(address, workers) as ray:
         remote = ray.remote(num_cpus=1, max_retries=0)(replay_one)
         config_ref = ray.put(config)
-        pending = {remote.remote(path, outdir, config_ref, cv): (i, path) for i, path in tasks}
+        pending = {
+            remote.remote(path, outdir, config_ref, cv, gate): (i, path) for i, path in tasks
+        }
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
@@ -365,6 +389,7 @@ def batch_replay(
     outdir: Path,
     *,
     config: DetectorConfig,
+    gate_config: GateConfig | None = None,
     workers: int = 1,
     engine: BatchEngine | str = BatchEngine.POOL,
     ray_address: str | None = None,
@@ -376,8 +401,9 @@ def batch_replay(
     ``engine`` ``pool`` runs a local spawn-started process pool; ``ray`` runs Ray tasks on a
     local cluster of ``workers`` CPUs (``ray_address`` ``None`` or ``"local"``) or on the
     cluster at ``ray_address`` (``"auto"`` or ``host:port``). ``on_done`` sees each row as
-    its recording finishes. Writes ``outdir/batch.csv`` (and ``batch.parquet`` with
-    ``table_format="parquet"``); rows keep the order of ``paths``.
+    its recording finishes; ``gate_config`` is the vehicle's gate. Writes
+    ``outdir/batch.csv`` (and ``batch.parquet`` with ``table_format="parquet"``); rows keep
+    the order of ``paths``.
     """
     try:
         kind = BatchEngine(engine)
@@ -411,9 +437,9 @@ def batch_replay(
     start = time.perf_counter()
     if tasks:
         runs = (
-            _run_pool(tasks, str(outdir), config, workers, cv, done)
+            _run_pool(tasks, str(outdir), config, gate_config, workers, cv, done)
             if kind is BatchEngine.POOL
-            else _run_ray(tasks, str(outdir), config, workers, cv, done, ray_address)
+            else _run_ray(tasks, str(outdir), config, gate_config, workers, cv, done, ray_address)
         )
         for i, row in runs:
             rows[i] = row
@@ -486,6 +512,7 @@ def run_batch(
     outdir: Path,
     *,
     config: DetectorConfig,
+    gate_config: GateConfig | None = None,
     workers: int = 1,
     ray_address: str | None = None,
     table_format: TableFormat | str = TableFormat.CSV,
@@ -501,6 +528,7 @@ def run_batch(
             paths,
             outdir,
             config=config,
+            gate_config=gate_config,
             workers=workers,
             engine=engine_for(ray_address),
             ray_address=ray_address,

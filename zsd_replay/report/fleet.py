@@ -25,6 +25,7 @@ from zsd_replay.atomic import write_text
 from zsd_replay.config import PROFILES, DetectorConfig
 from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.gate.events import EventKind
+from zsd_replay.gate.rule import GateConfig
 from zsd_replay.replay.batch import CSV_NAME
 from zsd_replay.replay.triage import HISTOGRAMS, Triage, read_triage, triage_path
 from zsd_replay.report.cuts import CUT_PAD_S, cut_name, cut_window
@@ -426,6 +427,7 @@ def write_fleet_report(
     config: DetectorConfig | None = None,
     pad_s: float = CUT_PAD_S,
     on_cut: Callable[[str], None] | None = None,
+    gate_config: GateConfig | None = None,
 ) -> FleetReport:
     """Write the report of the batch in ``batch_dir`` to ``report_dir`` (see the module).
 
@@ -450,7 +452,7 @@ def write_fleet_report(
         if cuts and row.triage is not None and row.triage.events:
             if on_cut is not None:
                 on_cut(row.name)
-            made, failed = _write_cuts(row.triage, report_dir / "cuts", config, pad_s)
+            made, failed = _write_cuts(row.triage, report_dir / "cuts", config, pad_s, gate_config)
             for i, path in made.items():
                 links[i] = f"../cuts/{path.name}"
                 written_cuts.append(path)
@@ -512,7 +514,11 @@ def _write_thumbnails(row: FleetRow, report_dir: Path) -> dict[int, str]:
 
 
 def _write_cuts(
-    triage: Triage, outdir: Path, config: DetectorConfig | None, pad_s: float
+    triage: Triage,
+    outdir: Path,
+    config: DetectorConfig | None,
+    pad_s: float,
+    gate_config: GateConfig | None,
 ) -> tuple[dict[int, Path], dict[int, str]]:
     from zsd_replay.config import load_profile
     from zsd_replay.report.cuts import write_cut
@@ -529,7 +535,7 @@ def _write_cuts(
                 )
                 path = outdir / cut_name(triage.name, i, str(e["kind"]))
                 try:
-                    made[i] = write_cut(reader, cfg, start, end, path)
+                    made[i] = write_cut(reader, cfg, start, end, path, gate_config=gate_config)
                 except ZsdError as err:
                     failed[i] = str(err)
     except (ZsdError, OSError) as err:
