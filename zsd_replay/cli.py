@@ -94,7 +94,6 @@ def _setup(
     """The detector's and the gate's configuration: a vehicle file's, or the profile's."""
     if vehicle is None:
         return _detector_config(config, profile), None
-    from zsd_replay.errors import ConfigError
     from zsd_replay.vehicle_config import load_vehicle
 
     if config is not None:
@@ -966,6 +965,9 @@ def check(
     from zsd_replay.replay.batch import collect_recordings
     from zsd_replay.replay.check import check_recordings
 
+    if junit_path is not None and not junit_path.absolute().parent.is_dir():
+        # Said before the check runs, not after minutes of replaying.
+        raise ZsdError(f"{junit_path}: cannot write: no such folder '{junit_path.parent}'")
     paths = collect_recordings(recordings or (Path("recordings"),))
     report = check_recordings(
         paths,

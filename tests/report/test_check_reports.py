@@ -118,3 +118,14 @@ def test_without_keep_going_an_unreadable_recording_still_stops_the_check(
     [entry] = report.entries
     assert entry.failed and entry.to_json()["status"] == "error"
     assert "torn.mcap" in entry.to_json()["error"] and report.exit_code == 1
+
+
+def test_a_junit_file_in_a_missing_folder_is_refused_before_the_check_runs(
+    tmp_path: Path,
+) -> None:
+    target = tmp_path / "nowhere" / "check.xml"
+    # No recording exists either: the folder is said first, before any recording is looked at.
+    result = invoke("check", str(tmp_path / "absent.mcap"), "--junit", str(target))
+    assert result.exit_code == 1
+    assert f"{target}: cannot write: no such folder" in result.output
+    assert not target.parent.exists()
