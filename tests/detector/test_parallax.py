@@ -11,7 +11,7 @@ import numpy as np
 from tests.framegen import clip, texture
 from zsd_replay.config import load_profile
 from zsd_replay.detector import MotionState, ZeroSpeedDetector
-from zsd_replay.detector.statistics import parallax_spread
+from zsd_replay.detector.statistics import never_moved, parallax_spread
 
 PERIOD = 40_000_000
 WINDOW = 5
@@ -77,3 +77,19 @@ def test_explain_names_the_parallax_rule():
 
     on = _run(_cfg(0.65), list(_creeping_forward()))[WINDOW - 1 :]
     assert all("parallax" in explain(r) for r in on)
+
+
+def test_the_rules_read_an_array_of_trajectories_as_they_read_a_list() -> None:
+    # The detector hands its full trajectories over as one n x window x 2 array; a list of
+    # paths must give the same answer, bit for bit.
+    rng = np.random.default_rng(3)
+    still = rng.normal(0.0, 0.05, (12, 5, 2)) + rng.uniform(0, 300, (12, 1, 2))
+    moving = still + np.linspace(0.0, 3.0, 5)[None, :, None] * rng.uniform(0.5, 2.0, (12, 1, 1))
+    for paths in (still, moving, np.concatenate([still, moving])):
+        as_list = [list(map(tuple, p)) for p in paths]
+        assert np.array_equal(never_moved(paths, 0.4), never_moved(as_list, 0.4))
+        assert parallax_spread(paths) == parallax_spread(as_list)
+    assert never_moved(still, 0.4).all() and not never_moved(moving, 0.4).any()
+    empty = np.zeros((0, 5, 2))
+    assert never_moved(empty, 0.4).shape == (0,)
+    assert parallax_spread(empty) == 0.0

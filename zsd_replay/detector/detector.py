@@ -283,16 +283,17 @@ class ZeroSpeedDetector:
         self._prev = feats
         t5 = time.perf_counter_ns()
 
-        disp = self._tracks.displacements()
+        # The full trajectories as one n x window x 2 array, built once for every rule below.
+        paths = self._tracks.full_paths()
+        disp = paths[:, -1, :] - paths[:, 0, :]
         # The image's own path over the window: where it went twice as far as a stuck
         # feature's jitter (2 x stuck_px), a trajectory that stayed within that jitter of
         # its start did not move with the scene.
         image_moves = th.stuck > 0.0 and excursion(list(self._motions)) > 4.0 * th.stuck
-        paths = [t.points for t in self._tracks.full_window()] if len(disp) else []
         if d.stuck_tracks and image_moves and len(disp):
             moved = ~never_moved(paths, 2.0 * th.stuck)
             disp = disp[moved]
-            paths = [p for p, k in zip(paths, moved, strict=True) if k]
+            paths = paths[moved]
         stats = displacement_stats(disp, method=d.statistics, combine=d.sigma_combine)
         motions = list(self._motions)
         shake = shake_rms(motions)

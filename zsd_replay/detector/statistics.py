@@ -88,7 +88,7 @@ def global_motion(prev: F64Array, cur: F64Array, stuck: float = 0.0) -> tuple[fl
 
 
 def never_moved(
-    paths: Sequence[F64Array] | Sequence[Sequence[tuple[float, float]]], stuck: float
+    paths: F64Array | Sequence[F64Array] | Sequence[Sequence[tuple[float, float]]], stuck: float
 ) -> npt.NDArray[np.bool_]:
     """For each trajectory (k x 2 positions, oldest first): it stayed within ``stuck`` px.
 
@@ -97,6 +97,12 @@ def never_moved(
     road goes where the image goes, be it away (a drive) or to and fro (a cab shake).
     ``stuck`` is that noise's allowance (the detector passes twice ``decision.stuck_px``).
     """
+    if isinstance(paths, np.ndarray):
+        a = paths  # already n x k x 2, as the detector keeps its full trajectories
+        if a.shape[0] == 0 or a.shape[1] == 0:
+            return np.ones(a.shape[0], np.bool_)
+        d = a - a[:, :1, :]
+        return np.asarray((np.hypot(d[..., 0], d[..., 1]) < stuck).all(axis=1), np.bool_)
     if paths and len(paths[0]) and all(len(p) == len(paths[0]) for p in paths):
         # Full-window trajectories all have the window's length: one array operation.
         a = np.asarray(paths, np.float64)
@@ -110,7 +116,9 @@ def never_moved(
     return out
 
 
-def parallax_spread(paths: Sequence[F64Array] | Sequence[Sequence[tuple[float, float]]]) -> float:
+def parallax_spread(
+    paths: F64Array | Sequence[F64Array] | Sequence[Sequence[tuple[float, float]]],
+) -> float:
     """The spread of the trajectories' displacements that their start positions explain, px.
 
     Each full trajectory's start-to-end displacement is fitted (least squares) as an affine
@@ -119,9 +127,14 @@ def parallax_spread(paths: Sequence[F64Array] | Sequence[Sequence[tuple[float, f
     about where the camera goes), not localisation noise or a rigid shake. Fewer than 10
     trajectories: 0.
     """
-    if len(paths) < 10 or any(len(p) != len(paths[0]) for p in paths) or len(paths[0]) < 2:
-        return 0.0
-    a = np.asarray(paths, np.float64)
+    if isinstance(paths, np.ndarray):
+        if paths.shape[0] < 10 or paths.shape[1] < 2:
+            return 0.0
+        a = paths
+    else:
+        if len(paths) < 10 or any(len(p) != len(paths[0]) for p in paths) or len(paths[0]) < 2:
+            return 0.0
+        a = np.asarray(paths, np.float64)
     start = a[:, 0, :]
     disp = a[:, -1, :] - start
     x = np.column_stack([start - start.mean(axis=0), np.ones(len(start))])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections import deque
 from dataclasses import dataclass
 
@@ -172,6 +173,16 @@ class TrackManager:
     def full_window(self) -> list[Track]:
         """Trajectories extended this frame that span the whole window."""
         return [t for t in self._tracks if t.missed == 0 and len(t.points) == self.window]
+
+    def full_paths(self) -> F64Array:
+        """The full-window trajectories' positions, oldest first: an n x window x 2 array."""
+        full = self.full_window()
+        flat = np.fromiter(
+            itertools.chain.from_iterable(itertools.chain.from_iterable(t.points for t in full)),
+            np.float64,
+            count=2 * self.window * len(full),
+        )
+        return flat.reshape(len(full), self.window, 2)
 
     def displacements(self) -> F64Array:
         """End minus start of each full-window trajectory, an n x 2 array in pixels."""
