@@ -8,6 +8,7 @@ down, optionally yawed; image right is +X, so under forward motion the ground mo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -25,6 +26,7 @@ __all__ = [
     "ShakeModel",
     "ShakeScene",
     "ShakeSpec",
+    "warp_ground",
 ]
 
 FloatImage = npt.NDArray[np.float32]
@@ -231,20 +233,44 @@ class GroundScene:
         x_wrapped = math.fmod(position_m, tex.period_m)
         h_img = self.ground_to_image(x_wrapped, offset)
         out = np.empty((h, w), np.float32)
-        for y0, y1, level in self._bands:
-            scale = tex.resolution_m * (1 << level)
-            tex_to_ground = np.array([[scale, 0.0, 0.0], [0.0, scale, tex.y0_m], [0.0, 0.0, 1.0]])
-            to_band = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
-            band_from_tex = to_band @ h_img @ tex_to_ground
-            cv2.warpPerspective(
-                tex.levels[level],
-                np.linalg.inv(band_from_tex),
-                (w, y1 - y0),
-                dst=out[y0:y1],
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_WRAP,
-            )
+        warp_ground(tex, h_img, self._bands, out)
         return out
+
+
+def warp_ground(
+    texture: RoadTexture,
+    ground_to_image: Mat,
+    bands: Sequence[tuple[int, int, int]],
+    out: FloatImage,
+    *,
+    ground_scale: float = 1.0,
+    rows: tuple[int, int] | None = None,
+) -> None:
+    """Draw the textured ground into ``out``, each row band from the mip level it needs.
+
+    ``bands`` are ``(y0, y1, level)``; ``ground_scale`` stretches the texture on the ground
+    (metres of ground per texture metre); ``rows`` limits the drawing to rows ``[r0, r1)``.
+    """
+    h, w = out.shape
+    r0, r1 = (0, h) if rows is None else rows
+    for y0, y1, level in bands:
+        y0, y1 = max(y0, r0), min(y1, r1)
+        if y1 <= y0:
+            continue
+        scale = texture.resolution_m * (1 << level) * ground_scale
+        tex_to_ground = np.array(
+            [[scale, 0.0, 0.0], [0.0, scale, texture.y0_m * ground_scale], [0.0, 0.0, 1.0]]
+        )
+        to_band = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
+        band_from_tex = to_band @ ground_to_image @ tex_to_ground
+        cv2.warpPerspective(
+            texture.levels[level],
+            np.linalg.inv(band_from_tex),
+            (w, y1 - y0),
+            dst=out[y0:y1],
+            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+            borderMode=cv2.BORDER_WRAP,
+        )
 
 
 @dataclass(frozen=True, slots=True)

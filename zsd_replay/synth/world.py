@@ -26,6 +26,7 @@ from zsd_replay.synth.scene import (
     _rotation_x,
     _rotation_y,
     _rotation_z,
+    warp_ground,
 )
 from zsd_replay.synth.texture import RoadTexture, TextureStyle, road_texture
 
@@ -497,24 +498,7 @@ class MountScene:
         tex = self.texture
         h_img = self._ground_h(position_m, offset)
         out = np.zeros((h, w), np.float32)
-        for y0, y1, level in self._bands:
-            y0, y1 = max(y0, r0), min(y1, r1)
-            if y1 <= y0:
-                continue
-            scale = tex.resolution_m * (1 << level) * GROUND_SCALE
-            tex_to_ground = np.array(
-                [[scale, 0.0, 0.0], [0.0, scale, tex.y0_m * GROUND_SCALE], [0.0, 0.0, 1.0]]
-            )
-            to_band = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
-            band_from_tex = to_band @ h_img @ tex_to_ground
-            cv2.warpPerspective(
-                tex.levels[level],
-                np.linalg.inv(band_from_tex),
-                (w, y1 - y0),
-                dst=out[y0:y1],
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_WRAP,
-            )
+        warp_ground(tex, h_img, self._bands, out, ground_scale=GROUND_SCALE, rows=(r0, r1))
         keep, sky = self._keep, self._sky
         if offset != ZERO_OFFSET:
             # The haze and the sky hang on directions: a shake moves them as a rotation does.
