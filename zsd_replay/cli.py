@@ -43,6 +43,7 @@ if TYPE_CHECKING:
     from zsd_replay.recording import RecordingReader
     from zsd_replay.replay import ReplayOptions
     from zsd_replay.replay.batch import BatchRow
+    from zsd_replay.vehicle_config import VehicleConfig
 
 __all__ = ["main"]
 
@@ -82,23 +83,24 @@ def _detector_config(config: Path | None, profile: str) -> DetectorConfig:
     return load_config(config) if config is not None else load_profile(profile)
 
 
-def _vehicle_name(vehicle: Path) -> str:
+def _vehicle_file(config: Path | None, vehicle: Path | None) -> VehicleConfig | None:
+    """The vehicle file given with --vehicle, read and checked; None without one."""
+    if vehicle is None:
+        return None
+    if config is not None:
+        raise ConfigError("--vehicle and --config: give one (a vehicle file names its config)")
     from zsd_replay.vehicle_config import load_vehicle
 
-    return load_vehicle(vehicle).name
+    return load_vehicle(vehicle)
 
 
 def _setup(
     config: Path | None, profile: str, vehicle: Path | None
 ) -> tuple[DetectorConfig, GateConfig | None]:
     """The detector's and the gate's configuration: a vehicle file's, or the profile's."""
-    if vehicle is None:
+    chosen = _vehicle_file(config, vehicle)
+    if chosen is None:
         return _detector_config(config, profile), None
-    from zsd_replay.vehicle_config import load_vehicle
-
-    if config is not None:
-        raise ConfigError("--vehicle and --config: give one (a vehicle file names its config)")
-    chosen = load_vehicle(vehicle)
     return chosen.detector, chosen.gate
 
 
@@ -768,9 +770,10 @@ def record(
     """
     from zsd_replay.recorder import RecordOptions, run_recorder
 
-    config, _ = _setup(config_path, profile, vehicle_path)
+    chosen = _vehicle_file(config_path, vehicle_path)
+    config = chosen.detector if chosen is not None else _detector_config(config_path, profile)
     if vehicle_id is None:
-        vehicle_id = _vehicle_name(vehicle_path) if vehicle_path is not None else "vehicle"
+        vehicle_id = chosen.name if chosen is not None else "vehicle"
     options = RecordOptions(
         camera_source=camera_source,
         output_dir=output_dir,
@@ -1361,7 +1364,6 @@ def calibrate(
     comments stay as they were. A short drive can take a vehicle followed at a steady
     distance for part of the truck: calibrate on a drive of minutes.
     """
-    from zsd_replay.errors import ConfigError
     from zsd_replay.replay.calibrate import calibrate_recording, write_vehicle_mask
     from zsd_replay.sources.inputs import open_input
 

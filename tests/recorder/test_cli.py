@@ -71,3 +71,29 @@ def test_record_cli_runs_and_reports(tmp_path: Path, clip: Path) -> None:
     [segment] = payload["segments"]
     assert Path(segment).is_file() and payload["stats"]["frames_recorded"] > 0
     assert payload["stats"]["can_recorded"] > 0
+
+
+def test_record_takes_the_vehicle_files_name_as_its_id(tmp_path: Path, clip: Path) -> None:
+    import json
+
+    vehicle = tmp_path / "truck.toml"
+    vehicle.write_text('[vehicle]\nname = "truck-042"\n', encoding="utf-8")
+    result = _cli(
+        "record", "--camera", str(clip), "--can-interface", "virtual", "--can-channel", "veh",
+        "--vehicle", str(vehicle), "-o", str(tmp_path / "o"), "--duration", "1", "--json",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    [segment] = json.loads(result.stdout)["segments"]
+    info = _cli("info", segment, "--json")
+    assert info.returncode == 0, info.stderr
+    assert json.loads(info.stdout)["metadata"]["vehicle_id"] == "truck-042"
+
+
+def test_record_refuses_a_bad_vehicle_file_in_one_line(tmp_path: Path, clip: Path) -> None:
+    vehicle = tmp_path / "truck.toml"
+    vehicle.write_text('[vehicle]\nname = "t"\n[gate]\nstale_ms = 5000\n', encoding="utf-8")
+    result = _cli(
+        "record", "--camera", str(clip), "--can-interface", "virtual", "--can-channel", "veh2",
+        "--vehicle", str(vehicle), "-o", str(tmp_path / "o"), "--duration", "1",
+    )  # fmt: skip
+    _one_error_line(result, "gate.stale_ms = 5000")
