@@ -285,7 +285,7 @@ class ZeroSpeedDetector:
 
         # The full trajectories as one n x window x 2 array, built once for every rule below.
         paths = self._tracks.full_paths()
-        disp = paths[:, -1, :] - paths[:, 0, :]
+        disp = paths[:, -1, :] - paths[:, 0, :]  # what displacements() gives, without a 2nd build
         # The image's own path over the window: where it went twice as far as a stuck
         # feature's jitter (2 x stuck_px), a trajectory that stayed within that jitter of
         # its start did not move with the scene.

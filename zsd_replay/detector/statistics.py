@@ -97,15 +97,14 @@ def never_moved(
     road goes where the image goes, be it away (a drive) or to and fro (a cab shake).
     ``stuck`` is that noise's allowance (the detector passes twice ``decision.stuck_px``).
     """
-    if isinstance(paths, np.ndarray):
-        a = paths  # already n x k x 2, as the detector keeps its full trajectories
-        if a.shape[0] == 0 or a.shape[1] == 0:
-            return np.ones(a.shape[0], np.bool_)
-        d = a - a[:, :1, :]
-        return np.asarray((np.hypot(d[..., 0], d[..., 1]) < stuck).all(axis=1), np.bool_)
-    if paths and len(paths[0]) and all(len(p) == len(paths[0]) for p in paths):
-        # Full-window trajectories all have the window's length: one array operation.
+    # Full-window trajectories all have the window's length (the detector hands them over
+    # as one n x k x 2 array): one array operation.
+    if isinstance(paths, np.ndarray) or (
+        paths and len(paths[0]) and all(len(p) == len(paths[0]) for p in paths)
+    ):
         a = np.asarray(paths, np.float64)
+        if a.size == 0:
+            return np.ones(a.shape[0], np.bool_)
         d = a - a[:, :1, :]
         return np.asarray((np.hypot(d[..., 0], d[..., 1]) < stuck).all(axis=1), np.bool_)
     out = np.zeros(len(paths), np.bool_)
@@ -127,14 +126,11 @@ def parallax_spread(
     about where the camera goes), not localisation noise or a rigid shake. Fewer than 10
     trajectories: 0.
     """
-    if isinstance(paths, np.ndarray):
-        if paths.shape[0] < 10 or paths.shape[1] < 2:
-            return 0.0
-        a = paths
-    else:
-        if len(paths) < 10 or any(len(p) != len(paths[0]) for p in paths) or len(paths[0]) < 2:
-            return 0.0
-        a = np.asarray(paths, np.float64)
+    if not isinstance(paths, np.ndarray) and any(len(p) != len(paths[0]) for p in paths):
+        return 0.0
+    a = np.asarray(paths, np.float64)
+    if a.ndim != 3 or a.shape[0] < 10 or a.shape[1] < 2:
+        return 0.0
     start = a[:, 0, :]
     disp = a[:, -1, :] - start
     x = np.column_stack([start - start.mean(axis=0), np.ones(len(start))])

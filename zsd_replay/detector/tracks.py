@@ -186,9 +186,5 @@ class TrackManager:
 
     def displacements(self) -> F64Array:
         """End minus start of each full-window trajectory, an n x 2 array in pixels."""
-        full = self.full_window()
-        if not full:
-            return np.zeros((0, 2), np.float64)
-        ends = np.array([t.points[-1] for t in full], np.float64)
-        starts = np.array([t.points[0] for t in full], np.float64)
-        return ends - starts
+        paths = self.full_paths()
+        return paths[:, -1, :] - paths[:, 0, :]
