@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections import deque
 from dataclasses import dataclass, replace
@@ -356,7 +355,7 @@ class ZeroSpeedDetector:
             keypoints=len(feats),
             matches=match.matches,
             inliers=match.inliers,
-            tracks=len(self._tracks.tracks),
+            tracks=len(self._tracks),
             full_tracks=stats.n,
             roi_px=roi,
             roi_profile=profile,
@@ -556,7 +555,7 @@ class ZeroSpeedDetector:
             keypoints=0,
             matches=0,
             inliers=0,
-            tracks=len(self._tracks.tracks),
+            tracks=len(self._tracks),
             full_tracks=0,
             roi_px=roi,
             roi_profile=profile,
@@ -596,19 +595,16 @@ class ZeroSpeedDetector:
         return UnknownReason.NONE
 
     def _overlay(self, feats: Features, match: MatchResult) -> Overlay:
-        seen = [t for t in self._tracks.tracks if t.missed == 0]
-        ends = list(itertools.accumulate(len(t.points) for t in seen))
+        ids, lengths, pos = self._tracks.seen()
         # One array sliced into views: an array per trajectory cost 1 ms a frame.
-        coords = itertools.chain.from_iterable(
-            itertools.chain.from_iterable(t.points for t in seen)
-        )
-        flat = np.fromiter(coords, np.float32, count=2 * ends[-1] if ends else 0).reshape(-1, 2)
+        flat = pos.astype(np.float32)
+        w = pos.shape[1]
         return Overlay(
             keypoints=feats.points.copy(),
             matched=feats.points[match.cur_idx].copy()
             if match.matches
             else np.zeros((0, 2), np.float32),
             inlier=match.inlier.copy(),
-            track_ids=tuple(t.id for t in seen),
-            track_points=tuple(flat[a:b] for a, b in zip([0, *ends], ends, strict=False)),
+            track_ids=tuple(ids.tolist()),
+            track_points=tuple(flat[k, w - n :] for k, n in enumerate(lengths.tolist())),
         )
