@@ -10,7 +10,7 @@ from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
 
 from tests.factories import make_result
 from zsd_replay.config import load_profile
-from zsd_replay.detector.result import MotionState, Overlay
+from zsd_replay.detector.result import MotionState, Overlay, TrackBlock
 from zsd_replay.recording import RecordingReader
 from zsd_replay.replay.annotations import encode_result_annotations, result_annotations
 from zsd_replay.replay.engine import ReplayOptions, replay_steps
@@ -31,6 +31,61 @@ def _overlay(rng: np.random.Generator, tracks: int, matched: int) -> Overlay:
             rng.uniform(0.0, 704.0, (int(n), 2)).astype(np.float32) for n in lengths
         ),
     )
+
+
+def _block_overlay(rng: np.random.Generator, tracks: int, matched: int, window: int) -> Overlay:
+    """An overlay as the detector makes it: trajectories as views of one block."""
+    lengths = rng.integers(1, window + 1, tracks).astype(np.intp)
+    block = rng.uniform(0.0, 704.0, (tracks, window, 2)).astype(np.float32)
+    # What lies before a row's first position is never drawn: zeros there change nothing.
+    block[np.arange(window) < (window - lengths)[:, None]] = 0.0
+    points = rng.uniform(0.0, 704.0, (matched, 2)).astype(np.float32)
+    return Overlay(
+        keypoints=points,
+        matched=points,
+        inlier=rng.random(matched) < 0.8,
+        track_ids=tuple(range(tracks)),
+        track_points=tuple(block[k, window - n :] for k, n in enumerate(lengths.tolist())),
+        track_block=TrackBlock(lengths, block),
+    )
+
+
+@pytest.mark.parametrize(("seed", "window"), [(0, 5), (1, 5), (2, 5), (3, 3), (4, 1), (5, 2)])
+def test_encoding_from_the_block_is_protobufs(seed: int, window: int) -> None:
+    rng = np.random.default_rng(seed)
+    tracks, matched = (0, 0) if seed == 0 else (int(rng.integers(1, 500)), 300)
+    overlay = _block_overlay(rng, tracks, matched, window)
+    result = make_result(MotionState.MOVING, overlay=overlay)
+    want = result_annotations(result, timestamp=seed).SerializeToString()
+    assert encode_result_annotations(result, timestamp=seed) == want
+
+
+def test_a_block_of_one_length_is_protobufs() -> None:
+    rng = np.random.default_rng(11)
+    overlay = _block_overlay(rng, 50, 10, 5)
+    assert overlay.track_block is not None
+    overlay.track_block.lengths[:] = 5
+    full = Overlay(
+        keypoints=overlay.keypoints,
+        matched=overlay.matched,
+        inlier=overlay.inlier,
+        track_points=tuple(overlay.track_block.positions),
+        track_block=overlay.track_block,
+    )
+    result = make_result(MotionState.STATIC, overlay=full)
+    want = result_annotations(result, timestamp=3).SerializeToString()
+    assert encode_result_annotations(result, timestamp=3) == want
+
+
+def test_a_zero_in_the_block_is_left_out_as_protobuf_leaves_it() -> None:
+    rng = np.random.default_rng(8)
+    overlay = _block_overlay(rng, 40, 30, 5)
+    assert overlay.track_block is not None
+    k = int(np.flatnonzero(overlay.track_block.lengths >= 2)[0])
+    overlay.track_block.positions[k, -1, 1] = 0.0
+    result = make_result(MotionState.VIBRATION, overlay=overlay)
+    want = result_annotations(result, timestamp=0).SerializeToString()
+    assert encode_result_annotations(result, timestamp=0) == want
 
 
 @pytest.mark.parametrize("seed", range(6))

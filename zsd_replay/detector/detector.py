@@ -39,6 +39,7 @@ from zsd_replay.detector.result import (
     Overlay,
     Roi,
     Thresholds,
+    TrackBlock,
     UnknownReason,
     VehicleSignals,
 )
@@ -596,9 +597,14 @@ class ZeroSpeedDetector:
 
     def _overlay(self, feats: Features, match: MatchResult) -> Overlay:
         ids, lengths, pos = self._tracks.seen()
-        # One array sliced into views: an array per trajectory cost 1 ms a frame.
+        # One array sliced into views: an array per trajectory cost 1 ms a frame. Most
+        # trajectories fill the window, and iterating the array gives their rows at C
+        # speed; only the shorter ones are sliced one by one.
         flat = pos.astype(np.float32)
         w = pos.shape[1]
+        views = list(flat)
+        for k in np.flatnonzero(lengths < w).tolist():
+            views[k] = flat[k, w - int(lengths[k]) :]
         return Overlay(
             keypoints=feats.points.copy(),
             matched=feats.points[match.cur_idx].copy()
@@ -606,5 +612,6 @@ class ZeroSpeedDetector:
             else np.zeros((0, 2), np.float32),
             inlier=match.inlier.copy(),
             track_ids=tuple(ids.tolist()),
-            track_points=tuple(flat[k, w - n :] for k, n in enumerate(lengths.tolist())),
+            track_points=tuple(views),
+            track_block=TrackBlock(lengths, flat),
         )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +18,7 @@ __all__ = [
     "ResultField",
     "Roi",
     "Thresholds",
+    "TrackBlock",
     "UnknownReason",
     "VehicleSignals",
 ]
@@ -176,15 +177,27 @@ FloatArray = npt.NDArray[np.float32]
 BoolArray = npt.NDArray[np.bool_]
 
 
+class TrackBlock(NamedTuple):
+    """Trajectories as one array: row k's positions are its last ``lengths[k]``, oldest first."""
+
+    lengths: npt.NDArray[np.intp]
+    positions: FloatArray  # n x window x 2
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class Overlay:
-    """Geometry for drawing: keypoints in full-frame pixels, inlier flags, live trajectories."""
+    """Geometry for drawing: keypoints in full-frame pixels, inlier flags, live trajectories.
+
+    ``track_block``, when the detector made the overlay, holds the same trajectories as
+    ``track_points`` in one array, for writers that encode them all at once.
+    """
 
     keypoints: FloatArray
     matched: FloatArray
     inlier: BoolArray
     track_ids: tuple[int, ...] = ()
     track_points: tuple[FloatArray, ...] = ()
+    track_block: TrackBlock | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -9,7 +9,7 @@ from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
 from foxglove_schemas_protobuf.Point2_pb2 import Point2
 from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
 
-from zsd_replay.detector.result import DetectorResult
+from zsd_replay.detector.result import DetectorResult, TrackBlock
 
 __all__ = [
     "INLIER_RGBA",
@@ -152,21 +152,84 @@ def encode_result_annotations(result: DetectorResult, *, timestamp: int) -> byte
     box = _roi_box(result, timestamp).SerializeToString()
     if overlay is None:
         return box
+    block = overlay.track_block
+    if block is not None:
+        return _encode_with_block(result, block, box, timestamp)
     tracks = [tr for tr in overlay.track_points if tr.shape[0] >= 2]
     flat = np.concatenate(tracks) if tracks else np.zeros((0, 2), np.float32)
     if not (np.all(overlay.matched) and np.all(flat)):
         return result_annotations(result, timestamp=timestamp).SerializeToString()
-    pieces = [box]
-    if overlay.matched.shape[0]:
-        head = _head(PointsAnnotation.POINTS, timestamp)
-        points = _point_rows(overlay.matched.astype(np.float64)).tobytes()
-        entries = np.frombuffer(_INLIER_ENTRY + _OUTLIER_ENTRY, np.uint8).reshape(2, -1)
-        colours = entries[np.where(overlay.inlier, 0, 1)].tobytes()
-        body = len(head) + len(points) + len(colours) + len(_POINTS_TAIL)
-        pieces += [_wrapped(body), head, points, colours, _POINTS_TAIL]
+    pieces = [box, *_matched_pieces(result, timestamp)]
     if tracks:
         pieces.append(_encode_tracks(tracks, flat, timestamp))
     return b"".join(pieces)
+
+
+def _matched_pieces(result: DetectorResult, timestamp: int) -> list[bytes]:
+    """The POINTS annotation of the matched keypoints (none without matches), in pieces."""
+    overlay = result.overlay
+    if overlay is None or not overlay.matched.shape[0]:
+        return []
+    head = _head(PointsAnnotation.POINTS, timestamp)
+    points = _point_rows(overlay.matched.astype(np.float64)).tobytes()
+    entries = np.frombuffer(_INLIER_ENTRY + _OUTLIER_ENTRY, np.uint8).reshape(2, -1)
+    colours = entries[np.where(overlay.inlier, 0, 1)].tobytes()
+    body = len(head) + len(points) + len(colours) + len(_POINTS_TAIL)
+    return [_wrapped(body), head, points, colours, _POINTS_TAIL]
+
+
+def _encode_with_block(
+    result: DetectorResult, block: TrackBlock, box: bytes, timestamp: int
+) -> bytes:
+    """:func:`encode_result_annotations` from the trajectories as one array (the detector's).
+
+    The same bytes as from ``track_points``, without a Python step per trajectory.
+    """
+    overlay = result.overlay
+    assert overlay is not None
+    lengths, positions = block
+    strips = lengths >= 2
+    lengths, positions = lengths[strips], positions[strips]
+    w = positions.shape[1] if positions.ndim == 3 else 0
+    filled = np.arange(w) >= (w - lengths)[:, None]
+    if not (np.all(overlay.matched) and np.all(positions[filled])):
+        return result_annotations(result, timestamp=timestamp).SerializeToString()
+    pieces = [box, *_matched_pieces(result, timestamp)]
+    if lengths.shape[0]:
+        pieces.append(_encode_block(lengths, positions, timestamp))
+    return b"".join(pieces)
+
+
+def _encode_block(
+    lengths: npt.NDArray[np.intp], positions: npt.NDArray[np.float32], timestamp: int
+) -> bytes:
+    """The LINE_STRIP annotations of a block's rows (each its last ``lengths[k]`` positions).
+
+    Every strip of one length encodes to the same bytes but its points, so each strip is
+    a row of one table (prefix, points, tail, then padding to the longest) and each
+    length's rows are written at once; the rows without their padding are the encoding.
+    """
+    head = _head(PointsAnnotation.LINE_STRIP, timestamp)
+    tail = np.frombuffer(_TRACK_TAIL, np.uint8)
+    w = positions.shape[1]
+    rows = _point_rows(positions.astype(np.float64))  # n x w x 20
+    unique = np.unique(lengths).tolist()
+    prefixes = {
+        n: np.frombuffer(_wrapped(len(head) + n * _POINT_BYTES + tail.size) + head, np.uint8)
+        for n in unique
+    }
+    sizes = {n: prefix.size + n * _POINT_BYTES + tail.size for n, prefix in prefixes.items()}
+    table = np.empty((lengths.shape[0], max(sizes.values())), np.uint8)
+    for n, prefix in prefixes.items():
+        idx = np.flatnonzero(lengths == n) if len(unique) > 1 else slice(None)
+        p, q = prefix.size, prefix.size + n * _POINT_BYTES
+        table[idx, :p] = prefix
+        table[idx, p:q] = rows[idx, w - n :].reshape(-1, n * _POINT_BYTES)
+        table[idx, q : sizes[n]] = tail
+    if len(unique) == 1:
+        return table.tobytes()
+    size = np.array([sizes[n] for n in unique], np.int64)[np.searchsorted(unique, lengths)]
+    return table[np.arange(table.shape[1]) < size[:, None]].tobytes()
 
 
 def _encode_tracks(
