@@ -1064,6 +1064,9 @@ def _batch_progress(total: int) -> Iterator[Callable[[BatchRow], None]]:
 @click.option(
     "--cuts", is_flag=True, help="With --report: an .rrd of each event beside the report."
 )
+@click.option(
+    "--overlays", is_flag=True, help="Also write the overlays into each NAME.results.mcap."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @handle_errors
 def batch(
@@ -1077,6 +1080,7 @@ def batch(
     table_format: str,
     report_dir: Path | None,
     cuts: bool,
+    overlays: bool,
     as_json: bool,
 ) -> None:
     """Replay many RECORDINGS (.mcap files or directories) in parallel into OUTDIR.
@@ -1100,6 +1104,7 @@ def batch(
         ray_address=ray_address,
         table_format=table_format,
         progress=_batch_progress,
+        overlays=overlays,
     )
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))

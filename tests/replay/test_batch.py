@@ -155,6 +155,35 @@ def test_run_batch_collects_tracks_progress_and_uses_the_pool(fleet, single_dige
     _assert_batch(report.to_json(), tmp_path / "out", single_digests)
 
 
+def test_batch_writes_overlays_only_when_asked_and_the_results_stay_the_same(
+    fleet, single_digests, tmp_path
+):
+    files = [str(fleet / f"{name}.mcap") for name in GOOD]
+    runs = {}
+    for flag in ([], ["--overlays"]):
+        outdir = tmp_path / ("with" if flag else "without")
+        result = CliRunner().invoke(
+            main, ["batch", *files, "-o", str(outdir), "--workers", "1", "--json", *flag]
+        )
+        assert result.exit_code == 0, result.output
+        rows = json.loads(result.stdout)["rows"]
+        assert {r["name"]: r["digest"] for r in rows} == single_digests
+        runs[bool(flag)] = outdir
+    for name in GOOD:
+        counts = {}
+        for flag, outdir in runs.items():
+            with (outdir / f"{name}.results.mcap").open("rb") as f:
+                reader = RecordingReader(f)
+                results = list(reader.messages([t.DETECTOR_RESULT]))
+                drawn = list(reader.messages([t.CAMERA_ANNOTATIONS]))
+            counts[flag] = (len(results), len(drawn))
+            triage = json.loads((outdir / f"{name}.triage.json").read_text(encoding="utf-8"))
+            assert triage["digest"] == single_digests[name]
+        assert counts == {False: (12, 0), True: (12, 12)}
+        without, with_ = (runs[f] / f"{name}.triage.json" for f in (False, True))
+        assert without.read_bytes() == with_.read_bytes()
+
+
 def test_the_engine_follows_the_ray_address() -> None:
     assert engine_for(None) is BatchEngine.POOL
     assert engine_for("local") is BatchEngine.RAY

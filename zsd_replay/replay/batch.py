@@ -178,13 +178,16 @@ def replay_one(
     config: DetectorConfig,
     cv_threads: int = 0,
     gate_config: GateConfig | None = None,
+    overlays: bool = False,
 ) -> BatchRow:
     """Replay one recording into ``outdir``; the per-recording task of every engine.
 
     Expected failures (a missing, unreadable or corrupt recording) come back in the row's
     ``error`` and leave no partial output; ``cv_threads`` > 0 caps OpenCV's threads so that
     parallel workers do not oversubscribe the cores (results do not depend on it);
-    ``gate_config`` is the vehicle's gate (``None``: the defaults).
+    ``gate_config`` is the vehicle's gate (``None``: the defaults). The results file has
+    no overlays unless ``overlays``: it holds no camera frames to draw them on, and the
+    report's moments open the recording itself (``view``, ``--cuts``), which draws its own.
     """
     import cv2
 
@@ -215,6 +218,7 @@ def replay_one(
                 jsonl=lines,
                 keep_results=True,
                 gate_config=gate_config,
+                overlays=overlays,
             )
             # The fleet report is built from this, so that it never replays again.
             found = triage_of(reader, report, name=name, path=path)
@@ -258,10 +262,12 @@ def _run_pool(
     workers: int,
     cv: int,
     done: Done,
+    overlays: bool,
 ) -> Iterator[tuple[int, BatchRow]]:
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         pending: dict[Future[BatchRow], Task] = {
-            pool.submit(replay_one, path, outdir, config, cv, gate): (i, path) for i, path in tasks
+            pool.submit(replay_one, path, outdir, config, cv, gate, overlays): (i, path)
+            for i, path in tasks
         }
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -333,12 +339,14 @@ def _run_ray(
     cv: int,
     done: Done,
     address: str | None,
+    overlays: bool,
 ) -> Iterator[tuple[int, BatchRow]]:
     with ray_session(address, workers) as ray:
         remote = ray.remote(num_cpus=1, max_retries=0)(replay_one)
         config_ref = ray.put(config)
         pending = {
-            remote.remote(path, outdir, config_ref, cv, gate): (i, path) for i, path in tasks
+            remote.remote(path, outdir, config_ref, cv, gate, overlays): (i, path)
+            for i, path in tasks
         }
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
@@ -395,6 +403,7 @@ def batch_replay(
     ray_address: str | None = None,
     on_done: Callable[[BatchRow], None] | None = None,
     table_format: TableFormat | str = TableFormat.CSV,
+    overlays: bool = False,
 ) -> BatchReport:
     """Replay every recording of ``paths`` into ``outdir`` with ``workers`` in parallel.
 
@@ -403,7 +412,7 @@ def batch_replay(
     cluster at ``ray_address`` (``"auto"`` or ``host:port``). ``on_done`` sees each row as
     its recording finishes; ``gate_config`` is the vehicle's gate. Writes
     ``outdir/batch.csv`` (and ``batch.parquet`` with ``table_format="parquet"``); rows keep
-    the order of ``paths``.
+    the order of ``paths``. ``overlays`` writes the overlays into the results files too.
     """
     try:
         kind = BatchEngine(engine)
@@ -437,9 +446,11 @@ def batch_replay(
     start = time.perf_counter()
     if tasks:
         runs = (
-            _run_pool(tasks, str(outdir), config, gate_config, workers, cv, done)
+            _run_pool(tasks, str(outdir), config, gate_config, workers, cv, done, overlays)
             if kind is BatchEngine.POOL
-            else _run_ray(tasks, str(outdir), config, gate_config, workers, cv, done, ray_address)
+            else _run_ray(
+                tasks, str(outdir), config, gate_config, workers, cv, done, ray_address, overlays
+            )
         )
         for i, row in runs:
             rows[i] = row
@@ -517,6 +528,7 @@ def run_batch(
     ray_address: str | None = None,
     table_format: TableFormat | str = TableFormat.CSV,
     progress: ProgressFactory | None = None,
+    overlays: bool = False,
 ) -> BatchReport:
     """``batch_replay`` of ``paths`` (see ``collect_recordings``), on Ray given ``ray_address``.
 
@@ -534,4 +546,5 @@ def run_batch(
             ray_address=ray_address,
             on_done=on_done,
             table_format=table_format,
+            overlays=overlays,
         )

@@ -165,6 +165,7 @@ def run_replay(
     on_frame: Callable[[FrameStep], None] | None = None,
     gate_config: GateConfig | None = None,
     keep_results: bool = False,
+    overlays: bool = True,
 ) -> ReplayReport:
     """Replay ``reader``'s recording through a fresh detector built from ``config``.
 
@@ -172,7 +173,8 @@ def run_replay(
     an attachment, and with ``copy_inputs`` every input message too); ``jsonl`` one JSON
     object per frame. ``on_frame`` sees every step (progress, a viewer). The AEB gate runs
     over the recording's brake requests (``report.gate``); with ``keep_results`` the report
-    keeps every result too (without overlays), for the event finder.
+    keeps every result too (without overlays), for the event finder. Without ``overlays``
+    the results file has no ``/camera/annotations`` and the detector draws none.
     """
     options = options or ReplayOptions()
     camera = resolve_camera_topic(reader, options.camera_topic)
@@ -183,7 +185,7 @@ def run_replay(
             results,
             metadata=_metadata(reader, config),
             config_toml=config_to_toml(config),
-            annotations=True,
+            annotations=overlays,
             copy_inputs=copy_inputs,
         )
         if results is not None
@@ -210,7 +212,7 @@ def run_replay(
         nonlocal undecodable
         undecodable += 1
 
-    if mcap is not None and not options.overlay:
+    if mcap is not None and overlays and not options.overlay:
         options = replace(options, overlay=True)  # the results file carries overlays
     steps = replay_steps(
         reader,
