@@ -461,3 +461,15 @@ def test_a_spread_far_beyond_any_cab_shake_is_not_standing(spread_state, state):
             assert b.reason is (UnknownReason.SPREAD if state == "unknown" else UnknownReason.NONE)
         else:
             assert b.state is a.state
+
+
+@pytest.mark.parametrize("shape", [(490, 500), (1, 1), (3, 7), (720, 1280)])
+def test_the_mean_grey_level_is_numpys_to_the_bit(shape: tuple[int, int]) -> None:
+    from zsd_replay.detector.detector import _mean_level
+
+    rng = np.random.default_rng(shape[0])
+    frame = rng.integers(0, 256, (shape[0] + 10, shape[1] + 10), dtype=np.uint8)
+    crop = frame[5 : 5 + shape[0], 3 : 3 + shape[1]]  # a view, as the detector's ROI is
+    assert _mean_level(crop) == float(crop.mean())
+    bright = np.full(shape, 255, np.uint8)
+    assert _mean_level(bright) == float(bright.mean()) == 255.0

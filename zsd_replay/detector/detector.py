@@ -69,6 +69,18 @@ def _ms(start: int, end: int) -> float:
     return (end - start) / 1e6
 
 
+def _mean_level(image: npt.NDArray[Any]) -> float:
+    """The mean grey level, as ``image.mean()`` gives it.
+
+    For 8-bit pixels OpenCV's sum is the same integer numpy's float sum reaches (every
+    partial sum is an integer well under 2**53), so the division gives the same float,
+    at a fifteenth of the cost (0.2 ms a frame on the ROI of a 704x576 frame).
+    """
+    if image.dtype == np.uint8 and image.ndim == 2 and image.size:
+        return float(cv2.sumElems(image)[0]) / image.size
+    return float(image.mean())
+
+
 @dataclass(frozen=True, slots=True)
 class _Launch:
     """A launch the onset rule saw, held while the image stays past the envelope it left.
@@ -576,7 +588,7 @@ class ZeroSpeedDetector:
         d = self.config.decision
         window = self.config.tracks.window
         if d.light_jump > 0.0:
-            brightness = float(crop.mean())
+            brightness = _mean_level(crop)
             last = self._last_brightness
             self._last_brightness = brightness
             if last is not None and abs(brightness - last) > d.light_jump:
