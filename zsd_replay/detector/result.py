@@ -189,7 +189,8 @@ class Overlay:
     """Geometry for drawing: keypoints in full-frame pixels, inlier flags, live trajectories.
 
     ``track_block``, when the detector made the overlay, holds the same trajectories as
-    ``track_points`` in one array, for writers that encode them all at once.
+    ``track_points`` in one array, for writers that encode them all at once (the encoder
+    prefers it: an overlay made with other ``track_points`` must leave it ``None``).
     """
 
     keypoints: FloatArray
