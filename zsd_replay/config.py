@@ -261,6 +261,11 @@ class DecisionConfig:
     spread_state: str = field(
         default="moving", metadata={**_choices("moving", "unknown"), "digest_unless": "moving"}
     )
+    # Ours, per vehicle: False when the camera cannot tell standing from creeping at all
+    # (``calibrate`` found that 0.3 km/h moves its image less than the tracker resolves):
+    # every standing window is then unknown (reason "unresolved"), so the gate never
+    # suppresses a brake on this camera. Left at True in the profiles; out of the digest.
+    standing_resolvable: bool = field(default=True, metadata={"digest_unless": True})
     # Ours: a spread that is parallax, not shake. A rigid cab shake moves the image nearly
     # uniformly; a camera that travels sees near things move more than far ones, and a
     # forward camera's image expands about where it goes. The trajectories' start-to-end

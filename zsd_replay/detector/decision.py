@@ -111,6 +111,7 @@ def frame_thresholds(
         steady_without_tracks=d.steady_without_tracks,
         spread_max=d.spread_max_px,
         spread_state=d.spread_state,
+        standing_resolvable=d.standing_resolvable,
         mean=mean,
         sigma=d.sigma_threshold_px,
         shake=d.shake_threshold_px * k,
@@ -141,8 +142,9 @@ def decide(ev: Evidence, th: Thresholds) -> Decision:
     turns standing into moving; with ``steady_moving`` a steady one-way global motion
     does too. Then the evidence's problem: with too few trajectories a steady motion is
     still moving (``steady_without_tracks``), and any other problem is ``unknown``. A
-    standing window spread wider than ``spread_max`` is ``spread_state``; last, a camera
-    fault makes the frame ``unknown`` whatever the rest says.
+    standing window spread wider than ``spread_max`` is ``spread_state``; a standing window
+    on a camera that cannot resolve standing is ``unknown``; last, a camera fault makes the
+    frame ``unknown`` whatever the rest says.
     """
     state = classify(
         ev.mean,
@@ -176,6 +178,10 @@ def decide(ev: Evidence, th: Thresholds) -> Decision:
             state = MotionState.MOVING
         else:
             state, reason = MotionState.UNKNOWN, UnknownReason.SPREAD
+    if not th.standing_resolvable and state.standing:
+        # Calibration found this camera's image moves less at 0.3 km/h than the tracker
+        # resolves: its "standing" is no evidence of a standstill (when in doubt, brake).
+        state, reason = MotionState.UNKNOWN, UnknownReason.UNRESOLVED
     if ev.health is not UnknownReason.NONE:
         # The window restarted at this frame: its own fault is why it is unknown.
         state, reason = MotionState.UNKNOWN, ev.health

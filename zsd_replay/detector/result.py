@@ -46,6 +46,8 @@ class UnknownReason(str, enum.Enum):
     ``FRAME_GAP`` a frame time more than a few frame periods after the last frame of the
     window, ``RESOLUTION_CHANGE`` a frame of another size than the window's. ``SPREAD``:
     the trajectories disagree far beyond any cab shake (``decision.spread_max_px``).
+    ``UNRESOLVED``: a standing window on a camera that cannot tell standing from creeping
+    (``decision.standing_resolvable`` false, written by ``calibrate``).
     """
 
     NONE = ""
@@ -61,6 +63,7 @@ class UnknownReason(str, enum.Enum):
     FRAME_GAP = "frame_gap"
     RESOLUTION_CHANGE = "resolution_change"
     SPREAD = "spread"
+    UNRESOLVED = "unresolved"
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,6 +150,9 @@ class Thresholds:
     steady_without_tracks: bool = False  # ... also with fewer than min_tracks trajectories
     spread_max: float = 0.0  # a standing window spread wider is no cab shake; 0: off
     spread_state: str = "moving"  # what such a window is: moving or unknown
+    # False: this camera cannot tell standing from creeping, a standing window is unknown.
+    # Not carried into JSON or protobuf (the reason "unresolved" says it on the result).
+    standing_resolvable: bool = True
 
     def onset_bar(self, envelope: float) -> float:
         """How far past an envelope of this extent (px) the onset rule asks the image to go."""

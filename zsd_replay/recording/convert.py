@@ -47,6 +47,7 @@ _REASON_TO_PB = MappingProxyType(
         UnknownReason.FRAME_GAP: pb.UnknownReason.UNKNOWN_REASON_FRAME_GAP,
         UnknownReason.RESOLUTION_CHANGE: pb.UnknownReason.UNKNOWN_REASON_RESOLUTION_CHANGE,
         UnknownReason.SPREAD: pb.UnknownReason.UNKNOWN_REASON_SPREAD,
+        UnknownReason.UNRESOLVED: pb.UnknownReason.UNKNOWN_REASON_UNRESOLVED,
     }
 )
 _REASON_FROM_PB = MappingProxyType({v: k for k, v in _REASON_TO_PB.items()})

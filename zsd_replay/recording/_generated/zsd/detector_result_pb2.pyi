@@ -22,6 +22,7 @@ class UnknownReason(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     UNKNOWN_REASON_FRAME_GAP: _ClassVar[UnknownReason]
     UNKNOWN_REASON_RESOLUTION_CHANGE: _ClassVar[UnknownReason]
     UNKNOWN_REASON_SPREAD: _ClassVar[UnknownReason]
+    UNKNOWN_REASON_UNRESOLVED: _ClassVar[UnknownReason]
 UNKNOWN_REASON_NONE: UnknownReason
 UNKNOWN_REASON_WARMUP: UnknownReason
 UNKNOWN_REASON_FEW_TRACKS: UnknownReason
@@ -35,6 +36,7 @@ UNKNOWN_REASON_TIME_BACKWARDS: UnknownReason
 UNKNOWN_REASON_FRAME_GAP: UnknownReason
 UNKNOWN_REASON_RESOLUTION_CHANGE: UnknownReason
 UNKNOWN_REASON_SPREAD: UnknownReason
+UNKNOWN_REASON_UNRESOLVED: UnknownReason
 
 class Roi(_message.Message):
     __slots__ = ("x0", "y0", "x1", "y1")
