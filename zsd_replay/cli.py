@@ -641,6 +641,14 @@ def _recording_paths(items: tuple[Path, ...]) -> list[Path]:
     type=click.Path(path_type=Path, file_okay=False),
     help="Write a Markdown report with confusion-matrix PNGs here.",
 )
+@click.option(
+    "--vehicle-for",
+    "vehicle_for",
+    multiple=True,
+    metavar="MOUNT=FILE",
+    help="Also score a 'vehicles' column: recordings of MOUNT run with this vehicle file "
+    "(repeatable; other mounts run the default profile). Alone, the only column.",
+)
 @_topic_map_option
 @click.option("--json", "as_json", is_flag=True, help="Print the scores as JSON.")
 @handle_errors
@@ -649,6 +657,7 @@ def eval_command(
     profiles: tuple[str, ...],
     config_paths: tuple[Path, ...],
     report_dir: Path | None,
+    vehicle_for: tuple[str, ...],
     topic_map: Path | None,
     as_json: bool,
 ) -> None:
@@ -660,11 +669,20 @@ def eval_command(
     """
     from zsd_replay.config import PROFILES, load_config, load_profile
     from zsd_replay.evaluation import evaluate
+    from zsd_replay.evaluation.per_mount import PerMount, parse_vehicle_for
     from zsd_replay.evaluation.report import format_tables, write_report
+    from zsd_replay.vehicle_config import load_vehicle
 
     paths = _recording_paths(recordings)
-    configs = [load_profile(p) for p in (profiles or (() if config_paths else PROFILES))]
+    alone = config_paths or vehicle_for
+    configs: list[DetectorConfig | PerMount] = [
+        load_profile(p) for p in (profiles or (() if alone else PROFILES))
+    ]
     configs += [load_config(p) for p in config_paths]
+    if vehicle_for:
+        files = parse_vehicle_for(vehicle_for)
+        chosen = {m: load_vehicle(f).detector for m, f in files.items()}
+        configs.append(PerMount("vehicles", load_profile("default"), chosen))
     total = len(paths) * len(configs)
     with _frame_progress(total, "evaluating") as progress:
         run = evaluate(
@@ -1345,6 +1363,11 @@ def events(
 @_profile_option
 @_vehicle_option
 @_topic_map_option
+@click.option(
+    "--mask-only",
+    is_flag=True,
+    help="Learn the mask alone (a drive without CAN speed), not the motion sensitivity.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print what was learned as JSON.")
 @handle_errors
 def calibrate(
@@ -1354,17 +1377,21 @@ def calibrate(
     profile: str,
     vehicle_path: Path | None,
     topic_map: Path | None,
+    mask_only: bool,
     as_json: bool,
 ) -> None:
-    """Learn the vehicle's mask from a drive in RECORDING and write it into a vehicle file.
+    """Learn the vehicle's mask and motion sensitivity from a drive in RECORDING.
 
-    The image regions that stay still while the scene moves (CAN speed at or above 5 km/h,
-    or the detector's moving frames without one): hood, cab, mirror arms, visor, burned-in
-    text. The mask goes into every ROI profile of the file's detector; its other keys and
-    comments stay as they were. A short drive can take a vehicle followed at a steady
-    distance for part of the truck: calibrate on a drive of minutes.
+    The mask: the image regions that stay still while the scene moves (CAN speed at or
+    above 5 km/h, or the detector's moving frames without one): hood, cab, mirror arms,
+    visor, burned-in text; it goes into every ROI profile of the file's detector. The
+    sensitivity (needs CAN speed at 4-20 km/h): the camera's px per km/h, which sets the
+    mean threshold to 0.3 km/h, or says the camera cannot resolve standing. The file's other
+    keys and comments stay as they were. Calibrate on a drive of minutes.
     """
-    from zsd_replay.replay.calibrate import calibrate_recording, write_vehicle_mask
+    from zsd_replay.atomic import write_text
+    from zsd_replay.replay.calibrate import calibrate_recording, vehicle_text_with_mask
+    from zsd_replay.replay.sensitivity import calibrate_sensitivity
     from zsd_replay.sources.inputs import open_input
 
     target = output if output is not None else vehicle_path
@@ -1373,16 +1400,37 @@ def calibrate(
     cfg, _ = _setup(None, profile, vehicle_path)
     with open_input(recording, topic_map=topic_map) as reader:
         found = calibrate_recording(reader, cfg, min_pairs=min_pairs)
-    profiles = write_vehicle_mask(
+    text, profiles = vehicle_text_with_mask(
         target, found, base=vehicle_path, name=recording.stem, profile=profile
     )
+    sens = None
+    if not mask_only:
+        with open_input(recording, topic_map=topic_map) as reader:
+            text, sens = calibrate_sensitivity(reader, text, target)
+    write_text(target, text)
     if as_json:
-        click.echo(json.dumps({**found.to_dict(), "profiles": profiles, "output": str(target)}))
+        payload = {**found.to_dict(), "profiles": profiles, "output": str(target)}
+        click.echo(json.dumps({**payload, "sensitivity": sens.to_dict() if sens else None}))
+        return
+    click.echo(
+        f"{target}: {len(found.rects)} mask rectangles ({found.cells} of "
+        f"{found.grid[0] * found.grid[1]} cells) in ROI profiles {', '.join(profiles)}, "
+        f"from {found.pairs} moving frame pairs ({found.basis})"
+    )
+    if sens is None:
+        click.echo("sensitivity: not learned (--mask-only); the profile's mean threshold stays")
+    elif not sens.resolvable:
+        click.echo(
+            f"sensitivity: {sens.px_per_kmh:.3f} px per km/h (the {sens.quantile:.0%} quantile "
+            f"of {sens.frames} frames): 0.3 km/h is {sens.learned_px:.3f} px, under the "
+            f"{sens.to_dict()['resolve_px']:g} px the tracker resolves: standing is unknown "
+            "on this camera (standing_resolvable = false), no brake is suppressed"
+        )
     else:
         click.echo(
-            f"{target}: {len(found.rects)} mask rectangles ({found.cells} of "
-            f"{found.grid[0] * found.grid[1]} cells) in ROI profiles {', '.join(profiles)}, "
-            f"from {found.pairs} moving frame pairs ({found.basis})"
+            f"sensitivity: {sens.px_per_kmh:.3f} px per km/h (the {sens.quantile:.0%} quantile "
+            f"of {sens.frames} frames, median {sens.median_px_per_kmh:.3f}): mean threshold "
+            f"{sens.threshold_px:.3f} px (profile {sens.profile_px:g})"
         )
 
 

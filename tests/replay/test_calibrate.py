@@ -143,7 +143,9 @@ def test_calibrate_on_the_real_dashcam_finds_the_hood_and_not_the_road(
     660-690 px of 720; the ROI's bottom 10 % leaves most of it out already). 38 frames,
     no CAN: the detector's moving frames are the basis."""
     out = tmp_path / "car.toml"
-    result = invoke("calibrate", str(highway), "-o", str(out), "--min-pairs", "20", "--json")
+    result = invoke(
+        "calibrate", str(highway), "-o", str(out), "--min-pairs", "20", "--json", "--mask-only"
+    )
     assert result.exit_code == 0, result.output
     found = json.loads(result.output)
     assert found["basis"] == "detector"

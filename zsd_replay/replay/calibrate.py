@@ -49,7 +49,9 @@ __all__ = [
     "calibrate_recording",
     "cells_to_rects",
     "check_written",
+    "read_toml_text",
     "set_mask",
+    "vehicle_text_with_mask",
     "write_vehicle_mask",
 ]
 
@@ -369,6 +371,22 @@ def write_vehicle_mask(
     is checked to load as a vehicle before it replaces ``output`` atomically. With no file
     to start from, a new one names ``name`` and ``profile``.
     """
+    edited, profiles = vehicle_text_with_mask(
+        output, calibration, base=base, name=name, profile=profile
+    )
+    write_text(output, edited)
+    return profiles
+
+
+def vehicle_text_with_mask(
+    output: Path,
+    calibration: Calibration,
+    *,
+    base: Path | None = None,
+    name: str = "vehicle",
+    profile: str = "default",
+) -> tuple[str, list[str]]:
+    """The text :func:`write_vehicle_mask` would write, checked, and the profiles it set."""
     from zsd_replay.vehicle_config import parse_vehicle
 
     source = base if base is not None else output if output.exists() else None
@@ -387,8 +405,7 @@ def write_vehicle_mask(
     check_written(edited, table, profiles, calibration.rects)
     # The file must load as a vehicle before it replaces the old one.
     parse_vehicle(read_toml_text(edited), source=str(output), base_dir=output.parent)
-    write_text(output, edited)
-    return profiles
+    return edited, profiles
 
 
 def read_toml_text(text: str) -> dict[str, Any]:

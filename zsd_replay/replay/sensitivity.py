@@ -1,0 +1,333 @@
+"""``calibrate``: the camera's motion sensitivity, learned from a drive with CAN speed.
+
+The standing rule compares the trajectories' mean displacement over the window (in px at
+``reference_width`` and ``reference_fps``, the units ``frame_thresholds`` scales from) with
+``mean_threshold_px``. The profile's 2.05 px was set for a blind-spot camera looking down at
+the ground 1-2 m away; a forward, side or rear camera sees the ground and objects 5-50 m
+away and its image moves a fraction of that at the same speed. Here that statistic is
+divided by the CAN speed over the window, frame by frame, where the speed is valid and
+inside ``band_kmh``:
+
+- 3 km/h and up: the wheel-speed sensors (CCVS1) read 0 below about 3 km/h, and OBD-II
+  speed comes in 1 km/h steps; every frame of the window must have a valid speed in the
+  band, so a window half under it is left out;
+- 8 km/h at most: the ratio must be the one of a creep, where every feature tracks. Faster,
+  a horizon camera's near field moves several px a frame and its features stop tracking:
+  on the simulator's rear camera 380 full trajectories at 4 km/h, 200 at 11 km/h, and the
+  survivors (the far field) give 0.31 px per km/h where 4 km/h gives 0.9-1.5 and a 2.5 km/h
+  creep 1.3. A band reaching 20 km/h would learn the far field's ratio and set the
+  threshold under what the tracker resolves for a camera that sees creep well.
+
+Of those ratios the ``quantile`` (5 %) is kept: the fewest px per km/h (open road, far
+field, few near features) is the case in which a creep must still be seen, and the 5 %
+quantile rather than the minimum keeps one window that lost its features from deciding.
+The mean threshold becomes ``STANDING_BELOW_KMH`` (0.3 km/h, the issue's band) times that
+ratio, never above the profile's own (a calibration may only move frames toward
+``moving``, the side that lets the brake through).
+
+When that threshold is under ``RESOLVE_PX`` (0.2 px) the camera cannot tell standing from
+creeping: a still scene's window mean is 0.05 px from the tracker's noise alone (0.03-0.04 px
+a frame at both ends of every trajectory), an idling cab's shake 0.1-0.4 px on the horizon
+mounts, and a creep at 0.3 km/h that moves the image less than four times the noise is
+lost in it (the forward camera: 0.15 px). The vehicle file then says
+``standing_resolvable = false`` and keeps the profile's threshold: every window the
+detector would call standing is ``unknown`` (reason ``unresolved``), so the gate never
+suppresses a brake on this camera. When in doubt, brake.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from zsd_replay.config import DetectorConfig
+from zsd_replay.errors import ConfigError
+from zsd_replay.recording import RecordingReader
+from zsd_replay.recording import topics as t
+from zsd_replay.recording.records import present
+from zsd_replay.replay.calibrate import CalibrationError
+from zsd_replay.replay.engine import replay_steps
+
+__all__ = [
+    "BAND_KMH",
+    "CALIBRATED_KEYS",
+    "QUANTILE",
+    "RESOLVE_PX",
+    "STANDING_BELOW_KMH",
+    "Sensitivity",
+    "SpeedRatios",
+    "calibrate_sensitivity",
+    "measure_sensitivity",
+    "set_decision_keys",
+    "without_calibrated_keys",
+]
+
+STANDING_BELOW_KMH = 0.3
+"""The slowest creep the gate must never take for a standstill (the issue's band)."""
+BAND_KMH = (3.0, 8.0)
+"""CAN speeds (km/h) at which the ratio is measured: see the module docstring."""
+QUANTILE = 0.05
+"""The low quantile of the drive's px per km/h that the threshold is set from."""
+RESOLVE_PX = 0.2
+"""Under this mean threshold (px at the reference size and rate) standing is not resolved."""
+MIN_FRAMES = 50
+"""Fewest frames in the band to learn from (2 s at 25 fps)."""
+CALIBRATED_KEYS = ("mean_threshold_px", "standing_resolvable")
+"""The ``[detector.decision]`` keys that calibrate owns in a vehicle file."""
+
+
+class SpeedRatios:
+    """Per frame, the window's mean displacement per km/h of CAN speed (pure: numbers in).
+
+    Feed each frame with :meth:`add`; a ratio is kept only when every frame of the window
+    had a valid CAN speed inside the band and the detector measured the window.
+    """
+
+    def __init__(self, window: int, band_kmh: tuple[float, float] = BAND_KMH) -> None:
+        self.band_kmh = band_kmh
+        self._speeds: deque[float | None] = deque(maxlen=window)
+        self.ratios: list[float] = []
+        self.speeds: list[float] = []
+
+    def add(self, speed_kmh: float | None, mean_ref_px: float | None) -> None:
+        """Take the next frame: its CAN speed and the window's mean at the reference size.
+
+        ``speed_kmh`` None: not valid; ``mean_ref_px`` None: the window was not measured.
+        """
+        lo, hi = self.band_kmh
+        ok = speed_kmh is not None and math.isfinite(speed_kmh) and lo <= speed_kmh <= hi
+        self._speeds.append(speed_kmh if ok else None)
+        full = len(self._speeds) == self._speeds.maxlen
+        if mean_ref_px is None or not full or any(v is None for v in self._speeds):
+            return
+        speed = float(np.mean([v for v in self._speeds if v is not None]))
+        self.ratios.append(mean_ref_px / speed)
+        self.speeds.append(speed)
+
+
+@dataclass(frozen=True, slots=True)
+class Sensitivity:
+    """What calibrate learned of the camera's motion sensitivity, and what it writes."""
+
+    px_per_kmh: float  # at the quantile, px over the window at the reference size and rate
+    median_px_per_kmh: float
+    quantile: float
+    frames: int  # frames whose ratio was used
+    band_kmh: tuple[float, float]
+    speed_range_kmh: tuple[float, float]  # the CAN speeds the used frames had
+    learned_px: float  # STANDING_BELOW_KMH x px_per_kmh
+    profile_px: float  # the profile's own mean threshold, the ceiling
+    resolvable: bool  # learned_px >= RESOLVE_PX
+
+    @property
+    def threshold_px(self) -> float:
+        """The mean threshold the vehicle runs with (the profile's when unresolved)."""
+        if not self.resolvable:
+            return self.profile_px
+        return min(self.learned_px, self.profile_px)
+
+    def keys(self) -> dict[str, Any]:
+        """The ``[detector.decision]`` keys to write; None: leave the key to the profile."""
+        lowered = self.resolvable and self.learned_px < self.profile_px
+        return {
+            "mean_threshold_px": round(self.learned_px, 4) if lowered else None,
+            "standing_resolvable": None if self.resolvable else False,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready form."""
+        return {
+            "px_per_kmh": self.px_per_kmh,
+            "median_px_per_kmh": self.median_px_per_kmh,
+            "quantile": self.quantile,
+            "frames": self.frames,
+            "band_kmh": list(self.band_kmh),
+            "speed_range_kmh": list(self.speed_range_kmh),
+            "standing_below_kmh": STANDING_BELOW_KMH,
+            "learned_px": self.learned_px,
+            "profile_px": self.profile_px,
+            "threshold_px": self.threshold_px,
+            "resolvable": self.resolvable,
+            "resolve_px": RESOLVE_PX,
+        }
+
+
+def measure_sensitivity(
+    reader: RecordingReader,
+    config: DetectorConfig,
+    *,
+    profile_px: float,
+    band_kmh: tuple[float, float] = BAND_KMH,
+    quantile: float = QUANTILE,
+    min_frames: int = MIN_FRAMES,
+) -> Sensitivity:
+    """The camera's px per km/h over ``reader``'s drive, run with ``config``.
+
+    ``config``: the vehicle's detector without calibrated keys (its mask in). No CAN
+    speed, or fewer than ``min_frames`` frames in ``band_kmh``, is a CalibrationError.
+    """
+    if not present(reader, t.VEHICLE_SPEED):
+        raise CalibrationError(
+            "the recording has no CAN speed: no speed, no sensitivity (calibrate --mask-only "
+            "learns the mask alone, from the detector's moving frames)"
+        )
+    ratios = SpeedRatios(config.tracks.window, band_kmh)
+    ref = config.decision.mean_threshold_px
+    frames = 0
+    for step in replay_steps(reader, config):
+        frames += 1
+        r = step.result
+        th = r.thresholds
+        measured = r.valid and th is not None and th.mean > 0.0
+        mean_ref = r.mean_displacement_px * ref / th.mean if measured and th is not None else None
+        ratios.add(step.speed.speed_kmh if step.speed is not None else None, mean_ref)
+    used = len(ratios.ratios)
+    if used < min_frames:
+        lo, hi = band_kmh
+        raise CalibrationError(
+            f"only {used} frames with a valid CAN speed at {lo:g}-{hi:g} km/h over the whole "
+            f"window in {frames} frames; the sensitivity needs {min_frames}: give it a drive "
+            f"in that band (calibrate --mask-only learns the mask alone)"
+        )
+    values = np.asarray(ratios.ratios, np.float64)
+    low = float(np.quantile(values, quantile))
+    learned = STANDING_BELOW_KMH * low
+    return Sensitivity(
+        px_per_kmh=low,
+        median_px_per_kmh=float(np.median(values)),
+        quantile=quantile,
+        frames=used,
+        band_kmh=band_kmh,
+        speed_range_kmh=(min(ratios.speeds), max(ratios.speeds)),
+        learned_px=learned,
+        profile_px=profile_px,
+        resolvable=learned >= RESOLVE_PX,
+    )
+
+
+def without_calibrated_keys(table: dict[str, Any]) -> dict[str, Any]:
+    """A vehicle file's table with the keys calibrate owns taken out (a deep copy)."""
+    out = copy.deepcopy(table)
+    decision = out.get("detector", {}).get("decision")
+    if isinstance(decision, dict):
+        for key in CALIBRATED_KEYS:
+            decision.pop(key, None)
+    return out
+
+
+_HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
+
+
+def _section(line: str) -> str | None:
+    m = _HEADER.match(line)
+    if m is None or line.lstrip().startswith("[["):
+        return None
+    return ".".join(part.strip().strip('"') for part in m.group(1).split("."))
+
+
+def _value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return f"{value:.6g}" if isinstance(value, float) else repr(value)
+
+
+def set_decision_keys(
+    text: str, keys: dict[str, Any], note: str, before: dict[str, Any] | None = None
+) -> str:
+    """``text`` with each of ``keys`` set (None: removed) in its ``[detector.decision]``.
+
+    Each key set carries ``note`` as its comment; every other line is kept as written.
+    With ``before`` (the file's table), an edit that changed anything but those keys (a
+    file that writes the decision table inline or with dotted keys) is refused.
+    """
+    lines = text.splitlines()
+    at = next((i for i, line in enumerate(lines) if _section(line) == "detector.decision"), None)
+    if at is None:
+        if all(v is None for v in keys.values()):
+            return text if text.endswith("\n") else text + "\n"
+        lines += ["", "[detector.decision]"]
+        at = len(lines) - 1
+    end = at + 1
+    while (
+        end < len(lines)
+        and _section(lines[end]) is None
+        and not lines[end].lstrip().startswith("[[")
+    ):
+        end += 1
+    pattern = re.compile(r"^\s*(" + "|".join(map(re.escape, keys)) + r")\s*=")
+    body = [line for line in lines[at + 1 : end] if not pattern.match(line)]
+    new = [f"{k} = {_value(v)}  # {note}" for k, v in keys.items() if v is not None]
+    edited = "\n".join([*lines[: at + 1], *new, *body, *lines[end:]]) + "\n"
+    if before is not None:
+        _check(edited, before, keys)
+    return edited
+
+
+def _check(text: str, before: dict[str, Any], keys: dict[str, Any]) -> None:
+    import tomllib
+
+    try:
+        after = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"the edited vehicle file is not TOML ({err}): set it by hand") from err
+    expect = copy.deepcopy(before)
+    decision = expect.setdefault("detector", {}).setdefault("decision", {})
+    for key, value in keys.items():
+        decision.pop(key, None)
+        if value is not None:
+            decision[key] = value
+    if not expect["detector"]["decision"]:
+        expect["detector"].pop("decision")
+        if not expect["detector"]:
+            expect.pop("detector")
+    if _rounded(after) != _rounded(expect):
+        raise ConfigError(
+            "the vehicle file writes its [detector.decision] in a form calibrate cannot edit "
+            "safely (inline tables or dotted keys): write a [detector.decision] table"
+        )
+
+
+def _rounded(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items() if v != {}}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    if isinstance(value, float):
+        return round(value, 5)
+    return value
+
+
+def calibrate_sensitivity(
+    reader: RecordingReader, text: str, output: Path
+) -> tuple[str, Sensitivity]:
+    """``text`` (a vehicle file, its mask learned) with the sensitivity learned from ``reader``.
+
+    The detector runs as the file configures it less the keys calibrate owns (so a second
+    calibration learns from the profile's threshold, not from its own earlier one); the
+    edited text is checked to load as a vehicle. ``output``: where it will be written.
+    """
+    import tomllib
+
+    from zsd_replay.vehicle_config import parse_vehicle
+
+    table = tomllib.loads(text)
+    base = parse_vehicle(without_calibrated_keys(table), source=str(output), base_dir=output.parent)
+    profile_px = base.detector.decision.mean_threshold_px
+    found = measure_sensitivity(reader, base.detector, profile_px=profile_px)
+    lo, hi = found.band_kmh
+    note = (
+        f"zsd-replay calibrate: {STANDING_BELOW_KMH:g} km/h x {found.px_per_kmh:.4g} px per km/h "
+        f"(the {found.quantile:.0%} quantile of {found.frames} frames at {lo:g}-{hi:g} km/h)"
+    )
+    if not found.resolvable:
+        note += f"; under {RESOLVE_PX:g} px the camera cannot resolve standing"
+    edited = set_decision_keys(text, found.keys(), note, before=table)
+    parse_vehicle(tomllib.loads(edited), source=str(output), base_dir=output.parent)
+    return edited, found
