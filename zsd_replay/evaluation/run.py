@@ -14,6 +14,7 @@ from zsd_replay.evaluation.gate import GateItem, GateScores, gate_items, score_g
 from zsd_replay.evaluation.groups import RecordingTags, group_scores, held_out_only, read_tags
 from zsd_replay.evaluation.labels import join_labels, read_labels
 from zsd_replay.evaluation.metrics import EvalScores, LabelledResult, score
+from zsd_replay.evaluation.per_mount import PerMount
 from zsd_replay.replay import run_replay
 from zsd_replay.sources.inputs import open_input
 
@@ -99,7 +100,7 @@ def evaluate_recording(
 
 def evaluate(
     paths: Sequence[Path],
-    configs: Sequence[DetectorConfig],
+    configs: Sequence[DetectorConfig | PerMount],
     *,
     fps: float = 25.0,
     on_progress: Callable[[str, Path], None] | None = None,
@@ -107,16 +108,24 @@ def evaluate(
 ) -> EvalRun:
     """Every profile over every recording, side by side; recordings without labels are noted.
 
-    ``topic_map`` is the vehicle's ROS topic map, for recordings that are ROS bags.
+    ``topic_map`` is the vehicle's ROS topic map, for recordings that are ROS bags. A
+    :class:`PerMount` column runs each recording with the configuration of its mount.
     """
     run = EvalRun(recordings=[str(p) for p in paths])
     items: dict[str, list[LabelledResult]] = {c.name: [] for c in configs}
     tagged: dict[str, list[tuple[LabelledResult, RecordingTags]]] = {c.name: [] for c in configs}
     brakes: dict[str, list[GateItem]] = {c.name: [] for c in configs}
     for path in paths:
-        for cfg in configs:
+        for column in configs:
             if on_progress is not None:
-                on_progress(cfg.name, path)
+                on_progress(column.name, path)
+            if isinstance(column, PerMount):
+                tags = run.tags.get(str(path))
+                if tags is None:
+                    tags = run.tags[str(path)] = recording_tags(path, topic_map=topic_map)
+                cfg = column.for_mount(tags.mount)
+            else:
+                cfg = column
             got, gated = evaluate_recording(path, cfg, topic_map=topic_map)
             if not got:
                 if str(path) not in run.unlabelled:
@@ -125,9 +134,9 @@ def evaluate(
             tags = run.tags.get(str(path))
             if tags is None:
                 tags = run.tags[str(path)] = recording_tags(path, topic_map=topic_map)
-            items[cfg.name].extend(got)
-            tagged[cfg.name].extend((item, tags) for item in got)
-            brakes[cfg.name].extend(gated)
+            items[column.name].extend(got)  # under the column's name, whichever config ran
+            tagged[column.name].extend((item, tags) for item in got)
+            brakes[column.name].extend(gated)
     cores = os.cpu_count() or 1
     for name, labelled in items.items():
         run.scores[name] = score(labelled, fps=fps, cores=cores)
