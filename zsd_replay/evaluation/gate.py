@@ -27,6 +27,7 @@ class GateItem:
     suppressed: bool
     truth: Truth
     scenario: str
+    mount: str = ""  # the camera mount, when known: its own group "mount NAME"
 
 
 @dataclass(slots=True)
@@ -50,7 +51,7 @@ class GateCounts:
 class GateScores:
     """The gate's harm and benefit: overall, per speed band, per scenario, confounder, fault.
 
-    Groups are named by the scenario, ``+confounder`` and ``!fault``.
+    Groups are named by the scenario, ``+confounder``, ``!fault`` and ``mount NAME``.
     """
 
     moving: GateCounts = field(default_factory=GateCounts)
@@ -109,6 +110,7 @@ def score_gate(items: Sequence[GateItem]) -> GateScores:
             item.scenario,
             *(f"+{c}" for c in item.truth.confounders),
             *(f"!{f}" for f in item.truth.faults),
+            *([f"mount {item.mount}"] if item.mount else []),
         ]
         for group in groups:
             pair = scores.by_group.setdefault(group, (GateCounts(), GateCounts()))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -136,7 +137,7 @@ def evaluate(
                 tags = run.tags[str(path)] = recording_tags(path, topic_map=topic_map)
             items[column.name].extend(got)  # under the column's name, whichever config ran
             tagged[column.name].extend((item, tags) for item in got)
-            brakes[column.name].extend(gated)
+            brakes[column.name].extend(dataclasses.replace(g, mount=tags.mount) for g in gated)
     cores = os.cpu_count() or 1
     for name, labelled in items.items():
         run.scores[name] = score(labelled, fps=fps, cores=cores)
