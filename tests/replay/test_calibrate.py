@@ -42,7 +42,7 @@ def _masked_share(rects, frame_size=SIZE) -> np.ndarray:
 
 
 def test_calibrate_masks_a_fixed_panel_and_not_the_moving_scene(tmp_path: Path) -> None:
-    rec = _drive(tmp_path / "drive.mcap", speed=20.0)
+    rec = _drive(tmp_path / "drive.mcap", speed=6.0)  # in the sensitivity's band too
     out = tmp_path / "truck.toml"
     result = invoke("calibrate", str(rec), "-o", str(out), "--min-pairs", "40", "--json")
     assert result.exit_code == 0, result.output
@@ -82,7 +82,7 @@ def test_calibrate_keeps_the_vehicle_file_s_other_keys_and_comments(tmp_path: Pa
         "[detector.decision]\nmin_tracks = 12\n",
         encoding="utf-8",
     )
-    rec = _drive(tmp_path / "drive.mcap", speed=20.0)
+    rec = _drive(tmp_path / "drive.mcap", speed=6.0)  # in the sensitivity's band too
     result = invoke("calibrate", str(rec), "--vehicle", str(vehicle), "--min-pairs", "40")
     assert result.exit_code == 0, result.output
     text = vehicle.read_text(encoding="utf-8")
