@@ -13,10 +13,11 @@ inside ``band_kmh``:
   band, so a window half under it is left out;
 - 8 km/h at most: the ratio must be the one of a creep, where every feature tracks. Faster,
   a horizon camera's near field moves several px a frame and its features stop tracking:
-  on the simulator's rear camera 380 full trajectories at 4 km/h, 200 at 11 km/h, and the
-  survivors (the far field) give 0.31 px per km/h where 4 km/h gives 0.9-1.5 and a 2.5 km/h
-  creep 1.3. A band reaching 20 km/h would learn the far field's ratio and set the
-  threshold under what the tracker resolves for a camera that sees creep well.
+  the simulator's forward camera keeps 180-240 full trajectories at 10-12 km/h against
+  350-390 creeping at 1.5-2.5 km/h, and the survivors are the far field. Its rear camera
+  gave 0.31 px per km/h at 9-12 km/h on one drive, 0.9-1.5 at 4 km/h on another (1.3 for
+  a 2.5 km/h creep). A band reaching 20 km/h would learn the far field's ratio and could
+  call a camera unresolved that sees creep well.
 
 Of those ratios the ``quantile`` (5 %) is kept: the fewest px per km/h (open road, far
 field, few near features) is the case in which a creep must still be seen, and the 5 %
