@@ -1390,7 +1390,7 @@ def calibrate(
     The mask: the image regions that stay still while the scene moves (CAN speed at or
     above 5 km/h, or the detector's moving frames without one): hood, cab, mirror arms,
     visor, burned-in text; it goes into every ROI profile of the file's detector. The
-    sensitivity (needs CAN speed at 4-20 km/h): the camera's px per km/h, which sets the
+    sensitivity (needs CAN speed at 3-8 km/h): the camera's px per km/h, which sets the
     mean threshold to 0.3 km/h, or says the camera cannot resolve standing. The file's other
     keys and comments stay as they were. Calibrate on a drive of minutes.
     """
@@ -1424,18 +1424,28 @@ def calibrate(
     )
     if sens is None:
         click.echo("sensitivity: not learned (--mask-only); the profile's mean threshold stays")
-    elif not sens.resolvable:
+    elif not sens.standing_resolvable:
+        why = (
+            f"0.3 km/h is {sens.learned_px:.3f} px, under the "
+            f"{sens.to_dict()['resolve_px']:g} px the tracker resolves"
+            if not sens.resolvable
+            else "the vehicle file already said so, and a calibration never undoes it"
+        )
         click.echo(
             f"sensitivity: {sens.px_per_kmh:.3f} px per km/h (the {sens.quantile:.0%} quantile "
-            f"of {sens.frames} frames): 0.3 km/h is {sens.learned_px:.3f} px, under the "
-            f"{sens.to_dict()['resolve_px']:g} px the tracker resolves: standing is unknown "
-            "on this camera (standing_resolvable = false), no brake is suppressed"
+            f"of {sens.frames} frames): {why}: standing is unknown on this camera "
+            "(standing_resolvable = false), no brake is suppressed"
         )
     else:
+        kept = (
+            f"; the file's lower {sens.kept_px:g} px kept (a calibration never raises it)"
+            if sens.kept_px is not None and sens.threshold_px == sens.kept_px < sens.profile_px
+            else ""
+        )
         click.echo(
             f"sensitivity: {sens.px_per_kmh:.3f} px per km/h (the {sens.quantile:.0%} quantile "
             f"of {sens.frames} frames, median {sens.median_px_per_kmh:.3f}): mean threshold "
-            f"{sens.threshold_px:.3f} px (profile {sens.profile_px:g})"
+            f"{sens.threshold_px:.3f} px (profile {sens.profile_px:g}){kept}"
         )
 
 

@@ -24,7 +24,13 @@ from zsd_replay.detector import MotionState
 from zsd_replay.detector.decision import Evidence, decide, frame_thresholds
 from zsd_replay.detector.result import UnknownReason
 from zsd_replay.errors import ConfigError
-from zsd_replay.replay.sensitivity import RESOLVE_PX, SpeedRatios, set_decision_keys
+from zsd_replay.replay.sensitivity import (
+    RESOLVE_PX,
+    Sensitivity,
+    SpeedRatios,
+    resolves,
+    set_decision_keys,
+)
 from zsd_replay.synth import ClipSpec
 from zsd_replay.synth.confounders import Confounder
 from zsd_replay.synth.mounts import Mount
@@ -89,6 +95,54 @@ def test_a_side_camera_gets_a_threshold_well_under_the_profile_s_and_keeps_its_k
     assert loaded.detector.decision.mean_threshold_px == pytest.approx(sens["threshold_px"], 1e-3)
     assert loaded.detector.decision.standing_resolvable
     assert sens["profile_px"] == 2.05
+
+
+def test_a_second_calibration_never_raises_the_threshold_nor_undoes_unresolvable(
+    clips: dict[str, Path], tmp_path: Path
+) -> None:
+    """A file already stricter than the drive teaches (set by hand, or by an earlier
+    drive) stays as strict: the blind-spot drive alone would write nothing at all."""
+    vehicle = tmp_path / "strict.toml"
+    vehicle.write_text(
+        '[vehicle]\nname = "t"\nprofile = "default"\n\n'
+        "[detector.decision]\n# set by the safety team after a creep incident\n"
+        "mean_threshold_px = 0.5\nstanding_resolvable = false\n",
+        encoding="utf-8",
+    )
+    sens = _calibrate(clips["blind_spot"], vehicle, "--vehicle", str(vehicle))["sensitivity"]
+    assert sens["resolvable"] and sens["learned_px"] > 2.05  # the drive alone: profile's
+    assert sens["kept_unresolved"] and not sens["standing_resolvable"]
+    assert _decision(vehicle) == {"mean_threshold_px": 0.5, "standing_resolvable": False}
+    assert "# set by the safety team" in vehicle.read_text(encoding="utf-8")
+    lower = tmp_path / "lower.toml"
+    lower.write_text(
+        '[vehicle]\nname = "t"\n\n[detector.decision]\nmean_threshold_px = 0.3\n',
+        encoding="utf-8",
+    )
+    sens = _calibrate(clips["side"], lower, "--vehicle", str(lower))["sensitivity"]
+    assert sens["learned_px"] > 0.3 and sens["threshold_px"] == 0.3
+    assert _decision(lower) == {"mean_threshold_px": 0.3}
+
+
+def test_sensitivity_keys_take_the_strictest_of_profile_learned_and_kept() -> None:
+    def sens(learned: float, resolvable: bool = True, **kept: object) -> Sensitivity:
+        return Sensitivity(1.0, 1.0, 0.05, 60, (3.0, 8.0), (4.0, 7.0), learned, 2.05,
+                           resolvable, **kept)  # type: ignore[arg-type]  # fmt: skip
+
+    assert sens(3.0).keys() == {"mean_threshold_px": None, "standing_resolvable": None}
+    assert sens(0.7).keys() == {"mean_threshold_px": 0.7, "standing_resolvable": None}
+    assert sens(0.7, kept_px=0.41234567).keys()["mean_threshold_px"] == 0.41234567
+    assert sens(0.7, kept_px=1.5).keys()["mean_threshold_px"] == 0.7
+    assert sens(0.1, False).keys() == {"mean_threshold_px": None, "standing_resolvable": False}
+    assert sens(0.1, False, kept_px=0.5).keys()["mean_threshold_px"] == 0.5
+    assert sens(0.7, kept_unresolved=True).keys()["standing_resolvable"] is False
+
+
+def test_the_resolution_floor_holds_at_the_camera_s_own_size_too() -> None:
+    assert resolves(0.3, 1.0) and resolves(0.3, 1.8)  # wider frames: the same work image
+    assert not resolves(0.3, 0.5)  # 352 px wide: 0.15 px in its own pixels
+    assert resolves(0.45, 0.5) and not resolves(0.19, 2.0)
+    assert not resolves(float("nan"), 1.0)
 
 
 def test_a_blind_spot_camera_keeps_the_profile_s_threshold(
@@ -232,6 +286,10 @@ def test_set_decision_keys_sets_removes_and_refuses_what_it_cannot_edit() -> Non
                               "x", before=tomllib.loads(edited))  # fmt: skip
     assert tomllib.loads(again)["detector"]["decision"] == {
         "min_tracks": 12, "standing_resolvable": False}  # fmt: skip
+    dotted = '[vehicle]\nname = "t"\n[detector]\ndecision.mean_threshold_px = 0.5\n'
+    with pytest.raises(ConfigError, match=r"cannot edit"):
+        set_decision_keys(dotted, {"mean_threshold_px": None, "standing_resolvable": None},
+                          "x", before=tomllib.loads(dotted))  # fmt: skip
     inline = '[vehicle]\nname = "t"\n[detector]\ndecision = { min_tracks = 12 }\n'
     with pytest.raises(ConfigError, match=r"cannot edit|not TOML"):
         set_decision_keys(inline, {"mean_threshold_px": 0.7}, "x", before=tomllib.loads(inline))

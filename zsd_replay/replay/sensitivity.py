@@ -42,7 +42,7 @@ import copy
 import math
 import re
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +66,7 @@ __all__ = [
     "SpeedRatios",
     "calibrate_sensitivity",
     "measure_sensitivity",
+    "resolves",
     "set_decision_keys",
     "without_calibrated_keys",
 ]
@@ -125,21 +126,43 @@ class Sensitivity:
     speed_range_kmh: tuple[float, float]  # the CAN speeds the used frames had
     learned_px: float  # STANDING_BELOW_KMH x px_per_kmh
     profile_px: float  # the profile's own mean threshold, the ceiling
-    resolvable: bool  # learned_px >= RESOLVE_PX
+    resolvable: bool  # learned_px >= RESOLVE_PX, at the reference size and at the camera's
+    frame_scale: float = 1.0  # the camera's px per reference px over the window (size, rate)
+    kept_px: float | None = None  # a lower mean threshold the vehicle file had: it stays
+    kept_unresolved: bool = False  # the file already said standing is not resolvable: stays
+
+    @property
+    def standing_resolvable(self) -> bool:
+        """Whether the vehicle file lets this camera decide standing after the calibration."""
+        return self.resolvable and not self.kept_unresolved
 
     @property
     def threshold_px(self) -> float:
-        """The mean threshold the vehicle runs with (the profile's when unresolved)."""
-        if not self.resolvable:
-            return self.profile_px
-        return min(self.learned_px, self.profile_px)
+        """The mean threshold the vehicle runs with: the lowest of profile, learned and kept."""
+        candidates = [self.profile_px]
+        if self.resolvable:
+            candidates.append(self.learned_px)
+        if self.kept_px is not None:
+            candidates.append(self.kept_px)
+        return min(candidates)
 
     def keys(self) -> dict[str, Any]:
-        """The ``[detector.decision]`` keys to write; None: leave the key to the profile."""
-        lowered = self.resolvable and self.learned_px < self.profile_px
+        """The ``[detector.decision]`` keys to write; None: leave the key to the profile.
+
+        A calibration never raises the threshold a vehicle file already had, nor lets a
+        camera decide standing that the file said cannot: it only moves frames toward
+        ``moving`` or ``unknown``, the sides that let the brake through.
+        """
+        px = self.threshold_px
+        if px >= self.profile_px:
+            value: float | None = None
+        elif self.kept_px is not None and px == self.kept_px:
+            value = self.kept_px  # as the file had it, unrounded: never a hair higher
+        else:
+            value = round(px, 4)
         return {
-            "mean_threshold_px": round(self.learned_px, 4) if lowered else None,
-            "standing_resolvable": None if self.resolvable else False,
+            "mean_threshold_px": value,
+            "standing_resolvable": None if self.standing_resolvable else False,
         }
 
     def to_dict(self) -> dict[str, Any]:
@@ -157,7 +180,21 @@ class Sensitivity:
             "threshold_px": self.threshold_px,
             "resolvable": self.resolvable,
             "resolve_px": RESOLVE_PX,
+            "frame_scale": self.frame_scale,
+            "kept_px": self.kept_px,
+            "kept_unresolved": self.kept_unresolved,
+            "standing_resolvable": self.standing_resolvable,
         }
+
+
+def resolves(learned_px: float, frame_scale: float) -> bool:
+    """Whether a mean threshold of ``learned_px`` (reference px) is one the tracker resolves.
+
+    At least ``RESOLVE_PX`` at the reference size and rate, and at the camera's own
+    (``frame_scale``: its px per reference px over the window) when that is smaller. NaN
+    is not resolved.
+    """
+    return bool(learned_px >= RESOLVE_PX and learned_px * min(1.0, frame_scale) >= RESOLVE_PX)
 
 
 def measure_sensitivity(
@@ -182,12 +219,15 @@ def measure_sensitivity(
     ratios = SpeedRatios(config.tracks.window, band_kmh)
     ref = config.decision.mean_threshold_px
     frames = 0
+    scales: list[float] = []
     for step in replay_steps(reader, config):
         frames += 1
         r = step.result
         th = r.thresholds
         measured = r.valid and th is not None and th.mean > 0.0
         mean_ref = r.mean_displacement_px * ref / th.mean if measured and th is not None else None
+        if measured and th is not None and ref > 0.0:
+            scales.append(th.mean / ref)
         ratios.add(step.speed.speed_kmh if step.speed is not None else None, mean_ref)
     used = len(ratios.ratios)
     if used < min_frames:
@@ -200,6 +240,12 @@ def measure_sensitivity(
     values = np.asarray(ratios.ratios, np.float64)
     low = float(np.quantile(values, quantile))
     learned = STANDING_BELOW_KMH * low
+    # The floor holds at the camera's own size and rate too: a frame narrower than the
+    # reference (or a faster rate) scales the threshold down in its pixels while the
+    # tracker's noise there does not shrink (0.06 px at 352 wide, 0.03 at 704). Wider
+    # frames are shrunk to the same work image, so their noise in reference px stays.
+    scale = float(np.median(scales)) if scales else 1.0
+    resolvable = resolves(learned, scale)
     return Sensitivity(
         px_per_kmh=low,
         median_px_per_kmh=float(np.median(values)),
@@ -209,7 +255,8 @@ def measure_sensitivity(
         speed_range_kmh=(min(ratios.speeds), max(ratios.speeds)),
         learned_px=learned,
         profile_px=profile_px,
-        resolvable=learned >= RESOLVE_PX,
+        resolvable=resolvable,
+        frame_scale=scale,
     )
 
 
@@ -252,7 +299,10 @@ def set_decision_keys(
     at = next((i for i, line in enumerate(lines) if _section(line) == "detector.decision"), None)
     if at is None:
         if all(v is None for v in keys.values()):
-            return text if text.endswith("\n") else text + "\n"
+            kept = text if text.endswith("\n") else text + "\n"
+            if before is not None:
+                _check(kept, before, keys)  # the keys written some other way: refused
+            return kept
         lines += ["", "[detector.decision]"]
         at = len(lines) - 1
     end = at + 1
@@ -311,8 +361,10 @@ def calibrate_sensitivity(
     """``text`` (a vehicle file, its mask learned) with the sensitivity learned from ``reader``.
 
     The detector runs as the file configures it less the keys calibrate owns (so a second
-    calibration learns from the profile's threshold, not from its own earlier one); the
-    edited text is checked to load as a vehicle. ``output``: where it will be written.
+    calibration measures with the profile's threshold, not with its own earlier one), but
+    what is written is never less strict than what the file had: a lower threshold and a
+    ``standing_resolvable = false`` already there stay (remove them by hand to start over).
+    The edited text is checked to load as a vehicle. ``output``: where it will be written.
     """
     import tomllib
 
@@ -322,6 +374,17 @@ def calibrate_sensitivity(
     base = parse_vehicle(without_calibrated_keys(table), source=str(output), base_dir=output.parent)
     profile_px = base.detector.decision.mean_threshold_px
     found = measure_sensitivity(reader, base.detector, profile_px=profile_px)
+    # What the file already says stays when it is the stricter: a calibration (on another
+    # drive, or after a person set the keys by hand) may lower the threshold, never raise it.
+    current = table.get("detector", {}).get("decision", {})
+    kept_px = current.get("mean_threshold_px") if isinstance(current, dict) else None
+    found = replace(
+        found,
+        kept_px=float(kept_px)
+        if isinstance(kept_px, int | float) and not isinstance(kept_px, bool)
+        else None,
+        kept_unresolved=isinstance(current, dict) and current.get("standing_resolvable") is False,
+    )
     lo, hi = found.band_kmh
     note = (
         f"zsd-replay calibrate: {STANDING_BELOW_KMH:g} km/h x {found.px_per_kmh:.4g} px per km/h "
@@ -329,6 +392,10 @@ def calibrate_sensitivity(
     )
     if not found.resolvable:
         note += f"; under {RESOLVE_PX:g} px the camera cannot resolve standing"
+    elif found.kept_unresolved:
+        note += "; the file already said the camera cannot resolve standing: kept"
+    if found.kept_px is not None and found.threshold_px == found.kept_px < found.profile_px:
+        note += f"; the file's lower {found.kept_px:g} px kept"
     edited = set_decision_keys(text, found.keys(), note, before=table)
     parse_vehicle(tomllib.loads(edited), source=str(output), base_dir=output.parent)
     return edited, found
