@@ -681,8 +681,15 @@ def eval_command(
     configs += [load_config(p) for p in config_paths]
     if vehicle_for:
         files = parse_vehicle_for(vehicle_for)
-        chosen = {m: load_vehicle(f).detector for m, f in files.items()}
-        configs.append(PerMount("vehicles", load_profile("default"), chosen))
+        vehicles = {m: load_vehicle(f) for m, f in files.items()}
+        configs.append(
+            PerMount(
+                "vehicles",
+                load_profile("default"),
+                {m: v.detector for m, v in vehicles.items()},
+                {m: v.gate for m, v in vehicles.items()},
+            )
+        )
     total = len(paths) * len(configs)
     with _frame_progress(total, "evaluating") as progress:
         run = evaluate(

@@ -58,3 +58,22 @@ def test_eval_scores_each_mount_with_its_own_vehicle_file(tmp_path: Path) -> Non
     assert standing("vehicles", "blind_spot") == standing("default", "blind_spot") > 0
     bad = invoke("eval", str(tmp_path), "--vehicle-for", "roof=x.toml")
     assert bad.exit_code != 0 and "unknown mount" in bad.output
+
+
+def test_the_vehicles_column_runs_each_vehicle_file_s_gate_too(tmp_path: Path) -> None:
+    """An idling blind-spot clip with a false brake demand: the default gate holds it
+    back; a vehicle whose [gate] asks a 5 s confirm span (longer than the clip) holds none."""
+    spec = ClipSpec("idle", seed=7, seconds=2.0, size=(176, 144), mount=Mount.BLIND_SPOT)
+    write_synth_file(spec, tmp_path / "idle.mcap")
+    vehicle = tmp_path / "bs.toml"
+    vehicle.write_text(
+        '[vehicle]\nname = "bs"\nprofile = "default"\n\n[gate]\nconfirm_ms = 5000\n',
+        encoding="utf-8",
+    )
+    result = invoke("eval", str(tmp_path / "idle.mcap"), "--profile", "default",
+                    "--vehicle-for", f"blind_spot={vehicle}", "--json")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    gate = json.loads(result.output)["gate"]
+    assert gate["default"]["standing"]["held"] > 0
+    assert gate["vehicles"]["standing"]["messages"] == gate["default"]["standing"]["messages"]
+    assert gate["vehicles"]["standing"]["held"] == 0

@@ -4,7 +4,8 @@ A vehicle calibrated on its own drive (``calibrate``) runs its own detector sett
 set that mixes mounts (the world set) is scored fairly only when each clip runs with the
 file of its mount. :class:`PerMount` is that column: the clip's mount (from its simulator
 truth, ``recorded`` for real footage) picks the configuration, and a mount without a
-file runs ``fallback`` (the ``default`` profile on the command line).
+file runs ``fallback`` (the ``default`` profile on the command line). The gate runs with
+the vehicle file's ``[gate]`` too, so the gate's table is the one that vehicle would see.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 
 from zsd_replay.config import DetectorConfig
 from zsd_replay.errors import ConfigError
+from zsd_replay.gate import GateConfig
 
 __all__ = ["MOUNT_NAMES", "PerMount", "parse_vehicle_for"]
 
@@ -29,10 +31,15 @@ class PerMount:
     name: str
     fallback: DetectorConfig
     configs: Mapping[str, DetectorConfig] = field(default_factory=dict)
+    gates: Mapping[str, GateConfig] = field(default_factory=dict)
 
     def for_mount(self, mount: str) -> DetectorConfig:
         """The configuration a recording of ``mount`` runs with."""
         return self.configs.get(mount, self.fallback)
+
+    def gate_for(self, mount: str) -> GateConfig | None:
+        """The gate a recording of ``mount`` runs with (None: the default gate)."""
+        return self.gates.get(mount)
 
 
 def parse_vehicle_for(items: tuple[str, ...]) -> dict[str, Path]:

@@ -16,6 +16,7 @@ from zsd_replay.evaluation.groups import RecordingTags, group_scores, held_out_o
 from zsd_replay.evaluation.labels import join_labels, read_labels
 from zsd_replay.evaluation.metrics import EvalScores, LabelledResult, score
 from zsd_replay.evaluation.per_mount import PerMount
+from zsd_replay.gate import GateConfig
 from zsd_replay.replay import run_replay
 from zsd_replay.sources.inputs import open_input
 
@@ -71,12 +72,16 @@ def recording_tags(path: Path, *, topic_map: Path | None = None) -> RecordingTag
 
 
 def evaluate_recording(
-    path: Path, config: DetectorConfig, *, topic_map: Path | None = None
+    path: Path,
+    config: DetectorConfig,
+    *,
+    topic_map: Path | None = None,
+    gate_config: GateConfig | None = None,
 ) -> tuple[list[LabelledResult], list[GateItem]]:
     """Replay one recording with ``config``: labelled frames and decided brake messages.
 
     Each labelled frame comes with its result, each brake message the gate decided with
-    the truth at its time.
+    the truth at its time. ``gate_config``: the vehicle's gate (None: the default one).
     """
     try:
         with open_input(path, topic_map=topic_map) as reader:  # a ROS bag too
@@ -84,7 +89,7 @@ def evaluate_recording(
             if not labels:
                 return [], []
             meta = reader.metadata()
-            report = run_replay(reader, config, keep_results=True)
+            report = run_replay(reader, config, keep_results=True, gate_config=gate_config)
     except RecordingError as err:
         if str(err).startswith(f"{path}: "):
             raise  # open_input named it already
@@ -124,10 +129,10 @@ def evaluate(
                 tags = run.tags.get(str(path))
                 if tags is None:
                     tags = run.tags[str(path)] = recording_tags(path, topic_map=topic_map)
-                cfg = column.for_mount(tags.mount)
+                cfg, gate_cfg = column.for_mount(tags.mount), column.gate_for(tags.mount)
             else:
-                cfg = column
-            got, gated = evaluate_recording(path, cfg, topic_map=topic_map)
+                cfg, gate_cfg = column, None
+            got, gated = evaluate_recording(path, cfg, topic_map=topic_map, gate_config=gate_cfg)
             if not got:
                 if str(path) not in run.unlabelled:
                     run.unlabelled.append(str(path))
