@@ -35,7 +35,14 @@ ALONE = [
     b
     for b in BOUNDED
     if b[0] in ("decision", "health")
-    and b[1] not in ("return_recent", "return_history", "reference_width", "reference_fps")
+    and b[1]
+    not in (
+        "return_recent",
+        "return_history",
+        "reference_width",
+        "reference_fps",
+        "calibrated_window",
+    )
 ]
 
 

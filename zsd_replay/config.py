@@ -266,6 +266,10 @@ class DecisionConfig:
     # every standing window is then unknown (reason "unresolved"), so the gate never
     # suppresses a brake on this camera. Left at True in the profiles; out of the digest.
     standing_resolvable: bool = field(default=True, metadata={"digest_unless": True})
+    # Ours, per vehicle: the window (frames) a calibrated ``mean_threshold_px`` was learned
+    # over. The threshold is px over the window, so a shorter window would read a creep
+    # the calibration saw as standing: another ``tracks.window`` is refused. 0: none.
+    calibrated_window: int = field(default=0, metadata={**_range(0, 64), "digest_unless": 0})
     # Ours: a spread that is parallax, not shake. A rigid cab shake moves the image nearly
     # uniformly; a camera that travels sees near things move more than far ones, and a
     # forward camera's image expands about where it goes. The trajectories' start-to-end
@@ -506,6 +510,12 @@ def _validate(cfg: DetectorConfig) -> None:
     if e.clip_min > e.clip_max:
         raise ConfigError(
             f"enhance.clip_min = {e.clip_min!r} must not exceed enhance.clip_max = {e.clip_max!r}"
+        )
+    cw, window = cfg.decision.calibrated_window, cfg.tracks.window
+    if cw and cw != window:
+        raise ConfigError(
+            f"decision.calibrated_window = {cw}: the calibrated threshold was learned over "
+            f"{cw} frames and tracks.window = {window}: calibrate the vehicle again"
         )
     fl = cfg.flow
     if fl.redetect_below > fl.max_points:

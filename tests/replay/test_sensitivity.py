@@ -112,7 +112,8 @@ def test_a_second_calibration_never_raises_the_threshold_nor_undoes_unresolvable
     sens = _calibrate(clips["blind_spot"], vehicle, "--vehicle", str(vehicle))["sensitivity"]
     assert sens["resolvable"] and sens["learned_px"] > 2.05  # the drive alone: profile's
     assert sens["kept_unresolved"] and not sens["standing_resolvable"]
-    assert _decision(vehicle) == {"mean_threshold_px": 0.5, "standing_resolvable": False}
+    assert _decision(vehicle) == {"mean_threshold_px": 0.5, "standing_resolvable": False,
+                                 "calibrated_window": 5}  # fmt: skip
     assert "# set by the safety team" in vehicle.read_text(encoding="utf-8")
     lower = tmp_path / "lower.toml"
     lower.write_text(
@@ -121,7 +122,7 @@ def test_a_second_calibration_never_raises_the_threshold_nor_undoes_unresolvable
     )
     sens = _calibrate(clips["side"], lower, "--vehicle", str(lower))["sensitivity"]
     assert sens["learned_px"] > 0.3 and sens["threshold_px"] == 0.3
-    assert _decision(lower) == {"mean_threshold_px": 0.3}
+    assert _decision(lower) == {"mean_threshold_px": 0.3, "calibrated_window": 5}
 
 
 def test_sensitivity_keys_take_the_strictest_of_profile_learned_and_kept() -> None:
@@ -129,11 +130,14 @@ def test_sensitivity_keys_take_the_strictest_of_profile_learned_and_kept() -> No
         return Sensitivity(1.0, 1.0, 0.05, 60, (3.0, 8.0), (4.0, 7.0), learned, 2.05,
                            resolvable, **kept)  # type: ignore[arg-type]  # fmt: skip
 
-    assert sens(3.0).keys() == {"mean_threshold_px": None, "standing_resolvable": None}
-    assert sens(0.7).keys() == {"mean_threshold_px": 0.7, "standing_resolvable": None}
+    assert sens(3.0).keys() == {"mean_threshold_px": None, "standing_resolvable": None,
+                                "calibrated_window": None}  # fmt: skip
+    assert sens(0.7).keys() == {"mean_threshold_px": 0.7, "standing_resolvable": None,
+                                "calibrated_window": 5}  # fmt: skip
     assert sens(0.7, kept_px=0.41234567).keys()["mean_threshold_px"] == 0.41234567
     assert sens(0.7, kept_px=1.5).keys()["mean_threshold_px"] == 0.7
-    assert sens(0.1, False).keys() == {"mean_threshold_px": None, "standing_resolvable": False}
+    assert sens(0.1, False).keys() == {"mean_threshold_px": None, "standing_resolvable": False,
+                                       "calibrated_window": None}  # fmt: skip
     assert sens(0.1, False, kept_px=0.5).keys()["mean_threshold_px"] == 0.5
     assert sens(0.7, kept_unresolved=True).keys()["standing_resolvable"] is False
 
@@ -293,3 +297,19 @@ def test_set_decision_keys_sets_removes_and_refuses_what_it_cannot_edit() -> Non
     inline = '[vehicle]\nname = "t"\n[detector]\ndecision = { min_tracks = 12 }\n'
     with pytest.raises(ConfigError, match=r"cannot edit|not TOML"):
         set_decision_keys(inline, {"mean_threshold_px": 0.7}, "x", before=tomllib.loads(inline))
+
+
+def test_a_threshold_calibrated_over_one_window_is_refused_with_another(tmp_path: Path) -> None:
+    """The threshold is px over the window: a shorter window would read as standing a creep
+    the calibration saw; the vehicle file is refused in one line naming the key."""
+    vehicle = tmp_path / "v.toml"
+    body = '[vehicle]\nname = "v"\n\n[detector.decision]\nmean_threshold_px = 0.7\n'
+    vehicle.write_text(body + "calibrated_window = 5\n", encoding="utf-8")
+    assert load_vehicle(vehicle).detector.decision.calibrated_window == 5
+    vehicle.write_text(body + "calibrated_window = 5\n\n[detector.tracks]\nwindow = 4\n",
+                       encoding="utf-8")  # fmt: skip
+    with pytest.raises(ConfigError, match=r"calibrated_window = 5.*tracks.window = 4"):
+        load_vehicle(vehicle)
+    result = invoke("replay", str(tmp_path / "none.mcap"), "--vehicle", str(vehicle))
+    assert result.exit_code != 0 and "calibrate the vehicle again" in result.output
+    assert "Traceback" not in result.output

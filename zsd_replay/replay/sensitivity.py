@@ -81,7 +81,7 @@ RESOLVE_PX = 0.2
 """Under this mean threshold (px at the reference size and rate) standing is not resolved."""
 MIN_FRAMES = 50
 """Fewest frames in the band to learn from (2 s at 25 fps)."""
-CALIBRATED_KEYS = ("mean_threshold_px", "standing_resolvable")
+CALIBRATED_KEYS = ("mean_threshold_px", "standing_resolvable", "calibrated_window")
 """The ``[detector.decision]`` keys that calibrate owns in a vehicle file."""
 
 
@@ -130,6 +130,7 @@ class Sensitivity:
     frame_scale: float = 1.0  # the camera's px per reference px over the window (size, rate)
     kept_px: float | None = None  # a lower mean threshold the vehicle file had: it stays
     kept_unresolved: bool = False  # the file already said standing is not resolvable: stays
+    window: int = 5  # the trajectory window (frames) the ratio was measured over
 
     @property
     def standing_resolvable(self) -> bool:
@@ -160,10 +161,13 @@ class Sensitivity:
             value = self.kept_px  # as the file had it, unrounded: never a hair higher
         else:
             value = round(px, 4)
-        return {
+        keys: dict[str, Any] = {
             "mean_threshold_px": value,
             "standing_resolvable": None if self.standing_resolvable else False,
         }
+        # What the threshold means depends on the window: say which, when one is written.
+        keys["calibrated_window"] = self.window if value is not None else None
+        return keys
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready form."""
@@ -184,6 +188,7 @@ class Sensitivity:
             "kept_px": self.kept_px,
             "kept_unresolved": self.kept_unresolved,
             "standing_resolvable": self.standing_resolvable,
+            "window": self.window,
         }
 
 
@@ -257,6 +262,7 @@ def measure_sensitivity(
         profile_px=profile_px,
         resolvable=resolvable,
         frame_scale=scale,
+        window=config.tracks.window,
     )
 
 
