@@ -39,6 +39,7 @@ def test_each_message_takes_the_truth_of_the_newest_frame_at_or_before_it() -> N
     assert scores.held_moving_from_0_3 == 1
     assert scores.standing.to_json() == {"messages": 2, "held": 1}
     assert scores.benefit == 0.5
+    assert scores.standing_no_fault.to_json() == {"messages": 2, "held": 1}
     moving, standing = scores.by_group["+jpeg"]
     assert (moving.messages, standing.messages) == (3, 0)
     assert scores.by_group["stop_and_go"][1].held == 1
@@ -47,3 +48,18 @@ def test_each_message_takes_the_truth_of_the_newest_frame_at_or_before_it() -> N
 def test_scenario_is_the_name_up_to_the_seed(tmp_path) -> None:
     assert scenario_of(tmp_path / "stop_and_go-s1-osd+jpeg.mcap") == "stop_and_go"
     assert scenario_of(tmp_path / "idle_false_brake.mcap") == "idle_false_brake"
+
+
+def test_the_benefit_without_faults_leaves_out_messages_a_fault_acted_on() -> None:
+    """A frozen camera at a standstill must pass every brake: those messages count in the
+    benefit's denominator, but not in the benefit where nothing failed."""
+    labels = {
+        0: Truth("static", 0.0, ()),
+        40 * MS: Truth("static", 0.0, (), ("frozen",)),
+    }
+    decisions = [decision(10 * MS, True), decision(50 * MS, False), decision(60 * MS, False)]
+    scores = score_gate(gate_items(decisions, labels, scenario="static"))
+    assert scores.standing.to_json() == {"messages": 3, "held": 1}
+    assert scores.standing_no_fault.to_json() == {"messages": 1, "held": 1}
+    assert scores.to_json()["standing_no_fault"] == {"messages": 1, "held": 1}
+    assert scores.by_group["!frozen"][1].to_json() == {"messages": 2, "held": 0}

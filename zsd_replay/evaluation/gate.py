@@ -56,6 +56,9 @@ class GateScores:
 
     moving: GateCounts = field(default_factory=GateCounts)
     standing: GateCounts = field(default_factory=GateCounts)
+    # At a true standstill with no fault acting on the frame: the benefit where the gate
+    # may hold back at all (a frozen camera or a quiet bus must let every brake through).
+    standing_no_fault: GateCounts = field(default_factory=GateCounts)
     moving_by_band: dict[str, GateCounts] = field(
         default_factory=lambda: {band_name(lo, hi): GateCounts() for lo, hi in SPEED_BANDS}
     )
@@ -78,6 +81,7 @@ class GateScores:
         return {
             "moving": self.moving.to_json(),
             "standing": self.standing.to_json(),
+            "standing_no_fault": self.standing_no_fault.to_json(),
             "held_moving_from_0_3_kmh": self.held_moving_from_0_3,
             "benefit": self.benefit,
             "moving_by_band": {k: v.to_json() for k, v in self.moving_by_band.items()},
@@ -123,4 +127,6 @@ def score_gate(items: Sequence[GateItem]) -> GateScores:
                     counts.add(item.suppressed)
         elif item.truth.state in ("static", "vibration"):
             scores.standing.add(item.suppressed)
+            if not item.truth.faults:
+                scores.standing_no_fault.add(item.suppressed)
     return scores

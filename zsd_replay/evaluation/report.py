@@ -134,6 +134,9 @@ def _gate_table(run: EvalRun) -> list[str]:
         lines.append(f"| moving {band} km/h | " + " | ".join(cells) + " |")
     cells = [cell(g.standing.held, g.standing.messages) for g in run.gate.values()]
     lines.append("| standing (benefit) | " + " | ".join(cells) + " |")
+    sound = [g.standing_no_fault for g in run.gate.values()]
+    cells = [cell(c.held, c.messages) for c in sound]
+    lines.append("| standing, no fault on the frame | " + " | ".join(cells) + " |")
     groups = sorted({k for g in run.gate.values() for k in g.by_group})
     for group in groups:
         row = []
