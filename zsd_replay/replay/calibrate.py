@@ -33,7 +33,6 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from zsd_replay.atomic import write_text
 from zsd_replay.config import DetectorConfig, read_toml
 from zsd_replay.detector import MotionState
 from zsd_replay.errors import ConfigError, ZsdError
@@ -41,6 +40,7 @@ from zsd_replay.recording import RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.records import present
 from zsd_replay.replay.engine import decode_image, replay_steps
+from zsd_replay.replay.toml_edit import loads_edited, rounded, section_end, section_name
 
 __all__ = [
     "Calibration",
@@ -52,7 +52,6 @@ __all__ = [
     "read_toml_text",
     "set_mask",
     "vehicle_text_with_mask",
-    "write_vehicle_mask",
 ]
 
 F32Array = npt.NDArray[np.float32]
@@ -257,30 +256,14 @@ def calibrate_recording(
     )
 
 
-_HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
-
-
 def _mask_line(rects: Sequence[tuple[float, float, float, float]]) -> str:
     items = ", ".join("[" + ", ".join(f"{v:.6g}" for v in r) + "]" for r in rects)
     return f"mask = [{items}]  # zsd-replay calibrate: [left, top, right, bottom], frame fractions"
 
 
-def _section_name(line: str) -> str | None:
-    m = _HEADER.match(line)
-    if m is None or line.lstrip().startswith("[["):
-        return None
-    return ".".join(part.strip().strip('"') for part in m.group(1).split("."))
-
-
 def _replace_in_section(lines: list[str], header: int, new: str) -> list[str]:
     """``lines`` with the section at ``header``'s ``mask = ...`` replaced by ``new``."""
-    end = header + 1
-    while (
-        end < len(lines)
-        and _section_name(lines[end]) is None
-        and not lines[end].lstrip().startswith("[[")
-    ):
-        end += 1
+    end = section_end(lines, header)
     body = lines[header + 1 : end]
     out: list[str] = []
     skipping = 0
@@ -310,7 +293,7 @@ def set_mask(
     new = _mask_line(rects)
     for name in profiles:
         wanted = f"detector.roi.profiles.{name}"
-        at = next((i for i, line in enumerate(lines) if _section_name(line) == wanted), None)
+        at = next((i for i, line in enumerate(lines) if section_name(line) == wanted), None)
         if at is None:
             lines += ["", f"[{wanted}]", new]
         else:
@@ -320,14 +303,7 @@ def set_mask(
 
 def check_written(text: str, before: dict[str, Any], profiles: Sequence[str], rects: Any) -> None:
     """Refuse an edit that changed anything but the masks (a form ``set_mask`` misread)."""
-    import tomllib
-
-    try:
-        after = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(
-            f"the edited vehicle file is not TOML ({err}): set the mask by hand"
-        ) from err
+    after = loads_edited(text, "the mask")
     expect = dict(before)
     det = dict(expect.get("detector", {}))
     roi = dict(det.get("roi", {}))
@@ -339,43 +315,11 @@ def check_written(text: str, before: dict[str, Any], profiles: Sequence[str], re
     roi["profiles"] = profs
     det["roi"] = roi
     expect["detector"] = det
-    if _rounded(after) != _rounded(expect):
+    if rounded(after) != rounded(expect):
         raise ConfigError(
             "the vehicle file writes its ROI profiles in a form calibrate cannot edit safely "
             "(inline tables or dotted keys): write [detector.roi.profiles.NAME] tables"
         )
-
-
-def _rounded(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _rounded(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_rounded(v) for v in value]
-    if isinstance(value, float):
-        return round(value, 5)
-    return value
-
-
-def write_vehicle_mask(
-    output: Path,
-    calibration: Calibration,
-    *,
-    base: Path | None = None,
-    name: str = "vehicle",
-    profile: str = "default",
-) -> list[str]:
-    """Write ``calibration``'s mask into the vehicle file ``output``; the profiles it set.
-
-    The file read is ``base`` (or ``output`` itself when it exists): every key and comment
-    of it is kept, the mask is set in each of its detector's ROI profiles, and the result
-    is checked to load as a vehicle before it replaces ``output`` atomically. With no file
-    to start from, a new one names ``name`` and ``profile``.
-    """
-    edited, profiles = vehicle_text_with_mask(
-        output, calibration, base=base, name=name, profile=profile
-    )
-    write_text(output, edited)
-    return profiles
 
 
 def vehicle_text_with_mask(
@@ -386,7 +330,13 @@ def vehicle_text_with_mask(
     name: str = "vehicle",
     profile: str = "default",
 ) -> tuple[str, list[str]]:
-    """The text :func:`write_vehicle_mask` would write, checked, and the profiles it set."""
+    """A vehicle file's text with ``calibration``'s mask set, checked, and the profiles set.
+
+    The file read is ``base`` (or ``output`` itself when it exists): every key and comment
+    of it is kept, the mask is set in each of its detector's ROI profiles, and the result
+    is checked to load as a vehicle (the caller writes it, atomically, to ``output``). With
+    no file to start from, a new one names ``name`` and ``profile``.
+    """
     from zsd_replay.vehicle_config import parse_vehicle
 
     source = base if base is not None else output if output.exists() else None

@@ -55,6 +55,7 @@ from zsd_replay.recording import topics as t
 from zsd_replay.recording.records import present
 from zsd_replay.replay.calibrate import CalibrationError
 from zsd_replay.replay.engine import replay_steps
+from zsd_replay.replay.toml_edit import loads_edited, rounded, section_end, section_name
 
 __all__ = [
     "BAND_KMH",
@@ -276,16 +277,6 @@ def without_calibrated_keys(table: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-_HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
-
-
-def _section(line: str) -> str | None:
-    m = _HEADER.match(line)
-    if m is None or line.lstrip().startswith("[["):
-        return None
-    return ".".join(part.strip().strip('"') for part in m.group(1).split("."))
-
-
 def _value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -302,7 +293,9 @@ def set_decision_keys(
     file that writes the decision table inline or with dotted keys) is refused.
     """
     lines = text.splitlines()
-    at = next((i for i, line in enumerate(lines) if _section(line) == "detector.decision"), None)
+    at = next(
+        (i for i, line in enumerate(lines) if section_name(line) == "detector.decision"), None
+    )
     if at is None:
         if all(v is None for v in keys.values()):
             kept = text if text.endswith("\n") else text + "\n"
@@ -311,13 +304,7 @@ def set_decision_keys(
             return kept
         lines += ["", "[detector.decision]"]
         at = len(lines) - 1
-    end = at + 1
-    while (
-        end < len(lines)
-        and _section(lines[end]) is None
-        and not lines[end].lstrip().startswith("[[")
-    ):
-        end += 1
+    end = section_end(lines, at)
     pattern = re.compile(r"^\s*(" + "|".join(map(re.escape, keys)) + r")\s*=")
     body = [line for line in lines[at + 1 : end] if not pattern.match(line)]
     new = [f"{k} = {_value(v)}  # {note}" for k, v in keys.items() if v is not None]
@@ -328,12 +315,7 @@ def set_decision_keys(
 
 
 def _check(text: str, before: dict[str, Any], keys: dict[str, Any]) -> None:
-    import tomllib
-
-    try:
-        after = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"the edited vehicle file is not TOML ({err}): set it by hand") from err
+    after = loads_edited(text, "it")
     expect = copy.deepcopy(before)
     decision = expect.setdefault("detector", {}).setdefault("decision", {})
     for key, value in keys.items():
@@ -344,21 +326,11 @@ def _check(text: str, before: dict[str, Any], keys: dict[str, Any]) -> None:
         expect["detector"].pop("decision")
         if not expect["detector"]:
             expect.pop("detector")
-    if _rounded(after) != _rounded(expect):
+    if rounded(after, drop_empty=True) != rounded(expect, drop_empty=True):
         raise ConfigError(
             "the vehicle file writes its [detector.decision] in a form calibrate cannot edit "
             "safely (inline tables or dotted keys): write a [detector.decision] table"
         )
-
-
-def _rounded(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _rounded(v) for k, v in value.items() if v != {}}
-    if isinstance(value, list):
-        return [_rounded(v) for v in value]
-    if isinstance(value, float):
-        return round(value, 5)
-    return value
 
 
 def calibrate_sensitivity(
