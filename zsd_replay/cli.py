@@ -1446,7 +1446,7 @@ def calibrate(
     else:
         kept = (
             f"; the file's lower {sens.kept_px:g} px kept (a calibration never raises it)"
-            if sens.kept_px is not None and sens.threshold_px == sens.kept_px < sens.profile_px
+            if sens.keeps_file_threshold
             else ""
         )
         click.echo(

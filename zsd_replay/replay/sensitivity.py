@@ -129,7 +129,7 @@ class Sensitivity:
     profile_px: float  # the profile's own mean threshold, the ceiling
     resolvable: bool  # learned_px >= RESOLVE_PX, at the reference size and at the camera's
     frame_scale: float = 1.0  # the camera's px per reference px over the window (size, rate)
-    kept_px: float | None = None  # a lower mean threshold the vehicle file had: it stays
+    kept_px: float | None = None  # the threshold the vehicle file ran with: a lower one stays
     kept_unresolved: bool = False  # the file already said standing is not resolvable: stays
     window: int = 5  # the trajectory window (frames) the ratio was measured over
 
@@ -137,6 +137,11 @@ class Sensitivity:
     def standing_resolvable(self) -> bool:
         """Whether the vehicle file lets this camera decide standing after the calibration."""
         return self.resolvable and not self.kept_unresolved
+
+    @property
+    def keeps_file_threshold(self) -> bool:
+        """Whether the threshold written is the lower one the vehicle file already had."""
+        return self.kept_px is not None and self.threshold_px == self.kept_px < self.profile_px
 
     @property
     def threshold_px(self) -> float:
@@ -230,10 +235,11 @@ def measure_sensitivity(
         frames += 1
         r = step.result
         th = r.thresholds
-        measured = r.valid and th is not None and th.mean > 0.0
-        mean_ref = r.mean_displacement_px * ref / th.mean if measured and th is not None else None
-        if measured and th is not None and ref > 0.0:
-            scales.append(th.mean / ref)
+        mean_ref = None
+        if r.valid and th is not None and th.mean > 0.0:
+            mean_ref = r.mean_displacement_px * ref / th.mean
+            if ref > 0.0:
+                scales.append(th.mean / ref)
         ratios.add(step.speed.speed_kmh if step.speed is not None else None, mean_ref)
     used = len(ratios.ratios)
     if used < min_frames:
@@ -354,14 +360,11 @@ def calibrate_sensitivity(
     found = measure_sensitivity(reader, base.detector, profile_px=profile_px)
     # What the file already says stays when it is the stricter: a calibration (on another
     # drive, or after a person set the keys by hand) may lower the threshold, never raise it.
-    current = table.get("detector", {}).get("decision", {})
-    kept_px = current.get("mean_threshold_px") if isinstance(current, dict) else None
+    current = parse_vehicle(table, source=str(output), base_dir=output.parent).detector.decision
     found = replace(
         found,
-        kept_px=float(kept_px)
-        if isinstance(kept_px, int | float) and not isinstance(kept_px, bool)
-        else None,
-        kept_unresolved=isinstance(current, dict) and current.get("standing_resolvable") is False,
+        kept_px=current.mean_threshold_px,
+        kept_unresolved=not current.standing_resolvable,
     )
     lo, hi = found.band_kmh
     note = (
@@ -372,7 +375,7 @@ def calibrate_sensitivity(
         note += f"; under {RESOLVE_PX:g} px the camera cannot resolve standing"
     elif found.kept_unresolved:
         note += "; the file already said the camera cannot resolve standing: kept"
-    if found.kept_px is not None and found.threshold_px == found.kept_px < found.profile_px:
+    if found.keeps_file_threshold:
         note += f"; the file's lower {found.kept_px:g} px kept"
     edited = set_decision_keys(text, found.keys(), note, before=table)
     parse_vehicle(tomllib.loads(edited), source=str(output), base_dir=output.parent)
