@@ -64,6 +64,17 @@ def _calibrate(rec: Path, out: Path, *extra: str) -> dict:
     return json.loads(result.output)
 
 
+def _refused(rec: Path, out: Path) -> list[str]:
+    """``calibrate`` run as a user runs it, which must exit 1: the lines of its stderr."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "zsd_replay", "calibrate", str(rec), "-o", str(out),
+         "--min-pairs", "40"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 1
+    return proc.stderr.strip().splitlines()
+
+
 def _decision(path: Path) -> dict:
     return tomllib.loads(path.read_text(encoding="utf-8")).get("detector", {}).get("decision", {})
 
@@ -236,13 +247,7 @@ def test_calibrate_refuses_a_recording_without_can_speed(tmp_path: Path) -> None
     frames = list(clip(lambda i: (3.0 * i, 0.7 * i), frames=60, size=SIZE))
     rec = write_recording(tmp_path / "nospeed.mcap", frames)
     out = tmp_path / "v.toml"
-    proc = subprocess.run(
-        [sys.executable, "-m", "zsd_replay", "calibrate", str(rec), "-o", str(out),
-         "--min-pairs", "40"],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
-    assert proc.returncode == 1
-    lines = proc.stderr.strip().splitlines()
+    lines = _refused(rec, out)
     assert len(lines) == 1 and "no CAN speed" in lines[0] and "--mask-only" in lines[0]
     assert not out.exists()
     # the mask alone can still be learned, from the detector's moving frames
@@ -257,13 +262,7 @@ def test_calibrate_refuses_a_drive_with_too_little_speed_in_the_band(tmp_path: P
     frames = list(clip(lambda i: (3.0 * i, 0.7 * i), frames=60, size=SIZE))
     rec = write_recording(tmp_path / "fast.mcap", frames, speed=lambda i: 20.0)
     out = tmp_path / "v.toml"
-    proc = subprocess.run(
-        [sys.executable, "-m", "zsd_replay", "calibrate", str(rec), "-o", str(out),
-         "--min-pairs", "40"],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
-    assert proc.returncode == 1
-    lines = proc.stderr.strip().splitlines()
+    lines = _refused(rec, out)
     assert len(lines) == 1 and "only 0 frames with a valid CAN speed at 3-8 km/h" in lines[0]
     assert not out.exists()
 
