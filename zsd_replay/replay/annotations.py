@@ -153,16 +153,19 @@ def encode_result_annotations(result: DetectorResult, *, timestamp: int) -> byte
     if overlay is None:
         return box
     block = overlay.track_block
-    if block is not None:
-        return _encode_with_block(result, block, box, timestamp)
-    tracks = [tr for tr in overlay.track_points if tr.shape[0] >= 2]
-    flat = np.concatenate(tracks) if tracks else np.zeros((0, 2), np.float32)
-    if not (np.all(overlay.matched) and np.all(flat)):
-        return result_annotations(result, timestamp=timestamp).SerializeToString()
-    pieces = [box, *_matched_pieces(result, timestamp)]
-    if tracks:
-        pieces.append(_encode_tracks(tracks, flat, timestamp))
-    return b"".join(pieces)
+    if block is None:
+        block = _as_block(overlay.track_points)
+    return _encode_with_block(result, block, box, timestamp)
+
+
+def _as_block(tracks: tuple[npt.NDArray[np.float32], ...]) -> TrackBlock:
+    """Trajectories given one array each as one block: each row's last points are its own."""
+    lengths = np.array([tr.shape[0] for tr in tracks], np.intp)
+    w = int(lengths.max()) if lengths.size else 0
+    positions = np.zeros((len(tracks), w, 2), np.float32)
+    for k, tr in enumerate(tracks):
+        positions[k, w - tr.shape[0] :] = tr
+    return TrackBlock(lengths, positions)
 
 
 def _matched_pieces(result: DetectorResult, timestamp: int) -> list[bytes]:
@@ -181,9 +184,9 @@ def _matched_pieces(result: DetectorResult, timestamp: int) -> list[bytes]:
 def _encode_with_block(
     result: DetectorResult, block: TrackBlock, box: bytes, timestamp: int
 ) -> bytes:
-    """:func:`encode_result_annotations` from the trajectories as one array (the detector's).
+    """:func:`encode_result_annotations` from the trajectories as one array.
 
-    The same bytes as from ``track_points``, without a Python step per trajectory.
+    The same bytes as protobuf's, without a Python step per trajectory.
     """
     overlay = result.overlay
     assert overlay is not None
@@ -230,36 +233,3 @@ def _encode_block(
         return table.tobytes()
     size = np.array([sizes[n] for n in unique], np.int64)[np.searchsorted(unique, lengths)]
     return table[np.arange(table.shape[1]) < size[:, None]].tobytes()
-
-
-def _encode_tracks(
-    tracks: list[npt.NDArray[np.float32]], flat: npt.NDArray[np.float32], timestamp: int
-) -> bytes:
-    """The LINE_STRIP annotations of ``tracks`` (``flat``: their points one after another).
-
-    Every strip of one length encodes to the same bytes but its points, so each length is
-    one block of rows written at once into its strips' places in the output.
-    """
-    head = _head(PointsAnnotation.LINE_STRIP, timestamp)
-    tail = np.frombuffer(_TRACK_TAIL, np.uint8)
-    lengths = np.array([tr.shape[0] for tr in tracks], np.int64)
-    first = np.concatenate([[0], np.cumsum(lengths)[:-1]])  # each strip's first point in flat
-    rows = _point_rows(flat.astype(np.float64))
-    unique = np.unique(lengths).tolist()
-    prefixes = {
-        n: np.frombuffer(_wrapped(len(head) + n * _POINT_BYTES + tail.size) + head, np.uint8)
-        for n in unique
-    }
-    encoded = lengths * _POINT_BYTES + tail.size
-    for n in unique:
-        encoded[lengths == n] += prefixes[n].size
-    start = np.concatenate([[0], np.cumsum(encoded)[:-1]])  # each strip's place in the output
-    out = np.empty(int(encoded.sum()), np.uint8)
-    for n, prefix in prefixes.items():
-        idx = np.flatnonzero(lengths == n)
-        at = start[idx][:, None]
-        out[at + np.arange(prefix.size)] = prefix
-        pts = rows[first[idx][:, None] + np.arange(n)].reshape(idx.size, -1)
-        out[at + prefix.size + np.arange(n * _POINT_BYTES)] = pts
-        out[at + prefix.size + n * _POINT_BYTES + np.arange(tail.size)] = tail
-    return out.tobytes()
