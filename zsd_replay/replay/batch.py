@@ -43,6 +43,7 @@ __all__ = [
     "BatchProgress",
     "BatchReport",
     "BatchRow",
+    "ReplayJob",
     "TableFormat",
     "batch_replay",
     "collect_recordings",
@@ -172,22 +173,29 @@ def _remove(*paths: Path) -> None:
             p.unlink()
 
 
-def replay_one(
-    path: str,
-    outdir: str,
-    config: DetectorConfig,
-    cv_threads: int = 0,
-    gate_config: GateConfig | None = None,
-    overlays: bool = False,
-) -> BatchRow:
-    """Replay one recording into ``outdir``; the per-recording task of every engine.
+@dataclass(frozen=True, slots=True)
+class ReplayJob:
+    """What every recording of a batch is replayed with: one object shared by all tasks.
+
+    ``cv_threads`` > 0 caps OpenCV's threads so that parallel workers do not oversubscribe
+    the cores (results do not depend on it); ``gate_config`` is the vehicle's gate
+    (``None``: the defaults). The results files have no overlays unless ``overlays``: they
+    hold no camera frames to draw them on, and the report's moments open the recording
+    itself (``view``, ``--cuts``), which draws its own.
+    """
+
+    outdir: str
+    config: DetectorConfig
+    cv_threads: int = 0
+    gate_config: GateConfig | None = None
+    overlays: bool = False
+
+
+def replay_one(path: str, job: ReplayJob) -> BatchRow:
+    """Replay one recording into ``job.outdir``; the per-recording task of every engine.
 
     Expected failures (a missing, unreadable or corrupt recording) come back in the row's
-    ``error`` and leave no partial output; ``cv_threads`` > 0 caps OpenCV's threads so that
-    parallel workers do not oversubscribe the cores (results do not depend on it);
-    ``gate_config`` is the vehicle's gate (``None``: the defaults). The results file has
-    no overlays unless ``overlays``: it holds no camera frames to draw them on, and the
-    report's moments open the recording itself (``view``, ``--cuts``), which draws its own.
+    ``error`` and leave no partial output.
     """
     import cv2
 
@@ -195,11 +203,11 @@ def replay_one(
     from zsd_replay.replay.triage import triage_of
     from zsd_replay.sources.inputs import open_input
 
-    if cv_threads > 0:
-        cv2.setNumThreads(cv_threads)
+    if job.cv_threads > 0:
+        cv2.setNumThreads(job.cv_threads)
     src = Path(path)
     name = src.stem
-    out = Path(outdir)
+    out = Path(job.outdir)
     results_path = out / f"{name}.results.mcap"
     jsonl_path = out / f"{name}.jsonl"
     triage_file = triage_path(out, name)
@@ -213,12 +221,12 @@ def replay_one(
         ):
             report = run_replay(
                 reader,
-                config,
+                job.config,
                 results=res,
                 jsonl=lines,
                 keep_results=True,
-                gate_config=gate_config,
-                overlays=overlays,
+                gate_config=job.gate_config,
+                overlays=job.overlays,
             )
             # The fleet report is built from this, so that it never replays again.
             found = triage_of(reader, report, name=name, path=path)
@@ -255,19 +263,11 @@ Done = Callable[[BatchRow], None]
 
 
 def _run_pool(
-    tasks: Sequence[Task],
-    outdir: str,
-    config: DetectorConfig,
-    gate: GateConfig | None,
-    workers: int,
-    cv: int,
-    done: Done,
-    overlays: bool,
+    tasks: Sequence[Task], job: ReplayJob, workers: int, done: Done
 ) -> Iterator[tuple[int, BatchRow]]:
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         pending: dict[Future[BatchRow], Task] = {
-            pool.submit(replay_one, path, outdir, config, cv, gate, overlays): (i, path)
-            for i, path in tasks
+            pool.submit(replay_one, path, job): (i, path) for i, path in tasks
         }
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -331,23 +331,12 @@ def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
 
 
 def _run_ray(
-    tasks: Sequence[Task],
-    outdir: str,
-    config: DetectorConfig,
-    gate: GateConfig | None,
-    workers: int,
-    cv: int,
-    done: Done,
-    address: str | None,
-    overlays: bool,
+    tasks: Sequence[Task], job: ReplayJob, workers: int, done: Done, address: str | None
 ) -> Iterator[tuple[int, BatchRow]]:
     with ray_session(address, workers) as ray:
         remote = ray.remote(num_cpus=1, max_retries=0)(replay_one)
-        config_ref = ray.put(config)
-        pending = {
-            remote.remote(path, outdir, config_ref, cv, gate, overlays): (i, path)
-            for i, path in tasks
-        }
+        job_ref = ray.put(job)  # stored once, not sent again with every task
+        pending = {remote.remote(path, job_ref): (i, path) for i, path in tasks}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
@@ -445,12 +434,11 @@ def batch_replay(
     rows: list[BatchRow | None] = [None] * len(tasks)
     start = time.perf_counter()
     if tasks:
+        job = ReplayJob(str(outdir), config, cv, gate_config, overlays)
         runs = (
-            _run_pool(tasks, str(outdir), config, gate_config, workers, cv, done, overlays)
+            _run_pool(tasks, job, workers, done)
             if kind is BatchEngine.POOL
-            else _run_ray(
-                tasks, str(outdir), config, gate_config, workers, cv, done, ray_address, overlays
-            )
+            else _run_ray(tasks, job, workers, done, ray_address)
         )
         for i, row in runs:
             rows[i] = row
