@@ -200,6 +200,11 @@ class FlowConfig:
     levels: int = field(default=3, metadata=_range(0, 8))
     # A point whose backward track lands further than this from its start is dropped.
     fb_max_px: float = field(default=0.5, metadata=_range(0.0, 50.0, lo_open=True))
+    # On a noisy image the allowance follows the noise: this many Rayleigh scales of the
+    # frame's backward misses (measured by their lower quartile), between fb_max_px and
+    # fb_noisy_max_px. 0: the fixed fb_max_px.
+    fb_noise_factor: float = field(default=0.0, metadata=_range(0.0, 10.0))
+    fb_noisy_max_px: float = field(default=0.0, metadata=_range(0.0, 50.0))
     # Detect new corners every redetect_every frames, or when fewer than redetect_below
     # points are left.
     redetect_every: int = field(default=5, metadata=_range(1, 10_000))

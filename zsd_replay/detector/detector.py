@@ -133,6 +133,8 @@ class ZeroSpeedDetector:
                 win_px=fl.win_px,
                 levels=fl.levels,
                 fb_max_px=fl.fb_max_px,
+                fb_noise_factor=fl.fb_noise_factor,
+                fb_noisy_max_px=fl.fb_noisy_max_px,
                 redetect_every=fl.redetect_every,
                 redetect_below=fl.redetect_below,
             )

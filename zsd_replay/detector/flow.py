@@ -10,12 +10,20 @@ shrunk); the detector maps positions to full-frame pixels.
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable
+from typing import Any
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["PointTracker", "detect_corners", "normalise", "to_frame", "track_points"]
+__all__ = [
+    "PointTracker",
+    "detect_corners",
+    "fb_allowance",
+    "normalise",
+    "to_frame",
+    "track_points",
+]
 
 F32Array = npt.NDArray[np.float32]
 I32Array = npt.NDArray[np.int32]
@@ -63,6 +71,39 @@ def detect_corners(
     return np.ascontiguousarray(found.reshape(-1, 2), dtype=np.float32)
 
 
+# The lower quartile of a Rayleigh distribution is 0.7585 times its scale: the miss of a
+# backward track whose error is image noise (a 2-D Gaussian) is Rayleigh distributed.
+_RAYLEIGH_Q25 = float(np.sqrt(-2.0 * np.log(0.75)))
+
+# Fewer converged points than this give no reliable quartile: the fixed allowance holds.
+_MIN_NOISE_POINTS = 20
+
+
+def fb_allowance(
+    fb: npt.NDArray[np.floating[Any]],
+    *,
+    fb_max_px: float,
+    noise_factor: float = 0.0,
+    noisy_max_px: float = 0.0,
+) -> float:
+    """How far a backward track may land from its start in this frame, in work pixels.
+
+    ``fb`` holds the misses of the points that converged both ways. On a noisy image
+    (night gain, rain) every point misses by the noise's share of Lucas-Kanade's error, a
+    Rayleigh distribution whose scale the lower quartile measures: failures (occlusions, a
+    rain streak across the point, repeated texture) miss by pixels and move the lower
+    quartile little while most points track (a quarter failed: it is the tracked points'
+    third, 0.90 scales instead of 0.76). A point is then kept within ``noise_factor``
+    scales (1.5: two thirds of the noise-only misses), never below ``fb_max_px`` (still
+    texture) and never above ``noisy_max_px`` (what tracking error a trajectory may
+    carry). ``noise_factor = 0`` keeps the fixed ``fb_max_px``.
+    """
+    if noise_factor <= 0.0 or fb.shape[0] < _MIN_NOISE_POINTS:
+        return fb_max_px
+    scale = float(np.percentile(fb, 25.0)) / _RAYLEIGH_Q25
+    return min(max(fb_max_px, noise_factor * scale), max(fb_max_px, noisy_max_px))
+
+
 def track_points(
     prev: U8Array,
     cur: U8Array,
@@ -71,12 +112,16 @@ def track_points(
     win_px: int = 13,
     levels: int = 3,
     fb_max_px: float = 0.5,
+    fb_noise_factor: float = 0.0,
+    fb_noisy_max_px: float = 0.0,
 ) -> tuple[F32Array, BoolArray]:
     """Where each of ``points`` in ``prev`` lies in ``cur``, and whether to trust it.
 
     A point is kept when Lucas-Kanade converged both ways, the backward track lands within
-    ``fb_max_px`` of where it started (occlusions, repeated texture and the image's edge
-    fail this), and it stays inside the image.
+    the frame's allowance of where it started (occlusions, repeated texture and the
+    image's edge fail this; :func:`fb_allowance`: ``fb_max_px``, raised with the image's
+    noise up to ``fb_noisy_max_px`` when ``fb_noise_factor`` is set), and it stays inside
+    the image.
     """
     n = points.shape[0]
     if n == 0:
@@ -93,8 +138,14 @@ def track_points(
     fb = np.hypot(*(np.asarray(back, np.float32).reshape(-1, 2) - points).T)
     h, w = cur.shape
     inside = (nxt[:, 0] >= 0) & (nxt[:, 0] <= w - 1) & (nxt[:, 1] >= 0) & (nxt[:, 1] <= h - 1)
-    ok = (st1.ravel() == 1) & (st2.ravel() == 1) & (fb <= fb_max_px) & inside
-    return nxt, ok
+    converged = (st1.ravel() == 1) & (st2.ravel() == 1) & inside
+    allowance = fb_allowance(
+        fb[converged],
+        fb_max_px=fb_max_px,
+        noise_factor=fb_noise_factor,
+        noisy_max_px=fb_noisy_max_px,
+    )
+    return nxt, converged & (fb <= allowance)
 
 
 def normalise(image: U8Array, *, target_std: float = 48.0) -> U8Array:
@@ -141,6 +192,8 @@ class PointTracker:
         win_px: int = 13,
         levels: int = 3,
         fb_max_px: float = 0.5,
+        fb_noise_factor: float = 0.0,
+        fb_noisy_max_px: float = 0.0,
         redetect_every: int = 5,
         redetect_below: int = 300,
     ) -> None:
@@ -151,6 +204,8 @@ class PointTracker:
         self.win_px = win_px
         self.levels = levels
         self.fb_max_px = fb_max_px
+        self.fb_noise_factor = fb_noise_factor
+        self.fb_noisy_max_px = fb_noisy_max_px
         self.redetect_every = redetect_every
         self.redetect_below = redetect_below
         self.reset()
@@ -188,6 +243,8 @@ class PointTracker:
                 win_px=self.win_px,
                 levels=self.levels,
                 fb_max_px=self.fb_max_px,
+                fb_noise_factor=self.fb_noise_factor,
+                fb_noisy_max_px=self.fb_noisy_max_px,
             )
             if keep is not None:
                 ix = np.clip(np.rint(nxt[:, 0]).astype(np.int32), 0, keep.shape[1] - 1)
