@@ -38,12 +38,12 @@ def test_the_allowance_follows_the_noise_scale_between_its_bounds():
     got = fb_allowance(fb, fb_max_px=0.05, noise_factor=1.5, noisy_max_px=0.3)
     assert got == pytest.approx(1.5 * 0.08, rel=0.1)
     # Never beyond the bound, however noisy.
-    assert fb_allowance(_rayleigh(1.0), fb_max_px=0.05, noise_factor=1.5, noisy_max_px=0.3) == 0.3
+    assert fb_allowance(_rayleigh(0.25), fb_max_px=0.05, noise_factor=1.5, noisy_max_px=0.3) == 0.3
 
 
 def test_failed_points_do_not_raise_the_allowance():
     """Occlusions and rain streaks miss by pixels, a mean of the misses would follow them;
-    the lower quartile moves little while most points track, and the bound holds after."""
+    the lower quartile moves little while most points track."""
     clean = _rayleigh(0.03)
     failed = np.random.default_rng(1).uniform(1.0, 9.0, 400)
     a = fb_allowance(clean, fb_max_px=0.02, noise_factor=1.5, noisy_max_px=0.3)
@@ -55,14 +55,14 @@ def test_failed_points_do_not_raise_the_allowance():
         noisy_max_px=0.3,
     )
     assert b == pytest.approx(a, rel=0.3)
-    # Most failed: bounded.
+    # Most failed (a vehicle passing close): the quartile is a failure, not the noise.
     c = fb_allowance(
         np.concatenate([clean[:50], failed[:350]]),
         fb_max_px=0.02,
         noise_factor=1.5,
         noisy_max_px=0.3,
     )
-    assert c == 0.3
+    assert c == 0.02
 
 
 def test_no_factor_or_too_few_points_keep_the_fixed_allowance():

@@ -96,13 +96,19 @@ def fb_allowance(
     third, 0.90 scales instead of 0.76). A point is then kept within ``noise_factor``
     scales (1.5: two thirds of the noise-only misses), never below ``fb_max_px`` (still
     texture) and never above ``noisy_max_px`` (what tracking error a trajectory may
-    carry). ``noise_factor = 0`` keeps the fixed ``fb_max_px``.
+    carry). A lower quartile beyond ``noisy_max_px`` measures failures, not noise: the
+    fixed ``fb_max_px`` then. ``noise_factor = 0`` keeps the fixed ``fb_max_px``.
     """
     if noise_factor <= 0.0 or fb.shape[0] < _MIN_NOISE_POINTS:
         return fb_max_px
     # The order statistic, not np.percentile: the same quartile at a twentieth of the cost.
     k = fb.shape[0] // 4
-    scale = float(np.partition(fb, k)[k]) / _RAYLEIGH_Q25
+    quartile = float(np.partition(fb, k)[k])
+    if quartile > noisy_max_px:
+        # Three quarters of the points failed (a vehicle passing close fills the view):
+        # the quartile measures the failures, not the noise.
+        return fb_max_px
+    scale = quartile / _RAYLEIGH_Q25
     return min(max(fb_max_px, noise_factor * scale), max(fb_max_px, noisy_max_px))
 
 
