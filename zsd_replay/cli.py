@@ -1398,7 +1398,8 @@ def calibrate(
     above 5 km/h, or the detector's moving frames without one): hood, cab, mirror arms,
     visor, burned-in text; it goes into every ROI profile of the file's detector. The
     sensitivity (needs CAN speed at 3-8 km/h): the camera's px per km/h, which sets the
-    mean threshold to 0.3 km/h, or says the camera cannot resolve standing. The file's other
+    mean threshold to 0.22 km/h (under the 0.3 km/h the gate must never miss, by the
+    profile's own margin), or says the camera cannot resolve standing. The file's other
     keys and comments stay as they were. Calibrate on a drive of minutes.
     """
     from zsd_replay.atomic import write_text
@@ -1433,7 +1434,7 @@ def calibrate(
         click.echo("sensitivity: not learned (--mask-only); the profile's mean threshold stays")
     elif not sens.standing_resolvable:
         why = (
-            f"0.3 km/h is {sens.learned_px:.3f} px, under the "
+            f"{sens.to_dict()['threshold_kmh']:g} km/h is {sens.learned_px:.3f} px, under the "
             f"{sens.to_dict()['resolve_px']:g} px the tracker resolves"
             if not sens.resolvable
             else "the vehicle file already said so, and a calibration never undoes it"

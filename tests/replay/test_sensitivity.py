@@ -26,6 +26,7 @@ from zsd_replay.detector.result import UnknownReason
 from zsd_replay.errors import ConfigError
 from zsd_replay.replay.sensitivity import (
     RESOLVE_PX,
+    THRESHOLD_KMH,
     Sensitivity,
     SpeedRatios,
     resolves,
@@ -94,9 +95,11 @@ def test_a_side_camera_gets_a_threshold_well_under_the_profile_s_and_keeps_its_k
     sens = found["sensitivity"]
     assert sens["resolvable"] and sens["frames"] >= 50
     assert sens["band_kmh"] == [3.0, 8.0] and sens["speed_range_kmh"][0] >= 5.0
-    # 0.3 km/h times the low quantile of px per km/h, far under the blind-spot's 2.05 px
+    # 0.22 km/h (the profile's margin under 0.3) times the low quantile of px per km/h, far
+    # under the blind-spot's 2.05 px
     assert RESOLVE_PX < sens["threshold_px"] < 1.2
-    assert math.isclose(sens["threshold_px"], 0.3 * sens["px_per_kmh"], rel_tol=1e-9)
+    assert sens["threshold_kmh"] == THRESHOLD_KMH == 0.22 and sens["standing_below_kmh"] == 0.3
+    assert math.isclose(sens["threshold_px"], 0.22 * sens["px_per_kmh"], rel_tol=1e-9)
     text = vehicle.read_text(encoding="utf-8")
     assert "# truck 7, mirror-arm camera" in text and "# our fleet's choice" in text
     loaded = load_vehicle(vehicle)
@@ -165,7 +168,7 @@ def test_a_blind_spot_camera_keeps_the_profile_s_threshold(
 ) -> None:
     out = tmp_path / "bs.toml"
     sens = _calibrate(clips["blind_spot"], out)["sensitivity"]
-    # several px per km/h: 0.3 km/h is over 2.05 px, so nothing is lowered or written
+    # several px per km/h: 0.22 km/h is over 2.05 px, so nothing is lowered or written
     assert sens["learned_px"] > 2.05 and sens["threshold_px"] == 2.05
     assert _decision(out) == {}
     assert load_vehicle(out).detector.decision == load_profile("default").decision

@@ -22,15 +22,22 @@ inside ``band_kmh``:
 Of those ratios the ``quantile`` (5 %) is kept: the fewest px per km/h (open road, far
 field, few near features) is the case in which a creep must still be seen, and the 5 %
 quantile rather than the minimum keeps one window that lost its features from deciding.
-The mean threshold becomes ``STANDING_BELOW_KMH`` (0.3 km/h, the issue's band) times that
-ratio, never above the profile's own (a calibration may only move frames toward
-``moving``, the side that lets the brake through).
+The mean threshold becomes ``THRESHOLD_KMH`` (0.22 km/h) times that ratio, never above the
+profile's own (a calibration may only move frames toward ``moving``, the side that lets the
+brake through). 0.22 km/h, not the 0.3 km/h of the band the gate must never miss
+(``STANDING_BELOW_KMH``), is the margin the profile itself has on the camera it was set
+for: 2.05 px on the blind-spot camera's 9.3-9.5 px per km/h is 0.22 km/h. A horizon
+camera needs it more: its px per km/h follows how far the scene beside it is, and the
+drive's scenes are not every scene the truck will stand in. The simulator's side camera
+learned 2.39 px per km/h on one drive, and crept at 0.36 km/h past another scene at
+1.86 (0.78 of it): at 0.3 km/h x 2.39 = 0.72 px that creep read standing, at
+0.22 km/h x 2.39 = 0.53 px it does not.
 
 When that threshold is under ``RESOLVE_PX`` (0.2 px) the camera cannot tell standing from
 creeping: a still scene's window mean is 0.05 px from the tracker's noise alone (0.03-0.04 px
 a frame at both ends of every trajectory), an idling cab's shake 0.1-0.4 px on the horizon
-mounts, and a creep at 0.3 km/h that moves the image less than four times the noise is
-lost in it (the forward camera: 0.15 px). The vehicle file then says
+mounts, and a threshold under four times the noise cannot hold a creep apart from it (the
+forward camera: 0.11 px). The vehicle file then says
 ``standing_resolvable = false`` and keeps the profile's threshold: every window the
 detector would call standing is ``unknown`` (reason ``unresolved``), so the gate never
 suppresses a brake on this camera. When in doubt, brake.
@@ -63,6 +70,7 @@ __all__ = [
     "QUANTILE",
     "RESOLVE_PX",
     "STANDING_BELOW_KMH",
+    "THRESHOLD_KMH",
     "Sensitivity",
     "SpeedRatios",
     "calibrate_sensitivity",
@@ -74,6 +82,8 @@ __all__ = [
 
 STANDING_BELOW_KMH = 0.3
 """The slowest creep the gate must never take for a standstill (the issue's band)."""
+THRESHOLD_KMH = 0.22
+"""The speed the calibrated mean threshold is set at: the profile's own margin under 0.3 km/h."""
 BAND_KMH = (3.0, 8.0)
 """CAN speeds (km/h) at which the ratio is measured: see the module docstring."""
 QUANTILE = 0.05
@@ -125,7 +135,7 @@ class Sensitivity:
     frames: int  # frames whose ratio was used
     band_kmh: tuple[float, float]
     speed_range_kmh: tuple[float, float]  # the CAN speeds the used frames had
-    learned_px: float  # STANDING_BELOW_KMH x px_per_kmh
+    learned_px: float  # THRESHOLD_KMH x px_per_kmh
     profile_px: float  # the profile's own mean threshold, the ceiling
     resolvable: bool  # learned_px >= RESOLVE_PX, at the reference size and at the camera's
     frame_scale: float = 1.0  # the camera's px per reference px over the window (size, rate)
@@ -185,6 +195,7 @@ class Sensitivity:
             "band_kmh": list(self.band_kmh),
             "speed_range_kmh": list(self.speed_range_kmh),
             "standing_below_kmh": STANDING_BELOW_KMH,
+            "threshold_kmh": THRESHOLD_KMH,
             "learned_px": self.learned_px,
             "profile_px": self.profile_px,
             "threshold_px": self.threshold_px,
@@ -251,7 +262,7 @@ def measure_sensitivity(
         )
     values = np.asarray(ratios.ratios, np.float64)
     low = float(np.quantile(values, quantile))
-    learned = STANDING_BELOW_KMH * low
+    learned = THRESHOLD_KMH * low
     # The floor holds at the camera's own size and rate too: a frame narrower than the
     # reference (or a faster rate) scales the threshold down in its pixels while the
     # tracker's noise there does not shrink (0.06 px at 352 wide, 0.03 at 704). Wider
@@ -368,7 +379,7 @@ def calibrate_sensitivity(
     )
     lo, hi = found.band_kmh
     note = (
-        f"zsd-replay calibrate: {STANDING_BELOW_KMH:g} km/h x {found.px_per_kmh:.4g} px per km/h "
+        f"zsd-replay calibrate: {THRESHOLD_KMH:g} km/h x {found.px_per_kmh:.4g} px per km/h "
         f"(the {found.quantile:.0%} quantile of {found.frames} frames at {lo:g}-{hi:g} km/h)"
     )
     if not found.resolvable:
