@@ -13,7 +13,11 @@ the detector's ``moving`` at both), and the image as a whole changed:
   just as unchanged shifted along its length; a pattern fixed to the image matches best
   where it was. Brightness and gain changes (auto-exposure) drop out of the correlation.
 - a cell is **fixed** when it is textured (its pixels' spread at least ``min_texture`` grey
-  levels: on a flat cell nothing can be told, and no feature is found there either) and
+  level, the quantisation step of 8-bit video: on a flatter cell nothing can be told, and
+  no feature is found there either; the detector's corner finder works on the normalised
+  and CLAHE image, which lifts a cell of 1-2 grey levels to corners it tracks: a sun visor
+  of 1.7 laid over the real dashcam clip held 230 of its 300 tracked features and read a
+  drive at 50 km/h `vibration`, and a floor of 2 left it unmasked) and
   still in at least ``min_still_share`` of the pairs. A fixed cell with no fixed
   neighbour is dropped (the vehicle's parts are regions, a lone cell is a coincidence).
 
@@ -95,7 +99,7 @@ class StillCells:
         lag: int = 5,
         min_ncc: float = 0.5,
         peak_margin: float = 0.03,
-        min_texture: float = 2.0,
+        min_texture: float = 1.0,
         min_still_share: float = 0.6,
         min_changed_share: float = 0.3,
     ) -> None:

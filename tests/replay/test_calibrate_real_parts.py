@@ -1,0 +1,103 @@
+"""A real drive with a truck's parts laid over it: the mask calibrate learns gives it back.
+
+The shared lanes clip (real, moving at highway speed throughout) with a sun visor, a hood
+and burned-in text laid over it, fixed in the image as the parts of a truck are
+(``synth/overlay.py``), encoded by ffmpeg and imported with a CAN log at 50 km/h. Without
+a mask the visor and the hood hold most of the tracked features and RANSAC takes their
+stillness for the image's: `default` reads much of the drive as standing. ``calibrate``
+--mask-only on the recording (CAN speed over 5 km/h: the scene moves; the sensitivity
+needs 3-8 km/h, which a highway clip has not) learns the parts as the mask,
+and with it every moving frame is `moving`. A floor of 2 grey levels for a textured cell
+left the visor's grain of 1.7 unmasked.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import can
+import cv2
+import pytest
+from click.testing import CliRunner
+
+from zsd_replay.cli import main
+from zsd_replay.synth.overlay import lay_parts
+from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
+
+DATA = Path(__file__).parents[3] / "shared" / "data"
+CLIP = DATA / "dashcam_lanes_960x540.mp4"
+FFMPEG = "/usr/bin/ffmpeg"
+WARMUP = 4
+
+
+@pytest.fixture(scope="module")
+def drive(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    if not CLIP.is_file():
+        pytest.skip(f"{CLIP} is not here (it sits beside the repository in CI)")
+    folder = tmp_path_factory.mktemp("parts")
+    cap = cv2.VideoCapture(str(CLIP))
+    fps = cap.get(cv2.CAP_PROP_FPS) or 25.0
+    frames = []
+    while (got := cap.read())[0]:
+        frames.append(got[1])
+    h, w = frames[0].shape[:2]
+    video = folder / "parts.mp4"
+    enc = subprocess.Popen(
+        [FFMPEG, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "bgr24",
+         "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-c:v", "libx264",
+         "-pix_fmt", "yuv420p", "-crf", "23", str(video)],
+        stdin=subprocess.PIPE,
+    )  # fmt: skip
+    assert enc.stdin is not None
+    for out in lay_parts(frames, ("visor", "hood", "osd"), fps=fps):
+        enc.stdin.write(out.tobytes())
+    enc.stdin.close()
+    assert enc.wait() == 0
+    log = folder / "can.blf"
+    with can.Logger(str(log)) as writer:
+        for k in range(int(len(frames) / fps * 20) + 1):  # CCVS1 at 20 Hz, 50 km/h
+            writer.on_message_received(
+                can.Message(
+                    timestamp=1_700_000_000.0 + k * 0.05,
+                    arbitration_id=build_id(CCVS1_PGN, 0, priority=6),
+                    is_extended_id=True,
+                    data=encode_ccvs1(50.0),
+                )
+            )
+    labels = folder / "parts.csv"
+    labels.write_text(
+        "frame,state\n" + "".join(f"{i},moving\n" for i in range(len(frames))), "utf-8"
+    )
+    rec = folder / "parts.mcap"
+    result = CliRunner().invoke(
+        main, ["import", str(video), "--can", str(log), "--labels", str(labels), "-o", str(rec)]
+    )
+    assert result.exit_code == 0, result.output
+    return rec
+
+
+def _states(rec: Path, tmp_path: Path, *args: str) -> list[str]:
+    jsonl = tmp_path / "states.jsonl"
+    result = CliRunner().invoke(main, ["replay", str(rec), "--jsonl", str(jsonl), *args])
+    assert result.exit_code == 0, result.output
+    return [json.loads(line)["state"] for line in jsonl.read_text().splitlines()][WARMUP:]
+
+
+@pytest.mark.slow
+def test_calibrate_masks_a_truck_s_parts_on_a_real_drive(drive: Path, tmp_path: Path) -> None:
+    before = _states(drive, tmp_path)
+    standing = sum(s in ("static", "vibration") for s in before)
+    assert standing >= len(before) // 4, f"{standing} of {len(before)} standing without a mask"
+    vehicle = tmp_path / "truck.toml"
+    result = CliRunner().invoke(
+        main, ["calibrate", str(drive), "-o", str(vehicle), "--mask-only", "--json"]
+    )
+    assert result.exit_code == 0, result.output
+    learned = json.loads(result.output)
+    # the visor (top 18 %) and the hood (bottom 22 %) of a 64 x 36 grid: over a third of it
+    assert learned["cells"] >= 0.35 * 64 * 36, learned["cells"]
+    after = _states(drive, tmp_path, "--vehicle", str(vehicle))
+    assert len(after) == len(before) == 217
+    assert after.count("moving") == len(after), f"{after.count('moving')} of {len(after)}"

@@ -1,0 +1,81 @@
+"""A truck's own parts laid over real footage: a sun visor, a hood, burned-in text.
+
+They stand still in the image whatever the camera does, as the parts of the vehicle the
+camera is fixed to do. Laid over a real drive they give footage in which the scene moves
+and most of the tracked features do not: the case ``calibrate``'s mask exists for, on
+real images rather than the simulator's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["PARTS", "lay_parts"]
+
+U8Array = npt.NDArray[np.uint8]
+
+PARTS = ("visor", "hood", "osd")
+"""What :func:`lay_parts` can lay over the frames."""
+
+
+def _texture(height: int, width: int, std: float, seed: int) -> npt.NDArray[np.float32]:
+    """A still grain (fabric, paint) of about ``std`` grey levels, blurred to 2 px."""
+    rng = np.random.default_rng(seed)
+    grain = rng.normal(0.0, 1.0, (height, width)).astype(np.float32)
+    grain = np.asarray(cv2.GaussianBlur(grain, (0, 0), 2.0), np.float32)
+    return np.asarray(grain * (std / max(float(grain.std()), 1e-6)), np.float32)
+
+
+def lay_parts(
+    frames: Iterable[U8Array],
+    parts: Iterable[str] = PARTS,
+    *,
+    fps: float = 25.0,
+    texture_std: float = 1.7,
+    seed: int = 7,
+) -> Iterator[U8Array]:
+    """The BGR ``frames`` with ``parts`` laid over them, fixed in the image.
+
+    ``visor``: the top 18 % (a curved lower edge), dark with a grain of ``texture_std``
+    grey levels. ``hood``: the bottom 22 %, grey with 1.5 times that grain and a bright
+    reflection along its edge. ``osd``: a clock that ticks each second, a camera label
+    and a speed, in white. The same frames, parts and seed give the same pixels.
+    """
+    want = set(parts)
+    unknown = want - set(PARTS)
+    if unknown:
+        raise ValueError(f"unknown parts {sorted(unknown)}; choose from {', '.join(PARTS)}")
+    grain: npt.NDArray[np.float32] | None = None
+    for i, frame in enumerate(frames):
+        h, w = frame.shape[:2]
+        if grain is None or grain.shape != (h, w):
+            grain = _texture(h, w, texture_std, seed)
+        g = frame.astype(np.float32)
+        if "visor" in want:
+            yy, xx = np.mgrid[0:h, 0:w]
+            edge = 0.18 * h + 0.04 * h * np.cos((xx - w / 2) / w * 3.0)
+            inside = yy < edge
+            g[inside] = (50.0 + grain[inside])[:, None]
+        if "hood" in want:
+            y0 = int(0.78 * h)
+            band = 90.0 + 1.5 * grain[y0:]
+            band[: max(1, int(0.03 * h))] += 60.0
+            g[y0:] = band[..., None]
+        out = np.clip(g, 0, 255).astype(np.uint8)
+        if "osd" in want:
+            t = int(i / fps)
+            scale = 0.9 * w / 1280
+            top = int(0.25 * h) if "visor" in want else int(0.06 * h)
+            clock = f"2026-12-15 08:{t // 60:02d}:{t % 60:02d}  CAM2  TRUCK 4711"
+            font = cv2.FONT_HERSHEY_SIMPLEX
+            white = (255, 255, 255)
+            cv2.putText(out, clock, (int(0.03 * w), top), font, scale, white, 2, cv2.LINE_AA)
+            cv2.putText(
+                out, "52 km/h  GPS", (int(0.75 * w), int(0.74 * h)), font, scale, white, 2,
+                cv2.LINE_AA,
+            )  # fmt: skip
+        yield out
