@@ -263,6 +263,11 @@ class DecisionConfig:
     # localisation noise, a few tenths of a pixel), so the window is not standing: it is
     # spread_state ("moving": a forward camera's divergent flow; "unknown"). 0: off.
     spread_max_px: float = field(default=0.0, metadata={**_range(0.0, 5.0), "digest_unless": 0.0})
+    # Ours: while the tracker is noise-limited (the backward check widened by the image's
+    # noise in most of the window's frames: night gain), the trajectories' spread is the
+    # tracker's own error, not a shake: the global motion's shake alone tells vibration
+    # from static. The spread bound above still applies.
+    noise_spread: bool = field(default=False, metadata={"digest_unless": False})
     spread_state: str = field(
         default="moving", metadata={**_choices("moving", "unknown"), "digest_unless": "moving"}
     )

@@ -14,6 +14,7 @@ import pytest
 
 from zsd_replay.config import DetectorConfig, load_profile
 from zsd_replay.detector import MotionState, UnknownReason, ZeroSpeedDetector
+from zsd_replay.detector.decision import explain
 from zsd_replay.detector.flow import fb_allowance
 from zsd_replay.detector.result import DetectorResult
 from zsd_replay.synth import ClipSpec, generate_clip
@@ -127,3 +128,25 @@ def test_a_creep_reads_moving_as_early_as_with_the_fixed_allowance(spec):
     moving = [(r, label) for r, label in after[WINDOW - 1 :] if label.speed_kmh >= 0.3]
     assert moving
     assert not any(r.state.standing for r, _ in moving)
+
+
+def _spread_decides(cfg: DetectorConfig) -> DetectorConfig:
+    """``cfg`` with the spread deciding vibration even while the tracker is noise-limited."""
+    return dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, noise_spread=False))
+
+
+def test_a_still_camera_at_night_reads_static_and_an_idling_one_vibration():
+    """At night the tracker's own error spreads a still camera's trajectories 0.35-0.5 px,
+    over the 0.30 px spread threshold; the global motion's shake, a median over the
+    points, is not spread by it and tells the two apart."""
+    cfg = load_profile("default")
+    still = ClipSpec("static", 3, 2.0, SIZE, 25.0, ("night",))
+    idling = ClipSpec("idle", 3, 2.0, SIZE, 25.0, ("night",))
+    static = _run(still, cfg)[WINDOW - 1 :]
+    assert {r.state for r, _ in static} == {MotionState.STATIC}
+    assert any("the tracker's noise" in explain(r) for r, _ in static)
+    assert {r.state for r, _ in _run(idling, cfg)[WINDOW - 1 :]} == {MotionState.VIBRATION}
+    assert {r.state for r, _ in _run(NIGHT_SHAKE, cfg)[WINDOW - 1 :]} == {MotionState.VIBRATION}
+    # The spread alone calls the still camera vibration.
+    spread = _run(still, _spread_decides(cfg))[WINDOW - 1 :]
+    assert {r.state for r, _ in spread} == {MotionState.VIBRATION}

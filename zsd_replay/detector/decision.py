@@ -56,6 +56,9 @@ class Evidence:
     parallax: bool = False  # the trajectories' spread is parallax over decision.parallax_px
     problem: UnknownReason = UnknownReason.NONE  # why the evidence cannot decide, if it cannot
     health: UnknownReason = UnknownReason.NONE  # a camera fault at this frame (health.py)
+    # The tracker's noise spreads the trajectories (decision.noise_spread): the spread
+    # does not tell vibration from static.
+    noise_limited: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,7 +151,7 @@ def decide(ev: Evidence, th: Thresholds) -> Decision:
     """
     state = classify(
         ev.mean,
-        ev.sigma,
+        0.0 if ev.noise_limited else ev.sigma,
         mean_threshold=th.mean,
         sigma_threshold=th.sigma,
         shake=ev.shake,
@@ -293,9 +296,13 @@ def explain(result: DetectorResult, th: Thresholds | None = None) -> str:
         )
     else:
         head = f"{result.state.value}: mean {mean:.2f} px <= {th.mean:.2f}"
-    if sigma > th.sigma:
+    if sigma > th.sigma and result.state is not MotionState.STATIC:
         return f"{head}, sigma {sigma:.3f} px > {th.sigma:.3f}"
-    head = f"{head}, sigma {sigma:.3f} px <= {th.sigma:.3f}"
+    if sigma > th.sigma:
+        # Static over the spread threshold: the tracker was noise-limited (noise_spread).
+        head = f"{head}, sigma {sigma:.3f} px > {th.sigma:.3f} is the tracker's noise"
+    else:
+        head = f"{head}, sigma {sigma:.3f} px <= {th.sigma:.3f}"
     if th.shake <= 0.0:
         return head
     rel = ">" if shake > th.shake else "<="

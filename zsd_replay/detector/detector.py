@@ -165,6 +165,8 @@ class ZeroSpeedDetector:
             maxlen=max(d.onset_history, d.return_history) + 1
         )
         self._times: deque[int] = deque(maxlen=self.config.tracks.window)
+        # Whether the tracker was noise-limited, over the window's intervals.
+        self._noise_limited: deque[bool] = deque(maxlen=self.config.tracks.window - 1)
         self._last_brightness: float | None = None
         self._light_hold = 0
         self._launch: _Launch | None = None
@@ -351,6 +353,8 @@ class ZeroSpeedDetector:
                 and parallax_spread(paths) > d.parallax_px * width / (d.reference_width or width),
                 problem=self._unknown_reason(crop, blank, len(feats), stats.n),
                 health=health.reason,
+                noise_limited=d.noise_spread
+                and 2 * sum(self._noise_limited) > cfg.tracks.window - 1,
             ),
             th,
         )
@@ -440,6 +444,7 @@ class ZeroSpeedDetector:
             return enhanced if track_on == "enhanced" else apply_clahe(work, clip=clip, grid=grid)
 
         found, prev_idx, cur_idx = flow.step(tracked, (roi, work.shape), corners_in, keep)
+        self._noise_limited.append(flow.noise_limited)
         points = to_frame(found, offset=(roi.x0, roi.y0), scale=scale)
         feats = Features(points, np.zeros((points.shape[0], 0), np.float32))
         t3 = time.perf_counter_ns()

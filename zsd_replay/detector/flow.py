@@ -23,6 +23,7 @@ __all__ = [
     "normalise",
     "to_frame",
     "track_points",
+    "track_with_allowance",
 ]
 
 F32Array = npt.NDArray[np.float32]
@@ -125,6 +126,36 @@ def track_points(
 ) -> tuple[F32Array, BoolArray]:
     """Where each of ``points`` in ``prev`` lies in ``cur``, and whether to trust it.
 
+    As :func:`track_with_allowance` says, without the allowance.
+    """
+    nxt, ok, _ = track_with_allowance(
+        prev,
+        cur,
+        points,
+        win_px=win_px,
+        levels=levels,
+        fb_max_px=fb_max_px,
+        fb_noise_factor=fb_noise_factor,
+        fb_noisy_max_px=fb_noisy_max_px,
+    )
+    return nxt, ok
+
+
+def track_with_allowance(
+    prev: U8Array,
+    cur: U8Array,
+    points: F32Array,
+    *,
+    win_px: int = 13,
+    levels: int = 3,
+    fb_max_px: float = 0.5,
+    fb_noise_factor: float = 0.0,
+    fb_noisy_max_px: float = 0.0,
+) -> tuple[F32Array, BoolArray, float]:
+    """Where each of ``points`` in ``prev`` lies in ``cur``, whether to trust it, the allowance.
+
+    The allowance is the backward check's this frame (px).
+
     A point is kept when Lucas-Kanade converged both ways, the backward track lands within
     the frame's allowance of where it started (occlusions, repeated texture and the
     image's edge fail this; :func:`fb_allowance`: ``fb_max_px``, raised with the image's
@@ -133,7 +164,7 @@ def track_points(
     """
     n = points.shape[0]
     if n == 0:
-        return np.zeros((0, 2), np.float32), np.zeros(0, bool)
+        return np.zeros((0, 2), np.float32), np.zeros(0, bool), fb_max_px
     p0 = points.reshape(-1, 1, 2)
     win = (win_px, win_px)
     p1, st1, _ = cv2.calcOpticalFlowPyrLK(
@@ -153,7 +184,7 @@ def track_points(
         noise_factor=fb_noise_factor,
         noisy_max_px=fb_noisy_max_px,
     )
-    return nxt, converged & (fb <= allowance)
+    return nxt, converged & (fb <= allowance), allowance
 
 
 def normalise(image: U8Array, *, target_std: float = 48.0) -> U8Array:
@@ -224,6 +255,8 @@ class PointTracker:
         self._points: F32Array = np.zeros((0, 2), np.float32)
         self._key: Hashable = None
         self._since_detect = 0
+        # Whether the last step's backward check was widened by the image's noise.
+        self.noise_limited = False
 
     def step(
         self,
@@ -243,8 +276,9 @@ class PointTracker:
         """
         prev_idx = np.zeros(0, np.int32)
         tracked = np.zeros((0, 2), np.float32)
+        self.noise_limited = False
         if self._image is not None and self._key == key and self._points.shape[0]:
-            nxt, ok = track_points(
+            nxt, ok, allowance = track_with_allowance(
                 self._image,
                 image,
                 self._points,
@@ -254,6 +288,7 @@ class PointTracker:
                 fb_noise_factor=self.fb_noise_factor,
                 fb_noisy_max_px=self.fb_noisy_max_px,
             )
+            self.noise_limited = allowance > self.fb_max_px
             if keep is not None:
                 ix = np.clip(np.rint(nxt[:, 0]).astype(np.int32), 0, keep.shape[1] - 1)
                 iy = np.clip(np.rint(nxt[:, 1]).astype(np.int32), 0, keep.shape[0] - 1)
