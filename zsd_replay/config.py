@@ -323,6 +323,13 @@ class DecisionConfig:
     # Ours: a jump of the ROI's mean brightness larger than this (0..255) between frames
     # makes the next window frames unknown. 0 disables it.
     light_jump: float = field(default=0.0, metadata=_range(0.0, 255.0))
+    # Ours: a change of light (the sun from behind a cloud, a tunnel, a lamp) changes the
+    # brightness all over the ROI; a car entering it changes the region the car covers.
+    # With light_cells > 0 the jump counts only when at least this share of the 16 cells
+    # of a 4 x 4 grid over the ROI moved the same way by more than a quarter of
+    # light_jump each (a car filling a third of the view moves 5-8 of them). 0: the
+    # mean's jump alone, as before.
+    light_cells: float = field(default=0.0, metadata={**_range(0.0, 1.0), "digest_unless": 0.0})
 
 
 @dataclass(frozen=True, slots=True)

@@ -31,6 +31,7 @@ from zsd_replay.detector.enhance import adaptive_clip, apply_clahe, grey_std, to
 from zsd_replay.detector.features import Features, ThresholdAdapter, detect_sift
 from zsd_replay.detector.flow import PointTracker, normalise, to_frame
 from zsd_replay.detector.health import CameraHealth
+from zsd_replay.detector.light import cell_levels, light_changed
 from zsd_replay.detector.matching import MatchResult, match_frames, verify_matches
 from zsd_replay.detector.result import (
     DetectorResult,
@@ -164,6 +165,7 @@ class ZeroSpeedDetector:
         )
         self._times: deque[int] = deque(maxlen=self.config.tracks.window)
         self._last_brightness: float | None = None
+        self._last_cells: npt.NDArray[np.float64] | None = None
         self._light_hold = 0
         self._launch: _Launch | None = None
         # The background's translations over the window's intervals (background.py).
@@ -347,7 +349,7 @@ class ZeroSpeedDetector:
                 steady=steady,
                 parallax=d.parallax_px > 0.0
                 and parallax_spread(paths) > d.parallax_px * width / (d.reference_width or width),
-                problem=self._unknown_reason(crop, blank, len(feats), stats.n),
+                problem=self._unknown_reason(crop, work, blank, len(feats), stats.n),
                 health=health.reason,
             ),
             th,
@@ -583,7 +585,12 @@ class ZeroSpeedDetector:
         return result
 
     def _unknown_reason(
-        self, crop: npt.NDArray[np.uint8], blank: bool, keypoints: int, full: int
+        self,
+        crop: npt.NDArray[np.uint8],
+        work: npt.NDArray[np.uint8],
+        blank: bool,
+        keypoints: int,
+        full: int,
     ) -> UnknownReason:
         d = self.config.decision
         window = self.config.tracks.window
@@ -591,7 +598,14 @@ class ZeroSpeedDetector:
             brightness = _mean_level(crop)
             last = self._last_brightness
             self._last_brightness = brightness
-            if last is not None and abs(brightness - last) > d.light_jump:
+            # The cells on the work image (the crop shrunk): the same means, a tenth the cost.
+            cells = cell_levels(work) if d.light_cells > 0.0 else None
+            before, self._last_cells = self._last_cells, cells
+            jump = brightness - last if last is not None else 0.0
+            spread = cells is None or light_changed(
+                before, cells, jump, d.light_jump, d.light_cells
+            )
+            if last is not None and abs(jump) > d.light_jump and spread:
                 self._light_hold = window
             elif self._light_hold > 0:
                 self._light_hold -= 1
