@@ -152,6 +152,13 @@ class MatchingConfig:
     # pairs, for a whole window, and that background went nowhere over it, the background
     # is the frame's motion: a car filling a third of the view is not the truck moving.
     background: bool = field(default=False, metadata={"digest_unless": False})
+    # Ours: the background's window carried over (detector/background.py). A still
+    # background that was the dominant motion itself, spread over the ROI, counts toward
+    # that window, and a background found among the rejected pairs continues it when it
+    # kept its points: at least background_keep of the pairs that were the background a
+    # frame before are in it now (a car entering brings points of its own; a launch takes
+    # the background's points along). 0: off, the window starts when a mover wins RANSAC.
+    background_keep: float = field(default=0.0, metadata={**_range(0.0, 1.0), "digest_unless": 0.0})
 
 
 @dataclass(frozen=True, slots=True)

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tests.framegen import clip, quantize, texture
+from tests.framegen import clip, quantize, shifted, texture
 from zsd_replay.config import load_profile
 from zsd_replay.detector import MotionState, ZeroSpeedDetector
 from zsd_replay.detector.background import occupied_cells, translation_cluster
@@ -95,3 +95,56 @@ def test_occupied_cells_counts_cells_with_two_points():
     roi = Roi(0, 0, 400, 400)
     pts = np.array([[10, 10], [20, 20], [150, 10], [390, 390], [395, 395]], np.float32)
     assert occupied_cells(pts, roi) == 2
+
+
+def _keep_cfg(keep: float):
+    cfg = _cfg(True)
+    return dataclasses.replace(
+        cfg, matching=dataclasses.replace(cfg.matching, background_keep=keep)
+    )
+
+
+def _launch_with_traffic(launch: int | None, v_car: float = 4.0, frames: int = 44):
+    """A low-texture road (grey levels within +-26) under a standing truck, the textured car
+    driving through at ``v_car`` px a frame; from frame ``launch`` on the truck pulls away
+    (the road moves at 0.05 px/frame^2 more each frame, a gentle launch), or never."""
+    rng = np.random.default_rng(0)
+    margin = 120
+    road = 128 + (texture(H + 2 * margin, W + 2 * margin, seed=1) - 128) * 0.2
+    car = texture(125, 175, seed=5)
+    for i in range(frames):
+        t = 0 if launch is None or i < launch else i - launch
+        img = shifted(road, 0.025 * t * t, 0.0, (W, H), margin)
+        x = round(-115 + v_car * i)
+        x0, x1 = max(0, x), min(W, x + 175)
+        if x1 > x0:
+            img[75:200, x0:x1] = car[:, x0 - x : x1 - x]
+        yield quantize(img, rng, 1.0)
+
+
+def test_a_background_that_kept_its_points_carries_its_window_over_to_the_mover():
+    """With background_keep the frames the still background was itself the dominant
+    motion count toward its window, so the car's first frames over RANSAC are no longer
+    read as the truck moving; the frames before the car are unchanged."""
+    frames = list(_launch_with_traffic(None))
+    off, on = _run(_keep_cfg(0.0), frames), _run(_keep_cfg(0.8), frames)
+    moving = [i for i, r in enumerate(off) if r.state is MotionState.MOVING]
+    assert moving, "the car must read as the truck moving without the rule"
+    # the car comes into view at frame 29: before it, the same frames
+    assert [r.state for r in on[:29]] == [r.state for r in off[:29]]
+    assert sum(r.state is MotionState.MOVING for r in on) < len(moving)
+
+
+@pytest.mark.parametrize("launch", [14, 20, 28])
+def test_a_launch_with_traffic_in_view_reads_moving_as_early_as_before(launch):
+    """When the truck pulls away the road takes the background's points along: no
+    background that kept its points, so the rule adds nothing and the launch reads as it
+    did (moving from the same frame on, never standing once it moved)."""
+    frames = list(_launch_with_traffic(launch))
+    off, on = _run(_keep_cfg(0.0), frames), _run(_keep_cfg(0.8), frames)
+    first = [i for i, r in enumerate(off) if i >= launch and r.state is MotionState.MOVING]
+    assert first
+    first_on = [i for i, r in enumerate(on) if i >= launch and r.state is MotionState.MOVING]
+    assert first_on and first_on[0] <= first[0]
+    late = range(first[0] + 4, len(frames))
+    assert not any(on[i].state.standing for i in late if not off[i].state.standing)

@@ -27,6 +27,8 @@ is: a rule here only turns a mover's "moving" into standing on a full window of 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
@@ -37,6 +39,7 @@ __all__ = [
     "MAX_MOVER_CELLS",
     "MIN_CELLS",
     "MIN_SHARE",
+    "kept_background",
     "occupied_cells",
     "translation_cluster",
 ]
@@ -82,3 +85,27 @@ def occupied_cells(points: F32Array | F64Array, roi: Roi) -> int:
     cy = np.clip(((points[:, 1] - roi.y0) * GRID / h).astype(np.int64), 0, GRID - 1)
     counts = np.bincount(cy * GRID + cx, minlength=GRID * GRID)
     return int(np.count_nonzero(counts >= _CELL_POINTS))
+
+
+def kept_background(
+    was: BoolArray | None,
+    prev_idx: npt.NDArray[np.integer[Any]],
+    now: BoolArray,
+    keep: float,
+    least: int,
+) -> bool:
+    """Whether a background kept its points from the frame before to this one.
+
+    ``was``: over the frame before's features, which were the background; ``prev_idx``:
+    each pair's feature in that frame; ``now``: which pairs are the background in this
+    one. True when at least ``least`` pairs were the background and at least ``keep`` of
+    them still are. A car entering a standing truck's view hides some of the background's
+    points and brings points of its own, so the background keeps the rest; when the truck
+    pulls away the road takes the background's points along and what stays still (a hood,
+    a visor, the far field) is only part of them. Without the frame before's flags: False.
+    """
+    if was is None or prev_idx.shape[0] == 0 or int(prev_idx.max()) >= was.shape[0]:
+        return False
+    before = was[prev_idx]
+    k = int(before.sum())
+    return k >= least and int((before & now).sum()) >= keep * k

@@ -16,6 +16,7 @@ from zsd_replay.detector.background import (
     MAX_MOVER_CELLS,
     MIN_CELLS,
     MIN_SHARE,
+    kept_background,
     occupied_cells,
     translation_cluster,
 )
@@ -64,6 +65,13 @@ __all__ = ["ZeroSpeedDetector"]
 _BLANK_STD = 2.0  # a region this flat (0..255 grey levels) has nothing to track
 
 U8Array = npt.NDArray[np.uint8]
+
+
+def _flags(n: int, idx: npt.NDArray[np.integer[Any]]) -> npt.NDArray[np.bool_]:
+    """A flag per feature of ``n``, True at ``idx``."""
+    out = np.zeros(n, np.bool_)
+    out[idx] = True
+    return out
 
 
 def _ms(start: int, end: int) -> float:
@@ -170,6 +178,8 @@ class ZeroSpeedDetector:
         self._launch: _Launch | None = None
         # The background's translations over the window's intervals (background.py).
         self._background: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
+        # Which of the last frame's features were the still background (background_keep).
+        self._background_points: npt.NDArray[np.bool_] | None = None
         self._adapter.reset()
         self._tracks.reset()
         if self._flow is not None:
@@ -276,6 +286,8 @@ class ZeroSpeedDetector:
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
         if m.background and match.valid and prev is not None:
             match = self._still_background(prev, feats, match, roi, th)
+        else:
+            self._background_points = None
         if match.valid and prev is not None:
             pi = match.prev_idx[match.inlier]
             ci = match.cur_idx[match.inlier]
@@ -466,8 +478,14 @@ class ZeroSpeedDetector:
         """``match``, or its pairs verified against a still background that RANSAC missed.
 
         See ``detector/background.py``: the background replaces the dominant motion only
-        after a whole window of it, spread over the ROI and gone nowhere.
+        after a whole window of it, spread over the ROI and gone nowhere. With
+        ``background_keep`` the window counts the frames in which the still background was
+        the dominant motion itself, and a background among the rejected pairs continues it
+        only while it keeps the points it had.
         """
+        keep = self.config.matching.background_keep
+        was = self._background_points
+        self._background_points = None
         pi, ci = match.prev_idx, match.cur_idx
         n = int(pi.shape[0])
         disp = (feats.points[ci] - prev.points[pi]).astype(np.float64)
@@ -488,9 +506,25 @@ class ZeroSpeedDetector:
                 and occupied_cells(feats.points[ci[inl]], roi) <= MAX_MOVER_CELLS
             )
         if not found:
-            self._background.clear()
+            own = np.median(disp[inl], axis=0) if keep > 0.0 and inl.any() else None
+            if (
+                own is not None
+                and float(np.hypot(*own)) <= 2.0 * th.per_interval
+                and occupied_cells(feats.points[ci[inl]], roi) >= MIN_CELLS
+            ):
+                # The dominant motion is a background: all over the ROI, hardly moving.
+                self._background.append((float(own[0]), float(own[1])))
+                self._background_points = _flags(len(feats), ci[inl])
+            else:
+                self._background.clear()
             return match
+        if keep > 0.0 and not kept_background(was, pi, cand, keep, th.min_tracks):
+            # A background that did not keep its points is no continuation of the last
+            # (a launch takes them along with the road): its window starts again here.
+            self._background.clear()
         self._background.append((float(t2[0]), float(t2[1])))
+        if keep > 0.0:
+            self._background_points = _flags(len(feats), ci[cand])
         went = np.sum(self._background, axis=0)
         full = len(self._background) == self._background.maxlen
         if not full or float(np.hypot(*went)) > th.mean:
