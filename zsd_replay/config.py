@@ -152,6 +152,13 @@ class MatchingConfig:
     # pairs, for a whole window, and that background went nowhere over it, the background
     # is the frame's motion: a car filling a third of the view is not the truck moving.
     background: bool = field(default=False, metadata={"digest_unless": False})
+    # Ours: the background's window carried over (detector/background.py). A still
+    # background that was the dominant motion itself, spread over the ROI, counts toward
+    # that window, and a background found among the rejected pairs continues it when it
+    # kept its points: at least background_keep of the pairs that were the background a
+    # frame before are in it now (a car entering brings points of its own; a launch takes
+    # the background's points along). 0: off, the window starts when a mover wins RANSAC.
+    background_keep: float = field(default=0.0, metadata={**_range(0.0, 1.0), "digest_unless": 0.0})
 
 
 @dataclass(frozen=True, slots=True)
@@ -333,6 +340,13 @@ class DecisionConfig:
     # Ours: a jump of the ROI's mean brightness larger than this (0..255) between frames
     # makes the next window frames unknown. 0 disables it.
     light_jump: float = field(default=0.0, metadata=_range(0.0, 255.0))
+    # Ours: a change of light (the sun from behind a cloud, a tunnel, a lamp) changes the
+    # brightness all over the ROI; a car entering it changes the region the car covers.
+    # With light_cells > 0 the jump counts only when at least this share of the 16 cells
+    # of a 4 x 4 grid over the ROI moved the same way by more than a quarter of
+    # light_jump each (a car filling a third of the view moves 5-8 of them). 0: the
+    # mean's jump alone, as before.
+    light_cells: float = field(default=0.0, metadata={**_range(0.0, 1.0), "digest_unless": 0.0})
 
 
 @dataclass(frozen=True, slots=True)
