@@ -152,6 +152,10 @@ class MatchingConfig:
     # pairs, for a whole window, and that background went nowhere over it, the background
     # is the frame's motion: a car filling a third of the view is not the truck moving.
     background: bool = field(default=False, metadata={"digest_unless": False})
+    # Ours: RANSAC's still motion is the truck's own parts (visor, hood, arms) when hardly a
+    # point in the middle of the ROI stayed put over the window: RANSAC is run again on the
+    # pairs it rejected, the scene's (detector/parts.py).
+    parts: bool = field(default=False, metadata={"digest_unless": False})
     # Ours: the background's window carried over (detector/background.py). A still
     # background that was the dominant motion itself, spread over the ROI, counts toward
     # that window, and a background found among the rejected pairs continues it when it

@@ -1,19 +1,21 @@
-"""A real drive with a truck's parts laid over it: the mask calibrate learns gives it back.
+"""A real drive with a truck's parts laid over it: the parts rule and calibrate's mask.
 
 The shared lanes clip (real, moving at highway speed throughout) with a sun visor, a hood
 and burned-in text laid over it, fixed in the image as the parts of a truck are
-(``synth/overlay.py``), encoded by ffmpeg and imported with a CAN log at 50 km/h. Without
-a mask the visor and the hood hold most of the tracked features and RANSAC takes their
-stillness for the image's: `default` reads much of the drive as standing. ``calibrate``
---mask-only on the recording (CAN speed over 5 km/h: the scene moves; the sensitivity
-needs 3-8 km/h, which a highway clip has not) learns the parts as the mask,
-and with it every moving frame is `moving`. A floor of 2 grey levels for a textured cell
-left the visor's grain of 1.7 unmasked.
+(``synth/overlay.py``), encoded by ffmpeg and imported with a CAN log at 50 km/h. The
+visor and the hood hold most of the tracked features and RANSAC takes their stillness for
+the image's: without the parts rule (``matching.parts``, detector/parts.py) `default`
+reads much of the drive as standing, with it hardly a frame. ``calibrate --mask-only``
+on the recording (CAN speed over 5 km/h: the scene moves; the sensitivity needs 3-8 km/h,
+which a highway clip has not) learns the parts as the mask, and with it every moving
+frame is `moving`. A floor of 2 grey levels for a textured cell left the visor's grain of
+1.7 unmasked.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 from pathlib import Path
 
@@ -85,11 +87,28 @@ def _states(rec: Path, tmp_path: Path, *args: str) -> list[str]:
     return [json.loads(line)["state"] for line in jsonl.read_text().splitlines()][WARMUP:]
 
 
+def _standing(states: list[str]) -> int:
+    return sum(s in ("static", "vibration") for s in states)
+
+
+@pytest.mark.slow
+def test_default_reads_a_real_drive_behind_a_truck_s_parts_as_not_standing(
+    drive: Path, tmp_path: Path
+) -> None:
+    text = (Path(__file__).parents[2] / "configs" / "default.toml").read_text(encoding="utf-8")
+    off = tmp_path / "no_parts.toml"
+    off.write_text(re.sub(r"(?m)^parts = true", "parts = false", text), encoding="utf-8")
+    without = _states(drive, tmp_path, "--config", str(off))
+    assert _standing(without) >= len(without) // 4, f"{_standing(without)} of {len(without)}"
+    states = _states(drive, tmp_path)
+    # measured: 7 of 217 (108 without the rule); the rest moving or unknown (few_tracks:
+    # the scene's near field lives a frame or two), both of which let the brake through
+    assert len(states) == 217 and _standing(states) <= 7, f"{_standing(states)} standing"
+
+
 @pytest.mark.slow
 def test_calibrate_masks_a_truck_s_parts_on_a_real_drive(drive: Path, tmp_path: Path) -> None:
     before = _states(drive, tmp_path)
-    standing = sum(s in ("static", "vibration") for s in before)
-    assert standing >= len(before) // 4, f"{standing} of {len(before)} standing without a mask"
     vehicle = tmp_path / "truck.toml"
     result = CliRunner().invoke(
         main, ["calibrate", str(drive), "-o", str(vehicle), "--mask-only", "--json"]

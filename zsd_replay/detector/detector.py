@@ -34,6 +34,7 @@ from zsd_replay.detector.flow import PointTracker, normalise, to_frame
 from zsd_replay.detector.health import CameraHealth
 from zsd_replay.detector.light import cell_levels, light_changed
 from zsd_replay.detector.matching import MatchResult, match_frames, verify_matches
+from zsd_replay.detector.parts import PointChains, scene_behind_parts
 from zsd_replay.detector.result import (
     DetectorResult,
     Latency,
@@ -184,6 +185,9 @@ class ZeroSpeedDetector:
         self._background: deque[tuple[float, float]] = deque(maxlen=self.config.tracks.window - 1)
         # Which of the last frame's features were the still background (background_keep).
         self._background_points: npt.NDArray[np.bool_] | None = None
+        # Every tracked point's positions over the window, for the parts rule (parts.py).
+        parts = self.config.matching.parts
+        self._chains = PointChains(self.config.tracks.window) if parts else None
         self._adapter.reset()
         self._tracks.reset()
         if self._flow is not None:
@@ -274,12 +278,7 @@ class ZeroSpeedDetector:
                     feats.descriptors,
                     ratio=m.ratio,
                     k=m.knn_k,
-                    model=m.model,
-                    threshold_px=m.ransac_threshold_px,
-                    max_iters=m.ransac_max_iters,
-                    confidence=m.ransac_confidence,
-                    seed=m.seed,
-                    min_matches=m.min_matches,
+                    **self._ransac(),
                 )
             else:
                 match = MatchResult.none()
@@ -288,6 +287,10 @@ class ZeroSpeedDetector:
         d = cfg.decision
         self._times.append(log_time)
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
+        if self._chains is not None:
+            self._chains.update(feats.points, match.prev_idx, match.cur_idx)
+            if match.valid and prev is not None:
+                match = self._scene_behind_parts(prev, feats, match, roi, th)
         if m.background and match.valid and prev is not None:
             match = self._still_background(prev, feats, match, roi, th)
         else:
@@ -440,7 +443,6 @@ class ZeroSpeedDetector:
         """
         flow = self._flow
         assert flow is not None
-        m = self.config.matching
         if blank:
             flow.reset()
             return Features.empty(), MatchResult.none(), time.perf_counter_ns()
@@ -470,12 +472,7 @@ class ZeroSpeedDetector:
             points,
             prev_idx,
             cur_idx,
-            model=m.model,
-            threshold_px=m.ransac_threshold_px,
-            max_iters=m.ransac_max_iters,
-            confidence=m.ransac_confidence,
-            seed=m.seed,
-            min_matches=m.min_matches,
+            **self._ransac(),
         )
         return feats, match, t3
 
@@ -538,6 +535,51 @@ class ZeroSpeedDetector:
             return match
         model = np.array([[1.0, 0.0, t2[0]], [0.0, 1.0, t2[1]], [0.0, 0.0, 1.0]], np.float64)
         return MatchResult(pi, ci, cand, model, True)
+
+    def _scene_behind_parts(
+        self, prev: Features, feats: Features, match: MatchResult, roi: Roi, th: Thresholds
+    ) -> MatchResult:
+        """``match``, or the scene's motion among the pairs it rejected (detector/parts.py)."""
+        assert self._chains is not None
+        pi, ci = match.prev_idx, match.cur_idx
+        disp = (feats.points[ci] - prev.points[pi]).astype(np.float64)
+        m = self.config.matching
+        if not scene_behind_parts(
+            disp,
+            match.inlier,
+            feats.points,
+            self._chains.displacement(),
+            roi,
+            still_px=th.stuck,
+            jitter_px=2.0 * th.stuck,
+            min_points=max(th.min_tracks, m.min_matches),
+        ):
+            return match
+        rest = np.flatnonzero(~match.inlier)
+        scene = verify_matches(
+            prev.points,
+            feats.points,
+            pi[rest],
+            ci[rest],
+            **self._ransac(),
+        )
+        if not scene.valid:
+            return match
+        inlier = np.zeros(pi.shape[0], bool)
+        inlier[rest[scene.inlier]] = True
+        return MatchResult(pi, ci, inlier, scene.model, True)
+
+    def _ransac(self) -> dict[str, Any]:
+        """The RANSAC settings every fit of the global motion uses (``[matching]``)."""
+        m = self.config.matching
+        return {
+            "model": m.model,
+            "threshold_px": m.ransac_threshold_px,
+            "max_iters": m.ransac_max_iters,
+            "confidence": m.ransac_confidence,
+            "seed": m.seed,
+            "min_matches": m.min_matches,
+        }
 
     def _mask(self, profile: str, width: int, height: int) -> U8Array | None:
         """The profile's mask over its ROI crop (255 scene, 0 masked), or None: no mask."""

@@ -1,0 +1,148 @@
+"""The truck's own parts (ours): a still border around a moving view is no still background.
+
+A sun visor, a hood, mirror arms stand still in the image while the truck drives. When
+they hold most of the tracked features, RANSAC (paper section 3.2) keeps their stillness
+as the global motion and rejects the scene's pairs: the trajectories are the truck's
+parts and the scene's are never built, so a drive reads as standing. Measured on the real
+lanes clip (50 km/h) with a visor, a hood and burned-in text laid over it
+(``synth/overlay.py``): the points that stayed put over the window lie on the top and bottom
+rows of a 4 x 4 grid over the ROI; in the rows between, the view moves from edge to edge
+but for the far field about where the truck heads.
+
+The parts frame the view along two opposite edges (visor and hood: the middle rows
+between them; two mirror arms or pillars: the middle columns). A standing truck keeps
+still points in such a band: the road, kerbs and buildings beside, above and behind
+whatever passes (a car a third of the view wide leaves 35-50 % of a band's points still).
+So when RANSAC's motion is still and, of the points tracked over the whole window in a
+middle band (every tracked point, not only RANSAC's), no more than ``STILL_SHARE`` (25 %)
+stayed within the stuck jitter of where the window began, while the points that stayed
+lie outside it, the still motion is the truck's, not the world's: RANSAC is run again on
+the pairs it rejected, and their motion (the scene's) is the frame's. The test is over the
+window, not one frame: at 50 km/h the middle of a forward view is far field that moves
+0.1-0.6 px a frame, too near still for one frame to tell. The rule only ever turns a still
+image into the scene's motion: a standing truck whose band is all movers reads their
+motion and lets the brake through.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from zsd_replay.detector.background import GRID
+from zsd_replay.detector.result import Roi
+
+__all__ = [
+    "REJECTED_SHARE",
+    "STILL_SHARE",
+    "PointChains",
+    "bands",
+    "inner_cells",
+    "scene_behind_parts",
+]
+
+F32Array = npt.NDArray[np.float32]
+F64Array = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+I32Array = npt.NDArray[np.int32]
+
+STILL_SHARE = 0.25  # of a middle band's points tracked over the window, the still ones at most
+REJECTED_SHARE = 0.1  # of the pairs, RANSAC must have rejected at least this many (the scene)
+
+
+class PointChains:
+    """Where each tracked point was over the last ``window`` frames (NaN: not tracked then)."""
+
+    def __init__(self, window: int) -> None:
+        self.window = window
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every chain."""
+        self._chains: F64Array = np.zeros((0, self.window, 2), np.float64)
+
+    def update(self, points: F32Array, prev_idx: I32Array, cur_idx: I32Array) -> None:
+        """Take the frame's ``points``; ``prev_idx[i]`` of the last frame became ``cur_idx[i]``."""
+        n = points.shape[0]
+        new = np.full((n, self.window, 2), np.nan, np.float64)
+        new[:, -1, :] = points
+        if prev_idx.shape[0] and self._chains.shape[0]:
+            new[cur_idx, :-1, :] = self._chains[prev_idx, 1:, :]
+        self._chains = new
+
+    def full(self) -> BoolArray:
+        """Which of this frame's points were tracked over the whole window."""
+        return np.asarray(np.isfinite(self._chains[:, 0, 0]), np.bool_)
+
+    def displacement(self) -> F64Array:
+        """Each point's displacement over the window (n x 2; NaN where not tracked so long)."""
+        return np.asarray(self._chains[:, -1, :] - self._chains[:, 0, :], np.float64)
+
+
+def bands(points: F32Array | F64Array, roi: Roi) -> tuple[BoolArray, BoolArray]:
+    """Which ``points`` lie in the middle rows, and which in the middle columns, of the grid.
+
+    The grid is ``GRID`` x ``GRID`` over ``roi``; the middle rows are all but the top and
+    bottom one (between a visor and a hood), the middle columns all but the outer two
+    (between two mirror arms or pillars).
+    """
+    w, h = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
+    cx = np.floor((points[:, 0] - roi.x0) * GRID / w)
+    cy = np.floor((points[:, 1] - roi.y0) * GRID / h)
+    rows = (cy >= 1) & (cy <= GRID - 2)
+    cols = (cx >= 1) & (cx <= GRID - 2)
+    return np.asarray(rows, np.bool_), np.asarray(cols, np.bool_)
+
+
+def inner_cells(points: F32Array | F64Array, roi: Roi) -> BoolArray:
+    """Which ``points`` (n x 2, frame px) lie in the inner cells of a ``GRID`` grid on ``roi``."""
+    rows, cols = bands(points, roi)
+    return np.asarray(rows & cols, np.bool_)
+
+
+def scene_behind_parts(
+    disp: F64Array,
+    inlier: BoolArray,
+    points: F32Array,
+    window_disp: F64Array,
+    roi: Roi,
+    *,
+    still_px: float,
+    jitter_px: float,
+    min_points: int,
+) -> bool:
+    """Whether RANSAC's still motion is the truck's parts framing a view that moves.
+
+    ``disp``: this frame's tracked pairs' displacements (n x 2, px) and ``inlier``
+    RANSAC's verdict on them; ``points``: this frame's points and ``window_disp`` their
+    displacements over the window (NaN: not tracked so long). True when the inliers'
+    median displacement is under ``still_px``, RANSAC rejected ``REJECTED_SHARE`` of the
+    pairs and at least ``min_points``, points that stayed within ``jitter_px`` of where the
+    window began lie outside the inner cells (half as many as RANSAC's inliers, and
+    ``min_points``), at least ``min_points`` points tracked over the window lie in the
+    inner cells, and no more than ``STILL_SHARE`` of those stayed.
+    """
+    n = disp.shape[0]
+    rejected = int((~inlier).sum())
+    if not inlier.any() or rejected < max(min_points, REJECTED_SHARE * n):
+        return False
+    lengths = np.hypot(disp[:, 0], disp[:, 1])
+    if float(np.median(lengths[inlier])) >= still_px:
+        return False
+    full = np.isfinite(window_disp[:, 0])
+    went = np.where(full, np.hypot(window_disp[:, 0], window_disp[:, 1]), np.inf)
+    stayed = went < jitter_px
+    need = max(min_points, 0.5 * int(inlier.sum()))
+    for band in bands(points, roi):
+        # The parts frame the view along two opposite edges: the band between them moves
+        # from edge to edge, and what RANSAC's still motion stands on lies outside it
+        # (half as many points as its inliers at least: without them, a mask already took
+        # the parts out or a far field holds RANSAC). A car passing a standing truck fills
+        # part of a band only: the background beside or above it stays put.
+        tracked = full & band
+        n_band = int(tracked.sum())
+        if n_band < min_points or int((stayed & ~band).sum()) < need:
+            continue
+        if int((stayed & tracked).sum()) <= STILL_SHARE * n_band:
+            return True
+    return False
