@@ -11,10 +11,9 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+from pathlib import Path
 
-import cv2
-
-from zsd_replay.synth.overlay import PARTS, lay_parts
+from zsd_replay.synth.overlay import PARTS, lay_parts, read_video, write_h264
 
 
 def main() -> int:
@@ -25,30 +24,23 @@ def main() -> int:
     ap.add_argument("--parts", default=",".join(PARTS))
     ap.add_argument("--texture", type=float, default=1.7, help="grain, grey levels")
     args = ap.parse_args()
-    cap = cv2.VideoCapture(args.source)
-    fps = cap.get(cv2.CAP_PROP_FPS) or 25.0
-    frames = []
-    while True:
-        ok, frame = cap.read()
-        if not ok:
-            break
-        frames.append(frame)
+    frames, fps = read_video(Path(args.source))
     if not frames:
         print(f"overlay_clip: {args.source}: no frames", file=sys.stderr)
         return 1
     h, w = frames[0].shape[:2]
-    ffmpeg = subprocess.Popen(
-        ["ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "bgr24",
-         "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-c:v", "libx264",
-         "-pix_fmt", "yuv420p", "-crf", "23", args.output],
-        stdin=subprocess.PIPE,
-    )  # fmt: skip
-    assert ffmpeg.stdin is not None
     parts = [p for p in args.parts.split(",") if p]
-    for out in lay_parts(frames, parts, fps=fps, texture_std=args.texture):
-        ffmpeg.stdin.write(out.tobytes())
-    ffmpeg.stdin.close()
-    return ffmpeg.wait()
+    try:
+        write_h264(
+            lay_parts(frames, parts, fps=fps, texture_std=args.texture),
+            Path(args.output),
+            size=(w, h),
+            fps=fps,
+        )
+    except (ValueError, subprocess.CalledProcessError) as exc:
+        print(f"overlay_clip: {exc}", file=sys.stderr)
+        return 1
+    return 0
 
 
 if __name__ == "__main__":

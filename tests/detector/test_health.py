@@ -27,6 +27,7 @@ from zsd_replay.detector.health import (
     timeline_fault,
 )
 from zsd_replay.synth import generate
+from zsd_replay.synth.overlay import write_h264
 
 FFMPEG = "/usr/bin/ffmpeg"
 WINDOW = 5
@@ -222,13 +223,7 @@ def test_a_frozen_camera_with_a_live_clock_burned_in_is_still_frozen():
 def _encode(frames: list[np.ndarray], path: Path, crf: int) -> None:
     frames = [cv2.cvtColor(f, cv2.COLOR_GRAY2BGR) if f.ndim == 2 else f for f in frames]
     h, w = frames[0].shape[:2]
-    subprocess.run(
-        [FFMPEG, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "bgr24",
-         "-s", f"{w}x{h}", "-r", "25", "-i", "-", "-c:v", "libx264", "-crf", str(crf),
-         "-pix_fmt", "yuv420p", str(path)],
-        input=b"".join(f.tobytes() for f in frames),
-        check=True,
-    )  # fmt: skip
+    write_h264(frames, path, size=(w, h), fps=25.0, crf=crf)
 
 
 def _import_and_replay(video: Path, tmp: Path) -> list[dict[str, object]]:

@@ -16,21 +16,18 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
 from pathlib import Path
 
 import can
-import cv2
 import pytest
 from click.testing import CliRunner
 
 from zsd_replay.cli import main
-from zsd_replay.synth.overlay import lay_parts
+from zsd_replay.synth.overlay import lay_parts, read_video, write_h264
 from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
 
 DATA = Path(__file__).parents[3] / "shared" / "data"
 CLIP = DATA / "dashcam_lanes_960x540.mp4"
-FFMPEG = "/usr/bin/ffmpeg"
 WARMUP = 4
 
 
@@ -39,24 +36,10 @@ def drive(tmp_path_factory: pytest.TempPathFactory) -> Path:
     if not CLIP.is_file():
         pytest.skip(f"{CLIP} is not here (it sits beside the repository in CI)")
     folder = tmp_path_factory.mktemp("parts")
-    cap = cv2.VideoCapture(str(CLIP))
-    fps = cap.get(cv2.CAP_PROP_FPS) or 25.0
-    frames = []
-    while (got := cap.read())[0]:
-        frames.append(got[1])
+    frames, fps = read_video(CLIP)
     h, w = frames[0].shape[:2]
     video = folder / "parts.mp4"
-    enc = subprocess.Popen(
-        [FFMPEG, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "bgr24",
-         "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-c:v", "libx264",
-         "-pix_fmt", "yuv420p", "-crf", "23", str(video)],
-        stdin=subprocess.PIPE,
-    )  # fmt: skip
-    assert enc.stdin is not None
-    for out in lay_parts(frames, ("visor", "hood", "osd"), fps=fps):
-        enc.stdin.write(out.tobytes())
-    enc.stdin.close()
-    assert enc.wait() == 0
+    write_h264(lay_parts(frames, ("visor", "hood", "osd"), fps=fps), video, size=(w, h), fps=fps)
     log = folder / "can.blf"
     with can.Logger(str(log)) as writer:
         for k in range(int(len(frames) / fps * 20) + 1):  # CCVS1 at 20 Hz, 50 km/h

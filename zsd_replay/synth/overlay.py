@@ -8,15 +8,18 @@ real images rather than the simulator's.
 
 from __future__ import annotations
 
+import subprocess
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["PARTS", "lay_parts"]
+__all__ = ["PARTS", "lay_parts", "read_video", "write_h264"]
 
 U8Array = npt.NDArray[np.uint8]
+BoolArray = npt.NDArray[np.bool_]
 
 PARTS = ("visor", "hood", "osd")
 """What :func:`lay_parts` can lay over the frames."""
@@ -49,22 +52,26 @@ def lay_parts(
     unknown = want - set(PARTS)
     if unknown:
         raise ValueError(f"unknown parts {sorted(unknown)}; choose from {', '.join(PARTS)}")
-    grain: npt.NDArray[np.float32] | None = None
+    size: tuple[int, int] | None = None
+    visor: BoolArray = np.zeros((0, 0), np.bool_)
+    visor_level: npt.NDArray[np.float32] = np.zeros(0, np.float32)
+    hood: npt.NDArray[np.float32] = np.zeros((0, 0), np.float32)
     for i, frame in enumerate(frames):
         h, w = frame.shape[:2]
-        if grain is None or grain.shape != (h, w):
+        if size != (h, w):
+            # The parts are fixed in the image: drawn once per frame size.
+            size = (h, w)
             grain = _texture(h, w, texture_std, seed)
+            yy, xx = np.mgrid[0:h, 0:w]
+            visor = yy < 0.18 * h + 0.04 * h * np.cos((xx - w / 2) / w * 3.0)
+            visor_level = 50.0 + grain[visor]
+            hood = 90.0 + 1.5 * grain[int(0.78 * h) :]
+            hood[: max(1, int(0.03 * h))] += 60.0
         g = frame.astype(np.float32)
         if "visor" in want:
-            yy, xx = np.mgrid[0:h, 0:w]
-            edge = 0.18 * h + 0.04 * h * np.cos((xx - w / 2) / w * 3.0)
-            inside = yy < edge
-            g[inside] = (50.0 + grain[inside])[:, None]
+            g[visor] = visor_level[:, None]
         if "hood" in want:
-            y0 = int(0.78 * h)
-            band = 90.0 + 1.5 * grain[y0:]
-            band[: max(1, int(0.03 * h))] += 60.0
-            g[y0:] = band[..., None]
+            g[h - hood.shape[0] :] = hood[..., None]
         out = np.clip(g, 0, 255).astype(np.uint8)
         if "osd" in want:
             t = int(i / fps)
@@ -79,3 +86,36 @@ def lay_parts(
                 cv2.LINE_AA,
             )  # fmt: skip
         yield out
+
+
+def read_video(path: Path) -> tuple[list[U8Array], float]:
+    """Every BGR frame of the video at ``path``, and its frame rate (25 when it says none)."""
+    cap = cv2.VideoCapture(str(path))
+    fps = float(cap.get(cv2.CAP_PROP_FPS)) or 25.0
+    frames: list[U8Array] = []
+    while (got := cap.read())[0]:
+        frames.append(np.asarray(got[1], np.uint8))
+    cap.release()
+    return frames, fps
+
+
+def write_h264(
+    frames: Iterable[U8Array], path: Path, *, size: tuple[int, int], fps: float, crf: int = 23
+) -> None:
+    """Encode BGR ``frames`` of ``size`` (width, height) to H.264 at ``path`` by ffmpeg.
+
+    A failed encode is a ``subprocess.CalledProcessError``.
+    """
+    w, h = size
+    enc = subprocess.Popen(
+        ["ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "bgr24",
+         "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-c:v", "libx264",
+         "-pix_fmt", "yuv420p", "-crf", str(crf), str(path)],
+        stdin=subprocess.PIPE,
+    )  # fmt: skip
+    assert enc.stdin is not None
+    for frame in frames:
+        enc.stdin.write(np.ascontiguousarray(frame).tobytes())
+    enc.stdin.close()
+    if enc.wait() != 0:
+        raise subprocess.CalledProcessError(enc.returncode, "ffmpeg")
