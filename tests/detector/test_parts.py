@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from zsd_replay.detector.parts import PointChains, inner_cells, scene_behind_parts
+from zsd_replay.detector.parts import PointChains, bands, scene_behind_parts
 from zsd_replay.detector.result import Roi
 
 ROI = Roi(0, 0, 400, 400)
@@ -23,16 +23,18 @@ def test_point_chains_follow_points_through_their_indices() -> None:
     # point 1 moves to index 0, point 0 is lost, a new point is born at index 1
     chains.update(np.array([[12, 10], [50, 50]], np.float32), np.array([1], np.int32),
                   np.array([0], np.int32))  # fmt: skip
-    assert not chains.full().any()
+    assert np.isnan(chains.displacement()).all()  # neither tracked over the whole window
     chains.update(np.array([[14, 10]], np.float32), np.array([0], np.int32),
                   np.array([0], np.int32))  # fmt: skip
-    assert chains.full().tolist() == [True]
     assert chains.displacement().tolist() == [[4.0, 0.0]]
 
 
-def test_inner_cells_are_the_middle_four_of_a_4_by_4_grid() -> None:
-    pts = np.array([[50, 50], [150, 150], [250, 250], [350, 150], [150, 350]], np.float32)
-    assert inner_cells(pts, ROI).tolist() == [False, True, True, False, False]
+def test_the_bands_are_the_middle_rows_and_the_middle_columns_of_a_4_by_4_grid() -> None:
+    pts = np.array([[50, 50], [150, 150], [250, 250], [350, 150], [150, 350], [-5, 410]],
+                   np.float32)  # fmt: skip
+    rows, cols = bands(pts, ROI)
+    assert rows.tolist() == [False, True, True, True, False, False]
+    assert cols.tolist() == [False, True, True, False, True, False]
 
 
 def _case(inner_still: int, inlier_median: float = 0.0) -> bool:

@@ -39,6 +39,7 @@ __all__ = [
     "MAX_MOVER_CELLS",
     "MIN_CELLS",
     "MIN_SHARE",
+    "cell_index",
     "kept_background",
     "occupied_cells",
     "translation_cluster",
@@ -76,13 +77,24 @@ def translation_cluster(disp: F64Array, radius: float, *, rounds: int = 3) -> Bo
     return members
 
 
+def cell_index(
+    points: F32Array | F64Array, roi: Roi
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """The column and row of each of ``points`` (n x 2, frame px) on the grid over ``roi``.
+
+    ``GRID`` x ``GRID`` cells; points outside the ROI count in its outer cells.
+    """
+    w, h = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
+    cx = np.clip(((points[:, 0] - roi.x0) * GRID / w).astype(np.int64), 0, GRID - 1)
+    cy = np.clip(((points[:, 1] - roi.y0) * GRID / h).astype(np.int64), 0, GRID - 1)
+    return cx, cy
+
+
 def occupied_cells(points: F32Array | F64Array, roi: Roi) -> int:
     """How many cells of a ``GRID`` x ``GRID`` grid over ``roi`` hold ``_CELL_POINTS`` points."""
     if points.shape[0] == 0:
         return 0
-    w, h = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
-    cx = np.clip(((points[:, 0] - roi.x0) * GRID / w).astype(np.int64), 0, GRID - 1)
-    cy = np.clip(((points[:, 1] - roi.y0) * GRID / h).astype(np.int64), 0, GRID - 1)
+    cx, cy = cell_index(points, roi)
     counts = np.bincount(cy * GRID + cx, minlength=GRID * GRID)
     return int(np.count_nonzero(counts >= _CELL_POINTS))
 

@@ -66,6 +66,7 @@ __all__ = ["ZeroSpeedDetector"]
 _BLANK_STD = 2.0  # a region this flat (0..255 grey levels) has nothing to track
 
 U8Array = npt.NDArray[np.uint8]
+F64Array = npt.NDArray[np.float64]
 
 
 def _flags(n: int, idx: npt.NDArray[np.integer[Any]]) -> npt.NDArray[np.bool_]:
@@ -289,10 +290,17 @@ class ZeroSpeedDetector:
         th = frame_thresholds(d, cfg.tracks.window, width, self._times)
         if self._chains is not None:
             self._chains.update(feats.points, match.prev_idx, match.cur_idx)
-            if match.valid and prev is not None:
-                match = self._scene_behind_parts(prev, feats, match, roi, th)
-        if m.background and match.valid and prev is not None:
-            match = self._still_background(prev, feats, match, roi, th)
+        # The pairs' displacements, for the parts and background rules (the rules keep the
+        # pairs, and change only which of them are the global motion's).
+        pairs = (
+            (feats.points[match.cur_idx] - prev.points[match.prev_idx]).astype(np.float64)
+            if (self._chains is not None or m.background) and match.valid and prev is not None
+            else None
+        )
+        if self._chains is not None and pairs is not None and prev is not None:
+            match = self._scene_behind_parts(prev, feats, match, pairs, roi, th)
+        if m.background and pairs is not None and prev is not None:
+            match = self._still_background(feats, match, pairs, roi, th)
         else:
             self._background_points = None
         if match.valid and prev is not None:
@@ -477,7 +485,7 @@ class ZeroSpeedDetector:
         return feats, match, t3
 
     def _still_background(
-        self, prev: Features, feats: Features, match: MatchResult, roi: Roi, th: Thresholds
+        self, feats: Features, match: MatchResult, disp: F64Array, roi: Roi, th: Thresholds
     ) -> MatchResult:
         """``match``, or its pairs verified against a still background that RANSAC missed.
 
@@ -492,7 +500,6 @@ class ZeroSpeedDetector:
         self._background_points = None
         pi, ci = match.prev_idx, match.cur_idx
         n = int(pi.shape[0])
-        disp = (feats.points[ci] - prev.points[pi]).astype(np.float64)
         inl = match.inlier
         radius = self.config.matching.ransac_threshold_px
         need = max(th.min_tracks, MIN_SHARE * n)
@@ -537,12 +544,20 @@ class ZeroSpeedDetector:
         return MatchResult(pi, ci, cand, model, True)
 
     def _scene_behind_parts(
-        self, prev: Features, feats: Features, match: MatchResult, roi: Roi, th: Thresholds
+        self,
+        prev: Features,
+        feats: Features,
+        match: MatchResult,
+        disp: F64Array,
+        roi: Roi,
+        th: Thresholds,
     ) -> MatchResult:
-        """``match``, or the scene's motion among the pairs it rejected (detector/parts.py)."""
+        """``match``, or the scene's motion among the pairs it rejected (detector/parts.py).
+
+        ``disp``: the displacements of ``match``'s pairs.
+        """
         assert self._chains is not None
         pi, ci = match.prev_idx, match.cur_idx
-        disp = (feats.points[ci] - prev.points[pi]).astype(np.float64)
         m = self.config.matching
         if not scene_behind_parts(
             disp,
@@ -565,9 +580,7 @@ class ZeroSpeedDetector:
         )
         if not scene.valid:
             return match
-        inlier = np.zeros(pi.shape[0], bool)
-        inlier[rest[scene.inlier]] = True
-        return MatchResult(pi, ci, inlier, scene.model, True)
+        return MatchResult(pi, ci, _flags(pi.shape[0], rest[scene.inlier]), scene.model, True)
 
     def _ransac(self) -> dict[str, Any]:
         """The RANSAC settings every fit of the global motion uses (``[matching]``)."""

@@ -23,11 +23,12 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from zsd_replay.detector.background import GRID  # the grid the background's spread is counted on
+
 __all__ = ["CELL_SHARE", "GRID", "cell_levels", "light_changed"]
 
 F64Array = npt.NDArray[np.float64]
 
-GRID = 4  # cells per side (the background rule counts its spread on the same grid)
 CELL_SHARE = 0.25  # of light_jump: how far a cell's mean must move to count as changed
 
 

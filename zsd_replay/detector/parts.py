@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from zsd_replay.detector.background import GRID
+from zsd_replay.detector.background import GRID, cell_index
 from zsd_replay.detector.result import Roi
 
 __all__ = [
@@ -37,7 +37,6 @@ __all__ = [
     "STILL_SHARE",
     "PointChains",
     "bands",
-    "inner_cells",
     "scene_behind_parts",
 ]
 
@@ -70,10 +69,6 @@ class PointChains:
             new[cur_idx, :-1, :] = self._chains[prev_idx, 1:, :]
         self._chains = new
 
-    def full(self) -> BoolArray:
-        """Which of this frame's points were tracked over the whole window."""
-        return np.asarray(np.isfinite(self._chains[:, 0, 0]), np.bool_)
-
     def displacement(self) -> F64Array:
         """Each point's displacement over the window (n x 2; NaN where not tracked so long)."""
         return np.asarray(self._chains[:, -1, :] - self._chains[:, 0, :], np.float64)
@@ -82,22 +77,14 @@ class PointChains:
 def bands(points: F32Array | F64Array, roi: Roi) -> tuple[BoolArray, BoolArray]:
     """Which ``points`` lie in the middle rows, and which in the middle columns, of the grid.
 
-    The grid is ``GRID`` x ``GRID`` over ``roi``; the middle rows are all but the top and
-    bottom one (between a visor and a hood), the middle columns all but the outer two
-    (between two mirror arms or pillars).
+    The grid is ``GRID`` x ``GRID`` over ``roi`` (``background.cell_index``); the middle rows
+    are all but the top and bottom one (between a visor and a hood), the middle columns
+    all but the outer two (between two mirror arms or pillars).
     """
-    w, h = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
-    cx = np.floor((points[:, 0] - roi.x0) * GRID / w)
-    cy = np.floor((points[:, 1] - roi.y0) * GRID / h)
+    cx, cy = cell_index(points, roi)
     rows = (cy >= 1) & (cy <= GRID - 2)
     cols = (cx >= 1) & (cx <= GRID - 2)
     return np.asarray(rows, np.bool_), np.asarray(cols, np.bool_)
-
-
-def inner_cells(points: F32Array | F64Array, roi: Roi) -> BoolArray:
-    """Which ``points`` (n x 2, frame px) lie in the inner cells of a ``GRID`` grid on ``roi``."""
-    rows, cols = bands(points, roi)
-    return np.asarray(rows & cols, np.bool_)
 
 
 def scene_behind_parts(
@@ -117,10 +104,10 @@ def scene_behind_parts(
     RANSAC's verdict on them; ``points``: this frame's points and ``window_disp`` their
     displacements over the window (NaN: not tracked so long). True when the inliers'
     median displacement is under ``still_px``, RANSAC rejected ``REJECTED_SHARE`` of the
-    pairs and at least ``min_points``, points that stayed within ``jitter_px`` of where the
-    window began lie outside the inner cells (half as many as RANSAC's inliers, and
-    ``min_points``), at least ``min_points`` points tracked over the window lie in the
-    inner cells, and no more than ``STILL_SHARE`` of those stayed.
+    pairs and at least ``min_points``, and for one of the middle bands (:func:`bands`):
+    points that stayed within ``jitter_px`` of where the window began lie outside it (half
+    as many as RANSAC's inliers, and ``min_points``), at least ``min_points`` points tracked
+    over the window lie in it, and no more than ``STILL_SHARE`` of those stayed.
     """
     n = disp.shape[0]
     rejected = int((~inlier).sum())
