@@ -11,7 +11,12 @@ import pytest
 from tests.framegen import clip, shifted_pair, texture
 from zsd_replay.config import FlowConfig, load_profile
 from zsd_replay.detector import MotionState, ZeroSpeedDetector
-from zsd_replay.detector.flow import PointTracker, detect_corners, to_frame, track_points
+from zsd_replay.detector.flow import (
+    PointTracker,
+    detect_corners,
+    to_frame,
+    track_with_allowance,
+)
 from zsd_replay.results import summarize
 
 SIZE = (352, 288)
@@ -41,7 +46,7 @@ def _pair(tex: np.ndarray, dx: float, dy: float, noise: float = 0.5):
 def test_a_known_shift_is_tracked_to_a_few_hundredths_of_a_pixel(tex, dx, dy, tol):
     a, b = _pair(tex, dx, dy)
     pts = detect_corners(a, np.zeros((0, 2), np.float32), max_corners=300)
-    nxt, ok = track_points(a, b, pts, win_px=13, levels=3, fb_max_px=0.05)
+    nxt, ok, _ = track_with_allowance(a, b, pts, win_px=13, levels=3, fb_max_px=0.05)
     assert ok.sum() > 150
     d = nxt[ok] - pts[ok]
     np.testing.assert_allclose(np.median(d, axis=0), [dx, dy], atol=tol)
@@ -54,7 +59,7 @@ def test_a_patch_that_changes_under_a_point_fails_the_backward_check(tex):
     b = b.copy()
     b[100:180, 100:180] = np.random.default_rng(1).integers(0, 255, (80, 80), dtype=np.uint8)
     pts = detect_corners(a, np.zeros((0, 2), np.float32), max_corners=300)
-    _, ok = track_points(a, b, pts, fb_max_px=0.05)
+    _, ok, _ = track_with_allowance(a, b, pts, fb_max_px=0.05)
     inside = (pts[:, 0] > 110) & (pts[:, 0] < 170) & (pts[:, 1] > 110) & (pts[:, 1] < 170)
     assert inside.sum() >= 5
     assert not ok[inside].any()

@@ -22,7 +22,6 @@ __all__ = [
     "fb_allowance",
     "normalise",
     "to_frame",
-    "track_points",
     "track_with_allowance",
 ]
 
@@ -113,34 +112,6 @@ def fb_allowance(
     return min(max(fb_max_px, noise_factor * scale), max(fb_max_px, noisy_max_px))
 
 
-def track_points(
-    prev: U8Array,
-    cur: U8Array,
-    points: F32Array,
-    *,
-    win_px: int = 13,
-    levels: int = 3,
-    fb_max_px: float = 0.5,
-    fb_noise_factor: float = 0.0,
-    fb_noisy_max_px: float = 0.0,
-) -> tuple[F32Array, BoolArray]:
-    """Where each of ``points`` in ``prev`` lies in ``cur``, and whether to trust it.
-
-    As :func:`track_with_allowance` says, without the allowance.
-    """
-    nxt, ok, _ = track_with_allowance(
-        prev,
-        cur,
-        points,
-        win_px=win_px,
-        levels=levels,
-        fb_max_px=fb_max_px,
-        fb_noise_factor=fb_noise_factor,
-        fb_noisy_max_px=fb_noisy_max_px,
-    )
-    return nxt, ok
-
-
 def track_with_allowance(
     prev: U8Array,
     cur: U8Array,
@@ -215,7 +186,7 @@ class PointTracker:
     """Carries points from frame to frame with Lucas-Kanade; tops them up with corners.
 
     Each :meth:`step` tracks the last frame's points into the new image, keeps those that
-    pass :func:`track_points`, and detects new corners away from them when fewer than
+    pass :func:`track_with_allowance`, and detects new corners away from them when fewer than
     ``redetect_below`` remain or ``redetect_every`` frames have passed since the last
     detection. A new ``key`` (another ROI or work size) starts over: positions in two
     different crops cannot be compared.
