@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.framegen import clip, texture
+from tests.framegen import clip, quantize, texture
 from zsd_replay.config import (
     PROFILES,
     DetectorConfig,
@@ -259,6 +259,37 @@ def test_a_strong_shake_that_keeps_coming_back_is_vibration_not_moving_for_defau
     without = run(frames, config=off)
     assert MotionState.MOVING in {r.state for r in without[RETURN_HISTORY:]}
     assert not any(r.returned for r in without)
+
+
+def _zoom_under_shake(frames: int, zoom: float, shake: float, size=(352, 288)):
+    """A forward view: the image grows ``zoom`` a frame about its centre (the truck heads
+    there) while a pitch shake moves it ``shake`` px up and down, frame by frame."""
+    w, h = size
+    m = 200
+    tex = texture(h + 2 * m, w + 2 * m, seed=0)
+    rng = np.random.default_rng(1)
+    cx, cy = w / 2 + m, h / 2 + m
+    for i in range(frames):
+        s = (1.0 + zoom) ** i
+        dy = shake if i % 2 else -shake
+        warp = np.array([[s, 0, (1 - s) * cx - m], [0, s, (1 - s) * cy - m + dy]], np.float32)
+        yield quantize(cv2.warpAffine(tex, warp, (w, h), flags=cv2.INTER_CUBIC), rng, 1.0)
+
+
+def test_a_forward_view_under_a_shake_is_no_shake_come_back():
+    """The image's translation swings back and forth, but the trajectories spread out from
+    the centre 3.4 px over the window, beyond anything the image's own path spans: they
+    did not follow the shake, and the return rule must not take the window for one (it did
+    on 11 of 26 frames). Moving throughout, with the parallax rule off too."""
+    frames = list(_zoom_under_shake(30, 0.01, 1.5))
+    cfg = load_profile("default")
+    results = run(frames, config=cfg)
+    assert not any(r.returned for r in results)
+    flat = dataclasses.replace(cfg, decision=dataclasses.replace(cfg.decision, parallax_px=0.0))
+    assert states_after_warmup(run(frames, config=flat)) == {MotionState.MOVING}
+    # the same shake without the zoom: vibration, as before
+    still = list(_zoom_under_shake(30, 0.0, 1.5))
+    assert states_after_warmup(run(still, config=cfg)) == {MotionState.VIBRATION}
 
 
 @pytest.mark.parametrize("drift", [0.3, 0.4])

@@ -27,6 +27,7 @@ from zsd_replay.detector.statistics import (
     displacement_stats,
     global_motion,
     onset_excess,
+    path_extent,
     return_gap,
     reverses,
     shake_rms,
@@ -462,6 +463,27 @@ def test_came_back_on_its_boundaries(mean, gap, reverses, expected):
     assert came_back(th, mean, gap, reverses) is expected
     paper = frame_thresholds(load_profile("paper").decision, 5, 704, [0, 40_000_000])
     assert came_back(paper, mean, gap, reverses) is False
+
+
+@pytest.mark.parametrize(
+    ("extent", "expected"),
+    [
+        (2.4, True),  # every trajectory went where the image went
+        (2.2, True),  # within the margin (0.256 px at 704 px) beyond it
+        (2.1, False),  # 0.3 px beyond: the trajectories did not follow the image
+        (0.8, False),  # a forward view's far field under a shake, the road moving 2.4 px
+    ],
+)
+def test_came_back_only_when_the_trajectories_moved_with_the_image(extent, expected):
+    th = frame_thresholds(load_profile("default").decision, 5, 704, [0, 40_000_000])
+    assert came_back(th, 2.4, 0.1, True, extent) is expected
+
+
+def test_path_extent_is_the_widest_span_of_the_image_s_path():
+    assert path_extent([]) == 0.0
+    assert path_extent([(1.0, 0.0), (-2.0, 0.0), (1.0, 0.0)]) == pytest.approx(2.0)  # 1 .. -1
+    assert path_extent([(0.5, 0.0)] * 4) == pytest.approx(2.0)  # one way: start to end
+    assert path_extent([(3.0, 4.0), (-3.0, -4.0)]) == pytest.approx(5.0)  # out and back
 
 
 def test_thresholds_scale_motion_with_width_and_rate_but_not_the_spread():

@@ -9,6 +9,7 @@ line which rule gave a stored result its state.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -128,14 +129,29 @@ def frame_thresholds(
     )
 
 
-def came_back(th: Thresholds, mean: float, gap: float, reverses: bool) -> bool:
+def came_back(
+    th: Thresholds, mean: float, gap: float, reverses: bool, extent: float = math.inf
+) -> bool:
     """The return rule: a window over the mean threshold that is a shake come back.
 
     True when the rule is on, ``mean`` is over the mean threshold, the window's motions
-    reverse, and the image is no more than the return margin past where it was some
-    frames ago (``gap``, see ``statistics.return_gap``).
+    reverse, the image is no more than the return margin past where it was some frames
+    ago (``gap``, see ``statistics.return_gap``), and the trajectories moved with the
+    image: ``mean`` is no more than the return margin beyond ``extent``, how far apart two
+    points of the image's own path over the window lie (``statistics.path_extent``). A cab
+    shake carries every trajectory with the image, so its mean stays within that extent
+    (on the simulator's strongest shake, 0.1 px beyond it at most). Trajectories that went
+    well beyond it did not follow the image that came back: the scene moved under a global
+    motion held by something else, the truck's parts or a forward view's far field whose
+    image expands about where the truck heads, and their mean is the truck's motion.
     """
-    return th.return_margin is not None and mean > th.mean and reverses and gap <= th.return_margin
+    return (
+        th.return_margin is not None
+        and mean > th.mean
+        and reverses
+        and gap <= th.return_margin
+        and mean <= extent + th.return_margin
+    )
 
 
 def decide(ev: Evidence, th: Thresholds) -> Decision:

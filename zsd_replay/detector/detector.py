@@ -54,6 +54,7 @@ from zsd_replay.detector.statistics import (
     never_moved,
     onset_excess,
     parallax_spread,
+    path_extent,
     return_gap,
     reverses,
     shake_rms,
@@ -357,7 +358,9 @@ class ZeroSpeedDetector:
             if full
             else 0.0
         )
-        returned = full and came_back(th, stats.mean_displacement, gap, swings)
+        returned = full and came_back(
+            th, stats.mean_displacement, gap, swings, path_extent(motions)
+        )
         fired = onset_fires(onset, th.onset, th.onset_excess, th.onset_envelope_share)
         holds = self._hold_launch(fired, onset, positions, th)
         window_motion = float(np.hypot(*np.sum(motions, axis=0))) if motions else 0.0

@@ -147,6 +147,20 @@ def excursion(motions: Sequence[tuple[float, float]]) -> float:
     return float(np.hypot(p[:, 0], p[:, 1]).max())
 
 
+def path_extent(motions: Sequence[tuple[float, float]]) -> float:
+    """The largest distance between two points of the image's path through ``motions``, px.
+
+    The path starts where the image was before the first motion. A trajectory that moves
+    with the image lies no further from its start at the window's end than two points of
+    that path do from each other, give or take the tracker's noise.
+    """
+    if not motions:
+        return 0.0
+    p = np.vstack([np.zeros((1, 2)), np.cumsum(np.array(motions, np.float64), axis=0)])
+    d = p[:, None, :] - p[None, :, :]
+    return float(np.hypot(d[..., 0], d[..., 1]).max())
+
+
 def shake_rms(motions: list[tuple[float, float]]) -> float:
     """RMS of the frame-to-frame global motions about their mean, in px.
 
