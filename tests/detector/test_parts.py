@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from tests.framegen import clip, texture
+from zsd_replay.config import load_profile
+from zsd_replay.detector import MotionState, ZeroSpeedDetector
 from zsd_replay.detector.parts import PointChains, bands, scene_behind_parts
 from zsd_replay.detector.result import Roi
 
@@ -85,3 +88,32 @@ def test_no_still_border_no_parts() -> None:
     inlier[:n_m] = True
     assert not scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                                   jitter_px=0.4, min_points=10)  # fmt: skip
+
+
+def _behind_parts(speed: float, frames: int = 24) -> list[MotionState]:
+    """A textured scene moving ``speed`` px a frame behind a still visor (the top 92 rows of
+    288) and a still hood (the bottom 75): the parts hold most of the features, spill a
+    little into the middle rows of the ROI's grid and, with the rows above and below it,
+    spread over more than half its cells, as a still background would."""
+    visor, hood = texture(92, 352, seed=11), texture(75, 352, seed=12)
+
+    def paint(_: int, img: np.ndarray) -> None:
+        img[:92] = visor
+        img[-75:] = hood
+
+    det = ZeroSpeedDetector(load_profile("default"))
+    scene = clip(lambda i: (speed * i, 0.0), overlay=paint, frames=frames, seed=3)
+    return [det.process(f, i * 40_000_000).state for i, f in enumerate(scene)][4:]
+
+
+def test_the_background_rule_does_not_give_back_the_stillness_of_the_truck_s_parts() -> None:
+    """The parts rule fits the scene's motion; the background rule, which finds still
+    points spread over the ROI for a whole window, must not take the parts for a still
+    world behind a passing car (it did: 14 of 20 frames static)."""
+    states = _behind_parts(4.0)
+    assert MotionState.STATIC not in states and MotionState.VIBRATION not in states, states
+    assert states.count(MotionState.MOVING) >= 15, states
+
+
+def test_a_standing_truck_behind_its_parts_is_static() -> None:
+    assert set(_behind_parts(0.0)) == {MotionState.STATIC}

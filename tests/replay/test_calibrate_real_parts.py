@@ -84,9 +84,12 @@ def test_default_reads_a_real_drive_behind_a_truck_s_parts_as_not_standing(
     without = _states(drive, tmp_path, "--config", str(off))
     assert _standing(without) >= len(without) // 4, f"{_standing(without)} of {len(without)}"
     states = _states(drive, tmp_path)
-    # measured: 7 of 217 (108 without the rule); the rest moving or unknown (few_tracks:
-    # the scene's near field lives a frame or two), both of which let the brake through
-    assert len(states) == 217 and _standing(states) <= 7, f"{_standing(states)} standing"
+    # measured: 0 of 217 (108 without the rule; 7 while the background rule could give the
+    # parts' stillness back and the return rule took the drive's window for a shake come
+    # back), 151 moving, the rest unknown (few_tracks: the scene's near field lives a frame
+    # or two), both of which let the brake through
+    assert len(states) == 217 and _standing(states) == 0, f"{_standing(states)} standing"
+    assert states.count("moving") >= 150, f"{states.count('moving')} moving"
 
 
 @pytest.mark.slow

@@ -298,12 +298,18 @@ class ZeroSpeedDetector:
             if (self._chains is not None or m.background) and match.valid and prev is not None
             else None
         )
+        parts = False
         if self._chains is not None and pairs is not None and prev is not None:
-            match = self._scene_behind_parts(prev, feats, match, pairs, roi, th)
-        if m.background and pairs is not None and prev is not None:
+            match, parts = self._scene_behind_parts(prev, feats, match, pairs, roi, th)
+        if m.background and pairs is not None and prev is not None and not parts:
             match = self._still_background(feats, match, pairs, roi, th)
         else:
+            # The still pairs the parts rule found are the truck's own parts, no background
+            # of the world: the background rule must not give their stillness back, and its
+            # window starts again.
             self._background_points = None
+            if parts:
+                self._background.clear()
         if match.valid and prev is not None:
             pi = match.prev_idx[match.inlier]
             ci = match.cur_idx[match.inlier]
@@ -554,10 +560,11 @@ class ZeroSpeedDetector:
         disp: F64Array,
         roi: Roi,
         th: Thresholds,
-    ) -> MatchResult:
+    ) -> tuple[MatchResult, bool]:
         """``match``, or the scene's motion among the pairs it rejected (detector/parts.py).
 
-        ``disp``: the displacements of ``match``'s pairs.
+        ``disp``: the displacements of ``match``'s pairs. The flag says whether the rule
+        found RANSAC's still motion to be the truck's parts and fitted the scene's instead.
         """
         assert self._chains is not None
         pi, ci = match.prev_idx, match.cur_idx
@@ -572,7 +579,7 @@ class ZeroSpeedDetector:
             jitter_px=2.0 * th.stuck,
             min_points=max(th.min_tracks, m.min_matches),
         ):
-            return match
+            return match, False
         rest = np.flatnonzero(~match.inlier)
         scene = verify_matches(
             prev.points,
@@ -582,8 +589,9 @@ class ZeroSpeedDetector:
             **self._ransac(),
         )
         if not scene.valid:
-            return match
-        return MatchResult(pi, ci, _flags(pi.shape[0], rest[scene.inlier]), scene.model, True)
+            return match, False
+        fitted = MatchResult(pi, ci, _flags(pi.shape[0], rest[scene.inlier]), scene.model, True)
+        return fitted, True
 
     def _ransac(self) -> dict[str, Any]:
         """The RANSAC settings every fit of the global motion uses (``[matching]``)."""
