@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tests.framegen import clip, texture
 from zsd_replay.config import load_profile
 from zsd_replay.detector import MotionState, ZeroSpeedDetector
-from zsd_replay.detector.parts import PointChains, bands, scene_behind_parts
+from zsd_replay.detector.parts import PointChains, bands, moving_strips, scene_behind_parts
 from zsd_replay.detector.result import Roi
 
 ROI = Roi(0, 0, 400, 400)
@@ -88,6 +89,45 @@ def test_no_still_border_no_parts() -> None:
     inlier[:n_m] = True
     assert not scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                                   jitter_px=0.4, min_points=10)  # fmt: skip
+
+
+def _spill(visor_rows: int, moving_rows: range) -> tuple[bool, np.ndarray, np.ndarray]:
+    """A visor over the top ``visor_rows`` of 20 point rows (a row is 20 px of the 400 px ROI,
+    the grid's rows 100 px), a hood over the bottom five, the rows ``moving_rows`` of the
+    view between them moving 3 px over the window, the rest of it still."""
+    points = _grid(range(0, 20), range(0, 20))
+    row = (points[:, 1] / 20).astype(int)
+    parts = (row < visor_rows) | (row >= 15)
+    window = np.zeros((points.shape[0], 2))
+    went = ~parts & np.isin(row, list(moving_rows))
+    window[went, 0] = 3.0
+    disp = np.where(went[:, None], 0.6, 0.0) * np.array([1.0, 0.0])
+    inlier = ~went
+    full = np.ones(points.shape[0], bool)
+    stayed = ~went
+    found = scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
+                               jitter_px=0.4, min_points=10)  # fmt: skip
+    rows_band, _ = moving_strips(points, full, stayed, ROI)
+    return found, rows_band, row
+
+
+def test_a_visor_that_reaches_into_the_middle_rows_still_frames_a_moving_view() -> None:
+    """The visor ends at 160 px, 60 px into the grid's second row: the middle rows are 30 %
+    still (60 of 200 points), over the quarter the grid's bands allow. The eighths of the
+    ROI from 150 px down to the hood moved: three of them, a band."""
+    found, band, row = _spill(8, range(8, 15))
+    assert found
+    assert set(row[band].tolist()) == set(range(8, 15))  # the strips at 150-300 px
+    middle = (row >= 5) & (row < 15)
+    assert (row[middle] < 8).sum() / middle.sum() == pytest.approx(0.3)
+
+
+def test_a_row_of_traffic_in_front_of_a_still_background_is_no_band() -> None:
+    """A car crossing the view edge to edge in two eighths of the ROI (rows 200-300 px),
+    the background above, below and beside still: no strip band, no middle band."""
+    found, band, _ = _spill(5, range(10, 15))
+    assert not band.any()
+    assert not found
 
 
 def _behind_parts(speed: float, frames: int = 24) -> list[MotionState]:

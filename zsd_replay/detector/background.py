@@ -78,15 +78,16 @@ def translation_cluster(disp: F64Array, radius: float, *, rounds: int = 3) -> Bo
 
 
 def cell_index(
-    points: F32Array | F64Array, roi: Roi
+    points: F32Array | F64Array, roi: Roi, grid: int = GRID
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """The column and row of each of ``points`` (n x 2, frame px) on the grid over ``roi``.
 
-    ``GRID`` x ``GRID`` cells; points outside the ROI count in its outer cells.
+    ``grid`` x ``grid`` cells (``GRID`` unless told); points outside the ROI count in its
+    outer cells.
     """
     w, h = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
-    cx = np.clip(((points[:, 0] - roi.x0) * GRID / w).astype(np.int64), 0, GRID - 1)
-    cy = np.clip(((points[:, 1] - roi.y0) * GRID / h).astype(np.int64), 0, GRID - 1)
+    cx = np.clip(((points[:, 0] - roi.x0) * grid / w).astype(np.int64), 0, grid - 1)
+    cy = np.clip(((points[:, 1] - roi.y0) * grid / h).astype(np.int64), 0, grid - 1)
     return cx, cy
 
 

@@ -10,7 +10,14 @@ rows of a 4 x 4 grid over the ROI; in the rows between, the view moves from edge
 but for the far field about where the truck heads.
 
 The parts frame the view along two opposite edges (visor and hood: the middle rows
-between them; two mirror arms or pillars: the middle columns). A standing truck keeps
+between them; two mirror arms or pillars: the middle columns). Where a part ends need not
+be on the grid's lines: a visor that reaches a third of the way into the second row puts
+still points among the middle rows' own, which are then more than a quarter still though
+the view between the parts moves. So the band is also looked for on eighths of the ROI
+(:func:`moving_strips`): the strips, rows or columns, whose own points moved (no more than
+``STILL_SHARE`` still), when at least ``MIN_STRIPS`` of them do: 3/8 of the ROI moving
+from edge to edge is the view between parts, where one row of passing traffic leaves the
+background beside it still. A standing truck keeps
 still points in such a band: the road, kerbs and buildings beside, above and behind
 whatever passes (a car a third of the view wide leaves 35-50 % of a band's points still).
 So when RANSAC's motion is still and, of the points tracked over the whole window in a
@@ -33,10 +40,13 @@ from zsd_replay.detector.background import GRID, cell_index
 from zsd_replay.detector.result import Roi
 
 __all__ = [
+    "MIN_STRIPS",
     "REJECTED_SHARE",
     "STILL_SHARE",
+    "STRIPS",
     "PointChains",
     "bands",
+    "moving_strips",
     "scene_behind_parts",
 ]
 
@@ -47,6 +57,9 @@ I32Array = npt.NDArray[np.int32]
 
 STILL_SHARE = 0.25  # of a middle band's points tracked over the window, the still ones at most
 REJECTED_SHARE = 0.1  # of the pairs, RANSAC must have rejected at least this many (the scene)
+STRIPS = 8  # rows (and columns) of the ROI the band is also looked for on
+MIN_STRIPS = 3  # of them, the moving ones that make a band: 3/8 of the ROI
+_STRIP_POINTS = 3  # points tracked over the window a strip needs to say it moved
 
 
 class PointChains:
@@ -87,6 +100,29 @@ def bands(points: F32Array | F64Array, roi: Roi) -> tuple[BoolArray, BoolArray]:
     return np.asarray(rows, np.bool_), np.asarray(cols, np.bool_)
 
 
+def moving_strips(
+    points: F32Array | F64Array, full: BoolArray, stayed: BoolArray, roi: Roi
+) -> tuple[BoolArray, BoolArray]:
+    """Which ``points`` lie in a moving row strip, and which in a moving column strip.
+
+    The strips are ``STRIPS`` rows and ``STRIPS`` columns over ``roi``; one moved when it
+    holds ``_STRIP_POINTS`` points tracked over the window (``full``) and no more than
+    ``STILL_SHARE`` of them ``stayed``. Fewer than ``MIN_STRIPS`` moving strips make no band
+    (all False).
+    """
+    cx, cy = cell_index(points, roi, STRIPS)
+    out: list[BoolArray] = []
+    for axis in (cy, cx):
+        n = np.bincount(axis[full], minlength=STRIPS)
+        still = np.bincount(axis[stayed], minlength=STRIPS)
+        moved = (n >= _STRIP_POINTS) & (still <= STILL_SHARE * n)
+        if int(moved.sum()) < MIN_STRIPS:
+            out.append(np.zeros(points.shape[0], np.bool_))
+        else:
+            out.append(np.asarray(moved[axis], np.bool_))
+    return out[0], out[1]
+
+
 def scene_behind_parts(
     disp: F64Array,
     inlier: BoolArray,
@@ -104,7 +140,8 @@ def scene_behind_parts(
     RANSAC's verdict on them; ``points``: this frame's points and ``window_disp`` their
     displacements over the window (NaN: not tracked so long). True when the inliers'
     median displacement is under ``still_px``, RANSAC rejected ``REJECTED_SHARE`` of the
-    pairs and at least ``min_points``, and for one of the middle bands (:func:`bands`):
+    pairs and at least ``min_points``, and for one of the bands (the moving strips,
+    :func:`moving_strips`, or the middle rows or columns, :func:`bands`):
     points that stayed within ``jitter_px`` of where the window began lie outside it (half
     as many as RANSAC's inliers, and ``min_points``), at least ``min_points`` points tracked
     over the window lie in it, and no more than ``STILL_SHARE`` of those stayed.
@@ -120,7 +157,7 @@ def scene_behind_parts(
     went = np.where(full, np.hypot(window_disp[:, 0], window_disp[:, 1]), np.inf)
     stayed = went < jitter_px
     need = max(min_points, 0.5 * int(inlier.sum()))
-    for band in bands(points, roi):
+    for band in (*moving_strips(points, full, stayed, roi), *bands(points, roi)):
         # The parts frame the view along two opposite edges: the band between them moves
         # from edge to edge, and what RANSAC's still motion stands on lies outside it
         # (half as many points as its inliers at least: without them, a mask already took
