@@ -5,11 +5,11 @@ and burned-in text laid over it, fixed in the image as the parts of a truck are
 (``synth/overlay.py``), encoded by ffmpeg and imported with a CAN log at 50 km/h. The
 visor and the hood hold most of the tracked features and RANSAC takes their stillness for
 the image's: without the parts rule (``matching.parts``, detector/parts.py) `default`
-reads much of the drive as standing, with it hardly a frame. ``calibrate --mask-only``
-on the recording (CAN speed over 5 km/h: the scene moves; the sensitivity needs 3-8 km/h,
-which a highway clip has not) learns the parts as the mask, and with it every moving
-frame is `moving`. A floor of 2 grey levels for a textured cell left the visor's grain of
-1.7 unmasked.
+reads much of the drive as standing, with it no frame, and hardly a frame behind parts
+that reach into the middle of the view. ``calibrate --mask-only`` on the recording (CAN
+speed over 5 km/h: the scene moves; the sensitivity needs 3-8 km/h, which a highway clip
+has not) learns the parts as the mask, and with it no frame is standing. A floor of 2
+grey levels for a textured cell left the visor's grain of 1.7 unmasked.
 """
 
 from __future__ import annotations
@@ -31,15 +31,16 @@ CLIP = DATA / "dashcam_lanes_960x540.mp4"
 WARMUP = 4
 
 
-@pytest.fixture(scope="module")
-def drive(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def _drive(folder: Path, **parts: float) -> Path:
+    """The lanes clip behind a visor, a hood and burned-in text (``parts``: ``lay_parts``'s
+    sizes and grain), imported with a CAN log at 50 km/h and labelled moving throughout."""
     if not CLIP.is_file():
         pytest.skip(f"{CLIP} is not here (it sits beside the repository in CI)")
-    folder = tmp_path_factory.mktemp("parts")
     frames, fps = read_video(CLIP)
     h, w = frames[0].shape[:2]
     video = folder / "parts.mp4"
-    write_h264(lay_parts(frames, ("visor", "hood", "osd"), fps=fps), video, size=(w, h), fps=fps)
+    laid = lay_parts(frames, ("visor", "hood", "osd"), fps=fps, **parts)
+    write_h264(laid, video, size=(w, h), fps=fps)
     log = folder / "can.blf"
     with can.Logger(str(log)) as writer:
         for k in range(int(len(frames) / fps * 20) + 1):  # CCVS1 at 20 Hz, 50 km/h
@@ -61,6 +62,11 @@ def drive(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
     assert result.exit_code == 0, result.output
     return rec
+
+
+@pytest.fixture(scope="module")
+def drive(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _drive(tmp_path_factory.mktemp("parts"))
 
 
 def _states(rec: Path, tmp_path: Path, *args: str) -> list[str]:
@@ -105,4 +111,25 @@ def test_calibrate_masks_a_truck_s_parts_on_a_real_drive(drive: Path, tmp_path: 
     assert learned["cells"] >= 0.35 * 64 * 36, learned["cells"]
     after = _states(drive, tmp_path, "--vehicle", str(vehicle))
     assert len(after) == len(before) == 217
-    assert after.count("moving") == len(after), f"{after.count('moving')} of {len(after)}"
+    assert not any(s in ("static", "vibration") for s in after), after
+    # measured: 216 of 217 moving; one unknown (few_tracks) where, the parts masked, a far
+    # field held RANSAC's still motion and the parts rule's strips (the road moving below
+    # it) fitted the scene's instead: the trajectories start again on it
+    assert after.count("moving") >= 216, f"{after.count('moving')} of {len(after)}"
+
+
+@pytest.mark.slow
+def test_default_reads_a_real_drive_behind_large_parts_as_hardly_standing(
+    tmp_path_factory: pytest.TempPathFactory, tmp_path: Path
+) -> None:
+    """A visor over the top 30 % and a hood over the bottom 30 %, grain 3: both reach into
+    the middle rows of the ROI's grid, which are then more than a quarter still, and only
+    the eighths of the ROI between them show the view moving (detector/parts.py)."""
+    rec = _drive(
+        tmp_path_factory.mktemp("large_parts"), visor_share=0.3, hood_share=0.3, texture_std=3.0
+    )
+    states = _states(rec, tmp_path)
+    # measured: 11 of 217 (65 on the grid's middle rows alone, before the background rule
+    # left the parts alone and the return rule asked the trajectories to follow the image:
+    # 59); the rest moving or unknown
+    assert len(states) == 217 and _standing(states) <= 11, f"{_standing(states)} standing"

@@ -40,13 +40,16 @@ def lay_parts(
     fps: float = 25.0,
     texture_std: float = 1.7,
     seed: int = 7,
+    visor_share: float = 0.18,
+    hood_share: float = 0.22,
 ) -> Iterator[U8Array]:
     """The BGR ``frames`` with ``parts`` laid over them, fixed in the image.
 
-    ``visor``: the top 18 % (a curved lower edge), dark with a grain of ``texture_std``
-    grey levels. ``hood``: the bottom 22 %, grey with 1.5 times that grain and a bright
-    reflection along its edge. ``osd``: a clock that ticks each second, a camera label
-    and a speed, in white. The same frames, parts and seed give the same pixels.
+    ``visor``: the top ``visor_share`` of the image (18 %; a curved lower edge), dark with
+    a grain of ``texture_std`` grey levels. ``hood``: the bottom ``hood_share`` (22 %), grey
+    with 1.5 times that grain and a bright reflection along its edge. ``osd``: a clock
+    that ticks each second, a camera label and a speed, in white (below the visor, above
+    the hood). The same frames, parts and seed give the same pixels.
     """
     want = set(parts)
     unknown = want - set(PARTS)
@@ -63,9 +66,9 @@ def lay_parts(
             size = (h, w)
             grain = _texture(h, w, texture_std, seed)
             yy, xx = np.mgrid[0:h, 0:w]
-            visor = yy < 0.18 * h + 0.04 * h * np.cos((xx - w / 2) / w * 3.0)
+            visor = yy < visor_share * h + 0.04 * h * np.cos((xx - w / 2) / w * 3.0)
             visor_level = 50.0 + grain[visor]
-            hood = 90.0 + 1.5 * grain[int(0.78 * h) :]
+            hood = 90.0 + 1.5 * grain[int((1.0 - hood_share) * h) :]
             hood[: max(1, int(0.03 * h))] += 60.0
         g = frame.astype(np.float32)
         if "visor" in want:
@@ -76,13 +79,16 @@ def lay_parts(
         if "osd" in want:
             t = int(i / fps)
             scale = 0.9 * w / 1280
-            top = int(0.25 * h) if "visor" in want else int(0.06 * h)
+            # The text sits just below the visor and just above the hood (1e-6: the same row
+            # whatever the rounding of the sum).
+            top = int((visor_share + 0.07) * h + 1e-6) if "visor" in want else int(0.06 * h)
+            speed_y = int((0.96 - hood_share) * h + 1e-6) if "hood" in want else int(0.74 * h)
             clock = f"2026-12-15 08:{t // 60:02d}:{t % 60:02d}  CAM2  TRUCK 4711"
             font = cv2.FONT_HERSHEY_SIMPLEX
             white = (255, 255, 255)
             cv2.putText(out, clock, (int(0.03 * w), top), font, scale, white, 2, cv2.LINE_AA)
             cv2.putText(
-                out, "52 km/h  GPS", (int(0.75 * w), int(0.74 * h)), font, scale, white, 2,
+                out, "52 km/h  GPS", (int(0.75 * w), speed_y), font, scale, white, 2,
                 cv2.LINE_AA,
             )  # fmt: skip
         yield out
