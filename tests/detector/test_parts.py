@@ -130,6 +130,36 @@ def test_a_row_of_traffic_in_front_of_a_still_background_is_no_band() -> None:
     assert not found
 
 
+def test_a_vehicle_half_as_wide_as_the_roi_is_no_band() -> None:
+    """Rows 160-300 px: the left half moves (a vehicle), the right half is background seen
+    for one frame only (just uncovered), so each strip's tracked points all moved; but they
+    spread over half the ROI, not edge to edge. The same rows moving across the whole width
+    are a band."""
+    points = _grid(range(0, 20), range(0, 20))
+    row = (points[:, 1] / 20).astype(int)
+    col = (points[:, 0] / 20).astype(int)
+    middle = (row >= 8) & (row < 15)
+    vehicle = middle & (col < 10)
+    tracked = ~(middle & (col >= 10))
+    rows_band, _ = moving_strips(points, tracked, ~vehicle, ROI)
+    assert not rows_band.any()
+    rows_band, _ = moving_strips(points, np.ones(points.shape[0], bool), ~middle, ROI)
+    assert rows_band[middle].all() and not rows_band[~middle].any()
+
+
+def test_point_chains_say_how_far_each_point_went_since_it_was_first_tracked() -> None:
+    chains = PointChains(4)
+    none = np.zeros(0, np.int32)
+    chains.update(np.array([[0, 0]], np.float32), none, none)
+    chains.update(np.array([[1, 0], [50, 50]], np.float32), np.array([0], np.int32),
+                  np.array([0], np.int32))  # fmt: skip
+    chains.update(np.array([[52, 50], [3, 0]], np.float32), np.array([1, 0], np.int32),
+                  np.array([0, 1], np.int32))  # fmt: skip
+    since, age = chains.since_first()
+    assert since.tolist() == [[2.0, 0.0], [3.0, 0.0]]
+    assert age.tolist() == [2, 3]
+
+
 def _behind_parts(speed: float, frames: int = 24) -> list[MotionState]:
     """A textured scene moving ``speed`` px a frame behind a still visor (the top 92 rows of
     288) and a still hood (the bottom 75): the parts hold most of the features, spill a

@@ -129,7 +129,7 @@ def test_default_reads_a_real_drive_behind_large_parts_as_hardly_standing(
         tmp_path_factory.mktemp("large_parts"), visor_share=0.3, hood_share=0.3, texture_std=3.0
     )
     states = _states(rec, tmp_path)
-    # measured: 11 of 217 (65 on the grid's middle rows alone, before the background rule
+    # measured: 5 of 217 (65 on the grid's middle rows alone, before the background rule
     # left the parts alone and the return rule asked the trajectories to follow the image:
     # 59); the rest moving or unknown
-    assert len(states) == 217 and _standing(states) <= 11, f"{_standing(states)} standing"
+    assert len(states) == 217 and _standing(states) <= 5, f"{_standing(states)} standing"

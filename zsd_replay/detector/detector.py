@@ -569,6 +569,7 @@ class ZeroSpeedDetector:
         assert self._chains is not None
         pi, ci = match.prev_idx, match.cur_idx
         m = self.config.matching
+        since, age = self._chains.since_first()
         if not scene_behind_parts(
             disp,
             match.inlier,
@@ -578,6 +579,8 @@ class ZeroSpeedDetector:
             still_px=th.stuck,
             jitter_px=2.0 * th.stuck,
             min_points=max(th.min_tracks, m.min_matches),
+            since=since,
+            age=age,
         ):
             return match, False
         rest = np.flatnonzero(~match.inlier)

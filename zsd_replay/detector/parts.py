@@ -15,9 +15,12 @@ be on the grid's lines: a visor that reaches a third of the way into the second 
 still points among the middle rows' own, which are then more than a quarter still though
 the view between the parts moves. So the band is also looked for on eighths of the ROI
 (:func:`moving_strips`): the strips, rows or columns, whose own points moved (no more than
-``STILL_SHARE`` still), when at least ``MIN_STRIPS`` of them do: 3/8 of the ROI moving
-from edge to edge is the view between parts, where one row of passing traffic leaves the
-background beside it still. A standing truck keeps
+``STILL_SHARE`` still, counting every point tracked two frames or more), when at least
+``MIN_STRIPS`` of them do and their moving points spread over ``EDGE_TO_EDGE`` of the ROI
+across them: 3/8 of the ROI moving from edge to edge is the view between parts. A vehicle
+crossing a still scene is not: where it passes, the background beside it was hidden a
+moment ago and is seen for a frame or two only (so the strips count those points too), and
+its own points spread over half the ROI or so, not edge to edge. A standing truck keeps
 still points in such a band: the road, kerbs and buildings beside, above and behind
 whatever passes (a car a third of the view wide leaves 35-50 % of a band's points still).
 So when RANSAC's motion is still and, of the points tracked over the whole window in a
@@ -40,6 +43,7 @@ from zsd_replay.detector.background import GRID, cell_index
 from zsd_replay.detector.result import Roi
 
 __all__ = [
+    "EDGE_TO_EDGE",
     "MIN_STRIPS",
     "REJECTED_SHARE",
     "STILL_SHARE",
@@ -60,6 +64,11 @@ REJECTED_SHARE = 0.1  # of the pairs, RANSAC must have rejected at least this ma
 STRIPS = 8  # rows (and columns) of the ROI the band is also looked for on
 MIN_STRIPS = 3  # of them, the moving ones that make a band: 3/8 of the ROI
 _STRIP_POINTS = 3  # points tracked over the window a strip needs to say it moved
+# How far across the ROI the moving points of a strip band must spread (5th to 95th
+# percentile): the view between parts moves edge to edge (the real lanes clip behind a
+# visor and a hood: 0.75-0.88 in 95 % of its frames), where a vehicle two thirds as wide as
+# the ROI crossing a still scene spreads its points over 0.44-0.54.
+EDGE_TO_EDGE = 0.7
 
 
 class PointChains:
@@ -86,6 +95,19 @@ class PointChains:
         """Each point's displacement over the window (n x 2; NaN where not tracked so long)."""
         return np.asarray(self._chains[:, -1, :] - self._chains[:, 0, :], np.float64)
 
+    def since_first(self) -> tuple[F64Array, npt.NDArray[np.int64]]:
+        """Each point's displacement since it was first tracked in the window, and its age.
+
+        The age is in how many of the window's frames it was tracked (1: born this frame,
+        displacement 0).
+        """
+        seen = np.isfinite(self._chains[:, :, 0])
+        age = seen.sum(axis=1).astype(np.int64)
+        first = np.argmax(seen, axis=1)
+        rows = np.arange(self._chains.shape[0])
+        start = self._chains[rows, first, :]
+        return np.asarray(self._chains[:, -1, :] - start, np.float64), age
+
 
 def bands(points: F32Array | F64Array, roi: Roi) -> tuple[BoolArray, BoolArray]:
     """Which ``points`` lie in the middle rows, and which in the middle columns, of the grid.
@@ -101,25 +123,34 @@ def bands(points: F32Array | F64Array, roi: Roi) -> tuple[BoolArray, BoolArray]:
 
 
 def moving_strips(
-    points: F32Array | F64Array, full: BoolArray, stayed: BoolArray, roi: Roi
+    points: F32Array | F64Array, tracked: BoolArray, stayed: BoolArray, roi: Roi
 ) -> tuple[BoolArray, BoolArray]:
     """Which ``points`` lie in a moving row strip, and which in a moving column strip.
 
     The strips are ``STRIPS`` rows and ``STRIPS`` columns over ``roi``; one moved when it
-    holds ``_STRIP_POINTS`` points tracked over the window (``full``) and no more than
-    ``STILL_SHARE`` of them ``stayed``. Fewer than ``MIN_STRIPS`` moving strips make no band
-    (all False).
+    holds ``_STRIP_POINTS`` ``tracked`` points and no more than ``STILL_SHARE`` of them
+    ``stayed``. Fewer than ``MIN_STRIPS`` moving strips make no band (all False), nor do
+    strips whose moving points spread over less than ``EDGE_TO_EDGE`` of the ROI across
+    them (5th to 95th percentile: a vehicle crossing, not the view).
     """
     cx, cy = cell_index(points, roi, STRIPS)
+    none = np.zeros(points.shape[0], np.bool_)
     out: list[BoolArray] = []
-    for axis in (cy, cx):
-        n = np.bincount(axis[full], minlength=STRIPS)
-        still = np.bincount(axis[stayed], minlength=STRIPS)
+    across = (
+        (cy, points[:, 0], max(1, roi.x1 - roi.x0)),
+        (cx, points[:, 1], max(1, roi.y1 - roi.y0)),
+    )
+    for axis, position, size in across:
+        n = np.bincount(axis[tracked], minlength=STRIPS)
+        still = np.bincount(axis[tracked & stayed], minlength=STRIPS)
         moved = (n >= _STRIP_POINTS) & (still <= STILL_SHARE * n)
-        if int(moved.sum()) < MIN_STRIPS:
-            out.append(np.zeros(points.shape[0], np.bool_))
-        else:
-            out.append(np.asarray(moved[axis], np.bool_))
+        band = np.asarray(moved[axis], np.bool_)
+        went = position[band & tracked & ~stayed]
+        if int(moved.sum()) < MIN_STRIPS or went.shape[0] < _STRIP_POINTS:
+            out.append(none)
+            continue
+        low, high = np.percentile(went, [5.0, 95.0])
+        out.append(band if float(high - low) >= EDGE_TO_EDGE * size else none)
     return out[0], out[1]
 
 
@@ -133,6 +164,8 @@ def scene_behind_parts(
     still_px: float,
     jitter_px: float,
     min_points: int,
+    since: F64Array | None = None,
+    age: npt.NDArray[np.int64] | None = None,
 ) -> bool:
     """Whether RANSAC's still motion is the truck's parts framing a view that moves.
 
@@ -157,7 +190,17 @@ def scene_behind_parts(
     went = np.where(full, np.hypot(window_disp[:, 0], window_disp[:, 1]), np.inf)
     stayed = went < jitter_px
     need = max(min_points, 0.5 * int(inlier.sum()))
-    for band in (*moving_strips(points, full, stayed, roi), *bands(points, roi)):
+    # A strip says it moved on every point tracked two frames or more (``since``: each
+    # point's displacement since it was first tracked in the window, over ``age`` frames):
+    # a mover crossing a still scene hides the background behind it and uncovers it again,
+    # so in the mover's rows the background beside it is seen for a frame or two only, and
+    # still; only the mover's own points last the window there.
+    if since is not None and age is not None:
+        seen = age >= 2
+        kept = seen & (np.hypot(since[:, 0], since[:, 1]) < jitter_px)
+    else:
+        seen, kept = full, stayed
+    for band in (*moving_strips(points, seen, kept, roi), *bands(points, roi)):
         # The parts frame the view along two opposite edges: the band between them moves
         # from edge to edge, and what RANSAC's still motion stands on lies outside it
         # (half as many points as its inliers at least: without them, a mask already took
