@@ -43,9 +43,10 @@ def test_the_bands_are_the_middle_rows_and_the_middle_columns_of_a_4_by_4_grid()
 
 def _case(inner_still: int, inlier_median: float = 0.0) -> bool:
     """Parts on the top and bottom rows (still, RANSAC's), the middle rows moving 3 px over
-    the window except ``inner_still`` of their 64 points, which stayed put."""
+    the window from edge to edge except ``inner_still`` of their 160 points (the first, row
+    by row), which stayed put."""
     border = np.concatenate([_grid(range(0, 5), range(0, 20)), _grid(range(15, 20), range(0, 20))])
-    middle = _grid(range(6, 14), range(6, 14))  # 64 points in the inner cells
+    middle = _grid(range(6, 14), range(0, 20))  # 160 points across the middle rows
     points = np.concatenate([border, middle]).astype(np.float32)
     n_b = border.shape[0]
     window = np.zeros((points.shape[0], 2))
@@ -62,12 +63,30 @@ def _case(inner_still: int, inlier_median: float = 0.0) -> bool:
 
 def test_a_still_border_around_a_moving_middle_is_the_truck_s_parts() -> None:
     assert _case(inner_still=0)
-    assert _case(inner_still=12)  # the far field about where the truck heads: 19 %
+    assert _case(inner_still=30)  # the far field about where the truck heads: 19 %
 
 
 def test_a_middle_that_keeps_still_points_is_a_standing_truck_s_background() -> None:
-    assert not _case(inner_still=40)  # a crowd in front of a still background: 62 %
-    assert not _case(inner_still=25)  # a car a third of the view wide beside it: 39 %
+    assert not _case(inner_still=100)  # a crowd in front of a still background: 62 %
+    assert not _case(inner_still=62)  # a car a third of the view wide beside it: 39 %
+
+
+def test_a_mover_in_the_middle_of_a_still_view_is_not_the_view_between_parts() -> None:
+    """The middle rows move only across their inner 40 % (a vehicle two fifths as wide as
+    the ROI; the background beside it has no points tracked long enough): not edge to
+    edge, no parts."""
+    border = np.concatenate([_grid(range(0, 5), range(0, 20)), _grid(range(15, 20), range(0, 20))])
+    mover = _grid(range(6, 14), range(6, 14))
+    points = np.concatenate([border, mover]).astype(np.float32)
+    n_b = border.shape[0]
+    window = np.zeros((points.shape[0], 2))
+    window[n_b:, 0] = 3.0
+    disp = np.zeros((points.shape[0], 2))
+    disp[n_b:, 0] = 0.6
+    inlier = np.zeros(points.shape[0], bool)
+    inlier[:n_b] = True
+    assert not scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
+                                  jitter_px=0.4, min_points=10)  # fmt: skip
 
 
 def test_a_ransac_motion_that_moves_is_left_alone() -> None:

@@ -200,16 +200,29 @@ def scene_behind_parts(
         kept = seen & (np.hypot(since[:, 0], since[:, 1]) < jitter_px)
     else:
         seen, kept = full, stayed
-    for band in (*moving_strips(points, seen, kept, roi), *bands(points, roi)):
+    strip_rows, strip_cols = moving_strips(points, seen, kept, roi)
+    grid_rows, grid_cols = bands(points, roi)
+    width, height = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
+    across = ((points[:, 0], width), (points[:, 1], height))
+    for band, (position, size) in zip(
+        (strip_rows, strip_cols, grid_rows, grid_cols), (*across, *across), strict=True
+    ):
         # The parts frame the view along two opposite edges: the band between them moves
         # from edge to edge, and what RANSAC's still motion stands on lies outside it
         # (half as many points as its inliers at least: without them, a mask already took
         # the parts out or a far field holds RANSAC). A car passing a standing truck fills
-        # part of a band only: the background beside or above it stays put.
-        tracked = full & band
-        n_band = int(tracked.sum())
+        # part of a band only: the background beside or above it stays put, or was hidden
+        # a moment ago and is seen again (counted with ``seen`` and ``kept``).
+        n_band = int((full & band).sum())
         if n_band < min_points or int((stayed & ~band).sum()) < need:
             continue
-        if int((stayed & tracked).sum()) <= STILL_SHARE * n_band:
+        n_seen = int((seen & band).sum())
+        if int((kept & band).sum()) > STILL_SHARE * n_seen:
+            continue
+        went = position[band & seen & ~kept]
+        if went.shape[0] < min_points:
+            continue
+        low, high = np.percentile(went, [5.0, 95.0])
+        if float(high - low) >= EDGE_TO_EDGE * size:
             return True
     return False
