@@ -1,0 +1,104 @@
+"""A still camera over a busy road, of real texture: traffic read as the truck moving.
+
+Issue 14's held-back case: a static camera over a busy road, cars filling a third of the
+image, must read unmoving on 95 % of its frames (at filing `default` called 406 of 912
+`moving`). We hold no such footage, and the simulator's traffic is flat quads, so the
+stand-in is ``synth/traffic.py``: one real frame of the shared lanes clip held still, with
+sensor noise (and, for `vibration`, an idling shake), and patches of real texture cut from
+the other frames of both shared clips crossing it at 2-40 px a frame, up to a third of
+the image at once. Encoded by ffmpeg, imported with a real CAN log at 0 km/h and its
+labels, replayed through the CLI with `default`. The floors are the figures measured on
+main when the test was written: a rule that reads more of it moving fails here.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from collections.abc import Iterator
+from pathlib import Path
+
+import can
+import pytest
+from click.testing import CliRunner
+
+from zsd_replay.cli import main
+from zsd_replay.synth.overlay import U8Array, read_video, write_h264
+from zsd_replay.synth.traffic import TrafficSpec, compose_traffic
+from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
+
+DATA = Path(__file__).parents[3] / "shared" / "data"
+CLIP = DATA / "dashcam_lanes_960x540.mp4"
+DONOR = DATA / "dashcam_highway_1280x720.mp4"
+WARMUP = 4
+SECONDS = 8.0
+
+# shake px -> (the fewest frames unmoving, the most `moving`) of the 196 after warm-up,
+# measured on main (f68e416) for seed 14, cover 0.33 (README, "Evaluation"): still, 182
+# unmoving (122 static, 60 vibration), 12 unknown, 2 moving; shaking, 195 vibration, 1 moving
+FLOORS = {0.0: (182, 2), 0.7: (195, 1)}
+
+
+@pytest.fixture(scope="module", params=sorted(FLOORS))
+def road(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, float]:
+    if not CLIP.is_file() or not DONOR.is_file():
+        pytest.skip(f"{DATA} lacks the shared clips (they sit beside the repository in CI)")
+    shake = float(request.param)
+    folder = tmp_path_factory.mktemp("traffic")
+    source, fps = read_video(CLIP)
+    donors = read_video(DONOR)[0][::2]
+    spec = TrafficSpec(frames=round(SECONDS * fps), fps=fps, shake_px=shake, cover=0.33, seed=14)
+    h, w = source[0].shape[:2]
+    states: list[str] = []
+    covered: list[float] = []
+
+    def images() -> Iterator[U8Array]:
+        for frame in compose_traffic(source, donors, spec):
+            states.append(frame.state)
+            covered.append(frame.covered)
+            yield frame.image
+
+    video = folder / "traffic.mp4"
+    write_h264(images(), video, size=(w, h), fps=fps)
+    # the movers are in view and cover up to about a third of the image
+    assert max(covered) > 0.25 and sum(covered) / len(covered) > 0.12
+    log = folder / "can.blf"
+    with can.Logger(str(log)) as writer:
+        for k in range(int(SECONDS * 20) + 1):  # CCVS1 at 20 Hz, standing
+            writer.on_message_received(
+                can.Message(
+                    timestamp=1_700_000_000.0 + k * 0.05,
+                    arbitration_id=build_id(CCVS1_PGN, 0, priority=6),
+                    is_extended_id=True,
+                    data=encode_ccvs1(0.0),
+                )
+            )
+    labels = folder / "traffic.csv"
+    labels.write_text(
+        "frame,state\n" + "".join(f"{i},{s}\n" for i, s in enumerate(states)), "utf-8"
+    )
+    rec = folder / "traffic.mcap"
+    result = CliRunner().invoke(
+        main, ["import", str(video), "--can", str(log), "--labels", str(labels), "-o", str(rec)]
+    )
+    assert result.exit_code == 0, result.output
+    return rec, shake
+
+
+@pytest.mark.slow
+def test_default_reads_a_still_camera_with_real_traffic_crossing_it_as_unmoving(
+    road: tuple[Path, float], tmp_path: Path
+) -> None:
+    rec, shake = road
+    jsonl = tmp_path / "states.jsonl"
+    result = CliRunner().invoke(main, ["replay", str(rec), "--jsonl", str(jsonl)])
+    assert result.exit_code == 0, result.output
+    states = [json.loads(line)["state"] for line in jsonl.read_text().splitlines()][WARMUP:]
+    counts = Counter(states)
+    assert len(states) == round(SECONDS * 25) - WARMUP
+    unmoving = counts["static"] + counts["vibration"]
+    fewest, most_moving = FLOORS[shake]
+    assert unmoving >= fewest, f"{unmoving} of {len(states)} unmoving: {dict(counts)}"
+    assert counts["moving"] <= most_moving, f"{counts['moving']} moving: {dict(counts)}"
