@@ -40,7 +40,10 @@ BoolArray = npt.NDArray[np.bool_]
 # a camera switched on over a busy road does (a crossing at 2 px a frame takes longer).
 _PREROLL = 150
 _SPAWN_CHANCE = 0.3  # a mover tries to enter on about one frame in three
-_TEXTURE_STD = 12.0  # a patch as flat as the sky is no test of the detector: drawn again
+# A patch as flat as the sky or bare asphalt is no test of the detector: drawn again
+# unless this share of its pixels has a gradient (3x3 Sobel magnitude over 20, 2.5 grey
+# levels a px); about half the boxes cut from the shared clips have.
+_TEXTURED_SHARE = 0.3
 _TRIES = 40
 
 
@@ -173,11 +176,13 @@ def _cut_patch(
         left = int(rng.integers(0, dw - cw + 1))
         cut = donor[top : top + ch, left : left + cw]
         patch = cv2.resize(cut, (w, h), interpolation=cv2.INTER_AREA).astype(np.float32)
-        std = float(cv2.cvtColor(patch, cv2.COLOR_BGR2GRAY).std())
-        if std >= _TEXTURE_STD:
+        grey = cv2.cvtColor(patch, cv2.COLOR_BGR2GRAY)
+        mag = np.hypot(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1))
+        share = float(np.mean(mag > 20.0))
+        if share >= _TEXTURED_SHARE:
             return np.asarray(patch, np.float32)
-        if best is None or std > best[0]:
-            best = (std, np.asarray(patch, np.float32))
+        if best is None or share > best[0]:
+            best = (share, np.asarray(patch, np.float32))
     assert best is not None
     return best[1]
 
