@@ -5,8 +5,8 @@ image, must read unmoving on 95 % of its frames (at filing `default` called 406 
 `moving`). We hold no such footage, and the simulator's traffic is flat quads, so the
 stand-in is ``synth/traffic.py``: one real frame of the shared lanes clip held still, with
 sensor noise (and, for `vibration`, an idling shake), and patches of real texture cut from
-the other frames of both shared clips crossing it at 2-40 px a frame, up to a third of
-the image at once. Encoded by ffmpeg, imported with a real CAN log at 0 km/h and its
+the other frames of both shared clips crossing it at 2-40 px a frame, up to about a
+third of the image at once. Encoded by ffmpeg, imported with a real CAN log at 0 km/h and its
 labels, replayed through the CLI with `default`. The floors are the figures measured on
 main when the test was written: a rule that reads more of it moving fails here.
 """
@@ -34,9 +34,10 @@ WARMUP = 4
 SECONDS = 8.0
 
 # shake px -> (the fewest frames unmoving, the most `moving`) of the 196 after warm-up,
-# measured on main (f68e416) for seed 14, cover 0.33 (README, "Evaluation"): still, 182
-# unmoving (122 static, 60 vibration), 12 unknown, 2 moving; shaking, 195 vibration, 1 moving
-FLOORS = {0.0: (182, 2), 0.7: (195, 1)}
+# measured on main (f68e416) for seed 14, cover 0.5 (README, "Evaluation"). Still: 108
+# unmoving (49 static, 59 vibration), 36 unknown, 52 moving; shaking: 106 vibration,
+# 6 unknown, 84 moving. Far from issue 14's 95 %: the floor is where main stands.
+FLOORS = {0.0: (108, 52), 0.7: (106, 84)}
 
 
 @pytest.fixture(scope="module", params=sorted(FLOORS))
@@ -49,7 +50,7 @@ def road(
     folder = tmp_path_factory.mktemp("traffic")
     source, fps = read_video(CLIP)
     donors = read_video(DONOR)[0][::2]
-    spec = TrafficSpec(frames=round(SECONDS * fps), fps=fps, shake_px=shake, cover=0.33, seed=14)
+    spec = TrafficSpec(frames=round(SECONDS * fps), fps=fps, shake_px=shake, cover=0.5, seed=14)
     h, w = source[0].shape[:2]
     states: list[str] = []
     covered: list[float] = []
@@ -62,8 +63,9 @@ def road(
 
     video = folder / "traffic.mp4"
     write_h264(images(), video, size=(w, h), fps=fps)
-    # the movers are in view and cover up to about a third of the image
-    assert max(covered) > 0.25 and sum(covered) / len(covered) > 0.12
+    # the movers are in view and cover up to about a third of the image (`cover` bounds
+    # their boxes summed: what they cover at once is less)
+    assert max(covered) > 0.28 and sum(covered) / len(covered) > 0.15
     log = folder / "can.blf"
     with can.Logger(str(log)) as writer:
         for k in range(int(SECONDS * 20) + 1):  # CCVS1 at 20 Hz, standing
