@@ -37,10 +37,11 @@ SECONDS = 8.0
 # measured on main at f68e416 for seed 14, cover 0.5 (README, "Evaluation"). Still: 108
 # unmoving (49 static, 59 vibration), 36 unknown, 52 moving; shaking: 106 vibration,
 # 6 unknown, 84 moving. Far from issue 14's 95 %: the floor is where main stood. Main at
-# 1b185c9 reads the still clip 53 unmoving, 84 moving, 59 unknown (81621fc, the background
+# 66da624 reads the still clip 70 unmoving, 71 moving, 55 unknown (81621fc, the background
 # rule leaving the parts rule's stillness alone: 87 / 66; fb44095, the parts rule on
-# eighths: 53 / 84); the shaking clip the same. That is what this test is for: it fails
-# there until the rule reads the still camera as before or the lead accepts the loss.
+# eighths: 53 / 84; 66da624, a strip band edge to edge: 70 / 71); the shaking clip the same.
+# That is what this test is for: it fails there until the rule reads the still camera as
+# before or the lead accepts the loss.
 FLOORS = {0.0: (108, 52), 0.7: (106, 84)}
 
 
