@@ -34,15 +34,15 @@ WARMUP = 4
 SECONDS = 8.0
 
 # shake px -> (the fewest frames unmoving, the most `moving`) of the 196 after warm-up,
-# measured on main at f68e416 for seed 14, cover 0.5 (README, "Evaluation"). Still: 108
-# unmoving (49 static, 59 vibration), 36 unknown, 52 moving; shaking: 106 vibration,
-# 6 unknown, 84 moving. Far from issue 14's 95 %: the floor is where main stood. Main at
-# 66da624 reads the still clip 70 unmoving, 71 moving, 55 unknown (81621fc, the background
-# rule leaving the parts rule's stillness alone: 87 / 66; fb44095, the parts rule on
-# eighths: 53 / 84; 66da624, a strip band edge to edge: 70 / 71); the shaking clip the same.
-# That is what this test is for: it fails there until the rule reads the still camera as
-# before or the lead accepts the loss.
-FLOORS = {0.0: (108, 52), 0.7: (106, 84)}
+# for seed 14, cover 0.5 (README, "Evaluation"). Main at f68e416 read the still clip 108
+# unmoving (49 static, 59 vibration), 36 unknown, 52 moving; the shaking one 106
+# vibration, 6 unknown, 84 moving. The parts rule's changes since (the background rule
+# no longer gives back a stillness the parts rule found to be the truck's parts; bands on
+# eighths of the ROI, edge to edge) read the still clip 81 unmoving (39 static, 42
+# vibration), 33 unknown, 82 moving, the shaking one the same as before: accepted, since
+# the same changes take a truck's parts on real footage from 198 to 2 of 1,255 moving
+# frames read standing (the unsafe side; this is benefit). Far from issue 14's 95 %.
+FLOORS = {0.0: (81, 82), 0.7: (106, 84)}
 
 
 @pytest.fixture(scope="module", params=sorted(FLOORS))
