@@ -18,13 +18,12 @@ import json
 import re
 from pathlib import Path
 
-import can
 import pytest
 from click.testing import CliRunner
 
+from tests.recorded import import_with_speed
 from zsd_replay.cli import main
 from zsd_replay.synth.overlay import lay_parts, read_video, write_h264
-from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
 
 DATA = Path(__file__).parents[3] / "shared" / "data"
 CLIP = DATA / "dashcam_lanes_960x540.mp4"
@@ -41,27 +40,8 @@ def _drive(folder: Path, **parts: float) -> Path:
     video = folder / "parts.mp4"
     laid = lay_parts(frames, ("visor", "hood", "osd"), fps=fps, **parts)
     write_h264(laid, video, size=(w, h), fps=fps)
-    log = folder / "can.blf"
-    with can.Logger(str(log)) as writer:
-        for k in range(int(len(frames) / fps * 20) + 1):  # CCVS1 at 20 Hz, 50 km/h
-            writer.on_message_received(
-                can.Message(
-                    timestamp=1_700_000_000.0 + k * 0.05,
-                    arbitration_id=build_id(CCVS1_PGN, 0, priority=6),
-                    is_extended_id=True,
-                    data=encode_ccvs1(50.0),
-                )
-            )
-    labels = folder / "parts.csv"
-    labels.write_text(
-        "frame,state\n" + "".join(f"{i},moving\n" for i in range(len(frames))), "utf-8"
-    )
-    rec = folder / "parts.mcap"
-    result = CliRunner().invoke(
-        main, ["import", str(video), "--can", str(log), "--labels", str(labels), "-o", str(rec)]
-    )
-    assert result.exit_code == 0, result.output
-    return rec
+    seconds = len(frames) / fps
+    return import_with_speed(video, ["moving"] * len(frames), speed_kmh=50.0, seconds=seconds)
 
 
 @pytest.fixture(scope="module")

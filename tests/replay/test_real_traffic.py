@@ -18,14 +18,13 @@ from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 
-import can
 import pytest
 from click.testing import CliRunner
 
+from tests.recorded import import_with_speed
 from zsd_replay.cli import main
 from zsd_replay.synth.overlay import U8Array, read_video, write_h264
 from zsd_replay.synth.traffic import TrafficSpec, compose_traffic
-from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
 
 DATA = Path(__file__).parents[3] / "shared" / "data"
 CLIP = DATA / "dashcam_lanes_960x540.mp4"
@@ -71,27 +70,7 @@ def road(
     # the movers are in view and cover up to about a third of the image (`cover` bounds
     # their boxes summed: what they cover at once is less)
     assert max(covered) > 0.28 and sum(covered) / len(covered) > 0.15
-    log = folder / "can.blf"
-    with can.Logger(str(log)) as writer:
-        for k in range(int(SECONDS * 20) + 1):  # CCVS1 at 20 Hz, standing
-            writer.on_message_received(
-                can.Message(
-                    timestamp=1_700_000_000.0 + k * 0.05,
-                    arbitration_id=build_id(CCVS1_PGN, 0, priority=6),
-                    is_extended_id=True,
-                    data=encode_ccvs1(0.0),
-                )
-            )
-    labels = folder / "traffic.csv"
-    labels.write_text(
-        "frame,state\n" + "".join(f"{i},{s}\n" for i, s in enumerate(states)), "utf-8"
-    )
-    rec = folder / "traffic.mcap"
-    result = CliRunner().invoke(
-        main, ["import", str(video), "--can", str(log), "--labels", str(labels), "-o", str(rec)]
-    )
-    assert result.exit_code == 0, result.output
-    return rec, shake
+    return import_with_speed(video, states, speed_kmh=0.0, seconds=SECONDS), shake
 
 
 @pytest.mark.slow
