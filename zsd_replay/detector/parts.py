@@ -122,6 +122,29 @@ def bands(points: F32Array | F64Array, roi: Roi) -> tuple[BoolArray, BoolArray]:
     return np.asarray(rows, np.bool_), np.asarray(cols, np.bool_)
 
 
+Positions = F32Array | F64Array
+
+
+def _across(points: Positions, roi: Roi) -> tuple[tuple[Positions, int], ...]:
+    """Each point's position across a row band (x), then across a column band (y).
+
+    Each with the ROI's extent that way, px.
+    """
+    return (points[:, 0], max(1, roi.x1 - roi.x0)), (points[:, 1], max(1, roi.y1 - roi.y0))
+
+
+def _edge_to_edge(position: Positions, moving: BoolArray, size: int, least: int) -> bool:
+    """Whether the ``moving`` points spread over ``EDGE_TO_EDGE`` of ``size`` at ``position``.
+
+    5th to 95th percentile; False with fewer than ``least`` moving points.
+    """
+    went = position[moving]
+    if went.shape[0] < least:
+        return False
+    low, high = np.percentile(went, [5.0, 95.0])
+    return float(high - low) >= EDGE_TO_EDGE * size
+
+
 def moving_strips(
     points: F32Array | F64Array, tracked: BoolArray, stayed: BoolArray, roi: Roi
 ) -> tuple[BoolArray, BoolArray]:
@@ -136,21 +159,13 @@ def moving_strips(
     cx, cy = cell_index(points, roi, STRIPS)
     none = np.zeros(points.shape[0], np.bool_)
     out: list[BoolArray] = []
-    across = (
-        (cy, points[:, 0], max(1, roi.x1 - roi.x0)),
-        (cx, points[:, 1], max(1, roi.y1 - roi.y0)),
-    )
-    for axis, position, size in across:
+    for axis, (position, size) in zip((cy, cx), _across(points, roi), strict=True):
         n = np.bincount(axis[tracked], minlength=STRIPS)
         still = np.bincount(axis[tracked & stayed], minlength=STRIPS)
         moved = (n >= _STRIP_POINTS) & (still <= STILL_SHARE * n)
         band = np.asarray(moved[axis], np.bool_)
-        went = position[band & tracked & ~stayed]
-        if int(moved.sum()) < MIN_STRIPS or went.shape[0] < _STRIP_POINTS:
-            out.append(none)
-            continue
-        low, high = np.percentile(went, [5.0, 95.0])
-        out.append(band if float(high - low) >= EDGE_TO_EDGE * size else none)
+        spread = _edge_to_edge(position, band & tracked & ~stayed, size, _STRIP_POINTS)
+        out.append(band if int(moved.sum()) >= MIN_STRIPS and spread else none)
     return out[0], out[1]
 
 
@@ -202,8 +217,7 @@ def scene_behind_parts(
         seen, kept = full, stayed
     strip_rows, strip_cols = moving_strips(points, seen, kept, roi)
     grid_rows, grid_cols = bands(points, roi)
-    width, height = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
-    across = ((points[:, 0], width), (points[:, 1], height))
+    across = _across(points, roi)
     for band, (position, size) in zip(
         (strip_rows, strip_cols, grid_rows, grid_cols), (*across, *across), strict=True
     ):
@@ -219,10 +233,6 @@ def scene_behind_parts(
         n_seen = int((seen & band).sum())
         if int((kept & band).sum()) > STILL_SHARE * n_seen:
             continue
-        went = position[band & seen & ~kept]
-        if went.shape[0] < min_points:
-            continue
-        low, high = np.percentile(went, [5.0, 95.0])
-        if float(high - low) >= EDGE_TO_EDGE * size:
+        if _edge_to_edge(position, band & seen & ~kept, size, min_points):
             return True
     return False
