@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Lay a truck's parts (visor, hood, burned-in text) over a video: H.264 out, by ffmpeg.
+"""Lay a truck's parts (visor, hood, burned-in text, pillar) over a video: H.264 out, by ffmpeg.
 
     scripts/overlay_clip.py IN.mp4 OUT.mp4 [--parts visor,hood,osd] [--texture 1.7]
 
@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from zsd_replay.synth.overlay import PARTS, lay_parts, read_video, write_h264
+from zsd_replay.synth.overlay import ALL_PARTS, PARTS, lay_parts, read_video, write_h264
 
 
 def main() -> int:
@@ -21,7 +21,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("source")
     ap.add_argument("output")
-    ap.add_argument("--parts", default=",".join(PARTS))
+    ap.add_argument(
+        "--parts", default=",".join(PARTS), help=f"of {','.join(ALL_PARTS)} (default %(default)s)"
+    )
     ap.add_argument("--texture", type=float, default=1.7, help="grain, grey levels")
     args = ap.parse_args()
     frames, fps = read_video(Path(args.source))

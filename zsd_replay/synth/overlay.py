@@ -1,4 +1,4 @@
-"""A truck's own parts laid over real footage: a sun visor, a hood, burned-in text.
+"""A truck's own parts laid over real footage: a sun visor, a hood, burned-in text, a pillar.
 
 They stand still in the image whatever the camera does, as the parts of the vehicle the
 camera is fixed to do. Laid over a real drive they give footage in which the scene moves
@@ -16,12 +16,15 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["PARTS", "lay_parts", "read_video", "write_h264"]
+__all__ = ["ALL_PARTS", "PARTS", "lay_parts", "read_video", "write_h264"]
 
 U8Array = npt.NDArray[np.uint8]
 BoolArray = npt.NDArray[np.bool_]
 
 PARTS = ("visor", "hood", "osd")
+"""What :func:`lay_parts` lays over the frames unless told."""
+
+ALL_PARTS = (*PARTS, "pillar")
 """What :func:`lay_parts` can lay over the frames."""
 
 
@@ -42,6 +45,7 @@ def lay_parts(
     seed: int = 7,
     visor_share: float = 0.18,
     hood_share: float = 0.22,
+    pillar_share: float = 0.2,
 ) -> Iterator[U8Array]:
     """The BGR ``frames`` with ``parts`` laid over them, fixed in the image.
 
@@ -49,16 +53,20 @@ def lay_parts(
     a grain of ``texture_std`` grey levels. ``hood``: the bottom ``hood_share`` (22 %), grey
     with 1.5 times that grain and a bright reflection along its edge. ``osd``: a clock
     that ticks each second, a camera label and a speed, in white (below the visor, above
-    the hood). The same frames, parts and seed give the same pixels.
+    the hood). ``pillar``: an A-pillar down the left, ``pillar_share`` of the width at the
+    top (20 %) and 5 % more at the bottom, near black with the visor's grain; laid under
+    the visor and the hood. The same frames, parts and seed give the same pixels.
     """
     want = set(parts)
-    unknown = want - set(PARTS)
+    unknown = want - set(ALL_PARTS)
     if unknown:
-        raise ValueError(f"unknown parts {sorted(unknown)}; choose from {', '.join(PARTS)}")
+        raise ValueError(f"unknown parts {sorted(unknown)}; choose from {', '.join(ALL_PARTS)}")
     size: tuple[int, int] | None = None
     visor: BoolArray = np.zeros((0, 0), np.bool_)
     visor_level: npt.NDArray[np.float32] = np.zeros(0, np.float32)
     hood: npt.NDArray[np.float32] = np.zeros((0, 0), np.float32)
+    pillar: BoolArray = np.zeros((0, 0), np.bool_)
+    pillar_level: npt.NDArray[np.float32] = np.zeros(0, np.float32)
     for i, frame in enumerate(frames):
         h, w = frame.shape[:2]
         if size != (h, w):
@@ -70,7 +78,11 @@ def lay_parts(
             visor_level = 50.0 + grain[visor]
             hood = 90.0 + 1.5 * grain[int((1.0 - hood_share) * h) :]
             hood[: max(1, int(0.03 * h))] += 60.0
+            pillar = xx < pillar_share * w + 0.05 * w * (yy / h)
+            pillar_level = 35.0 + grain[pillar]
         g = frame.astype(np.float32)
+        if "pillar" in want:
+            g[pillar] = pillar_level[:, None]
         if "visor" in want:
             g[visor] = visor_level[:, None]
         if "hood" in want:
