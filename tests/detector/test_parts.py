@@ -8,7 +8,13 @@ import pytest
 from tests.framegen import clip, texture
 from zsd_replay.config import load_profile
 from zsd_replay.detector import MotionState, ZeroSpeedDetector
-from zsd_replay.detector.parts import PointChains, bands, moving_strips, scene_behind_parts
+from zsd_replay.detector.parts import (
+    PointChains,
+    bands,
+    moving_corner,
+    moving_strips,
+    scene_behind_parts,
+)
 from zsd_replay.detector.result import Roi
 
 ROI = Roi(0, 0, 400, 400)
@@ -206,3 +212,87 @@ def test_the_background_rule_does_not_give_back_the_stillness_of_the_truck_s_par
 
 def test_a_standing_truck_behind_its_parts_is_static() -> None:
     assert set(_behind_parts(0.0)) == {MotionState.STATIC}
+
+
+def _corner(view_still: float = 0.0, view: tuple[int, int] = (60, 360)) -> tuple[np.ndarray, ...]:
+    """An A-pillar down the left (x <= 40 px, 6 points a row) and a hood along the bottom
+    (y >= 360 px, 40 points a row), still and RANSAC's; the view beside and above them
+    (x from ``view[0]``, y below ``view[1]``, a 20 px grid) moved 3 px over the window, all
+    but its first ``view_still`` share, which stayed put."""
+    pillar = np.array([(x, y) for y in range(0, 360, 20) for x in range(0, 41, 8)], np.float32)
+    hood = np.array([(x, y) for y in (360, 370, 380, 390) for x in range(0, 400, 10)], np.float32)
+    scene = np.array(
+        [(x, y) for y in range(0, view[1], 20) for x in range(view[0], 400, 20)], np.float32
+    )
+    points = np.concatenate([pillar, hood, scene])
+    parts = pillar.shape[0] + hood.shape[0]
+    moved = np.zeros(points.shape[0], bool)
+    moved[parts + int(view_still * scene.shape[0]) :] = True
+    window = np.where(moved[:, None], [3.0, 0.0], [0.0, 0.0])
+    disp = np.where(np.arange(points.shape[0])[:, None] >= parts, [0.6, 0.0], [0.0, 0.0])
+    inlier = np.arange(points.shape[0]) < parts
+    return points, moved, window, disp, inlier
+
+
+def test_a_pillar_beside_a_hood_leaves_the_view_moving_in_a_corner() -> None:
+    """Every row holds the pillar's still points (26 %) and every column the hood's (31 %):
+    no band is a quarter still or less, and only the block beside the pillar and above the
+    hood (7 of 8 strips each way, the top right) shows the view moving."""
+    points, moved, window, disp, inlier = _corner()
+    tracked = np.ones(points.shape[0], bool)
+    rows_band, cols_band = moving_strips(points, tracked, ~moved, ROI)
+    assert not rows_band.any() and not cols_band.any()
+    corner = moving_corner(points, tracked, ~moved, ROI)
+    assert (corner == moved).all()
+    assert scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
+                              jitter_px=0.4, min_points=10)  # fmt: skip
+
+
+def test_a_corner_that_keeps_still_points_is_a_standing_truck_s_background() -> None:
+    points, moved, window, disp, inlier = _corner(view_still=0.3)
+    assert not moving_corner(points, np.ones(points.shape[0], bool), ~moved, ROI).any()
+    assert not scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
+                                  jitter_px=0.4, min_points=10)  # fmt: skip
+
+
+def _vehicle_in_corner(size: int) -> np.ndarray:
+    """A vehicle ``size`` px square in the bottom left of a still view: which points lie on
+    the corner block moving_corner finds (the view a 20 px grid, tracked all over)."""
+    points = _grid(range(0, 20), range(0, 20))
+    vehicle = (points[:, 0] < size) & (points[:, 1] >= 400 - size)
+    return moving_corner(points, np.ones(points.shape[0], bool), ~vehicle, ROI)
+
+
+def test_a_vehicle_in_a_corner_is_no_view_unless_it_fills_the_corner() -> None:
+    """A vehicle 0.45 of the ROI wide and tall (5th-95th percentile of its points: 0.4)
+    fills no corner block of 5/8 or more; one 0.65 of the ROI each way fills 6/8 of it by
+    0.78, and is taken for the view beside parts: its motion decides, and the brake goes
+    through."""
+    assert not _vehicle_in_corner(180).any()
+    assert _vehicle_in_corner(260).any()
+
+
+def _behind_pillar_and_hood(speed: float, frames: int = 24) -> list[MotionState]:
+    """A textured scene moving ``speed`` px a frame beside a still pillar (the left 120
+    columns of 352) and above a still hood (the bottom 100 rows of 288): about 27 % and
+    29 % of the ROI, so that every row and every column of it holds still points."""
+    pillar, hood = texture(288, 120, seed=11), texture(100, 352, seed=12)
+
+    def paint(_: int, img: np.ndarray) -> None:
+        img[:, :120] = pillar
+        img[-100:] = hood
+
+    det = ZeroSpeedDetector(load_profile("default"))
+    scene = clip(lambda i: (speed * i, 0.0), overlay=paint, frames=frames, seed=3)
+    return [det.process(f, i * 40_000_000).state for i, f in enumerate(scene)][4:]
+
+
+def test_a_drive_beside_a_pillar_and_above_a_hood_is_not_standing() -> None:
+    # measured: 17 moving, 3 unknown (every one of 20 static without the corner block)
+    states = _behind_pillar_and_hood(6.0)
+    assert MotionState.STATIC not in states and MotionState.VIBRATION not in states, states
+    assert states.count(MotionState.MOVING) >= 15, states
+
+
+def test_a_standing_truck_beside_a_pillar_and_above_a_hood_is_static() -> None:
+    assert set(_behind_pillar_and_hood(0.0)) == {MotionState.STATIC}

@@ -30,16 +30,16 @@ CLIP = DATA / "dashcam_lanes_960x540.mp4"
 WARMUP = 4
 
 
-def _drive(folder: Path, **parts: float) -> Path:
-    """The lanes clip behind a visor, a hood and burned-in text (``parts``: ``lay_parts``'s
-    sizes and grain), imported with a CAN log at 50 km/h and labelled moving throughout."""
+def _drive(folder: Path, laid: tuple[str, ...] = ("visor", "hood", "osd"), **parts: float) -> Path:
+    """The lanes clip behind a visor, a hood and burned-in text (or the ``laid`` parts;
+    ``parts``: ``lay_parts``'s sizes and grain), imported with a CAN log at 50 km/h and
+    labelled moving throughout."""
     if not CLIP.is_file():
         pytest.skip(f"{CLIP} is not here (it sits beside the repository in CI)")
     frames, fps = read_video(CLIP)
     h, w = frames[0].shape[:2]
     video = folder / "parts.mp4"
-    laid = lay_parts(frames, ("visor", "hood", "osd"), fps=fps, **parts)
-    write_h264(laid, video, size=(w, h), fps=fps)
+    write_h264(lay_parts(frames, laid, fps=fps, **parts), video, size=(w, h), fps=fps)
     seconds = len(frames) / fps
     return import_with_speed(video, ["moving"] * len(frames), speed_kmh=50.0, seconds=seconds)
 
@@ -113,3 +113,20 @@ def test_default_reads_a_real_drive_behind_large_parts_as_hardly_standing(
     # left the parts alone and the return rule asked the trajectories to follow the image:
     # 59); the rest moving or unknown
     assert len(states) == 217 and _standing(states) <= 5, f"{_standing(states)} standing"
+
+
+@pytest.mark.slow
+def test_default_reads_a_real_drive_beside_a_pillar_and_above_a_hood_as_not_standing(
+    tmp_path_factory: pytest.TempPathFactory, tmp_path: Path
+) -> None:
+    """An A-pillar down the left and a hood along the bottom, grain 2.5: every row of the
+    ROI holds the pillar's still points and every column the hood's, so no band between
+    parts is a quarter still or less; the view moves in the block beside and above them
+    (detector/parts.py, ``moving_corner``)."""
+    rec = _drive(tmp_path_factory.mktemp("pillar"), ("pillar", "hood"), texture_std=2.5)
+    states = _states(rec, tmp_path)
+    # measured: 1 of 217 (42 without the corner block), the second decided frame, where the
+    # rule first fits the scene and the window's trajectories that survive the switch are
+    # the far field's, near still; 108 moving, the rest unknown (few_tracks)
+    assert len(states) == 217 and _standing(states) <= 1, f"{_standing(states)} standing"
+    assert states.count("moving") >= 105, f"{states.count('moving')} moving"

@@ -23,6 +23,14 @@ moment ago and is seen for a frame or two only (so the strips count those points
 its own points spread over half the ROI or so, not edge to edge. A standing truck keeps
 still points in such a band: the road, kerbs and buildings beside, above and behind
 whatever passes (a car a third of the view wide leaves 35-50 % of a band's points still).
+An A-pillar down one side and a hood along the bottom frame the view along two adjacent
+edges instead: every row holds the pillar's still points and every column the hood's, and
+no band is a quarter still or less. So, when no band frames the view, a block in a corner
+of the ROI is looked for (:func:`moving_corner`), at least 5/8 of the ROI each way, a
+quarter still at most, its moving points reaching edge to edge one way or filling the
+block both ways. A vehicle that fills such a block beside a standing truck (0.44 of the
+ROI each way or more, right by the camera) is taken for the view: its motion decides and
+the brake goes through.
 So when RANSAC's motion is still and, of the points tracked over the whole window in a
 middle band (every tracked point, not only RANSAC's), no more than ``STILL_SHARE`` (25 %)
 stayed within the stuck jitter of where the window began, while the points that stayed
@@ -36,6 +44,8 @@ motion and lets the brake through.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import numpy.typing as npt
 
@@ -43,6 +53,7 @@ from zsd_replay.detector.background import GRID, cell_index
 from zsd_replay.detector.result import Roi
 
 __all__ = [
+    "CORNER_STRIPS",
     "EDGE_TO_EDGE",
     "MIN_STRIPS",
     "REJECTED_SHARE",
@@ -50,6 +61,7 @@ __all__ = [
     "STRIPS",
     "PointChains",
     "bands",
+    "moving_corner",
     "moving_strips",
     "scene_behind_parts",
 ]
@@ -69,6 +81,10 @@ _STRIP_POINTS = 3  # points tracked over the window a strip needs to say it move
 # visor and a hood: 0.75-0.88 in 95 % of its frames), where a vehicle two thirds as wide as
 # the ROI crossing a still scene spreads its points over 0.44-0.54.
 EDGE_TO_EDGE = 0.7
+# A pillar (or a mirror arm) down one side and a hood (or a visor) along the next leave the
+# view a block in the opposite corner, at least CORNER_STRIPS of the STRIPS each way: each
+# part at most 3/8 of the ROI across.
+CORNER_STRIPS = 5
 
 
 class PointChains:
@@ -133,16 +149,21 @@ def _across(points: Positions, roi: Roi) -> tuple[tuple[Positions, int], ...]:
     return (points[:, 0], max(1, roi.x1 - roi.x0)), (points[:, 1], max(1, roi.y1 - roi.y0))
 
 
+def _spread(position: Positions) -> float:
+    """How far ``position`` spreads, 5th to 95th percentile (0 with fewer than 3 points)."""
+    if position.shape[0] < _STRIP_POINTS:
+        return 0.0
+    low, high = np.percentile(position, [5.0, 95.0])
+    return float(high - low)
+
+
 def _edge_to_edge(position: Positions, moving: BoolArray, size: int, least: int) -> bool:
     """Whether the ``moving`` points spread over ``EDGE_TO_EDGE`` of ``size`` at ``position``.
 
     5th to 95th percentile; False with fewer than ``least`` moving points.
     """
     went = position[moving]
-    if went.shape[0] < least:
-        return False
-    low, high = np.percentile(went, [5.0, 95.0])
-    return float(high - low) >= EDGE_TO_EDGE * size
+    return went.shape[0] >= least and _spread(went) >= EDGE_TO_EDGE * size
 
 
 def moving_strips(
@@ -169,6 +190,84 @@ def moving_strips(
     return out[0], out[1]
 
 
+def _corner_blocks() -> npt.NDArray[np.intp]:
+    """The corner blocks on the strips, largest first: (row from, to, column from, to)."""
+    out: list[tuple[int, int, int, int, int]] = []
+    for top in (True, False):
+        for left in (True, False):
+            for rows in range(CORNER_STRIPS, STRIPS):
+                for cols in range(CORNER_STRIPS, STRIPS):
+                    r0 = 0 if top else STRIPS - rows
+                    c0 = 0 if left else STRIPS - cols
+                    out.append((-rows * cols, r0, r0 + rows, c0, c0 + cols))
+    out.sort(key=lambda block: block[0])  # stable: corners in the order above at equal areas
+    return np.array([block[1:] for block in out], np.intp).reshape(-1, 4)
+
+
+_CORNER_BLOCKS = _corner_blocks()
+
+
+def _block_sums(
+    counts: npt.NDArray[np.int64], blocks: npt.NDArray[np.intp]
+) -> npt.NDArray[np.int64]:
+    """The sum of ``counts`` (STRIPS x STRIPS) over each of ``blocks``, by an integral image."""
+    total = np.zeros((STRIPS + 1, STRIPS + 1), np.int64)
+    total[1:, 1:] = counts.cumsum(axis=0).cumsum(axis=1)
+    r0, r1, c0, c1 = blocks.T
+    return np.asarray(total[r1, c1] - total[r0, c1] - total[r1, c0] + total[r0, c0], np.int64)
+
+
+def _reaches(
+    spread: tuple[float, float], roi: tuple[float, float], block: tuple[float, float]
+) -> bool:
+    """Whether a corner block's moving points, spread (x, y) px, reach edge to edge.
+
+    ``EDGE_TO_EDGE`` of the ROI (``roi``: width, height) one way, or of the ``block``
+    both ways.
+    """
+    (x, y), (w, h), (bw, bh) = spread, roi, block
+    e = EDGE_TO_EDGE
+    return x >= e * w or y >= e * h or (x >= e * bw and y >= e * bh)
+
+
+def moving_corner(
+    points: F32Array | F64Array, tracked: BoolArray, stayed: BoolArray, roi: Roi
+) -> BoolArray:
+    """Which ``points`` lie in a moving block in a corner of the ROI (all False: none).
+
+    The blocks are ``CORNER_STRIPS`` to ``STRIPS - 1`` of the ``STRIPS`` rows and columns
+    over ``roi`` each way, each touching two adjacent edges of the ROI: the view above a
+    hood and beside a pillar, say. One moved when it holds ``_STRIP_POINTS`` ``tracked``
+    points, no more than ``STILL_SHARE`` of them ``stayed``, and its moving points reach
+    from edge to edge one way (``EDGE_TO_EDGE`` of the ROI, as a band's must: a forward
+    view's features lie along the horizon) or fill the block both ways (``EDGE_TO_EDGE`` of
+    its width and of its height: a view textured all over). The largest block that moved;
+    at equal sizes top left, top right, bottom left, bottom right.
+    """
+    cx, cy = cell_index(points, roi, STRIPS)
+    cells = cy * STRIPS + cx
+    cells_n = STRIPS * STRIPS
+    n = np.bincount(cells[tracked], minlength=cells_n).reshape(STRIPS, STRIPS)
+    still = np.bincount(cells[tracked & stayed], minlength=cells_n).reshape(STRIPS, STRIPS)
+    moving = tracked & ~stayed
+    width, height = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
+    k = _block_sums(n, _CORNER_BLOCKS)
+    moved = (k >= _STRIP_POINTS) & (_block_sums(still, _CORNER_BLOCKS) <= STILL_SHARE * k)
+    for r0, r1, c0, c1 in _CORNER_BLOCKS[moved].tolist():
+        block = (cy >= r0) & (cy < r1) & (cx >= c0) & (cx < c1)
+        inside = block & moving
+        xs, ys = points[inside, 0], points[inside, 1]
+        if xs.shape[0] < _STRIP_POINTS:
+            continue
+        extent = (width * (c1 - c0) / STRIPS, height * (r1 - r0) / STRIPS)
+        # The whole extent first: no percentile spread exceeds it, and it costs far less.
+        if _reaches((float(np.ptp(xs)), float(np.ptp(ys))), (width, height), extent) and _reaches(
+            (_spread(xs), _spread(ys)), (width, height), extent
+        ):
+            return np.asarray(block, np.bool_)
+    return np.zeros(points.shape[0], np.bool_)
+
+
 def scene_behind_parts(
     disp: F64Array,
     inlier: BoolArray,
@@ -189,7 +288,8 @@ def scene_behind_parts(
     displacements over the window (NaN: not tracked so long). True when the inliers'
     median displacement is under ``still_px``, RANSAC rejected ``REJECTED_SHARE`` of the
     pairs and at least ``min_points``, and for one of the bands (the moving strips,
-    :func:`moving_strips`, or the middle rows or columns, :func:`bands`):
+    :func:`moving_strips`, or the middle rows or columns, :func:`bands`) or, failing
+    those, a moving block in a corner (:func:`moving_corner`):
     points that stayed within ``jitter_px`` of where the window began lie outside it (half
     as many as RANSAC's inliers, and ``min_points``), at least ``min_points`` points tracked
     over the window lie in it, and no more than ``STILL_SHARE`` of those stayed.
@@ -218,9 +318,16 @@ def scene_behind_parts(
     strip_rows, strip_cols = moving_strips(points, seen, kept, roi)
     grid_rows, grid_cols = bands(points, roi)
     across = _across(points, roi)
-    for band, (position, size) in zip(
-        (strip_rows, strip_cols, grid_rows, grid_cols), (*across, *across), strict=True
-    ):
+
+    def candidates() -> Iterator[tuple[BoolArray, tuple[Positions, int]]]:
+        yield from zip(
+            (strip_rows, strip_cols, grid_rows, grid_cols), (*across, *across), strict=True
+        )
+        # Last, when no band framed the view: the view in a corner, beside a pillar and
+        # above a hood, say. moving_corner checked its spread: no size to reach here.
+        yield moving_corner(points, seen, kept, roi), (points[:, 0], 0)
+
+    for band, (position, size) in candidates():
         # The parts frame the view along two opposite edges: the band between them moves
         # from edge to edge, and what RANSAC's still motion stands on lies outside it
         # (half as many points as its inliers at least: without them, a mask already took
