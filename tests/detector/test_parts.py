@@ -11,7 +11,7 @@ from zsd_replay.detector import MotionState, ZeroSpeedDetector
 from zsd_replay.detector.parts import (
     PointChains,
     bands,
-    moving_corner,
+    moving_block,
     moving_strips,
     scene_behind_parts,
 )
@@ -214,20 +214,28 @@ def test_a_standing_truck_behind_its_parts_is_static() -> None:
     assert set(_behind_parts(0.0)) == {MotionState.STATIC}
 
 
-def _corner(view_still: float = 0.0, view: tuple[int, int] = (60, 360)) -> tuple[np.ndarray, ...]:
+def _corner(
+    view_still: float = 0.0, view: tuple[int, int] = (60, 360), visor: bool = False
+) -> tuple[np.ndarray, ...]:
     """An A-pillar down the left (x <= 40 px, 6 points a row) and a hood along the bottom
     (y >= 360 px, 40 points a row), still and RANSAC's; the view beside and above them
     (x from ``view[0]``, y below ``view[1]``, a 20 px grid) moved 3 px over the window, all
-    but its first ``view_still`` share, which stayed put."""
+    but a ``view_still`` share of its points spread all over it (3 in 10 for 0.3, say),
+    which stayed put. With ``visor``, a visor along the top too (y <= 30 px, 40 points a
+    row) and the view below it from 60 px."""
     pillar = np.array([(x, y) for y in range(0, 360, 20) for x in range(0, 41, 8)], np.float32)
+    if visor:
+        top = np.array([(x, y) for y in (0, 10, 20, 30) for x in range(50, 400, 10)], np.float32)
+        pillar = np.concatenate([pillar, top])
     hood = np.array([(x, y) for y in (360, 370, 380, 390) for x in range(0, 400, 10)], np.float32)
     scene = np.array(
-        [(x, y) for y in range(0, view[1], 20) for x in range(view[0], 400, 20)], np.float32
+        [(x, y) for y in range(60 if visor else 0, view[1], 20) for x in range(view[0], 400, 20)],
+        np.float32,
     )
     points = np.concatenate([pillar, hood, scene])
     parts = pillar.shape[0] + hood.shape[0]
     moved = np.zeros(points.shape[0], bool)
-    moved[parts + int(view_still * scene.shape[0]) :] = True
+    moved[parts:] = np.arange(scene.shape[0]) % 10 >= round(10 * view_still)
     window = np.where(moved[:, None], [3.0, 0.0], [0.0, 0.0])
     disp = np.where(np.arange(points.shape[0])[:, None] >= parts, [0.6, 0.0], [0.0, 0.0])
     inlier = np.arange(points.shape[0]) < parts
@@ -242,25 +250,45 @@ def test_a_pillar_beside_a_hood_leaves_the_view_moving_in_a_corner() -> None:
     tracked = np.ones(points.shape[0], bool)
     rows_band, cols_band = moving_strips(points, tracked, ~moved, ROI)
     assert not rows_band.any() and not cols_band.any()
-    corner = moving_corner(points, tracked, ~moved, ROI)
+    corner = moving_block(points, tracked, ~moved, ROI)
     assert (corner == moved).all()
     assert scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                               jitter_px=0.4, min_points=10)  # fmt: skip
 
 
+def test_a_visor_a_pillar_and_a_hood_leave_the_view_moving_against_one_edge() -> None:
+    """Three parts: the view is a block against the right edge only (6 of 8 strips tall, 7
+    wide), which no corner block is."""
+    points, moved, window, disp, inlier = _corner(visor=True)
+    tracked = np.ones(points.shape[0], bool)
+    rows_band, cols_band = moving_strips(points, tracked, ~moved, ROI)
+    assert not rows_band.any() and not cols_band.any()
+    assert (moving_block(points, tracked, ~moved, ROI) == moved).all()
+    assert scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
+                              jitter_px=0.4, min_points=10)  # fmt: skip
+
+
+def test_a_mover_in_the_middle_of_a_still_view_is_no_block_against_an_edge() -> None:
+    """A vehicle 0.4 of the ROI each way in its middle, the still view all round it: every
+    block against an edge that holds it is more than a quarter still."""
+    points = _grid(range(0, 20), range(0, 20))
+    middle = (np.abs(points - 200.0) <= 80.0).all(axis=1)
+    assert not moving_block(points, np.ones(points.shape[0], bool), ~middle, ROI).any()
+
+
 def test_a_corner_that_keeps_still_points_is_a_standing_truck_s_background() -> None:
     points, moved, window, disp, inlier = _corner(view_still=0.3)
-    assert not moving_corner(points, np.ones(points.shape[0], bool), ~moved, ROI).any()
+    assert not moving_block(points, np.ones(points.shape[0], bool), ~moved, ROI).any()
     assert not scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                                   jitter_px=0.4, min_points=10)  # fmt: skip
 
 
 def _vehicle_in_corner(size: int) -> np.ndarray:
     """A vehicle ``size`` px square in the bottom left of a still view: which points lie on
-    the corner block moving_corner finds (the view a 20 px grid, tracked all over)."""
+    the block moving_block finds (the view a 20 px grid, tracked all over)."""
     points = _grid(range(0, 20), range(0, 20))
     vehicle = (points[:, 0] < size) & (points[:, 1] >= 400 - size)
-    return moving_corner(points, np.ones(points.shape[0], bool), ~vehicle, ROI)
+    return moving_block(points, np.ones(points.shape[0], bool), ~vehicle, ROI)
 
 
 def test_a_vehicle_in_a_corner_is_no_view_unless_it_fills_the_corner() -> None:

@@ -122,11 +122,11 @@ def test_default_reads_a_real_drive_beside_a_pillar_and_above_a_hood_as_not_stan
     """An A-pillar down the left and a hood along the bottom, grain 2.5: every row of the
     ROI holds the pillar's still points and every column the hood's, so no band between
     parts is a quarter still or less; the view moves in the block beside and above them
-    (detector/parts.py, ``moving_corner``)."""
+    (detector/parts.py, ``moving_block``)."""
     rec = _drive(tmp_path_factory.mktemp("pillar"), ("pillar", "hood"), texture_std=2.5)
     states = _states(rec, tmp_path)
-    # measured: 1 of 217 (42 without the corner block), the second decided frame, where the
-    # rule first fits the scene and the window's trajectories that survive the switch are
-    # the far field's, near still; 108 moving, the rest unknown (few_tracks)
+    # measured: 1 of 217 (42 without the block against the edges), the second decided
+    # frame, where the rule first fits the scene and the window's trajectories that survive
+    # the switch are the far field's, near still; 108 moving, the rest unknown (few_tracks)
     assert len(states) == 217 and _standing(states) <= 1, f"{_standing(states)} standing"
     assert states.count("moving") >= 105, f"{states.count('moving')} moving"

@@ -41,11 +41,11 @@ SECONDS = 8.0
 # vibration), 33 unknown, 82 moving, the shaking one the same as before: accepted, since
 # the same changes take a truck's parts on real footage from 198 to 2 of 1,255 moving
 # frames read standing (the unsafe side; this is benefit). Far from issue 14's 95 %.
-# The corner block (the view beside a pillar and above a hood) reads it 60 unmoving (30
-# static, 30 vibration), 49 unknown, 87 moving, the shaking one the same again: accepted,
-# since it takes a real drive beside a pillar and above a hood from 42 of 217 frames read
-# standing to 1 (test_calibrate_real_parts.py).
-FLOORS = {0.0: (60, 87), 0.7: (106, 84)}
+# The block against the edges no part covers (the view beside a pillar and above a hood)
+# reads it 58 unmoving (30 static, 28 vibration), 49 unknown, 89 moving, the shaking one
+# the same again: accepted, since it takes a real drive beside a pillar and above a hood
+# from 42 of 217 frames read standing to 1 (test_calibrate_real_parts.py).
+FLOORS = {0.0: (58, 89), 0.7: (106, 84)}
 
 
 @pytest.fixture(scope="module", params=sorted(FLOORS))

@@ -24,13 +24,14 @@ its own points spread over half the ROI or so, not edge to edge. A standing truc
 still points in such a band: the road, kerbs and buildings beside, above and behind
 whatever passes (a car a third of the view wide leaves 35-50 % of a band's points still).
 An A-pillar down one side and a hood along the bottom frame the view along two adjacent
-edges instead: every row holds the pillar's still points and every column the hood's, and
-no band is a quarter still or less. So, when no band frames the view, a block in a corner
-of the ROI is looked for (:func:`moving_corner`), at least 5/8 of the ROI each way, a
-quarter still at most, its moving points reaching edge to edge one way or filling the
-block both ways. A vehicle that fills such a block beside a standing truck (0.44 of the
-ROI each way or more, right by the camera) is taken for the view: its motion decides and
-the brake goes through.
+edges instead (a visor too: three edges): every row holds the pillar's still points and
+every column the hood's, and no band is a quarter still or less. So, when no band frames
+the view, a block against an edge of the ROI is looked for (:func:`moving_block`): the
+view reaches the edges no part covers. At least 5/8 of the ROI each way, a quarter still
+at most, its moving points reaching edge to edge one way or filling the block both ways.
+A block against no edge is a mover in the middle of a still view, never parts. A vehicle
+that fills such a block beside a standing truck (0.44 of the ROI each way or more, right
+by the camera) is taken for the view: its motion decides and the brake goes through.
 So when RANSAC's motion is still and, of the points tracked over the whole window in a
 middle band (every tracked point, not only RANSAC's), no more than ``STILL_SHARE`` (25 %)
 stayed within the stuck jitter of where the window began, while the points that stayed
@@ -53,7 +54,7 @@ from zsd_replay.detector.background import GRID, cell_index
 from zsd_replay.detector.result import Roi
 
 __all__ = [
-    "CORNER_STRIPS",
+    "BLOCK_STRIPS",
     "EDGE_TO_EDGE",
     "MIN_STRIPS",
     "REJECTED_SHARE",
@@ -61,7 +62,7 @@ __all__ = [
     "STRIPS",
     "PointChains",
     "bands",
-    "moving_corner",
+    "moving_block",
     "moving_strips",
     "scene_behind_parts",
 ]
@@ -81,10 +82,10 @@ _STRIP_POINTS = 3  # points tracked over the window a strip needs to say it move
 # visor and a hood: 0.75-0.88 in 95 % of its frames), where a vehicle two thirds as wide as
 # the ROI crossing a still scene spreads its points over 0.44-0.54.
 EDGE_TO_EDGE = 0.7
-# A pillar (or a mirror arm) down one side and a hood (or a visor) along the next leave the
-# view a block in the opposite corner, at least CORNER_STRIPS of the STRIPS each way: each
-# part at most 3/8 of the ROI across.
-CORNER_STRIPS = 5
+# A pillar (or a mirror arm) down one side and a hood (or a visor) along another leave the
+# view a block against the edges no part covers, at least BLOCK_STRIPS of the STRIPS each
+# way: each part at most 3/8 of the ROI across.
+BLOCK_STRIPS = 5
 
 
 class PointChains:
@@ -190,21 +191,24 @@ def moving_strips(
     return out[0], out[1]
 
 
-def _corner_blocks() -> npt.NDArray[np.intp]:
-    """The corner blocks on the strips, largest first: (row from, to, column from, to)."""
+def _edge_blocks() -> npt.NDArray[np.intp]:
+    """The blocks on the strips against an edge of the ROI: (row from, to, column from, to).
+
+    Largest first, then the topmost, then the leftmost.
+    """
     out: list[tuple[int, int, int, int, int]] = []
-    for top in (True, False):
-        for left in (True, False):
-            for rows in range(CORNER_STRIPS, STRIPS):
-                for cols in range(CORNER_STRIPS, STRIPS):
-                    r0 = 0 if top else STRIPS - rows
-                    c0 = 0 if left else STRIPS - cols
-                    out.append((-rows * cols, r0, r0 + rows, c0, c0 + cols))
-    out.sort(key=lambda block: block[0])  # stable: corners in the order above at equal areas
+    for rows in range(BLOCK_STRIPS, STRIPS):
+        for r0 in range(STRIPS - rows + 1):
+            for cols in range(BLOCK_STRIPS, STRIPS):
+                for c0 in range(STRIPS - cols + 1):
+                    r1, c1 = r0 + rows, c0 + cols
+                    if r0 == 0 or c0 == 0 or r1 == STRIPS or c1 == STRIPS:
+                        out.append((-rows * cols, r0, r1, c0, c1))
+    out.sort()
     return np.array([block[1:] for block in out], np.intp).reshape(-1, 4)
 
 
-_CORNER_BLOCKS = _corner_blocks()
+_BLOCKS = _edge_blocks()
 
 
 def _block_sums(
@@ -220,7 +224,7 @@ def _block_sums(
 def _reaches(
     spread: tuple[float, float], roi: tuple[float, float], block: tuple[float, float]
 ) -> bool:
-    """Whether a corner block's moving points, spread (x, y) px, reach edge to edge.
+    """Whether a block's moving points, spread (x, y) px, reach edge to edge.
 
     ``EDGE_TO_EDGE`` of the ROI (``roi``: width, height) one way, or of the ``block``
     both ways.
@@ -230,19 +234,19 @@ def _reaches(
     return x >= e * w or y >= e * h or (x >= e * bw and y >= e * bh)
 
 
-def moving_corner(
+def moving_block(
     points: F32Array | F64Array, tracked: BoolArray, stayed: BoolArray, roi: Roi
 ) -> BoolArray:
-    """Which ``points`` lie in a moving block in a corner of the ROI (all False: none).
+    """Which ``points`` lie in a moving block against an edge of the ROI (all False: none).
 
-    The blocks are ``CORNER_STRIPS`` to ``STRIPS - 1`` of the ``STRIPS`` rows and columns
-    over ``roi`` each way, each touching two adjacent edges of the ROI: the view above a
-    hood and beside a pillar, say. One moved when it holds ``_STRIP_POINTS`` ``tracked``
-    points, no more than ``STILL_SHARE`` of them ``stayed``, and its moving points reach
-    from edge to edge one way (``EDGE_TO_EDGE`` of the ROI, as a band's must: a forward
-    view's features lie along the horizon) or fill the block both ways (``EDGE_TO_EDGE`` of
-    its width and of its height: a view textured all over). The largest block that moved;
-    at equal sizes top left, top right, bottom left, bottom right.
+    The blocks are ``BLOCK_STRIPS`` to ``STRIPS - 1`` of the ``STRIPS`` rows and columns
+    over ``roi`` each way, each against one edge of the ROI or more: the view above a hood
+    and beside a pillar, say, or below a visor too. One moved when it holds
+    ``_STRIP_POINTS`` ``tracked`` points, no more than ``STILL_SHARE`` of them ``stayed``,
+    and its moving points reach from edge to edge one way (``EDGE_TO_EDGE`` of the ROI, as
+    a band's must: a forward view's features lie along the horizon) or fill the block both
+    ways (``EDGE_TO_EDGE`` of its width and of its height: a view textured all over). The
+    largest block that moved; at equal sizes the topmost, then the leftmost.
     """
     cx, cy = cell_index(points, roi, STRIPS)
     cells = cy * STRIPS + cx
@@ -251,9 +255,9 @@ def moving_corner(
     still = np.bincount(cells[tracked & stayed], minlength=cells_n).reshape(STRIPS, STRIPS)
     moving = tracked & ~stayed
     width, height = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
-    k = _block_sums(n, _CORNER_BLOCKS)
-    moved = (k >= _STRIP_POINTS) & (_block_sums(still, _CORNER_BLOCKS) <= STILL_SHARE * k)
-    for r0, r1, c0, c1 in _CORNER_BLOCKS[moved].tolist():
+    k = _block_sums(n, _BLOCKS)
+    moved = (k >= _STRIP_POINTS) & (_block_sums(still, _BLOCKS) <= STILL_SHARE * k)
+    for r0, r1, c0, c1 in _BLOCKS[moved].tolist():
         block = (cy >= r0) & (cy < r1) & (cx >= c0) & (cx < c1)
         inside = block & moving
         xs, ys = points[inside, 0], points[inside, 1]
@@ -289,7 +293,7 @@ def scene_behind_parts(
     median displacement is under ``still_px``, RANSAC rejected ``REJECTED_SHARE`` of the
     pairs and at least ``min_points``, and for one of the bands (the moving strips,
     :func:`moving_strips`, or the middle rows or columns, :func:`bands`) or, failing
-    those, a moving block in a corner (:func:`moving_corner`):
+    those, a moving block against an edge (:func:`moving_block`):
     points that stayed within ``jitter_px`` of where the window began lie outside it (half
     as many as RANSAC's inliers, and ``min_points``), at least ``min_points`` points tracked
     over the window lie in it, and no more than ``STILL_SHARE`` of those stayed.
@@ -323,9 +327,10 @@ def scene_behind_parts(
         yield from zip(
             (strip_rows, strip_cols, grid_rows, grid_cols), (*across, *across), strict=True
         )
-        # Last, when no band framed the view: the view in a corner, beside a pillar and
-        # above a hood, say. moving_corner checked its spread: no size to reach here.
-        yield moving_corner(points, seen, kept, roi), (points[:, 0], 0)
+        # Last, when no band framed the view: the view against the edges no part covers,
+        # beside a pillar and above a hood, say. moving_block checked its spread: no size
+        # to reach here.
+        yield moving_block(points, seen, kept, roi), (points[:, 0], 0)
 
     for band, (position, size) in candidates():
         # The parts frame the view along two opposite edges: the band between them moves
