@@ -23,15 +23,6 @@ moment ago and is seen for a frame or two only (so the strips count those points
 its own points spread over half the ROI or so, not edge to edge. A standing truck keeps
 still points in such a band: the road, kerbs and buildings beside, above and behind
 whatever passes (a car a third of the view wide leaves 35-50 % of a band's points still).
-An A-pillar down one side and a hood along the bottom frame the view along two adjacent
-edges instead (a visor too: three edges): every row holds the pillar's still points and
-every column the hood's, and no band is a quarter still or less. So, when no band frames
-the view, a block against an edge of the ROI is looked for (:func:`moving_block`): the
-view reaches the edges no part covers. At least 5/8 of the ROI each way, a quarter still
-at most, its moving points reaching edge to edge one way or filling the block both ways.
-A block against no edge is a mover in the middle of a still view, never parts. A vehicle
-that fills such a block beside a standing truck (0.44 of the ROI each way or more, right
-by the camera) is taken for the view: its motion decides and the brake goes through.
 So when RANSAC's motion is still and, of the points tracked over the whole window in a
 middle band (every tracked point, not only RANSAC's), no more than ``STILL_SHARE`` (25 %)
 stayed within the stuck jitter of where the window began, while the points that stayed
@@ -41,6 +32,16 @@ window, not one frame: at 50 km/h the middle of a forward view is far field that
 0.1-0.6 px a frame, too near still for one frame to tell. The rule only ever turns a still
 image into the scene's motion: a standing truck whose band is all movers reads their
 motion and lets the brake through.
+
+An A-pillar down one side and a hood along the bottom frame the view along two adjacent
+edges instead (a visor too: three edges): every row holds the pillar's still points and
+every column the hood's, and no band is a quarter still or less. So, when no band frames
+the view, a block against an edge of the ROI is looked for (:func:`moving_block`): the
+view reaches the edges no part covers. At least 5/8 of the ROI each way, a quarter still
+at most, its moving points reaching edge to edge one way or filling the block both ways.
+A block against no edge is a mover in the middle of a still view, never parts. A vehicle
+that fills such a block beside a standing truck (0.44 of the ROI each way or more, right
+by the camera) is taken for the view: its motion decides and the brake goes through.
 """
 
 from __future__ import annotations
