@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -185,20 +187,26 @@ def test_point_chains_say_how_far_each_point_went_since_it_was_first_tracked() -
     assert age.tolist() == [2, 3]
 
 
-def _behind_parts(speed: float, frames: int = 24) -> list[MotionState]:
-    """A textured scene moving ``speed`` px a frame behind a still visor (the top 92 rows of
-    288) and a still hood (the bottom 75): the parts hold most of the features, spill a
-    little into the middle rows of the ROI's grid and, with the rows above and below it,
-    spread over more than half its cells, as a still background would."""
+def _drive(speed: float, paint: Callable[[int, np.ndarray], None]) -> list[MotionState]:
+    """`default`'s states after warm-up for 24 frames of a textured scene moving ``speed``
+    px a frame under the still parts ``paint`` draws."""
+    det = ZeroSpeedDetector(load_profile("default"))
+    scene = clip(lambda i: (speed * i, 0.0), overlay=paint, frames=24, seed=3)
+    return [det.process(f, i * 40_000_000).state for i, f in enumerate(scene)][4:]
+
+
+def _behind_parts(speed: float) -> list[MotionState]:
+    """The scene behind a still visor (the top 92 rows of 288) and a still hood (the bottom
+    75): the parts hold most of the features, spill a little into the middle rows of the
+    ROI's grid and, with the rows above and below it, spread over more than half its cells,
+    as a still background would."""
     visor, hood = texture(92, 352, seed=11), texture(75, 352, seed=12)
 
     def paint(_: int, img: np.ndarray) -> None:
         img[:92] = visor
         img[-75:] = hood
 
-    det = ZeroSpeedDetector(load_profile("default"))
-    scene = clip(lambda i: (speed * i, 0.0), overlay=paint, frames=frames, seed=3)
-    return [det.process(f, i * 40_000_000).state for i, f in enumerate(scene)][4:]
+    return _drive(speed, paint)
 
 
 def test_the_background_rule_does_not_give_back_the_stillness_of_the_truck_s_parts() -> None:
@@ -214,12 +222,10 @@ def test_a_standing_truck_behind_its_parts_is_static() -> None:
     assert set(_behind_parts(0.0)) == {MotionState.STATIC}
 
 
-def _corner(
-    view_still: float = 0.0, view: tuple[int, int] = (60, 360), visor: bool = False
-) -> tuple[np.ndarray, ...]:
+def _corner(view_still: float = 0.0, visor: bool = False) -> tuple[np.ndarray, ...]:
     """An A-pillar down the left (x <= 40 px, 6 points a row) and a hood along the bottom
     (y >= 360 px, 40 points a row), still and RANSAC's; the view beside and above them
-    (x from ``view[0]``, y below ``view[1]``, a 20 px grid) moved 3 px over the window, all
+    (x from 60 px, y below 360 px, a 20 px grid) moved 3 px over the window, all
     but a ``view_still`` share of its points spread all over it (3 in 10 for 0.3, say),
     which stayed put. With ``visor``, a visor along the top too (y <= 30 px, 40 points a
     row) and the view below it from 60 px."""
@@ -229,7 +235,7 @@ def _corner(
         pillar = np.concatenate([pillar, top])
     hood = np.array([(x, y) for y in (360, 370, 380, 390) for x in range(0, 400, 10)], np.float32)
     scene = np.array(
-        [(x, y) for y in range(60 if visor else 0, view[1], 20) for x in range(view[0], 400, 20)],
+        [(x, y) for y in range(60 if visor else 0, 360, 20) for x in range(60, 400, 20)],
         np.float32,
     )
     points = np.concatenate([pillar, hood, scene])
@@ -242,24 +248,16 @@ def _corner(
     return points, moved, window, disp, inlier
 
 
-def test_a_pillar_beside_a_hood_leaves_the_view_moving_in_a_corner() -> None:
+@pytest.mark.parametrize("visor", [False, True], ids=["pillar_hood", "visor_pillar_hood"])
+def test_parts_on_two_or_three_sides_leave_the_view_moving_in_a_block_against_an_edge(
+    visor: bool,
+) -> None:
     """Every row holds the pillar's still points (26 %) and every column the hood's (31 %):
-    no band is a quarter still or less, and only the block beside the pillar and above the
-    hood (7 of 8 strips each way, the top right) shows the view moving."""
-    points, moved, window, disp, inlier = _corner()
-    tracked = np.ones(points.shape[0], bool)
-    rows_band, cols_band = moving_strips(points, tracked, ~moved, ROI)
-    assert not rows_band.any() and not cols_band.any()
-    corner = moving_block(points, tracked, ~moved, ROI)
-    assert (corner == moved).all()
-    assert scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
-                              jitter_px=0.4, min_points=10)  # fmt: skip
-
-
-def test_a_visor_a_pillar_and_a_hood_leave_the_view_moving_against_one_edge() -> None:
-    """Three parts: the view is a block against the right edge only (6 of 8 strips tall, 7
-    wide), which no corner block is."""
-    points, moved, window, disp, inlier = _corner(visor=True)
+    no band is a quarter still or less. Only a block shows the view moving: beside the
+    pillar and above the hood (7 of 8 strips each way, the top right corner), or, with a
+    visor too, against the right edge only (6 of 8 strips tall, 7 wide), which no corner
+    block is."""
+    points, moved, window, disp, inlier = _corner(visor=visor)
     tracked = np.ones(points.shape[0], bool)
     rows_band, cols_band = moving_strips(points, tracked, ~moved, ROI)
     assert not rows_band.any() and not cols_band.any()
@@ -300,23 +298,21 @@ def test_a_vehicle_in_a_corner_is_no_view_unless_it_fills_the_corner() -> None:
     assert _vehicle_in_corner(260).any()
 
 
-def _behind_pillar_and_hood(speed: float, frames: int = 24) -> list[MotionState]:
-    """A textured scene moving ``speed`` px a frame beside a still pillar (the left 120
-    columns of 352) and above a still hood (the bottom 100 rows of 288): about 27 % and
-    29 % of the ROI, so that every row and every column of it holds still points."""
+def _behind_pillar_and_hood(speed: float) -> list[MotionState]:
+    """The scene beside a still pillar (the left 120 columns of 352) and above a still hood
+    (the bottom 100 rows of 288): about 27 % and 29 % of the ROI, so that every row and
+    every column of it holds still points."""
     pillar, hood = texture(288, 120, seed=11), texture(100, 352, seed=12)
 
     def paint(_: int, img: np.ndarray) -> None:
         img[:, :120] = pillar
         img[-100:] = hood
 
-    det = ZeroSpeedDetector(load_profile("default"))
-    scene = clip(lambda i: (speed * i, 0.0), overlay=paint, frames=frames, seed=3)
-    return [det.process(f, i * 40_000_000).state for i, f in enumerate(scene)][4:]
+    return _drive(speed, paint)
 
 
 def test_a_drive_beside_a_pillar_and_above_a_hood_is_not_standing() -> None:
-    # measured: 17 moving, 3 unknown (every one of 20 static without the corner block)
+    # measured: 17 moving, 3 unknown (every one of 20 static without the block search)
     states = _behind_pillar_and_hood(6.0)
     assert MotionState.STATIC not in states and MotionState.VIBRATION not in states, states
     assert states.count(MotionState.MOVING) >= 15, states
