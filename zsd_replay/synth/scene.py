@@ -133,7 +133,8 @@ class GroundScene:
             @ _rotation_x(offset.pitch_rad)
             @ _rotation_y(offset.yaw_rad)
         )
-        return delta @ self._r_base
+        out: Mat = delta @ self._r_base
+        return out
 
     def ground_to_image(self, position_m: float, offset: CameraOffset = ZERO_OFFSET) -> Mat:
         """Homography from ground ``(X, Y, 1)`` in metres to image pixels."""
