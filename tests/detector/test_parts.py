@@ -16,6 +16,7 @@ from zsd_replay.detector.parts import (
     moving_block,
     moving_strips,
     scene_behind_parts,
+    scene_spans,
 )
 from zsd_replay.detector.result import Roi
 
@@ -65,8 +66,9 @@ def _case(inner_still: int, inlier_median: float = 0.0) -> bool:
     disp[n_b:, 0] = 0.6
     inlier = np.zeros(points.shape[0], bool)
     inlier[:n_b] = True
-    return scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
+    view = scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                               jitter_px=0.4, min_points=10)  # fmt: skip
+    return view is not None
 
 
 def test_a_still_border_around_a_moving_middle_is_the_truck_s_parts() -> None:
@@ -95,6 +97,50 @@ def test_a_mover_in_the_middle_of_a_still_view_is_not_the_view_between_parts() -
     inlier[:n_b] = True
     assert not scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                                   jitter_px=0.4, min_points=10)  # fmt: skip
+
+
+def _two_cars() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The middle rows (120-280 px) of a still view hold no background points (a blank
+    wall, the sky): two cars fill them, one over the left 45 % of the ROI moving 0.6 px a
+    frame to the right, one over the right 45 % moving 0.6 px to the left; the top and
+    bottom rows are still background. Points, window and frame displacements, RANSAC's
+    inliers (the background), and which points are on the left car."""
+    points = _grid(range(0, 20), range(0, 20))
+    row = (points[:, 1] / 20).astype(int)
+    col = (points[:, 0] / 20).astype(int)
+    middle = (row >= 6) & (row < 14)
+    left, right = middle & (col < 9), middle & (col >= 11)
+    keep = ~middle | left | right
+    points, left, right = points[keep], left[keep], right[keep]
+    window = np.zeros((points.shape[0], 2))
+    window[left, 0], window[right, 0] = 3.0, -3.0
+    disp = window / 5.0
+    return points, window, disp, ~(left | right), left
+
+
+def test_two_cars_that_fill_a_band_together_are_no_view_one_motion_spans() -> None:
+    """Between them the two cars move from edge to edge across the middle rows, so the
+    band stands as the view between parts; but one motion fitted to the scene follows
+    one car, over 0.4 of the ROI: no scene moving past the truck."""
+    points, window, disp, inlier, left = _two_cars()
+    view = scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
+                              jitter_px=0.4, min_points=10)  # fmt: skip
+    assert view is not None
+    assert not scene_spans(view, points, left, ROI)
+    assert scene_spans(view, points, ~inlier, ROI)  # one motion over both: the view
+
+
+def test_one_motion_over_a_block_against_the_edges_spans_it() -> None:
+    """Beside a pillar and above a hood: the view's own motion over the whole block spans
+    it; a motion over its top right quarter only (a car by the camera) does not."""
+    points, moved, window, disp, inlier = _corner()
+    view = scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
+                              jitter_px=0.4, min_points=10)  # fmt: skip
+    assert view is not None and view.across is None
+    assert scene_spans(view, points, moved, ROI)
+    quarter = moved & (points[:, 0] >= 240) & (points[:, 1] < 160)
+    assert quarter.sum() >= 10
+    assert not scene_spans(view, points, quarter, ROI)
 
 
 def test_a_ransac_motion_that_moves_is_left_alone() -> None:
@@ -135,7 +181,7 @@ def _spill(visor_rows: int, moving_rows: range) -> tuple[bool, np.ndarray, np.nd
     found = scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                                jitter_px=0.4, min_points=10)  # fmt: skip
     rows_band, _ = moving_strips(points, full, stayed, ROI)
-    return found, rows_band, row
+    return found is not None, rows_band, row
 
 
 def test_a_visor_that_reaches_into_the_middle_rows_still_frames_a_moving_view() -> None:

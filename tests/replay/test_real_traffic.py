@@ -44,7 +44,10 @@ SECONDS = 8.0
 # The block against the edges no part covers (the view beside a pillar and above a hood)
 # reads it 58 unmoving (30 static, 28 vibration), 49 unknown, 89 moving, the shaking one
 # the same again: accepted, since it takes a real drive beside a pillar and above a hood
-# from 42 of 217 frames read standing to 1 (test_calibrate_real_parts.py).
+# from 42 of 217 frames read standing to 1 (test_calibrate_real_parts.py). With Debian 12's
+# ffmpeg 5.1.9 encoding the clip, the same main reads it 110 unmoving and 73 moving, the
+# shaking one 106 and 79, and the scene-span check (a band two cars fill together is no
+# view) changes neither: the floors are what both encoders reach.
 FLOORS = {0.0: (58, 89), 0.7: (106, 84)}
 
 

@@ -34,7 +34,7 @@ from zsd_replay.detector.flow import PointTracker, normalise, to_frame
 from zsd_replay.detector.health import CameraHealth
 from zsd_replay.detector.light import cell_levels, light_changed
 from zsd_replay.detector.matching import MatchResult, match_frames, verify_matches
-from zsd_replay.detector.parts import PointChains, scene_behind_parts
+from zsd_replay.detector.parts import PointChains, scene_behind_parts, scene_spans
 from zsd_replay.detector.result import (
     DetectorResult,
     Latency,
@@ -570,7 +570,7 @@ class ZeroSpeedDetector:
         pi, ci = match.prev_idx, match.cur_idx
         m = self.config.matching
         since, age = self._chains.since_first()
-        if not scene_behind_parts(
+        view = scene_behind_parts(
             disp,
             match.inlier,
             feats.points,
@@ -581,7 +581,8 @@ class ZeroSpeedDetector:
             min_points=max(th.min_tracks, m.min_matches),
             since=since,
             age=age,
-        ):
+        )
+        if view is None:
             return match, False
         rest = np.flatnonzero(~match.inlier)
         scene = verify_matches(
@@ -592,6 +593,11 @@ class ZeroSpeedDetector:
             **self._ransac(),
         )
         if not scene.valid:
+            return match, False
+        fitted_points = _flags(feats.points.shape[0], ci[rest[scene.inlier]])
+        if not scene_spans(view, feats.points, fitted_points, roi):
+            # One motion that follows only a part of the view is a car crossing a still
+            # scene (two or three fill a band together), no scene moving past the truck.
             return match, False
         fitted = MatchResult(pi, ci, _flags(pi.shape[0], rest[scene.inlier]), scene.model, True)
         return fitted, True

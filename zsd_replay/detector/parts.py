@@ -42,11 +42,23 @@ at most, its moving points reaching edge to edge one way or filling the block bo
 A block against no edge is a mover in the middle of a still view, never parts. A vehicle
 that fills such a block beside a standing truck (0.44 of the ROI each way or more, right
 by the camera) is taken for the view: its motion decides and the brake goes through.
+
+A band can also move from edge to edge because two or three cars fill it together, over a
+still scene with few features of its own there (the sky, a blank wall): each car's points
+moved and none stayed. The view is one scene moving past the truck, and the motion the
+caller fits to the pairs RANSAC rejected (one homography: the road's plane, the far field
+by the horizon) follows it over most of the view; cars each go their own way, and one
+motion follows one car over its own width. So the fit's points must span ``SCENE_SPAN`` of
+the view (:func:`scene_spans`), or the still motion stands. This check alone moves a frame
+toward standing; it was chosen on the moving overlays (the fit spans 0.63 of the view at
+the 5th percentile, 0.86 at the median) against the still camera over traffic (0.44 at the
+median), and checked on overlays and traffic drawn after (README, "Evaluation").
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -59,13 +71,16 @@ __all__ = [
     "EDGE_TO_EDGE",
     "MIN_STRIPS",
     "REJECTED_SHARE",
+    "SCENE_SPAN",
     "STILL_SHARE",
     "STRIPS",
     "PointChains",
+    "View",
     "bands",
     "moving_block",
     "moving_strips",
     "scene_behind_parts",
+    "scene_spans",
 ]
 
 F32Array = npt.NDArray[np.float32]
@@ -87,6 +102,15 @@ EDGE_TO_EDGE = 0.7
 # view a block against the edges no part covers, at least BLOCK_STRIPS of the STRIPS each
 # way: each part at most 3/8 of the ROI across.
 BLOCK_STRIPS = 5
+# Of the view the parts frame (a band across, a block each way), how far one motion fitted
+# to the scene must reach, 5th to 95th percentile: the view is one scene moving past the
+# camera, whose image motion one homography follows (the road's plane, the far field by
+# the horizon) over most of it; over the moving overlays of the shared clips the fit's
+# points span 0.63 of the band at the 5th percentile. Cars crossing a still scene each go
+# their own way, and one's motion reaches over its own width only: a band that is moving
+# from edge to edge because two or three cars fill it together is no view (the traffic
+# stand-in: 0.44 at the median).
+SCENE_SPAN = 0.5
 
 
 class PointChains:
@@ -168,6 +192,37 @@ def _edge_to_edge(position: Positions, moving: BoolArray, size: int, least: int)
     return went.shape[0] >= least and _spread(went) >= EDGE_TO_EDGE * size
 
 
+class View(NamedTuple):
+    """The moving view the truck's parts frame: which points lie in it, and its extent.
+
+    ``across``: the points' positions across a band (x for rows, y for columns) and ``size``
+    the ROI's extent that way, px; for a block, ``across`` is None and ``extent`` its width
+    and height, px.
+    """
+
+    inside: BoolArray
+    across: Positions | None
+    size: int
+    extent: tuple[float, float]
+
+
+def scene_spans(view: View, points: Positions, fitted: BoolArray, roi: Roi) -> bool:
+    """Whether the ``fitted`` points (one motion fitted to the scene) span ``view``.
+
+    ``SCENE_SPAN`` of the ROI across a band; a block's the way its own moving points had
+    to (:func:`_reaches`): of the ROI one way, or of the block both ways. 5th to 95th
+    percentile, at least ``_STRIP_POINTS`` points.
+    """
+    inside = view.inside & fitted
+    if int(inside.sum()) < _STRIP_POINTS:
+        return False
+    if view.across is not None:
+        return _spread(view.across[inside]) >= SCENE_SPAN * view.size
+    width, height = max(1, roi.x1 - roi.x0), max(1, roi.y1 - roi.y0)
+    spread = (_spread(points[inside, 0]), _spread(points[inside, 1]))
+    return _reaches(spread, (width, height), view.extent, SCENE_SPAN)
+
+
 def moving_strips(
     points: F32Array | F64Array, tracked: BoolArray, stayed: BoolArray, roi: Roi
 ) -> tuple[BoolArray, BoolArray]:
@@ -223,16 +278,17 @@ def _block_sums(
 
 
 def _reaches(
-    spread: tuple[float, float], roi: tuple[float, float], block: tuple[float, float]
+    spread: tuple[float, float],
+    roi: tuple[float, float],
+    block: tuple[float, float],
+    share: float = EDGE_TO_EDGE,
 ) -> bool:
     """Whether a block's moving points, spread (x, y) px, reach edge to edge.
 
-    ``EDGE_TO_EDGE`` of the ROI (``roi``: width, height) one way, or of the ``block``
-    both ways.
+    ``share`` of the ROI (``roi``: width, height) one way, or of the ``block`` both ways.
     """
     (x, y), (w, h), (bw, bh) = spread, roi, block
-    e = EDGE_TO_EDGE
-    return x >= e * w or y >= e * h or (x >= e * bw and y >= e * bh)
+    return x >= share * w or y >= share * h or (x >= share * bw and y >= share * bh)
 
 
 def moving_block(
@@ -249,6 +305,13 @@ def moving_block(
     ways (``EDGE_TO_EDGE`` of its width and of its height: a view textured all over). The
     largest block that moved; at equal sizes the topmost, then the leftmost.
     """
+    return _moving_block(points, tracked, stayed, roi)[0]
+
+
+def _moving_block(
+    points: Positions, tracked: BoolArray, stayed: BoolArray, roi: Roi
+) -> tuple[BoolArray, tuple[float, float]]:
+    """:func:`moving_block`, with the block's width and height, px ((0, 0): none)."""
     cx, cy = cell_index(points, roi, STRIPS)
     cells = cy * STRIPS + cx
     cells_n = STRIPS * STRIPS
@@ -269,8 +332,8 @@ def moving_block(
         if _reaches((float(np.ptp(xs)), float(np.ptp(ys))), (width, height), extent) and _reaches(
             (_spread(xs), _spread(ys)), (width, height), extent
         ):
-            return np.asarray(block, np.bool_)
-    return np.zeros(points.shape[0], np.bool_)
+            return np.asarray(block, np.bool_), extent
+    return np.zeros(points.shape[0], np.bool_), (0.0, 0.0)
 
 
 def scene_behind_parts(
@@ -285,27 +348,28 @@ def scene_behind_parts(
     min_points: int,
     since: F64Array | None = None,
     age: npt.NDArray[np.int64] | None = None,
-) -> bool:
-    """Whether RANSAC's still motion is the truck's parts framing a view that moves.
+) -> View | None:
+    """The view that moves, when RANSAC's still motion is the truck's parts framing it.
 
     ``disp``: this frame's tracked pairs' displacements (n x 2, px) and ``inlier``
     RANSAC's verdict on them; ``points``: this frame's points and ``window_disp`` their
-    displacements over the window (NaN: not tracked so long). True when the inliers'
+    displacements over the window (NaN: not tracked so long). A view (else None) when the inliers'
     median displacement is under ``still_px``, RANSAC rejected ``REJECTED_SHARE`` of the
     pairs and at least ``min_points``, and for one of the bands (the moving strips,
     :func:`moving_strips`, or the middle rows or columns, :func:`bands`) or, failing
     those, a moving block against an edge (:func:`moving_block`):
     points that stayed within ``jitter_px`` of where the window began lie outside it (half
     as many as RANSAC's inliers, and ``min_points``), at least ``min_points`` points tracked
-    over the window lie in it, and no more than ``STILL_SHARE`` of those stayed.
+    over the window lie in it, and no more than ``STILL_SHARE`` of those stayed. Whether
+    the scene's own motion spans that view is for the caller to check (:func:`scene_spans`).
     """
     n = disp.shape[0]
     rejected = int((~inlier).sum())
     if not inlier.any() or rejected < max(min_points, REJECTED_SHARE * n):
-        return False
+        return None
     lengths = np.hypot(disp[:, 0], disp[:, 1])
     if float(np.median(lengths[inlier])) >= still_px:
-        return False
+        return None
     full = np.isfinite(window_disp[:, 0])
     went = np.where(full, np.hypot(window_disp[:, 0], window_disp[:, 1]), np.inf)
     stayed = went < jitter_px
@@ -324,16 +388,18 @@ def scene_behind_parts(
     grid_rows, grid_cols = bands(points, roi)
     across = _across(points, roi)
 
-    def candidates() -> Iterator[tuple[BoolArray, tuple[Positions, int]]]:
-        yield from zip(
+    def candidates() -> Iterator[View]:
+        for band, (position, size) in zip(
             (strip_rows, strip_cols, grid_rows, grid_cols), (*across, *across), strict=True
-        )
+        ):
+            yield View(band, position, size, (0.0, 0.0))
         # Last, when no band framed the view: the view against the edges no part covers,
-        # beside a pillar and above a hood, say. moving_block checked its spread: no size
-        # to reach here.
-        yield moving_block(points, seen, kept, roi), (points[:, 0], 0)
+        # beside a pillar and above a hood, say.
+        block, extent = _moving_block(points, seen, kept, roi)
+        yield View(block, None, 0, extent)
 
-    for band, (position, size) in candidates():
+    for view in candidates():
+        band = view.inside
         # The parts frame the view along two opposite edges: the band between them moves
         # from edge to edge, and what RANSAC's still motion stands on lies outside it
         # (half as many points as its inliers at least: without them, a mask already took
@@ -346,6 +412,8 @@ def scene_behind_parts(
         n_seen = int((seen & band).sum())
         if int((kept & band).sum()) > STILL_SHARE * n_seen:
             continue
-        if _edge_to_edge(position, band & seen & ~kept, size, min_points):
-            return True
-    return False
+        # A block's spread was checked by moving_block: here only its count (size 0).
+        position = view.across if view.across is not None else points[:, 0]
+        if _edge_to_edge(position, band & seen & ~kept, view.size, min_points):
+            return view
+    return None
