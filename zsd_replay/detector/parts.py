@@ -209,9 +209,9 @@ class View(NamedTuple):
 def scene_spans(view: View, points: Positions, fitted: BoolArray, roi: Roi) -> bool:
     """Whether the ``fitted`` points (one motion fitted to the scene) span ``view``.
 
-    ``SCENE_SPAN`` of the ROI across a band; a block's the way its own moving points had
-    to (:func:`_reaches`): of the ROI one way, or of the block both ways. 5th to 95th
-    percentile, at least ``_STRIP_POINTS`` points.
+    Across a band, ``SCENE_SPAN`` of the ROI; over a block, as its own moving points had to
+    reach (:func:`_reaches`) but by ``SCENE_SPAN``: of the ROI one way, or of the block both
+    ways. 5th to 95th percentile, at least ``_STRIP_POINTS`` points.
     """
     inside = view.inside & fitted
     if int(inside.sum()) < _STRIP_POINTS:
