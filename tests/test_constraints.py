@@ -34,19 +34,22 @@ def _pins() -> dict[str, str]:
     return pins
 
 
-def test_every_dependency_and_dev_tool_is_pinned() -> None:
+def _requirements() -> list[str]:
+    """The package's dependencies and its dev tools, as pyproject.toml names them."""
     project = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["project"]
-    wanted = [*project["dependencies"], *project["optional-dependencies"]["dev"]]
+    return [*project["dependencies"], *project["optional-dependencies"]["dev"]]
+
+
+def test_every_dependency_and_dev_tool_is_pinned() -> None:
     # tomli is for Python 3.10 only: not installed where the pins were taken (3.11)
-    names = {_name(r) for r in wanted if "python_version < '3.11'" not in r}
+    names = {_name(r) for r in _requirements() if "python_version < '3.11'" not in r}
     missing = sorted(names - set(_pins()))
     assert not missing, f"pin these in scripts/constraints.txt: {missing}"
 
 
 def test_the_pins_agree_with_the_exact_versions_pyproject_names() -> None:
-    project = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["project"]
     pins = _pins()
-    for requirement in [*project["dependencies"], *project["optional-dependencies"]["dev"]]:
+    for requirement in _requirements():
         exact = re.search(r"==\s*([^\s;,]+)", requirement)
         if exact:
             assert pins[_name(requirement)] == exact.group(1), requirement

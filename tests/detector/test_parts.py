@@ -307,7 +307,7 @@ def test_parts_on_two_or_three_sides_leave_the_view_moving_in_a_block_against_an
     tracked = np.ones(points.shape[0], bool)
     rows_band, cols_band = moving_strips(points, tracked, ~moved, ROI)
     assert not rows_band.any() and not cols_band.any()
-    assert (moving_block(points, tracked, ~moved, ROI) == moved).all()
+    assert (moving_block(points, tracked, ~moved, ROI)[0] == moved).all()
     assert scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                               jitter_px=0.4, min_points=10)  # fmt: skip
 
@@ -317,12 +317,12 @@ def test_a_mover_in_the_middle_of_a_still_view_is_no_block_against_an_edge() -> 
     block against an edge that holds it is more than a quarter still."""
     points = _grid(range(0, 20), range(0, 20))
     middle = (np.abs(points - 200.0) <= 80.0).all(axis=1)
-    assert not moving_block(points, np.ones(points.shape[0], bool), ~middle, ROI).any()
+    assert not moving_block(points, np.ones(points.shape[0], bool), ~middle, ROI)[0].any()
 
 
 def test_a_corner_that_keeps_still_points_is_a_standing_truck_s_background() -> None:
     points, moved, window, disp, inlier = _corner(view_still=0.3)
-    assert not moving_block(points, np.ones(points.shape[0], bool), ~moved, ROI).any()
+    assert not moving_block(points, np.ones(points.shape[0], bool), ~moved, ROI)[0].any()
     assert not scene_behind_parts(disp, inlier, points, window, ROI, still_px=0.2,
                                   jitter_px=0.4, min_points=10)  # fmt: skip
 
@@ -332,7 +332,7 @@ def _vehicle_in_corner(size: int) -> np.ndarray:
     the block moving_block finds (the view a 20 px grid, tracked all over)."""
     points = _grid(range(0, 20), range(0, 20))
     vehicle = (points[:, 0] < size) & (points[:, 1] >= 400 - size)
-    return moving_block(points, np.ones(points.shape[0], bool), ~vehicle, ROI)
+    return moving_block(points, np.ones(points.shape[0], bool), ~vehicle, ROI)[0]
 
 
 def test_a_vehicle_in_a_corner_is_no_view_unless_it_fills_the_corner() -> None:

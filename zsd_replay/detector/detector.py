@@ -594,12 +594,13 @@ class ZeroSpeedDetector:
         )
         if not scene.valid:
             return match, False
-        fitted_points = _flags(feats.points.shape[0], ci[rest[scene.inlier]])
+        fitted_pairs = rest[scene.inlier]
+        fitted_points = _flags(feats.points.shape[0], ci[fitted_pairs])
         if not scene_spans(view, feats.points, fitted_points, roi):
             # One motion that follows only a part of the view is a car crossing a still
             # scene (two or three fill a band together), no scene moving past the truck.
             return match, False
-        fitted = MatchResult(pi, ci, _flags(pi.shape[0], rest[scene.inlier]), scene.model, True)
+        fitted = MatchResult(pi, ci, _flags(pi.shape[0], fitted_pairs), scene.model, True)
         return fitted, True
 
     def _ransac(self) -> dict[str, Any]:

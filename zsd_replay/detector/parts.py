@@ -292,26 +292,20 @@ def _reaches(
 
 
 def moving_block(
-    points: F32Array | F64Array, tracked: BoolArray, stayed: BoolArray, roi: Roi
-) -> BoolArray:
-    """Which ``points`` lie in a moving block against an edge of the ROI (all False: none).
-
-    The blocks are ``BLOCK_STRIPS`` to ``STRIPS - 1`` of the ``STRIPS`` rows and columns
-    over ``roi`` each way, each against one edge of the ROI or more: the view above a hood
-    and beside a pillar, say, or below a visor too. One moved when it holds
-    ``_STRIP_POINTS`` ``tracked`` points, no more than ``STILL_SHARE`` of them ``stayed``,
-    and its moving points reach from edge to edge one way (``EDGE_TO_EDGE`` of the ROI, as
-    a band's must: a forward view's features lie along the horizon) or fill the block both
-    ways (``EDGE_TO_EDGE`` of its width and of its height: a view textured all over). The
-    largest block that moved; at equal sizes the topmost, then the leftmost.
-    """
-    return _moving_block(points, tracked, stayed, roi)[0]
-
-
-def _moving_block(
     points: Positions, tracked: BoolArray, stayed: BoolArray, roi: Roi
 ) -> tuple[BoolArray, tuple[float, float]]:
-    """:func:`moving_block`, with the block's width and height, px ((0, 0): none)."""
+    """Which ``points`` lie in a moving block against an edge of the ROI, and its size.
+
+    All False and (0, 0) when none moved; else the block's width and height, px. The
+    blocks are ``BLOCK_STRIPS`` to ``STRIPS - 1`` of the ``STRIPS`` rows and columns over
+    ``roi`` each way, each against one edge of the ROI or more: the view above a hood and
+    beside a pillar, say, or below a visor too. One moved when it holds ``_STRIP_POINTS``
+    ``tracked`` points, no more than ``STILL_SHARE`` of them ``stayed``, and its moving
+    points reach from edge to edge one way (``EDGE_TO_EDGE`` of the ROI, as a band's must:
+    a forward view's features lie along the horizon) or fill the block both ways
+    (``EDGE_TO_EDGE`` of its width and of its height: a view textured all over). The
+    largest block that moved; at equal sizes the topmost, then the leftmost.
+    """
     cx, cy = cell_index(points, roi, STRIPS)
     cells = cy * STRIPS + cx
     cells_n = STRIPS * STRIPS
@@ -395,7 +389,7 @@ def scene_behind_parts(
             yield View(band, position, size, (0.0, 0.0))
         # Last, when no band framed the view: the view against the edges no part covers,
         # beside a pillar and above a hood, say.
-        block, extent = _moving_block(points, seen, kept, roi)
+        block, extent = moving_block(points, seen, kept, roi)
         yield View(block, None, 0, extent)
 
     for view in candidates():
