@@ -23,9 +23,14 @@ def write_recording(
     brake_frames: Iterable[int] = (),
     label: Callable[[int], int] | None = None,
     quality: int = 95,
+    unreadable: Iterable[int] = (),
 ) -> Path:
-    """Write frames at 25 fps, CAN speed every 20 ms, AEBS1 states, labels per frame."""
+    """Write frames at 25 fps, CAN speed every 20 ms, AEBS1 states, labels per frame.
+
+    The frames numbered in ``unreadable`` are written as bytes that decode to no image.
+    """
     brakes = set(brake_frames)
+    bad = set(unreadable)
     frames = list(frames)
     h, w = frames[0].shape[:2]
     meta = RecordingMetadata(
@@ -48,7 +53,8 @@ def write_recording(
                     )
             ok, jpeg = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
             assert ok
-            rec.write_image(jpeg.tobytes(), log_time=ts, publish_time=ts)
+            data = b"\xff\xd8" + bytes(98) if i in bad else jpeg.tobytes()
+            rec.write_image(data, log_time=ts, publish_time=ts)
             if label is not None:
                 rec.write_ground_truth(
                     GroundTruthLabel(timestamp=ts, state=label(i), frame=i), log_time=ts

@@ -367,6 +367,11 @@ class HealthConfig:
     # q35 (low texture to asphalt); a frozen buffer none, 0.1-0.25 % with a live clock
     # burned in after it. Exact equality (0) is always frozen.
     frozen_share: float = field(default=0.005, metadata=_range(0.0, 0.02))
+    # A frame equal (within frozen_share) to any of this many frames seen before it is
+    # frozen: a capture that hangs can keep cycling through its ring of buffers (V4L2's
+    # usual 4; two with double buffering) instead of repeating the last one, and a ring
+    # of N gives the same pixels every N frames. 1 compares with the frame before only.
+    repeat_frames: int = field(default=8, metadata=_range(1, 32))
     # An ROI with at least extreme_share of its pixels at or below black_level (video
     # black is 16) is black: a capped lens, a dead sensor, "no signal"; at or above
     # saturated_level (video white is 235), saturated: blinded.

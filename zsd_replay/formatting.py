@@ -147,7 +147,7 @@ def format_replay(report: ReplayReport, source: Path) -> str:
         format_summary(report.summary, profile=report.profile, origin=report.recording_start)
     )
     if report.undecodable_frames:
-        lines.append(f"undecodable frames skipped: {report.undecodable_frames}")
+        lines.append(f"undecodable frames (unknown, bad_frame): {report.undecodable_frames}")
     if not report.input_complete:
         lines.append("input was damaged (see stderr); replayed what was readable")
     live = report.live

@@ -7,6 +7,7 @@ and replayed) and an imported video (real ffmpeg H.264, ``import``, ``replay``).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 from pathlib import Path
@@ -133,6 +134,49 @@ def test_a_live_camera_that_freezes_halfway_through_a_creep_is_unknown_from_the_
     results = run(moving[:12] + [moving[11]] * 8)
     assert results[11].state is MotionState.MOVING
     assert all(r.reason is UnknownReason.FROZEN for r in results[12:])
+
+
+@pytest.mark.parametrize("ring", [2, 3, 4, 8])
+@pytest.mark.parametrize("profile", ["default", "paper"])
+def test_a_hung_capture_cycling_through_its_ring_of_buffers_is_frozen(ring, profile):
+    # A creep at 1 px a frame; from frame 12 the capture hands out its last `ring` buffers
+    # over and over. No frame equals the one just before it, and a ring of 2 or 4 starts
+    # and ends the five-frame window on the same buffer: without the ring compare it read
+    # standing (2 and 4 buffers: vibration / static on every frame from 16 on).
+    moving = list(clip(lambda i: (1.0 * i, 0.0), frames=40, size=SIZE))
+    buffers = moving[12 - ring : 12]
+    frames = moving[:12] + [buffers[k % ring] for k in range(28)]
+    results = run(frames, profile=profile)
+    assert results[11].state is MotionState.MOVING
+    assert all(r.reason is UnknownReason.FROZEN for r in results[12:])
+    assert not any(r.valid for r in results[12:])
+
+
+def test_a_ring_longer_than_repeat_frames_is_not_caught_and_one_within_it_is():
+    # The bound is the configuration's: a ring of 8 needs repeat_frames >= 8.
+    moving = list(clip(lambda i: (1.0 * i, 0.0), frames=40, size=SIZE))
+    frames = moving[:12] + [moving[4 + k % 8] for k in range(28)]
+    for repeat, caught in ((7, False), (8, True)):
+        cfg = load_profile("default")
+        cfg = dataclasses.replace(cfg, health=dataclasses.replace(cfg.health, repeat_frames=repeat))
+        det = ZeroSpeedDetector(cfg)
+        results = [det.process(f, i * PERIOD) for i, f in enumerate(frames)]
+        frozen = [r.reason is UnknownReason.FROZEN for r in results[12:]]
+        assert all(frozen) if caught else not any(frozen)
+
+
+def test_a_hung_buffer_encoded_again_at_a_quality_that_cycles_is_frozen():
+    # An MJPEG camera creeping at 1 px a frame whose sensor hangs at frame 10 while its
+    # encoder keeps compressing that raw buffer, the rate control stepping the quality 84,
+    # 85, 86: a step changes about a third of the ROI's pixels, so no frame equals the one
+    # before, but each quality's pixels come back three frames on.
+    moving = list(clip(lambda i: (1.0 * i, 0.0), frames=30, size=SIZE))
+    frames = [_jpeg(f, 85) for f in moving[:11]]
+    frames += [_jpeg(moving[10], 84 + k % 3) for k in range(19)]
+    results = run(frames)
+    assert results[10].state is MotionState.MOVING
+    assert all(r.reason is UnknownReason.FROZEN for r in results[14:])
+    assert not any(r.valid and r.state.standing for r in results[11:])
 
 
 def test_one_duplicated_frame_is_one_unknown_frame_and_the_window_carries_on():

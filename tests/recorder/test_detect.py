@@ -10,7 +10,7 @@ from tests.recorder.conftest import GeneratedCamera, read_all
 from zsd_replay.config import load_profile
 from zsd_replay.detector import ZeroSpeedDetector
 from zsd_replay.detector.result import DetectorResult, VehicleSignals
-from zsd_replay.recorder import Recorder, RecorderConfig
+from zsd_replay.recorder import CameraFrame, Recorder, RecorderConfig
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording import topics
 
@@ -27,6 +27,9 @@ class SlowDetector:
     ) -> DetectorResult:
         time.sleep(self.delay_s)
         return self.inner.process(frame, log_time, signals)
+
+    def unreadable(self, log_time: int) -> DetectorResult:
+        return self.inner.unreadable(log_time)
 
 
 def _by_topic(path):
@@ -68,3 +71,27 @@ def test_slow_detector_skips_frames_but_none_is_dropped(tmp_path) -> None:
     ]
     assert skipped and skipped[-1].counters.detector_skipped <= s.detector_skipped
     assert sum(int(m.message.split()[2]) for m in skipped) == s.detector_skipped
+
+
+class TornCamera(GeneratedCamera):
+    """The generated camera, handing out every 5th frame as JPEG bytes that do not decode."""
+
+    def read(self) -> CameraFrame | None:
+        frame = super().read()
+        if frame is not None and self._i % 5 == 0:
+            return CameraFrame(None, b"\xff\xd8" + bytes(98), frame.device_time)
+        return frame
+
+
+def test_a_frame_that_does_not_decode_gets_a_live_unknown_result(tmp_path) -> None:
+    # As in replay: a camera fault seen at its own time, not a gap in the live results.
+    cfg = RecorderConfig(tmp_path, duration_s=1.2)
+    detector = ZeroSpeedDetector(load_profile("default"))
+    result = Recorder(cfg, camera=TornCamera, detector=detector).run(threading.Event())
+    topics_ = _by_topic(result.segments[0])
+    torn = {m.log_time for m in topics_[topics.CAMERA_IMAGE] if len(m.message.data) == 100}
+    live = {m.message.log_time: m.message for m in topics_[topics.DETECTOR_LIVE_RESULT]}
+    assert torn and torn <= set(live)
+    for t in torn:
+        assert live[t].state == pb.MotionState.MOTION_STATE_UNKNOWN
+        assert live[t].reason == pb.UnknownReason.UNKNOWN_REASON_BAD_FRAME

@@ -261,3 +261,29 @@ def test_replay_runs_the_gate_over_brake_requests(tmp_path):
     assert moved.gate is not None
     assert [d.reason.value for d in moved.gate.decisions] == ["moving"]
     assert moved.gate_suppressions == 0
+
+
+def test_a_frame_that_does_not_decode_is_unknown_and_the_gate_passes_at_once(tmp_path):
+    # A confirmed stop with a demand held back; frames 20-22 arrive but do not decode (a
+    # torn buffer). Skipped, they left the last standing answer to hold the demand back
+    # for up to 200 ms more; each is a camera fault the gate must see at its own time.
+    rec = write_recording(
+        tmp_path / "torn.mcap",
+        clip(lambda i: (0.0, 0.0), frames=30),
+        speed=lambda i: 0.0,
+        brake_frames=range(15, 30),
+        unreadable=[20, 21, 22],
+    )
+    report = _replay(rec, keep_results=True)
+    assert report.undecodable_frames == 3
+    by_time = {r.log_time: r for r in report.results}
+    torn = [by_time[START + i * PERIOD] for i in (20, 21, 22)]
+    assert all(r.state.value == "unknown" and r.reason.value == "bad_frame" for r in torn)
+    assert report.gate is not None
+    decided = {d.log_time: d for d in report.gate.decisions}
+    at = [decided[START + i * PERIOD + 1] for i in range(15, 30)]  # AEBS1 1 ns after each frame
+    assert [d.suppressed for d in at[:5]] == [True] * 5  # frames 15-19: a confirmed stop
+    assert not any(d.suppressed for d in at[5:8])  # the torn frames: unknown, passed
+    assert all(d.reason.value == "unknown" for d in at[5:8])
+    # frame 23 comes four periods after the window's last frame: the window restarts
+    assert by_time[START + 23 * PERIOD].reason.value == "frame_gap"

@@ -63,6 +63,16 @@ def test_frozen_halfway_repeats_the_middle_frame():
     assert due == list(range(half + 1, len(rec)))
 
 
+def test_a_ring_of_buffers_repeats_four_pictures_from_halfway_and_none_equals_the_one_before():
+    rec = clip("creep", Fault.FROZEN_RING)
+    half = len(rec) // 2
+    images = [rec.frame(k).image for k in range(len(rec))]
+    assert all(not np.array_equal(images[k - 1], images[k]) for k in range(1, len(rec)))
+    assert all(np.array_equal(images[k], images[k - 4]) for k in range(half, len(rec)))
+    due = [k for k, lab in enumerate(rec.labels) if lab.expected_reason == "frozen"]
+    assert due == list(range(half, len(rec)))
+
+
 def test_dropped_frames_leave_gaps_in_the_times_and_the_second_restarts_the_window():
     rec = clip("idle", Fault.DROPPED_FRAMES)
     n = ClipSpec("idle", 0, SECONDS, SIZE).n_frames
@@ -147,6 +157,7 @@ def test_the_labels_and_the_truth_attachment_carry_the_faults(tmp_path):
     [
         Fault.FROZEN,
         Fault.FROZEN_HALF,
+        Fault.FROZEN_RING,
         Fault.DROPPED_FRAMES,
         Fault.DUPLICATED_FRAMES,
         Fault.TIME_JUMP,

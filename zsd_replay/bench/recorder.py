@@ -88,6 +88,10 @@ class TimedDetector:
         finally:
             self.cpu_ns.append(time.thread_time_ns() - start)
 
+    def unreadable(self, log_time: int) -> DetectorResult:
+        """The result of a frame that could not be read (not timed: no detector work)."""
+        return self._detector.unreadable(log_time)
+
 
 @dataclass(frozen=True, slots=True)
 class RecorderBenchReport:

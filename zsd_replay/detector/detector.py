@@ -162,6 +162,7 @@ class ZeroSpeedDetector:
         """Start over as if no frame had been seen."""
         self._frame = 0
         self._profile: str | None = None
+        self._roi: Roi | None = None  # the last frame's, for a frame that cannot be read
         self._health.reset()
         self._restart()
 
@@ -211,6 +212,7 @@ class ZeroSpeedDetector:
         switched = self._profile is not None and profile != self._profile
         self._profile = profile
         roi = roi_pixels(cfg.roi.profiles[profile], width, height)
+        self._roi = roi
         crop = gray[roi.y0 : roi.y1, roi.x0 : roi.x1]
         keep = self._mask(profile, width, height)
         # Camera health first: a frame that is no evidence of the scene stays out of the
@@ -440,6 +442,19 @@ class ZeroSpeedDetector:
         self._frame += 1
         self._since_reset += 1
         return result
+
+    def unreadable(self, log_time: int) -> DetectorResult:
+        """The result of a frame at ``log_time`` whose image could not be read at all.
+
+        A frame that arrived but does not decode (a torn JPEG, a bad buffer) is a camera
+        fault like a black one: ``unknown`` (``BAD_FRAME``), kept out of the window, so that
+        the gate passes at once rather than keep the last answer until it goes stale. The
+        next good frame continues the window, or restarts it after a gap (health.py).
+        """
+        t0 = time.perf_counter_ns()
+        roi = self._roi if self._roi is not None else Roi(0, 0, 0, 0)
+        profile = self._profile if self._profile is not None else self.config.roi.default_profile
+        return self._no_evidence(UnknownReason.BAD_FRAME, log_time, roi, profile, False, t0)
 
     def _track_flow(
         self,

@@ -46,6 +46,15 @@ reaches a live scene.
 A repeated frame that is one duplicate (a live source handing out a buffer twice) is one
 ``frozen`` frame and no more: it is left out of the window, and the next fresh frame,
 two frame periods after the window's last, continues it.
+
+A capture that hangs does not always hand out its last buffer: it can keep cycling
+through its ring of buffers (V4L2 drivers keep 4 by default, double buffering 2), and a
+ring of N shows the same pixels every N frames. A ring of 2 or 4 divides the trajectory
+window's four intervals, so the window starts and ends on the same buffer and reads
+standing still, though no frame equals the one just before it. So a frame is compared
+with each of the ``repeat_frames`` frames seen before it (8: every ring up to 8 buffers;
+27 us a compare over a 704 x 576 frame's ROI on one core): a live sensor's noise never
+repeats an earlier frame, a ring of buffers does.
 """
 
 from __future__ import annotations
@@ -77,6 +86,12 @@ NO_EVIDENCE = frozenset(
 """The reasons of a frame that says nothing of the scene and does not enter the window."""
 
 _PERIODS = 8  # frame intervals the frame period is the median of
+# Every _THUMB-th pixel each way is looked at first; a frame that differs from an earlier
+# one in more than _THUMB_SHARE of those is no repeat of it (a repeat within frozen_share
+# of the whole ROI, at most 2 %, differs there in about as few: 15,000 pixels looked at
+# over a 704 x 576 frame's ROI leave no chance of 5 % among them).
+_THUMB = 4
+_THUMB_SHARE = 0.05
 
 
 @dataclass(frozen=True, slots=True)
@@ -202,7 +217,9 @@ class CameraHealth:
 
     def reset(self) -> None:
         """Forget every frame seen."""
-        self._prev: U8Array | None = None
+        # The frames seen, newest last (copies): the one before, and the ring a hung
+        # capture may cycle through.
+        self._seen: deque[tuple[U8Array, U8Array]] = deque(maxlen=self.config.repeat_frames)
         self._last_seen: int | None = None
         self._last_fed: int | None = None
         self._fed_shape: tuple[int, ...] | None = None
@@ -228,7 +245,6 @@ class CameraHealth:
         """
         c = self.config
         crop = gray[roi.y0 : roi.y1, roi.x0 : roi.x1]
-        prev = self._prev
         # What the frame shows first: a black frame held frozen is black.
         fault = frame_fault(
             crop,
@@ -238,10 +254,9 @@ class CameraHealth:
             extreme_share=c.extreme_share,
             blank_std=c.blank_std,
         )
-        if fault is UnknownReason.NONE and prev is not None and prev.shape == gray.shape:
-            before = prev[roi.y0 : roi.y1, roi.x0 : roi.x1]
-            if changed_share(before, crop, mask) <= c.frozen_share:
-                fault = UnknownReason.FROZEN
+        thumb = np.ascontiguousarray(gray[::_THUMB, ::_THUMB])
+        if fault is UnknownReason.NONE and self._repeats(crop, thumb, gray.shape, roi, mask):
+            fault = UnknownReason.FROZEN
         timeline = timeline_fault(
             log_time,
             last_seen=self._last_seen,
@@ -251,7 +266,7 @@ class CameraHealth:
         )
         # A copy: a capture that hands out the same buffer, rewritten, must not make the
         # frame before equal to this one.
-        self._prev = gray.copy()
+        self._seen.append((gray.copy(), thumb))
         if self._last_seen is not None and log_time > self._last_seen:
             self._intervals.append(log_time - self._last_seen)
         # The newest time, even backwards: a clock set back once is one restart, not a
@@ -264,6 +279,40 @@ class CameraHealth:
         if timeline is not UnknownReason.NONE:
             return HealthVerdict(timeline, feed=True, restart=True)
         return HealthVerdict(UnknownReason.NONE, feed=True, restart=False)
+
+    def _repeats(
+        self,
+        crop: U8Array,
+        thumb: U8Array,
+        shape: tuple[int, ...],
+        roi: Roi,
+        mask: U8Array | None,
+    ) -> bool:
+        """Whether ``crop`` repeats, within ``frozen_share``, any frame seen of the same size.
+
+        Each frame seen is first compared on every ``_THUMB``-th pixel each way (its
+        ``thumb``, 1/16 of the pixels): a live frame differs there in most of them and needs
+        no more; only a near repeat (``_THUMB_SHARE`` changed or less) is compared whole.
+        """
+        share = self.config.frozen_share
+        t = _THUMB
+        box = (slice(-(-roi.y0 // t), -(-roi.y1 // t)), slice(-(-roi.x0 // t), -(-roi.x1 // t)))
+        small = thumb[box]
+        small_mask = None
+        if mask is not None:
+            # the ROI's mask on the pixels the thumb keeps: those at multiples of _THUMB
+            small_mask = np.ascontiguousarray(mask[(-roi.y0) % t :: t, (-roi.x0) % t :: t])
+            if small_mask.shape != small.shape:
+                small_mask = None  # cannot happen; the whole compare decides then
+        near = max(_THUMB_SHARE, 4.0 * share)
+        for before, before_thumb in reversed(self._seen):  # the frame before first
+            if before.shape != shape:
+                continue
+            if small.size and changed_share(before_thumb[box], small, small_mask) > near:
+                continue  # a live frame: it differs in most of the pixels looked at
+            if changed_share(before[roi.y0 : roi.y1, roi.x0 : roi.x1], crop, mask) <= share:
+                return True
+        return False
 
     def fed(self, gray: U8Array, log_time: int) -> None:
         """Note that the frame at ``log_time`` entered the window."""

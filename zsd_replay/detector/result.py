@@ -41,7 +41,8 @@ class MotionState(str, enum.Enum):
 class UnknownReason(str, enum.Enum):
     """Why a frame is ``unknown``; ``NONE`` on a valid frame.
 
-    The camera-health reasons (``detector/health.py``): ``BAD_FRAME`` a blank (uniform) ROI,
+    The camera-health reasons (``detector/health.py``): ``BAD_FRAME`` a blank (uniform) ROI
+    or an image that does not decode,
     ``BLACK`` and ``SATURATED`` an ROI almost all at black or at white, ``FROZEN`` the same
     pixels as the frame before, ``TIME_BACKWARDS`` a frame time not after the one before,
     ``FRAME_GAP`` a frame time more than a few frame periods after the last frame of the

@@ -77,6 +77,10 @@ class FrameDetector(Protocol):
         """Classify one frame."""
         ...
 
+    def unreadable(self, log_time: int) -> DetectorResult:
+        """The result of a frame that could not be read: unknown."""
+        ...
+
 
 def _positive(name: str, value: float, *, allow_zero: bool = True) -> None:
     ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
@@ -568,22 +572,24 @@ class Recorder:
                 decoded = cv2.imdecode(
                     np.frombuffer(pending.frame.jpeg, np.uint8), cv2.IMREAD_COLOR
                 )
-                if decoded is None:
-                    counters.detector_skipped += 1
-                    continue
-                image = np.asarray(decoded, np.uint8)
+                image = np.asarray(decoded, np.uint8) if decoded is not None else None
             speed = self._speed
             signals = (
                 VehicleSignals(speed_kmh=speed[0], speed_source=speed[1])
                 if speed is not None
                 else VehicleSignals()
             )
-            try:
-                result = detector.process(image, pending.log_time, signals=signals)
-            except (ZsdError, cv2.error, ValueError) as err:
-                counters.detector_skipped += 1
-                self._status(Kind.KIND_DETECTOR_SKIPPED, f"detector failed on a frame: {err}")
-                continue
+            # A frame that does not decode, or that the detector fails on, is recorded as
+            # unknown (bad_frame) at its time, as replay gives it: a fault seen at once,
+            # not a gap in which the last answer seems to hold.
+            if image is None:
+                result = detector.unreadable(pending.log_time)
+            else:
+                try:
+                    result = detector.process(image, pending.log_time, signals=signals)
+                except (ZsdError, cv2.error, ValueError) as err:
+                    self._status(Kind.KIND_DETECTOR_SKIPPED, f"detector failed on a frame: {err}")
+                    result = detector.unreadable(pending.log_time)
             result = _with_frame(result, pending.index)
             message = detector_result_to_proto(result, timestamp=pending.publish_time)
             counters.detector_results += 1

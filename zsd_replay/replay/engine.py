@@ -140,7 +140,8 @@ def replay_steps(
     Every other message read (vehicle speed, AEB state, brake requests, and with
     ``all_topics`` everything else) goes to ``on_message`` in log-time order, before the
     frames that follow it. A frame whose image does not decode goes to ``on_undecodable``
-    and is skipped.
+    and is yielded with the detector's ``unknown`` for it (``bad_frame``): a camera fault,
+    which the gate must see at once, not a frame that never came.
     """
     options = options or ReplayOptions()
     camera = resolve_camera_topic(reader, options.camera_topic)
@@ -158,15 +159,17 @@ def replay_steps(
                 on_message(msg)
             continue
         image = decode_image(bytes(msg.message.data), gray=True)
-        if image is None:
-            if on_undecodable is not None:
-                on_undecodable(msg)
-            continue
+        if image is None and on_undecodable is not None:
+            on_undecodable(msg)
         if pacer is not None:
             pacer.wait(msg.log_time)
         speed = speeds.at(msg.log_time)
         signals = signals_of(speed)
-        result = detector.process(image, msg.log_time, signals)
+        result = (
+            detector.process(image, msg.log_time, signals)
+            if image is not None
+            else detector.unreadable(msg.log_time)
+        )
         yield FrameStep(
             index=index,
             log_time=msg.log_time,

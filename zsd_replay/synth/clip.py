@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from zsd_replay.config import HealthConfig
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError
 from zsd_replay.synth.can_model import BrakeEvent, CanModelSpec, Dropout, Signal, simulate_can
@@ -201,6 +202,8 @@ class FrameLabel:
 
 _JUMP_NS = NS // 2  # the camera clock's step forward under Fault.TIME_JUMP
 _COVER_GAIN = 0.04  # what a hand or a cap over the lens lets through
+_RING = 4  # the buffers a hung capture cycles through under Fault.FROZEN_RING
+_REPEAT_FRAMES = HealthConfig().repeat_frames  # how far back the health check looks
 
 
 def _fault_can(can: CanModelSpec, faults: tuple[Fault, ...], seconds: float) -> CanModelSpec:
@@ -245,11 +248,17 @@ def _frame_plan(
         shown = [shown[0]] * len(shown)
     if Fault.FROZEN_HALF in faults:
         shown = [shown[min(k, half)] for k in range(len(shown))]
+    if Fault.FROZEN_RING in faults and half >= _RING:
+        shown = [
+            shown[k] if k < half else shown[half - _RING + (k - half) % _RING]
+            for k in range(len(shown))
+        ]
     stamped = [round(i * period) for i in kept]
     if Fault.TIME_JUMP in faults:
         stamped = [t + (_JUMP_NS if i >= half else 0) for i, t in zip(kept, stamped, strict=True)]
     for k in range(1, len(shown)):
-        if shown[k] == shown[k - 1]:
+        # A picture seen among the frames just before (the health check's repeat_frames).
+        if shown[k] in shown[max(0, k - _REPEAT_FRAMES) : k]:
             due[k] = "frozen"
     restart: list[int | None] = []
     if Fault.DROPPED_FRAMES in faults:
@@ -381,6 +390,7 @@ class SynthRecording:
         span = {
             Fault.FROZEN: True,
             Fault.FROZEN_HALF: index >= n // 2,
+            Fault.FROZEN_RING: index >= n // 2,
             Fault.LENS_COVERED: self._covered(index),
             Fault.CAN_SILENCE: 0.4 * seconds <= t < 0.7 * seconds,
             Fault.CAN_STUCK: t >= 0.3 * seconds,
@@ -631,6 +641,7 @@ def world_set(
 _FAULT_MATRIX: tuple[tuple[Fault, tuple[str, ...]], ...] = (
     (Fault.FROZEN, ("static", "idle", "creep")),
     (Fault.FROZEN_HALF, ("idle", "creep", "stop_and_go")),
+    (Fault.FROZEN_RING, ("idle", "creep")),
     (Fault.DROPPED_FRAMES, ("idle", "creep")),
     (Fault.DUPLICATED_FRAMES, ("idle", "creep")),
     (Fault.TIME_JUMP, ("idle", "creep")),

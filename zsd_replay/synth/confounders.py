@@ -93,6 +93,9 @@ class Fault(str, enum.Enum):
 
     FROZEN = "frozen"  # the capture hangs on the first frame: every frame repeats it
     FROZEN_HALF = "frozen_half"  # ... halfway through: the last frame repeats from there
+    # ... halfway through, cycling through its ring of 4 buffers (V4L2's usual count): no
+    # frame equals the one before, and each window starts and ends on the same picture
+    FROZEN_RING = "frozen_ring"
     DROPPED_FRAMES = "dropped_frames"  # one frame lost at a third, three at two thirds
     DUPLICATED_FRAMES = "duplicated_frames"  # a buffer handed out twice, at a third and 2/3
     TIME_JUMP = "time_jump"  # the camera clock steps 0.5 s forward halfway
@@ -108,6 +111,7 @@ CAMERA_FAULTS = frozenset(
     {
         Fault.FROZEN,
         Fault.FROZEN_HALF,
+        Fault.FROZEN_RING,
         Fault.DROPPED_FRAMES,
         Fault.DUPLICATED_FRAMES,
         Fault.TIME_JUMP,
