@@ -263,6 +263,72 @@ def test_run_gate_is_causal_and_uses_the_newest_speed() -> None:
     assert decisions[4].can_speed_kmh == 40.0
 
 
+def _can_verdicts(speeds: list[SpeedSample], at: list[int]) -> list[GateReason]:
+    """The gate's reasons at times ``at`` over a confirmed stop (results every frame), CAN
+    side only."""
+    end = max(at) + FRAME
+    results = [result(t, S) for t in range(0, end, FRAME)]
+    return [d.reason for d in run_gate(results, [BrakeRequestEvent(t, "xbr") for t in at], speeds)]
+
+
+def test_a_speed_far_above_the_limit_vetoes_for_as_long_as_a_truck_needs_to_stop_from_it() -> None:
+    # 60 km/h, then the bus reads 0 from 100 ms on: no truck stops from 60 km/h in 0.1 s
+    # (at 2.5 m/s^2 it needs 6.7 s), so the 0 is a fault and the veto holds that long.
+    speeds = [
+        SpeedSample(0, 60.0),
+        *(SpeedSample(t, 0.0) for t in range(100 * MS, 9_000 * MS, 100 * MS)),
+    ]
+    reasons = _can_verdicts(speeds, [2_100 * MS, 6_600 * MS, 6_700 * MS])
+    assert reasons == [GateReason.CAN_MOVING, GateReason.CAN_MOVING, GateReason.CONFIRMED_STANDING]
+    # From just above the limit the 2 s window is the longer, as before.
+    speeds = [
+        SpeedSample(0, 10.5),
+        *(SpeedSample(t, 0.0) for t in range(100 * MS, 4_000 * MS, 100 * MS)),
+    ]
+    assert _can_verdicts(speeds, [1_900 * MS, 2_000 * MS]) == [
+        GateReason.CAN_MOVING,
+        GateReason.CONFIRMED_STANDING,
+    ]
+
+
+def test_a_negative_speed_is_a_speed_backwards_and_minus_infinity_is_above_any_limit() -> None:
+    # A signed DBC signal reads reversing as negative: 12 km/h backwards is moving.
+    at = [1_000 * MS]
+    assert _can_verdicts([SpeedSample(0, -12.0)], at) == [GateReason.CAN_MOVING]
+    assert _can_verdicts([SpeedSample(0, -math.inf)], at) == [GateReason.CAN_MOVING]
+    assert _can_verdicts([SpeedSample(0, -3.0)], at) == [GateReason.CONFIRMED_STANDING]
+    decision = run_gate(
+        frames("s" * 30), [BrakeRequestEvent(25 * FRAME, "xbr")], [SpeedSample(0, -3.0)]
+    )
+    assert decision[0].can_speed_kmh == 3.0
+
+
+def test_one_source_in_doubt_is_doubt_whatever_another_says() -> None:
+    at = [1_000 * MS]
+    both = [
+        SpeedSample(t, None if src == "ccvs1" else 0.0, src)
+        for t in range(0, 1_000 * MS, 100 * MS)
+        for src in ("ccvs1", "obd2")
+    ]
+    # CCVS1 reads "not available" while OBD-II answers 0: doubt, whichever spoke last.
+    assert _can_verdicts(both, at) == [GateReason.CAN_UNKNOWN]
+    assert _can_verdicts(sorted(both, key=lambda s: (s.log_time, s.source != "obd2")), at) == [
+        GateReason.CAN_UNKNOWN
+    ]
+    # A source that went quiet says nothing now: the fresh one decides.
+    quiet = [
+        SpeedSample(0, None, "ccvs1"),
+        *(SpeedSample(t, 0.0, "obd2") for t in range(0, 1_000 * MS, 100 * MS)),
+    ]
+    assert _can_verdicts(quiet, [1_500 * MS]) == [GateReason.CONFIRMED_STANDING]
+    # Two valid sources that disagree: the higher speed counts.
+    split = [SpeedSample(900 * MS, 0.0, "ccvs1"), SpeedSample(950 * MS, 12.0, "obd2")]
+    assert _can_verdicts(split, at) == [GateReason.CAN_MOVING]
+    split = [SpeedSample(900 * MS, 0.0, "ccvs1"), SpeedSample(950 * MS, 4.0, "obd2")]
+    decision = run_gate(frames("s" * 30), [BrakeRequestEvent(25 * FRAME, "xbr")], split)
+    assert decision[0].suppressed and decision[0].can_speed_kmh == 4.0
+
+
 def test_run_gate_before_any_result_and_without_speeds() -> None:
     decisions = run_gate(frames("ss", start=FRAME), [BrakeRequestEvent(0, "aebs")])
     assert decisions[0].reason is GateReason.NO_RESULT
@@ -293,11 +359,12 @@ def aebs(system_state: int) -> AebsState:
 
 def test_brake_requests_from_aebs_edges_and_every_frame() -> None:
     states = [(i * 50 * MS, aebs(s)) for i, s in enumerate([3, 5, 6, 7, 7, 3, 7, 14])]
-    edges = list(brake_requests_from_aebs(states))
+    edges = list(brake_requests_from_aebs(states, edges_only=True))
     assert [r.log_time for r in edges] == [100 * MS, 300 * MS]
     assert all(r.kind == "aebs" for r in edges)
     assert "system_state=6" in edges[0].detail
-    every = list(brake_requests_from_aebs(states, edges_only=False))
+    # By default every frame that carries a demand: each is decided on its own.
+    every = list(brake_requests_from_aebs(states))
     assert [r.log_time for r in every] == [100 * MS, 150 * MS, 200 * MS, 300 * MS]
 
 
@@ -396,7 +463,8 @@ def scenarios(draw: st.DrawFn) -> Scenario:
                 st.sampled_from([0, 10 * MS, 40 * MS, 40 * MS, 40 * MS, 120 * MS, 250 * MS]),
                 st.sampled_from([S, S, S, V, M, U]),
                 st.booleans(),
-                st.sampled_from([None, 0.0, 3.0, 10.0, 25.0]),
+                st.sampled_from([None, 0.0, 3.0, 10.0, 25.0, 60.0, -12.0, -3.0]),
+                st.sampled_from(["ccvs1", "ccvs1", "obd2"]),
             ),
             max_size=80,
         )
@@ -405,7 +473,7 @@ def scenarios(draw: st.DrawFn) -> Scenario:
     results: list[DetectorResult] = []
     requests: list[BrakeRequestEvent] = []
     speeds: list[SpeedSample] = []
-    for kind, dt, state, invalid, speed in steps:
+    for kind, dt, state, invalid, speed, source in steps:
         t += dt
         if kind == "result":
             if results and results[-1].log_time == t:
@@ -414,7 +482,7 @@ def scenarios(draw: st.DrawFn) -> Scenario:
         elif kind == "request":
             requests.append(BrakeRequestEvent(t, "xbr"))
         else:
-            speeds.append(SpeedSample(t, speed))
+            speeds.append(SpeedSample(t, speed, source))
     return Scenario(results, requests, speeds)
 
 
@@ -433,19 +501,31 @@ def strict_may_suppress(results: list[DetectorResult], t: int, config: GateConfi
     return newest - start >= config.confirm_ns and all(is_standing(r) for r in in_span)
 
 
+def vetoes(sample: SpeedSample, t: int, config: GateConfig) -> bool:
+    """Whether a valid speed above the limit still vetoes at ``t``: for ``can_veto_ns``, or
+    as long as a truck needs to stop from it at 2.5 m/s^2 if that is longer."""
+    v = sample.speed_kmh
+    if v is None or math.isnan(v) or abs(v) <= config.max_can_speed_kmh:
+        return False
+    hold = max(config.can_veto_ns, math.ceil(min(abs(v), 300.0) / 3.6 / 2.5 * 1e9))
+    return sample.log_time <= t < sample.log_time + hold
+
+
 def can_allows(speeds: list[SpeedSample], t: int, config: GateConfig) -> bool:
-    """The spec's CAN side, from scratch: a fresh valid speed at or below the limit, and no
-    valid speed above it in the last ``can_veto_ns``."""
+    """The spec's CAN side, from scratch: some source's newest sample is fresh, every fresh
+    one is valid and at or below the limit (in magnitude), and no valid speed above the
+    limit still vetoes."""
     seen = [s for s in speeds if s.log_time <= t]
-    if not seen:
+    newest = {s.source: s for s in seen}  # each source's newest sample
+    fresh = [s for s in newest.values() if t - s.log_time <= config.speed_stale_ns]
+    if not fresh:
         return False
-    newest = seen[-1]
-    if newest.speed_kmh is None or t - newest.log_time > config.speed_stale_ns:
-        return False
-    recent = [
-        s.speed_kmh for s in seen if s.speed_kmh is not None and s.log_time > t - config.can_veto_ns
-    ]
-    return all(v <= config.max_can_speed_kmh for v in recent)
+    for s in fresh:
+        if s.speed_kmh is None or math.isnan(s.speed_kmh):
+            return False
+        if abs(s.speed_kmh) > config.max_can_speed_kmh:
+            return False
+    return not any(vetoes(s, t, config) for s in seen)
 
 
 @settings(max_examples=300, deadline=None)
@@ -507,8 +587,10 @@ def brake_streams(draw: st.DrawFn) -> list[object]:
             state = draw(st.sampled_from([S, S, S, S, V, M, U]))
             items.append(result(t, state, valid=draw(st.booleans()) or state is U))
         elif kind == "speed":
-            speed = draw(st.sampled_from([0.0, 0.0, 2.0, 9.9, 10.5, 30.0, None, math.nan]))
-            items.append(SpeedSample(t, speed))
+            speed = draw(
+                st.sampled_from([0.0, 0.0, 2.0, 9.9, 10.5, 30.0, 60.0, -12.0, None, math.nan])
+            )
+            items.append(SpeedSample(t, speed, draw(st.sampled_from(["ccvs1", "obd2"]))))
         elif kind == "aebs":
             items.append(AebSample(t, 7, draw(st.booleans())))
         else:
@@ -542,7 +624,7 @@ def test_property_no_brake_message_is_held_back_in_doubt_or_at_speed(items: list
         assert t - newest.log_time <= config.stale_ns
         assert can_allows(speeds, t, config)
         assert not any(
-            s.speed_kmh is not None and s.speed_kmh > config.max_can_speed_kmh
+            s.speed_kmh is not None and abs(s.speed_kmh) > config.max_can_speed_kmh
             for s in speeds
             if s.log_time > t - 2_000 * MS
         )

@@ -83,7 +83,9 @@ def test_dbc_signals_beside_builtin_decoding(dbc_path: Path) -> None:
     records = decoder.decode(ext(0x18FEF100, encode_ccvs1(26.5)))
     assert records[0] == WheelSpeed(26.5, 6784, True, 0x00)
     assert records[1] == DbcSignals(
-        "CCVS1", (("ParkingBrakeSwitch", 3.0), ("WheelBasedVehicleSpeed", 26.5))
+        "CCVS1",
+        (("ParkingBrakeSwitch", 3.0), ("WheelBasedVehicleSpeed", 26.5)),
+        speeds=(("WheelBasedVehicleSpeed", 26.5),),
     )
 
 
@@ -130,3 +132,80 @@ def test_bad_dbc_is_a_can_error(tmp_path: Path, content: str) -> None:
 def test_missing_dbc_is_a_can_error(tmp_path: Path) -> None:
     with pytest.raises(CanError, match=r"missing\.dbc"):
         load_dbc(tmp_path / "missing.dbc")
+
+
+# A fleet DBC with speeds that are not the truck's: a fan's (J1939 FD1, percent), an
+# engine's (rpm), a cruise control's set speed (km/h), and a car-style VehSpd in m/s.
+SPEEDS_DBC = """\
+VERSION ""
+
+NS_ :
+
+BS_:
+
+BU_: ECU
+
+BO_ 2566831360 FD1: 8 ECU
+ SG_ EstimatedPercentFanSpeed : 0|8@1+ (0.4,0) [0|100] "%" Vector__XXX
+
+BO_ 2364539904 EEC1: 8 ECU
+ SG_ EngineSpeed : 24|16@1+ (0.125,0) [0|8031.875] "rpm" Vector__XXX
+
+BO_ 2566844672 CCVS1: 8 ECU
+ SG_ WheelBasedVehicleSpeed : 8|16@1+ (0.00390625,0) [0|250.996] "km/h" Vector__XXX
+ SG_ CruiseCtrlSetSpeed : 40|8@1+ (1,0) [0|250] "km/h" Vector__XXX
+
+BO_ 1024 BODY_SPEED: 2 ECU
+ SG_ VehSpd : 0|16@1- (0.01,0) [-100|100] "m/s" Vector__XXX
+"""
+
+
+@pytest.fixture
+def speeds_decoder(tmp_path: Path) -> CanDecoder:
+    path = tmp_path / "speeds.dbc"
+    path.write_text(SPEEDS_DBC)
+    return CanDecoder(load_dbc(path))
+
+
+def _dbc(records: tuple[object, ...]) -> DbcSignals:
+    (found,) = [r for r in records if isinstance(r, DbcSignals)]
+    return found
+
+
+def test_only_the_vehicles_speed_of_a_dbc_is_a_speed(speeds_decoder: CanDecoder) -> None:
+    # A fan at 0 % and an engine at idle are no speed of the truck: read as a valid 0 km/h
+    # they hid a CCVS1 that said "not available" and let the gate hold brakes back.
+    assert _dbc(speeds_decoder.decode(ext(0x18FEBD00, bytes(8)))).speeds == ()
+    assert (
+        _dbc(
+            speeds_decoder.decode(
+                ext(0x0CF00400, bytes(3) + (6400).to_bytes(2, "little") + bytes(3))
+            )
+        ).speeds
+        == ()
+    )
+    # CCVS1 through the DBC: the wheel-based speed is, the cruise control's set speed is not.
+    data = bytearray(encode_ccvs1(26.5))
+    data[5] = 0
+    assert _dbc(speeds_decoder.decode(ext(0x18FEF100, bytes(data)))).speeds == (
+        ("WheelBasedVehicleSpeed", 26.5),
+    )
+    # A signed speed in m/s: km/h, reversing negative (the gate takes its magnitude).
+    raw = (-250).to_bytes(2, "little", signed=True)
+    assert _dbc(
+        speeds_decoder.decode(can.Message(arbitration_id=0x400, is_extended_id=False, data=raw))
+    ).speeds == (("VehSpd", pytest.approx(-9.0)),)
+
+
+def test_a_dbc_speed_outside_its_range_is_not_available(speeds_decoder: CanDecoder) -> None:
+    # J1939's "not available" (0xFFFF) scales to 255.99 km/h, beyond the signal's 250.996.
+    data = b"\xff\xff\xff" + bytes(5)
+    assert _dbc(speeds_decoder.decode(ext(0x18FEF100, data))).speeds == (
+        ("WheelBasedVehicleSpeed", None),
+    )
+    from zsd_replay.vehicle.mapping import vehicle_record_to_protos
+
+    (msg,) = vehicle_record_to_protos(
+        _dbc(speeds_decoder.decode(ext(0x18FEF100, data))), timestamp=1, arbitration_id=0x18FEF100
+    )
+    assert not msg.message.valid

@@ -16,13 +16,16 @@ otherwise:
 3. the standing span is confirmed: the detector has said standing, valid, with no gap
    between results longer than ``stale_ns``, from a first standing result to a later one at
    least ``confirm_ns`` after it (else ``NOT_CONFIRMED``);
-4. no valid CAN speed above ``max_can_speed_kmh`` was seen in the last ``can_veto_ns``
-   (else ``CAN_MOVING``): from the limit a truck needs more than a second to stop, so a
-   speed that was high a moment ago is evidence that the truck still moves;
+4. no valid CAN speed above ``max_can_speed_kmh`` was seen in the last ``can_veto_ns``,
+   nor within the time a truck needs to stop from it at :data:`BRAKING_MPS2` (else
+   ``CAN_MOVING``): from the limit a truck needs more than a second to stop, from 60 km/h
+   6.7 s, so a speed that was high a moment ago is evidence that the truck still moves;
 5. a fresh (no older than ``speed_stale_ns``), valid CAN speed is known and is at most
    ``max_can_speed_kmh`` (else ``CAN_UNKNOWN``: a stale, invalid or "not available" speed
-   is not evidence of a standstill), unless the vehicle has no CAN speed at all
-   (``has_can_speed = false``), where the camera decides alone.
+   is not evidence of a standstill, and neither is one source's speed while another's
+   fresh sample is invalid), unless the vehicle has no CAN speed at all
+   (``has_can_speed = false``), where the camera decides alone. Speeds are magnitudes
+   (reversing is moving).
 
 Hysteresis only ever delays *entering* suppression, never passing:
 
@@ -93,6 +96,9 @@ def is_standing(result: DetectorResult) -> bool:
 
 BRAKING_MPS2 = 2.5
 """A truck's firm service braking: how fast a speed above the limit can fall to zero."""
+
+
+_TOP_SPEED_KMH = 300.0  # above any truck's: what an infinite or absurd reading is held as
 
 
 def stop_time_ns(speed_kmh: float, decel_mps2: float = BRAKING_MPS2) -> int:
@@ -189,12 +195,14 @@ class BrakeRequestEvent:
 
 
 def brake_requests_from_aebs(
-    states: Iterable[tuple[int, AebsState]], *, edges_only: bool = True
+    states: Iterable[tuple[int, AebsState]], *, edges_only: bool = False
 ) -> Iterator[BrakeRequestEvent]:
     """Brake requests from time-ordered ``(log_time, AebsState)`` pairs.
 
-    With ``edges_only`` a request is made where ``brake_demand`` rises (the AEB starts
-    braking); without it, at every AEBS1 frame that carries a brake demand.
+    A request at every AEBS1 frame that carries a brake demand: each is decided on its own,
+    so that a demand held back at a standstill is released when the truck pulls away. With
+    ``edges_only``, only where ``brake_demand`` rises (the AEB starts braking): for listing
+    the moments a demand began, never for gating.
     """
     demanding = False
     for log_time, state in states:
@@ -357,33 +365,70 @@ class AebGate:
 class CanSpeedGuard:
     """What the gate knows of the CAN speed at a time: the fresh one and the recent highest.
 
-    Feed every speed sample, valid or not, in time order. :meth:`known` is the one speed
-    join (:class:`~zsd_replay.recording.records.SpeedJoin`: the newest sample, if valid and
-    no older than ``speed_stale_ns``); :meth:`recent_max` the highest valid speed of the
-    last ``can_veto_ns`` (an infinite reading counts as above any limit).
+    Feed every speed sample, valid or not, in time order. Each source (CCVS1, OBD-II, a DBC
+    signal) is joined on its own by the one speed join
+    (:class:`~zsd_replay.recording.records.SpeedJoin`: its newest sample, if valid and no
+    older than ``speed_stale_ns``), and doubt wins between them:
+
+    - :meth:`known` is None when no source has a fresh sample, or when any source's newest
+      fresh sample is invalid ("not available", an error, NaN): a sensor that reports an
+      error is doubt, whatever another says (a CCVS1 that reads "not available" is not
+      made good by the next OBD-II answer). Else the highest of the sources' speeds.
+    - Speeds are magnitudes: a signed signal reads reversing as negative, and a truck
+      reversing at 12 km/h moves as fast as one driving forward.
+    - :meth:`recent_max` is the highest valid speed whose veto still holds: every speed
+      vetoes for ``can_veto_ns``, and one above the limit for as long as a truck needs to
+      stop from it at :data:`BRAKING_MPS2` if that is longer (from 60 km/h, 6.7 s): a bus
+      that reads 0 a moment after 60 km/h is a fault, not a truck that stopped. An infinite
+      reading counts as above any limit.
     """
 
     def __init__(self, config: GateConfig | None = None) -> None:
         self.config = config if config is not None else GateConfig()
-        self._join = SpeedJoin(self.config.speed_stale_ns)
+        self._joins: dict[str, SpeedJoin] = {}
         self._recent: deque[tuple[int, float]] = deque()
+        self._held: tuple[int, float] | None = None  # (veto until, speed) of the longest hold
 
     def update(self, sample: SpeedSample) -> None:
         """Take the next speed sample."""
-        self._join.update(sample)
+        join = self._joins.get(sample.source)
+        if join is None:
+            join = self._joins[sample.source] = SpeedJoin(self.config.speed_stale_ns)
+        join.update(sample)
         speed = sample.speed_kmh
-        if speed is not None and not math.isnan(speed):
-            self._recent.append((sample.log_time, speed))
+        if speed is None or math.isnan(speed):
+            return
+        speed = abs(speed)
+        self._recent.append((sample.log_time, speed))
+        if speed > self.config.max_can_speed_kmh:
+            until = sample.log_time + stop_time_ns(min(speed, _TOP_SPEED_KMH))
+            if self._held is None or until > self._held[0]:
+                self._held = (until, speed)
 
     def known(self, log_time: int) -> float | None:
-        """The fresh, valid speed at ``log_time``, None when none is known."""
-        sample = self._join.at(log_time)
-        return None if sample is None else sample.speed_kmh
+        """The fresh, valid speed at ``log_time``, None when none is known or any is in doubt."""
+        speeds = []
+        for join in self._joins.values():
+            last = join.last
+            if last is None or log_time - last.log_time > join.stale_ns:
+                continue  # this source is quiet: it says nothing now
+            sample = join.at(log_time)
+            if sample is None or sample.speed_kmh is None:
+                return None  # fresh but invalid: doubt
+            speeds.append(abs(sample.speed_kmh))
+        return max(speeds) if speeds else None
 
     def recent_max(self, log_time: int) -> float | None:
-        """The highest valid speed seen in ``(log_time - can_veto_ns, log_time]``."""
+        """The highest valid speed whose veto holds at ``log_time``.
+
+        Any seen in ``(log_time - can_veto_ns, log_time]``, and one above the limit seen
+        within the time to stop from it.
+        """
         horizon = log_time - self.config.can_veto_ns
         while self._recent and self._recent[0][0] <= horizon:
             self._recent.popleft()
         speeds = [v for t, v in self._recent if t <= log_time]
+        held = self._held
+        if held is not None and held[0] > log_time:
+            speeds.append(held[1])
         return max(speeds) if speeds else None

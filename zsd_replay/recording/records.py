@@ -213,6 +213,11 @@ class SpeedJoin:
         """Take the next sample."""
         self._last = sample
 
+    @property
+    def last(self) -> SpeedSample | None:
+        """The newest sample fed, valid or not."""
+        return self._last
+
     def at(self, log_time: int) -> SpeedSample | None:
         """The speed known at ``log_time``: the newest sample if valid and fresh, else None."""
         last = self._last

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 import os
+import re
 from dataclasses import dataclass
 from typing import Any, TypeAlias
 
@@ -33,10 +35,33 @@ __all__ = ["CanDecoder", "DbcSignals", "VehicleRecord", "load_dbc"]
 
 @dataclass(frozen=True, slots=True)
 class DbcSignals:
-    """The signals of one frame as a DBC defines them, in start-bit order."""
+    """The signals of one frame as a DBC defines them, in start-bit order.
+
+    ``speeds``: those of them that are the vehicle's speed (:func:`vehicle_speed_kmh`), in
+    km/h, None where the frame says "not available" (a value outside the signal's range).
+    """
 
     message_name: str
     signals: tuple[tuple[str, float | str], ...]  # a choice (enum) value is its name
+    speeds: tuple[tuple[str, float | None], ...] = ()
+
+
+# A DBC signal is the vehicle's speed only when its unit is a speed's and its name says
+# the vehicle's (J1939's WheelBasedVehicleSpeed, a car's VehicleSpeed or VehSpd): a fan's,
+# an engine's or a shaft's speed is no speed of the truck, nor is a cruise control's set
+# speed or a limit, and any of them read as a valid 0 km/h would let the gate hold a brake.
+_SPEED_UNITS = {"km/h": 1.0, "kph": 1.0, "kmh": 1.0, "km/hr": 1.0, "m/s": 3.6, "mph": 1.609344}
+_SPEED_NAMES = re.compile(r"veh(icle)?(speed|spd)|wheelbased\w*speed|groundspeed")
+_NOT_SPEED = re.compile(r"set|limit|target|desired|cruise|max|min|relative|diff")
+
+
+def vehicle_speed_kmh(signal: Any) -> float | None:
+    """The factor from a cantools signal's unit to km/h if it is the vehicle's speed, else None."""
+    factor = _SPEED_UNITS.get(str(signal.unit or "").strip().lower())
+    name = re.sub(r"[^a-z0-9]", "", str(signal.name).lower())
+    if factor is None or not _SPEED_NAMES.search(name) or _NOT_SPEED.search(name):
+        return None
+    return factor
 
 
 VehicleRecord: TypeAlias = WheelSpeed | AebsState | XbrRequest | ObdSpeed | DbcSignals
@@ -120,7 +145,24 @@ class CanDecoder:
             # A frame shorter than the DBC says or an unknown multiplexer value: the raw
             # frame is still recorded, so a wrong frame is skipped rather than fatal.
             return None
+        speeds = []
+        for signal in message.signals:
+            factor = vehicle_speed_kmh(signal)
+            if factor is None or signal.name not in values:
+                continue
+            value = values[signal.name]
+            lo, hi = signal.minimum, signal.maximum
+            ok = (
+                isinstance(value, int | float)
+                and math.isfinite(value)
+                and (lo is None or value >= lo)
+                and (hi is None or value <= hi)
+            )
+            # Beyond the signal's range is J1939's "not available" or "error" (0xFExx,
+            # 0xFFxx of a 16-bit speed), and a choice's name is no number: not known.
+            speeds.append((signal.name, float(value) * factor if ok else None))
         return DbcSignals(
             message_name=message.name,
             signals=tuple((name, _signal_value(value)) for name, value in values.items()),
+            speeds=tuple(speeds),
         )

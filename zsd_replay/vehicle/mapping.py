@@ -57,19 +57,16 @@ def can_frame_to_proto(msg: can.Message, *, timestamp: int, channel: str = "") -
     )
 
 
-def _is_speed_signal(name: str) -> bool:
-    return "speed" in name.lower()
-
-
 def vehicle_record_to_protos(
     record: VehicleRecord, *, timestamp: int, arbitration_id: int, data: bytes = b""
 ) -> tuple[TopicMessage, ...]:
     """The messages a decoded record is recorded as (none for a record without one).
 
     CCVS1 and OBD-II speeds go on ``/vehicle/speed`` with their source, AEBS1 on
-    ``/vehicle/aeb``, XBR on ``/vehicle/brake_request``; of a DBC message, every numeric
-    signal whose name contains "speed" becomes a ``/vehicle/speed`` with source DBC (the
-    raw frame on ``/can/raw`` keeps the rest for decoding later).
+    ``/vehicle/aeb``, XBR on ``/vehicle/brake_request``; of a DBC message, each signal that
+    is the vehicle's speed (``decode.vehicle_speed_kmh``: a speed's unit and a vehicle
+    speed's name) becomes a ``/vehicle/speed`` with source DBC, invalid where the frame
+    says "not available" (the raw frame on ``/can/raw`` keeps the rest for decoding later).
     """
     if isinstance(record, WheelSpeed):
         speed = pb.VehicleSpeed(
@@ -127,13 +124,12 @@ def vehicle_record_to_protos(
                 topics.VEHICLE_SPEED,
                 pb.VehicleSpeed(
                     timestamp=timestamp,
-                    speed_kmh=value,
+                    speed_kmh=value if value is not None else 0.0,
                     source=pb.SpeedSource.SPEED_SOURCE_DBC,
-                    valid=True,
+                    valid=value is not None,
                     arbitration_id=arbitration_id,
                 ),
             )
-            for name, value in record.signals
-            if isinstance(value, float) and _is_speed_signal(name)
+            for _, value in record.speeds
         )
     return ()
