@@ -59,6 +59,32 @@ def test_recover_library_copies_everything_readable(small_chunks_file) -> None:
     assert all(want[(m.topic, m.log_time)] == m.message for m in got)
 
 
+def test_a_lost_first_chunk_keeps_the_messages_of_the_others_through_the_summary(
+    small_chunks_file,
+) -> None:
+    # The first chunk defines every channel; a flipped byte in it loses its messages, and
+    # the later chunks' messages were lost with it for want of their channels, though the
+    # summary (its CRC intact) defines them all.
+    from mcap.reader import make_reader
+
+    data, items = small_chunks_file
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) > 2
+    first = summary.chunk_indexes[0]
+    flipped = bytearray(data)
+    at = first.chunk_start_offset + first.chunk_length // 2
+    flipped[at : at + 16] = bytes(b ^ 0xFF for b in flipped[at : at + 16])
+    dst = io.BytesIO()
+    report = recover(io.BytesIO(bytes(flipped)), dst)
+    assert report.outcome is RecoverOutcome.SOME_LOST
+    got = list(RecordingReader(io.BytesIO(dst.getvalue())).messages())
+    in_first = first.message_end_time
+    want = {(w.topic, w.log_time): w.message for w in items if w.log_time > in_first}
+    assert {(m.topic, m.log_time) for m in got} >= set(want)
+    assert all(want[(m.topic, m.log_time)] == m.message for m in got if m.log_time > in_first)
+    assert any("taken from the summary" in n for n in report.read.notes)
+
+
 def test_recover_cli_exit_codes(tmp_path: Path, small_chunks_file) -> None:
     data, _ = small_chunks_file
     whole = tmp_path / "whole.mcap"

@@ -403,23 +403,53 @@ class RecordingReader:
 
     # -- the indexed path ----------------------------------------------------------------
 
-    def _read_summary(self) -> bool:
-        """Load schemas, channels, chunk indexes... from the summary; False when unusable."""
+    def _summary_bytes(self) -> tuple[bytes, bool] | None:
+        """The summary section behind an intact footer and whether its CRC vouches for it.
+
+        None without one (a torn tail, no summary) or when its CRC does not match.
+        """
         if self._size < self._data_start + _FOOTER_SIZE + len(MAGIC):
-            return False
+            return None
         footer_pos = self._size - len(MAGIC) - _FOOTER_SIZE
         tail = self._read_at(footer_pos, _FOOTER_SIZE + len(MAGIC))
         if tail[-8:] != MAGIC:
-            return False
+            return None
         opcode, length = _RECORD.unpack_from(tail, 0)
         if opcode != Opcode.FOOTER or length != 20:
-            return False
+            return None
         summary_start, _, crc = struct.unpack_from("<QQI", tail, 9)
         if summary_start == 0 or not self._data_start <= summary_start <= footer_pos:
-            return False
+            return None
         summary = self._read_at(summary_start, footer_pos - summary_start)
         if crc and zlib.crc32(tail[:25], zlib.crc32(summary)) != crc:
+            return None
+        return summary, bool(crc)
+
+    def _summary_definitions(self) -> tuple[dict[int, Schema], dict[int, Channel]]:
+        """The schemas and channels of a summary whose CRC matches; empty without one."""
+        found = self._summary_bytes()
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        if found is None or not found[1]:
+            return schemas, channels  # no summary, or none a checksum vouches for
+        try:
+            for op, pos, size in _iter_records(found[0]):
+                if op == Opcode.SCHEMA:
+                    schema = Schema.read(_body(found[0][pos : pos + size]))
+                    schemas[schema.id] = schema
+                elif op == Opcode.CHANNEL:
+                    channel = Channel.read(_body(found[0][pos : pos + size]))
+                    channels[channel.id] = channel
+        except (_TornError, McapError, struct.error, UnicodeDecodeError):
+            return {}, {}
+        return schemas, channels
+
+    def _read_summary(self) -> bool:
+        """Load schemas, channels, chunk indexes... from the summary; False when unusable."""
+        found = self._summary_bytes()
+        if found is None:
             return False
+        summary = found[0]
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
         stats: Statistics | None = None
@@ -696,6 +726,23 @@ class RecordingReader:
         if unverified_chunks:
             notes.append(f"{unverified_chunks} chunks carry no CRC: copied unverified")
         self._settle_unverified(lost, notes, drop=data_crc_ok is False)
+        missing = [c for c in self._counts if c not in self._channels]
+        if missing:
+            # Defined only in a chunk that was lost: an intact summary (its CRC checked)
+            # defines every channel too, so their messages in the chunks read are kept.
+            schemas, channels = self._summary_definitions()
+            taken = [c for c in missing if c in channels]
+            for channel_id in taken:
+                channel = channels[channel_id]
+                self._channels[channel_id] = channel
+                schema_id = channel.schema_id
+                if schema_id and schema_id not in self._schemas and schema_id in schemas:
+                    self._schemas[schema_id] = schemas[schema_id]
+            if taken:
+                notes.append(
+                    f"{len(taken)} channels defined only in a lost chunk: taken from the "
+                    "summary (its CRC matches)"
+                )
         orphaned = 0
         for channel_id in [c for c in self._counts if c not in self._channels]:
             orphaned += self._counts.pop(channel_id)
