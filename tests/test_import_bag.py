@@ -261,8 +261,9 @@ def test_commands_read_a_bag_directly(tmp_path: Path) -> None:
     events = runner.invoke(main, ["events", str(one), "--json"])
     assert events.exit_code == 0, events.output
     evaluated = runner.invoke(main, ["eval", str(one), "--json"])
-    assert evaluated.exit_code == 0, evaluated.output
-    assert json.loads(evaluated.output)["unlabelled"] == [str(one)]  # a bag has no labels
+    # read, and found to have no labels (a bag has none): nothing to score is an error
+    assert evaluated.exit_code == 1, evaluated.output
+    assert "no labelled recording among the 1 given" in evaluated.output
     batch = runner.invoke(main, ["batch", str(one), "-o", str(tmp_path / "batch"), "--json"])
     assert batch.exit_code == 0, batch.output
     assert json.loads(batch.output)["frames"] == 5
@@ -379,5 +380,5 @@ def test_check_and_eval_take_the_topic_map_of_a_two_camera_bag(tmp_path: Path) -
     assert checked.exit_code == 0, checked.output
     assert {c["status"] for c in json.loads(checked.output)["checks"]} == {"ok"}
     evaluated = runner.invoke(main, ["eval", str(bag), "--topic-map", str(topic_map), "--json"])
-    assert evaluated.exit_code == 0, evaluated.output
-    assert json.loads(evaluated.output)["unlabelled"] == [str(bag)]
+    assert evaluated.exit_code == 1, evaluated.output
+    assert "no labelled recording among the 1 given" in evaluated.output

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import glob
+import math
 import os
 
 # OpenCV and its FFmpeg backend print warnings of their own on a bad file; the CLI reports
@@ -12,7 +14,7 @@ os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 import contextlib
 import json
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from functools import wraps
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO, TypeVar
@@ -50,6 +52,15 @@ __all__ = ["main"]
 F = TypeVar("F", bound=Callable[..., Any])
 
 
+_MAX_ERROR = 400  # characters: a library's message quoting a file's bytes can run to pages
+
+
+def _one_line(text: str) -> str:
+    """``text`` on one line, cut at ``_MAX_ERROR`` characters."""
+    line = " ".join(text.split())
+    return line if len(line) <= _MAX_ERROR else line[: _MAX_ERROR - 5] + " ..."
+
+
 def handle_errors(func: F) -> F:
     """Turn a ``ZsdError`` into one line on stderr and exit code 1 (Ctrl-C: 130)."""
 
@@ -58,7 +69,7 @@ def handle_errors(func: F) -> F:
         try:
             return func(*args, **kwargs)
         except ZsdError as err:
-            click.echo(f"zsd-replay: error: {err}", err=True)
+            click.echo(f"zsd-replay: error: {_one_line(str(err))}", err=True)
             sys.exit(1)
         except KeyboardInterrupt:
             click.echo("zsd-replay: interrupted", err=True)
@@ -67,10 +78,88 @@ def handle_errors(func: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _OneLineErrors(click.Group):
+    """The command group, with a bad option or argument said in one line, as every error is.
+
+    Click's own form is four lines (usage, a hint, a blank line, the error); here it is
+    ``zsd-replay: error: ...`` with where to find the usage, exit status 2 as Click's.
+    """
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:
+        """Run the command line; every error ends in one line and an exit status."""
+        kwargs["standalone_mode"] = False
+        try:
+            code = super().main(*args, **kwargs)
+        except click.UsageError as err:
+            where = err.ctx.command_path if err.ctx is not None else "zsd-replay"
+            hint = f"(see '{where} --help')"
+            click.echo(f"zsd-replay: error: {err.format_message()} {hint}", err=True)
+            sys.exit(err.exit_code)
+        except click.ClickException as err:
+            click.echo(f"zsd-replay: error: {err.format_message()}", err=True)
+            sys.exit(err.exit_code)
+        except click.Abort:
+            click.echo("zsd-replay: interrupted", err=True)
+            sys.exit(130)
+        # Without standalone mode Click returns --help's and --version's exit status.
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+@click.group(cls=_OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="zsd-replay")
 def main() -> None:
     """Record, replay and inspect camera + CAN logs for the zero-speed detector."""
+
+
+class _FiniteRange(click.FloatRange):
+    """A closed float range that refuses NaN, which compares false with either bound."""
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        number = super().convert(value, param, ctx)
+        if math.isnan(number):
+            self.fail(f"{value!r} is not a number.", param, ctx)
+        return number
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` name one file (or folder), existing or to be written."""
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return a.resolve() == b.resolve()
+
+
+def _keep_inputs(inputs: Iterable[Path | None], outputs: Iterable[Path | None]) -> None:
+    """Refuse, in one line, an output that is one of the inputs or given twice.
+
+    Writing it would replace the input: the atomic rename replaces even a read-only file,
+    so a recording, a video or a CAN log given as its own output would be gone.
+    """
+    given = [p for p in inputs if p is not None]
+    seen: list[Path] = []
+    for out in outputs:
+        if out is None or str(out) == "-":
+            continue
+        for p in given:
+            if _same_file(out, p):
+                raise ZsdError(f"{out}: is the input {p}: writing it would destroy the input")
+        for q in seen:
+            if _same_file(out, q):
+                raise ZsdError(f"{out}: given as two outputs ({q}): one would replace the other")
+        seen.append(out)
+
+
+def _warn_if_damaged(reader: Any, recording: Path) -> None:
+    """Say on stderr that ``recording`` lost data: what follows shows only what is readable."""
+    report = reader.report
+    if report.data_lost:
+        first = report.problems[0] if report.problems else "data lost"
+        click.echo(
+            f"zsd-replay: warning: {recording}: damaged, showing what is readable: {first}",
+            err=True,
+        )
 
 
 def _progress_enabled() -> bool:
@@ -191,6 +280,7 @@ def detect(
     from zsd_replay.replay.detect import detect_video
     from zsd_replay.sources.video import VideoSource
 
+    _keep_inputs([Path(source), config_path, vehicle_path], [jsonl_path])
     cfg, _ = _setup(config_path, profile, vehicle_path)
     video = VideoSource(source, max_frames=max_frames)
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
@@ -330,7 +420,7 @@ def _frame_progress(total: int | None, label: str) -> Iterator[Callable[[Any], N
     "--jsonl",
     "jsonl_path",
     type=click.Path(path_type=Path, dir_okay=False),
-    help="Write one JSON object per frame here.",
+    help="Write one JSON object per frame here ('-': stdout, the report then on stderr).",
 )
 @_config_option
 @_profile_option
@@ -345,8 +435,8 @@ def _frame_progress(total: int | None, label: str) -> Iterator[Callable[[Any], N
 @_topic_map_option
 @click.option(
     "--rate",
-    type=click.FloatRange(min=0.0, min_open=True),
-    help="Pace at this multiple of real time (default: as fast as possible).",
+    type=_FiniteRange(min=0.0, max=1000.0, min_open=True),
+    help="Pace at this multiple of real time, up to 1000 (default: as fast as possible).",
 )
 @click.option(
     "--copy-inputs",
@@ -388,6 +478,7 @@ def replay(
     from zsd_replay.sources.inputs import open_input, with_bag_channels
     from zsd_replay.sources.ros.kind import is_ros_bag
 
+    _keep_inputs([recording, config_path, vehicle_path, topic_map], [output, jsonl_path])
     cfg, gate_config = _setup(config_path, profile, vehicle_path)
     bag = is_ros_bag(recording)
     with contextlib.ExitStack() as stack:
@@ -409,7 +500,14 @@ def replay(
                     results, recording, topic_map=topic_map, camera_topic=camera_topic
                 )
             )
-        lines = stack.enter_context(_open_text(jsonl_path)) if jsonl_path else None
+        to_stdout = jsonl_path is not None and str(jsonl_path) == "-"
+        lines = (
+            sys.stdout
+            if to_stdout
+            else stack.enter_context(_open_text(jsonl_path))
+            if jsonl_path
+            else None
+        )
         progress = stack.enter_context(
             _frame_progress(camera_message_count(reader, options.camera_topic), "replaying")
         )
@@ -425,10 +523,13 @@ def replay(
         )
     for problem in report.input_problems:
         click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
+    # With the JSON lines on stdout (--jsonl -) the report goes to stderr.
     if as_json:
-        click.echo(json.dumps({"recording": str(recording), **report.to_json()}, indent=2))
+        click.echo(
+            json.dumps({"recording": str(recording), **report.to_json()}, indent=2), err=to_stdout
+        )
     else:
-        click.echo(format_replay(report, recording))
+        click.echo(format_replay(report, recording), err=to_stdout)
 
 
 # --- synth and eval ---------------------------------------------------------------------
@@ -456,6 +557,18 @@ def _confounders() -> list[str]:
     return [c.value for c in Confounder]
 
 
+_jpeg_quality_option = click.option(
+    "--jpeg-quality",
+    type=click.IntRange(1, 100),
+    default=85,
+    show_default=True,
+    help="JPEG quality of the frames written (1-100).",
+)
+_size_option = click.option(
+    "--size", default="704x576", show_default=True, help="WIDTHxHEIGHT, each 32-4096 px."
+)
+
+
 @main.command()
 @click.argument("scenario", type=_LazyChoice(_scenarios))
 @click.option(
@@ -465,12 +578,28 @@ def _confounders() -> list[str]:
     type=click.Path(path_type=Path, dir_okay=False),
     help="The recording to write (.mcap).",
 )
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option(
-    "--seconds", type=click.FloatRange(min=0.2, max=3600), default=10.0, show_default=True
+    "--seed",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Every random choice (scene, shake, noise) comes from it: the same seed, the same clip.",
 )
-@click.option("--size", default="704x576", show_default=True, help="WIDTHxHEIGHT.")
-@click.option("--fps", type=click.FloatRange(min=1, max=120), default=25.0, show_default=True)
+@click.option(
+    "--seconds",
+    type=click.FloatRange(min=0.2, max=3600),
+    default=10.0,
+    show_default=True,
+    help="Length of the clip (0.2-3600).",
+)
+@_size_option
+@click.option(
+    "--fps",
+    type=click.FloatRange(min=1, max=120),
+    default=25.0,
+    show_default=True,
+    help="Frame rate (1-120).",
+)
 @click.option(
     "--confounder",
     "confounders",
@@ -478,7 +607,7 @@ def _confounders() -> list[str]:
     type=_LazyChoice(_confounders),
     help="Add a confounder (repeatable).",
 )
-@click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@_jpeg_quality_option
 @click.option(
     "--mount",
     default="blind_spot",
@@ -539,9 +668,9 @@ def synth(
     show_default=True,
     help="Length of each clip.",
 )
-@click.option("--size", default="704x576", show_default=True, help="WIDTHxHEIGHT.")
+@_size_option
 @click.option("--seeds", default="0,1", show_default=True, help="Comma-separated seeds.")
-@click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@_jpeg_quality_option
 @click.option(
     "--faults",
     is_flag=True,
@@ -587,7 +716,9 @@ def synth_set(
         seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
     except ValueError as err:
         raise click.BadParameter(f"{seeds!r}: expected integers like 0,1") from err
-    chosen = select_seeds(seed_list or (0,), held_out=held_out)
+    if not seed_list:
+        raise click.BadParameter(f"{seeds!r}: expected integers like 0,1", param_hint="--seeds")
+    chosen = select_seeds(seed_list, held_out=held_out)
     if mounts:
         if faults:
             raise click.UsageError("--faults and --mount are different sets: choose one")
@@ -695,6 +826,12 @@ def eval_command(
         run = evaluate(
             paths, configs, on_progress=lambda name, path: progress(path), topic_map=topic_map
         )
+    if len(run.unlabelled) == len(run.recordings):
+        # Tables of zeros would read as a score; there is nothing to score.
+        raise ZsdError(
+            f"no labelled recording among the {len(paths)} given (labels are on "
+            "/ground_truth/label: `synth`, or `import --labels`)"
+        )
     if report_dir is not None:
         written = write_report(run, report_dir)
         click.echo(f"report: {written}", err=True)
@@ -721,7 +858,12 @@ def _can_id(value: str | None) -> int | None:
 
 @main.command()
 @click.option("--camera", "camera_source", required=True, help="Device index, URL or file.")
-@click.option("--camera-name", default="camera", show_default=True)
+@click.option(
+    "--camera-name",
+    default="camera",
+    show_default=True,
+    help="The camera's name in the metadata (blind_spot, front...).",
+)
 @click.option("--can-interface", help="python-can interface (socketcan, pcan, virtual...).")
 @click.option("--can-channel", help="CAN channel, e.g. can0 (needed with --can-interface).")
 @click.option("--can-bitrate", type=click.IntRange(min=1), help="CAN bitrate in bit/s.")
@@ -734,9 +876,20 @@ def _can_id(value: str | None) -> int | None:
     help="Poll OBD-II speed (PID 0x0D) this often; 0: never. 2 Hz keeps it fresh for the gate.",
 )
 @click.option(
-    "-o", "--output", "output_dir", required=True, type=click.Path(path_type=Path, file_okay=False)
+    "-o",
+    "--output",
+    "output_dir",
+    required=True,
+    type=click.Path(path_type=Path, file_okay=False),
+    help="The folder the MCAP segments go into (made if missing).",
 )
-@click.option("--segment-seconds", type=click.FloatRange(min=0.1), default=60.0, show_default=True)
+@click.option(
+    "--segment-seconds",
+    type=click.FloatRange(min=0.1),
+    default=60.0,
+    show_default=True,
+    help="Start a new segment after this long.",
+)
 @click.option("--segment-bytes", type=click.IntRange(min=0), default=0, help="0: no limit.")
 @click.option(
     "--min-free-mb",
@@ -744,8 +897,18 @@ def _can_id(value: str | None) -> int | None:
     help="Disk floor: oldest non-event segments go below it (default: 300 MiB or 5 % of the "
     "disk, whichever is less; 0: off).",
 )
-@click.option("--snapshot-before", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
-@click.option("--snapshot-after", type=click.FloatRange(min=0), default=0.0, help="Seconds.")
+@click.option(
+    "--snapshot-before",
+    type=click.FloatRange(min=0),
+    default=0.0,
+    help="Seconds before a trigger that its snapshot keeps.",
+)
+@click.option(
+    "--snapshot-after",
+    type=click.FloatRange(min=0),
+    default=0.0,
+    help="Seconds after a trigger that its snapshot keeps.",
+)
 @click.option("--trigger-can-id", help="A CAN id (0x.. or decimal) that triggers a snapshot.")
 @click.option("--detect", is_flag=True, help="Run the detector live (/detector/live_result).")
 @_config_option
@@ -756,7 +919,13 @@ def _can_id(value: str | None) -> int | None:
     help="The vehicle's id in the metadata [default: the vehicle file's name, or 'vehicle'].",
 )
 @click.option("--duration", type=click.FloatRange(min=0, min_open=True), help="Stop after S s.")
-@click.option("--jpeg-quality", type=click.IntRange(1, 100), default=85, show_default=True)
+@click.option(
+    "--jpeg-quality",
+    type=click.IntRange(1, 100),
+    default=85,
+    show_default=True,
+    help="JPEG quality of frames the camera gives decoded (1-100; MJPEG is kept as sent).",
+)
 @click.option("--simulate-ecu-kmh", type=float, hidden=True, help="Test aid: ECU sim (virtual).")
 @click.option("--json", "as_json", is_flag=True, help="Print the totals as JSON.")
 @handle_errors
@@ -836,9 +1005,20 @@ def record(
 
 @main.command(name="import")
 @click.argument("video", metavar="VIDEO|BAG", type=click.Path(path_type=Path))
-@click.option("--can", "can_log", type=click.Path(path_type=Path, dir_okay=False))
+@click.option(
+    "--can",
+    "can_log",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="A CAN log (ASC, BLF, candump .log, TRC, CSV, MF4), read by its suffix.",
+)
 @click.option("--labels", type=click.Path(path_type=Path, dir_okay=False), help="frame,state CSV")
-@click.option("--can-offset", type=float, default=0.0, show_default=True, help="Seconds.")
+@click.option(
+    "--can-offset",
+    type=_FiniteRange(-86_400.0, 86_400.0),
+    default=0.0,
+    show_default=True,
+    help="Seconds added to the CAN log's times (a day either way at most).",
+)
 @click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
 @click.option(
     "--topic-map",
@@ -846,8 +1026,16 @@ def record(
     help="A bag's topics: camera, CAN, speed field (TOML).",
 )
 @click.option("--camera-topic", help="A bag's camera topic (else the topic map's, else by type).")
-@click.option("--vehicle-id", default="imported", show_default=True)
-@click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False))
+@click.option(
+    "--vehicle-id", default="imported", show_default=True, help="The vehicle's id in the metadata."
+)
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="The recording to write (.mcap).",
+)
 @click.option("--strict", is_flag=True, help="Fail on a malformed CAN log line (default: skip).")
 @handle_errors
 def import_command(
@@ -871,6 +1059,7 @@ def import_command(
     """
     from zsd_replay.sources.import_file import import_file
 
+    _keep_inputs([video, can_log, labels, dbc, topic_map], [output])
     report = import_file(
         video,
         output,
@@ -887,6 +1076,13 @@ def import_command(
         report.can_skipped.count or report.can_skipped.rest_unreadable
     ):
         click.echo(f"zsd-replay: warning: {can_log}: {report.can_skipped.summary()}", err=True)
+    if can_log is not None and report.can_frames == 0:
+        click.echo(
+            f"zsd-replay: warning: {can_log}: not one CAN frame could be read, so the "
+            "recording has no CAN (an ASC, BLF, candump .log, TRC, CSV or MF4 log is read "
+            "by its suffix)",
+            err=True,
+        )
     click.echo(
         f"{output}: {report.frames} frames ({report.width}x{report.height} at "
         f"{report.fps:g} fps), {report.can_frames} CAN frames, {report.vehicle_messages} "
@@ -895,11 +1091,33 @@ def import_command(
 
 
 @main.command(name="bench-recorder")
-@click.option("--seconds", type=click.FloatRange(min=1), default=60.0, show_default=True)
-@click.option("--fps", type=click.FloatRange(min=1, max=120), default=30.0, show_default=True)
-@click.option("--width", type=click.IntRange(min=16), default=1280, show_default=True)
-@click.option("--height", type=click.IntRange(min=16), default=720, show_default=True)
-@click.option("--can-rate", type=click.FloatRange(min=0), default=2000.0, show_default=True)
+@click.option(
+    "--seconds",
+    type=_FiniteRange(1, 3600),
+    default=60.0,
+    show_default=True,
+    help="How long to record generated frames and CAN (1-3600).",
+)
+@click.option(
+    "--fps",
+    type=_FiniteRange(1, 120),
+    default=30.0,
+    show_default=True,
+    help="Camera frame rate (1-120).",
+)
+@click.option(
+    "--width", type=click.IntRange(16, 4096), default=1280, show_default=True, help="Frame width."
+)
+@click.option(
+    "--height", type=click.IntRange(16, 4096), default=720, show_default=True, help="Frame height."
+)
+@click.option(
+    "--can-rate",
+    type=_FiniteRange(0, 20_000),
+    default=2000.0,
+    show_default=True,
+    help="CAN frames a second on the simulated bus (a loaded 500 kbit/s bus: 2000-4000).",
+)
 @click.option(
     "--detect", is_flag=True, help="Run the detector live (default profile), as record --detect."
 )
@@ -997,6 +1215,10 @@ def check(
         # Said before the check runs, not after minutes of replaying.
         raise ZsdError(f"{junit_path}: cannot write: no such folder '{junit_path.parent}'")
     paths = collect_recordings(recordings or (Path("recordings"),))
+    # The recordings and every expected output beside them are inputs (--update rewrites
+    # the expected outputs itself, never through --junit or --report).
+    expected = [e for p in paths for e in p.parent.glob(f"{glob.escape(p.stem)}.*.expected.tsv")]
+    _keep_inputs([*paths, *expected, config_path, topic_map], [junit_path, report_dir])
     report = check_recordings(
         paths,
         profiles=profiles,
@@ -1243,13 +1465,21 @@ def _window(
     from zsd_replay.replay import ReplayOptions
     from zsd_replay.timespec import parse_time
 
-    first = reader.summary().start_time or 0
-    return ReplayOptions(
-        camera_topic=camera_topic,
-        start=parse_time(start, first) if start else None,
-        end=parse_time(end, first) if end else None,
-        rate=rate,
-    )
+    summary = reader.summary()
+    first = summary.start_time or 0
+    lo = parse_time(start, first) if start else None
+    hi = parse_time(end, first) if end else None
+    if lo is not None and hi is not None and hi <= lo:
+        raise ZsdError(f"--end {end} is not after --start {start}: no frame lies between")
+    last = summary.end_time
+    if last is not None and lo is not None and lo > last:
+        raise ZsdError(
+            f"--start {start}: after the recording's end ({(last - first) / 1e9:.3f} s in):"
+            " no frame lies after it"
+        )
+    if hi is not None and hi <= first:
+        raise ZsdError(f"--end {end}: at or before the recording's start: no frame lies before it")
+    return ReplayOptions(camera_topic=camera_topic, start=lo, end=hi, rate=rate)
 
 
 _start_option = click.option(
@@ -1312,6 +1542,7 @@ def events(
 
     cfg, gate_config = _setup(config_path, profile, vehicle_path)
     with open_input(recording, topic_map=topic_map) as reader:
+        _warn_if_damaged(reader, recording)
         options = _window(reader, start, end)
         with _frame_progress(camera_message_count(reader), "replaying") as progress:
             review = review_recording(
@@ -1403,6 +1634,7 @@ def calibrate(
     keys and comments stay as they were. Calibrate on a drive of minutes.
     """
     from zsd_replay.atomic import write_text
+    from zsd_replay.recording import camera_message_count, require_intact
     from zsd_replay.replay.calibrate import calibrate_recording, vehicle_text_with_mask
     from zsd_replay.replay.sensitivity import calibrate_sensitivity
     from zsd_replay.sources.inputs import open_input
@@ -1410,16 +1642,24 @@ def calibrate(
     target = output if output is not None else vehicle_path
     if target is None:
         raise ConfigError("calibrate: give -o VEHICLE.toml or --vehicle FILE (updated in place)")
+    # The vehicle file may be its own output (updated in place); the recording may not.
+    _keep_inputs([recording, topic_map], [target])
     cfg, _ = _setup(None, profile, vehicle_path)
     with open_input(recording, topic_map=topic_map) as reader:
-        found = calibrate_recording(reader, cfg, min_pairs=min_pairs)
+        # What is learned goes into the vehicle's file: never from a part of a drive.
+        require_intact(reader.report, str(recording), None)
+        with _frame_progress(camera_message_count(reader), "learning the mask") as progress:
+            found = calibrate_recording(reader, cfg, min_pairs=min_pairs, on_frame=progress)
     text, profiles = vehicle_text_with_mask(
         target, found, base=vehicle_path, name=recording.stem, profile=profile
     )
     sens = None
     if not mask_only:
-        with open_input(recording, topic_map=topic_map) as reader:
-            text, sens = calibrate_sensitivity(reader, text, target)
+        with (
+            open_input(recording, topic_map=topic_map) as reader,
+            _frame_progress(camera_message_count(reader), "learning the sensitivity") as progress,
+        ):
+            text, sens = calibrate_sensitivity(reader, text, target, on_frame=progress)
     write_text(target, text)
     if as_json:
         payload = {**found.to_dict(), "profiles": profiles, "output": str(target)}
@@ -1508,8 +1748,12 @@ def view(
     from zsd_replay.atomic import atomic_path
     from zsd_replay.recording import camera_message_count
     from zsd_replay.sources.inputs import open_input
-    from zsd_replay.viewer import ViewMode, serve_web, view_recording
+    from zsd_replay.viewer import ViewMode, port_free, serve_web, view_recording
 
+    _keep_inputs([recording, config_path, vehicle_path, topic_map], [save_path])
+    for name, port in (("--web-port", web_port), ("--grpc-port", grpc_port)):
+        if web and not port_free(port):  # said before the replay, not after it
+            raise ZsdError(f"{name} {port}: 127.0.0.1:{port} is in use; choose another port")
     cfg, gate_config = _setup(config_path, profile, vehicle_path)
     with contextlib.ExitStack() as stack:
         if web and save_path is None:
@@ -1523,6 +1767,7 @@ def view(
             else contextlib.nullcontext(None) as rrd_tmp,
             _frame_progress(camera_message_count(reader), "viewing") as progress,
         ):
+            _warn_if_damaged(reader, recording)
             review = view_recording(
                 reader,
                 cfg,
@@ -1538,9 +1783,11 @@ def view(
             click.echo(f"rerun: {save_path}")
         if web:
             assert save_path is not None
-            serve_web(
+            code = serve_web(
                 save_path,
                 web_port=web_port,
                 grpc_port=grpc_port,
                 on_ready=lambda url: click.echo(f"web viewer: {url} (Ctrl-C to stop)"),
             )
+            if code != 0:
+                raise ZsdError(f"the web viewer stopped with exit status {code}")

@@ -12,6 +12,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -506,8 +507,17 @@ def _parse_table(cls: type[_T], table: dict[str, Any], prefix: str) -> _T:
     return cls(**kwargs)
 
 
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,63}")
+
+
 def _validate(cfg: DetectorConfig) -> None:
     """Checks that span several keys."""
+    # The name goes into file names (NAME.P.expected.tsv, results headers): a word, no
+    # dots or slashes, so that it can never name a path elsewhere.
+    if not isinstance(cfg.name, str) or not _NAME.fullmatch(cfg.name):
+        raise ConfigError(
+            f"name = {cfg.name!r}: want 1-64 letters, digits, '_' or '-' (it names files)"
+        )
     for name, prof in cfg.roi.profiles.items():
         key = f"roi.profiles.{name}"
         if prof.top >= prof.bottom:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
+import math
 import re
 
 from zsd_replay.errors import ZsdError
@@ -11,6 +12,7 @@ __all__ = ["parse_time"]
 
 _CLOCK = re.compile(r"^(\d{1,2}):(\d{2})(?::(\d{2}(?:\.\d+)?))?$")
 _NS = 1_000_000_000
+_MAX_SECONDS = 1e9  # 31 years into a recording: beyond any, and within a log time's range
 
 
 def parse_time(text: str, recording_start: int) -> int:
@@ -23,7 +25,10 @@ def parse_time(text: str, recording_start: int) -> int:
     s = text.strip()
     try:
         if s.endswith("ns"):
-            return int(s[:-2])
+            ns = int(s[:-2])
+            if not 0 <= ns < 2**63:
+                raise ValueError(s)  # an MCAP log time is unsigned 64-bit, ours under 2^63
+            return ns
         clock = _CLOCK.match(s)
         if clock:
             hours, minutes = int(clock.group(1)), int(clock.group(2))
@@ -41,6 +46,8 @@ def parse_time(text: str, recording_start: int) -> int:
             f"time {text!r}: expected seconds into the recording (12.5), HH:MM[:SS] UTC, "
             "or an absolute log time such as 1781000032480000000ns"
         ) from err
+    if not math.isfinite(value) or value > _MAX_SECONDS:
+        raise ZsdError(f"time {text!r}: must be a number of seconds up to {_MAX_SECONDS:g}")
     if value < 0:
         raise ZsdError(f"time {text!r}: must not be negative")
     return recording_start + round(value * _NS)

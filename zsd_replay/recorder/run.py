@@ -55,6 +55,11 @@ class RecordOptions:
     def __post_init__(self) -> None:
         if self.can_interface is not None and self.can_channel is None:
             raise ConfigError("--can-interface needs --can-channel")
+        if self.can_channel is not None and self.can_interface is None:
+            # Without an interface no bus is opened: a recording with no CAN, said nowhere.
+            raise ConfigError(
+                "--can-channel needs --can-interface (socketcan, pcan, kvaser, vector, virtual...)"
+            )
         if self.simulate_ecu_kmh is not None and self.can_interface != "virtual":
             raise ConfigError("--simulate-ecu-kmh needs --can-interface virtual")
 

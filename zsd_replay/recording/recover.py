@@ -152,17 +152,18 @@ def describe_loss(report: RecoverReport) -> str:
     return "lost: " + "; ".join(parts)
 
 
-def require_intact(report: ReadReport, source: str, what: str) -> None:
+def require_intact(report: ReadReport, source: str, what: str | None) -> None:
     """Raise ``RecordingError`` when ``source`` lost data; ``what`` names the command.
 
     A damaged input would give results that look complete; the caller asks to go on
-    explicitly (``--allow-damaged``) or recovers the file first.
+    explicitly (``--allow-damaged``, for the command ``what``) or recovers the file first
+    (``what`` None: the command has no such flag).
     """
     if not report.data_lost:
         return
     first = report.problems[0] if report.problems else "data lost"
     more = f" (and {len(report.problems) - 1} more problems)" if len(report.problems) > 1 else ""
+    then = f", or {what} --allow-damaged to use what is readable" if what is not None else " first"
     raise RecordingError(
-        f"{source}: the recording is damaged: {first}{more}; `zsd-replay recover` it, or {what} "
-        "--allow-damaged to use what is readable"
+        f"{source}: the recording is damaged: {first}{more}; `zsd-replay recover` it{then}"
     )

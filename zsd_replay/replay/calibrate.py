@@ -28,7 +28,7 @@ file (``RoiProfile.mask``), so the dynamic ROI's profiles all leave it out.
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,7 +43,7 @@ from zsd_replay.errors import ConfigError, ZsdError
 from zsd_replay.recording import RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.records import present
-from zsd_replay.replay.engine import decode_image, replay_steps
+from zsd_replay.replay.engine import FrameStep, decode_image, replay_steps
 from zsd_replay.replay.toml_edit import loads_edited, rounded, section_end, section_name
 
 __all__ = [
@@ -222,6 +222,7 @@ def calibrate_recording(
     min_speed_kmh: float = 5.0,
     min_pairs: int = 100,
     cells: StillCells | None = None,
+    on_frame: Callable[[FrameStep], None] | None = None,
 ) -> Calibration:
     """Learn the vehicle's mask from ``reader``'s drive; too little motion is an error.
 
@@ -234,6 +235,8 @@ def calibrate_recording(
     basis = "can_speed" if present(reader, t.VEHICLE_SPEED) else "detector"
     for step in replay_steps(reader, config):
         frames += 1
+        if on_frame is not None:
+            on_frame(step)
         gray = decode_image(step.jpeg, gray=True)
         if gray is None:
             continue

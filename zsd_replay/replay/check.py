@@ -19,6 +19,7 @@ from zsd_replay.atomic import write_text
 from zsd_replay.config import PROFILES, DetectorConfig, load_profile
 from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.recording.open import camera_message_count
+from zsd_replay.recording.recover import require_intact
 from zsd_replay.replay.engine import FrameStep
 from zsd_replay.replay.regression import (
     ExpectedOutput,
@@ -199,6 +200,9 @@ def _check_one(
     target = expected_path(recording, cfg.name)
     expected = read_expected(target)
     with open_input(recording, topic_map=topic_map) as reader:  # a ROS bag too
+        # A damaged recording gives results that look complete, and --update would write
+        # them over good expected outputs: it is an error of its own, never compared.
+        require_intact(reader.report, str(recording), None)
         label = f"{recording.name} [{cfg.name}]"
         with progress(camera_message_count(reader), label) as on_frame:
             report = run_replay(reader, cfg, keep_results=True, on_frame=on_frame)

@@ -49,6 +49,7 @@ import copy
 import math
 import re
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -61,7 +62,7 @@ from zsd_replay.recording import RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.records import present
 from zsd_replay.replay.calibrate import CalibrationError
-from zsd_replay.replay.engine import replay_steps
+from zsd_replay.replay.engine import FrameStep, replay_steps
 from zsd_replay.replay.toml_edit import loads_edited, rounded, section_end, section_name
 
 __all__ = [
@@ -227,6 +228,7 @@ def measure_sensitivity(
     band_kmh: tuple[float, float] = BAND_KMH,
     quantile: float = QUANTILE,
     min_frames: int = MIN_FRAMES,
+    on_frame: Callable[[FrameStep], None] | None = None,
 ) -> Sensitivity:
     """The camera's px per km/h over ``reader``'s drive, run with ``config``.
 
@@ -244,6 +246,8 @@ def measure_sensitivity(
     scales: list[float] = []
     for step in replay_steps(reader, config):
         frames += 1
+        if on_frame is not None:
+            on_frame(step)
         r = step.result
         th = r.thresholds
         mean_ref = None
@@ -351,7 +355,10 @@ def _check(text: str, before: dict[str, Any], keys: dict[str, Any]) -> None:
 
 
 def calibrate_sensitivity(
-    reader: RecordingReader, text: str, output: Path
+    reader: RecordingReader,
+    text: str,
+    output: Path,
+    on_frame: Callable[[FrameStep], None] | None = None,
 ) -> tuple[str, Sensitivity]:
     """``text`` (a vehicle file, its mask learned) with the sensitivity learned from ``reader``.
 
@@ -368,7 +375,7 @@ def calibrate_sensitivity(
     table = tomllib.loads(text)
     base = parse_vehicle(without_calibrated_keys(table), source=str(output), base_dir=output.parent)
     profile_px = base.detector.decision.mean_threshold_px
-    found = measure_sensitivity(reader, base.detector, profile_px=profile_px)
+    found = measure_sensitivity(reader, base.detector, profile_px=profile_px, on_frame=on_frame)
     # What the file already says stays when it is the stricter: a calibration (on another
     # drive, or after a person set the keys by hand) may lower the threshold, never raise it.
     current = parse_vehicle(table, source=str(output), base_dir=output.parent).detector.decision

@@ -1,0 +1,208 @@
+"""What the command line does with a mistake: one line, nothing of the user's lost."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from zsd_replay.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "recordings" / "static_osd.mcap"
+
+
+def run(*args: str) -> tuple[int, str, str]:
+    result = CliRunner().invoke(main, list(args))
+    return result.exit_code, result.stdout, result.stderr
+
+
+@pytest.fixture
+def sample(tmp_path: Path) -> Path:
+    path = tmp_path / "rec.mcap"
+    shutil.copyfile(SAMPLE, path)
+    return path
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["replay", "{rec}", "-o", "{rec}"],
+        ["replay", "{rec}", "--jsonl", "{rec}"],
+        ["view", "{rec}", "--save", "{rec}"],
+        ["check", "{rec}", "--junit", "{rec}"],
+        ["import", "{rec}", "-o", "{rec}"],
+    ],
+    ids=["replay-o", "replay-jsonl", "view-save", "check-junit", "import-o"],
+)
+def test_an_output_that_is_the_input_is_refused_and_the_input_kept(sample: Path, args) -> None:
+    before = sample.read_bytes()
+    code, _out, err = run(*(a.format(rec=sample) for a in args))
+    assert code == 1
+    assert err.count("\n") == 1 and "would destroy the input" in err
+    assert sample.read_bytes() == before
+
+
+def test_the_same_input_under_another_name_is_still_the_input(sample: Path) -> None:
+    link = sample.with_name("link.mcap")
+    link.symlink_to(sample)
+    before = sample.read_bytes()
+    code, _, err = run("replay", str(sample), "-o", str(link))
+    assert code == 1 and "would destroy the input" in err
+    assert sample.read_bytes() == before
+
+
+def test_an_expected_output_given_as_the_junit_file_is_refused(tmp_path: Path) -> None:
+    for f in ROOT.joinpath("recordings").glob("static_osd.*"):
+        shutil.copyfile(f, tmp_path / f.name)
+    expected = tmp_path / "static_osd.default.expected.tsv"
+    before = expected.read_bytes()
+    code, _, err = run("check", str(tmp_path / "static_osd.mcap"), "--junit", str(expected))
+    assert code == 1 and "would destroy the input" in err
+    assert expected.read_bytes() == before
+
+
+def test_one_file_given_as_two_outputs_is_refused(sample: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code, _, err = run("replay", str(sample), "-o", str(out), "--jsonl", str(out))
+    assert code == 1 and "given as two outputs" in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "1e400", "-1", "99999999999999999999ns"])
+def test_a_time_out_of_range_is_one_line(sample: Path, value: str) -> None:
+    code, _, err = run("replay", str(sample), "--start", value)
+    assert code == 1
+    assert err.startswith(f"zsd-replay: error: time {value!r}") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["info"],
+        ["synth", "static", "-o", "x.mcap", "--size", "704"],
+        ["replay", "x.mcap", "--rate", "nan"],
+        ["bench-recorder", "--fps", "nan"],
+        ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "1e12"],
+        ["no-such-command"],
+    ],
+)
+def test_a_bad_option_or_argument_is_one_line_with_exit_status_2(args) -> None:
+    code, out, err = run(*args)
+    assert code == 2
+    assert out == ""
+    assert err.startswith("zsd-replay: error: ") and err.count("\n") == 1
+    assert "--help" in err
+
+
+def test_help_and_version_still_exit_0() -> None:
+    assert run("--version")[0] == 0
+    code, out, _ = run("replay", "--help")
+    assert code == 0 and out.startswith("Usage: ")
+
+
+def test_a_config_name_that_is_no_word_is_refused(tmp_path: Path, sample: Path) -> None:
+    # The name goes into the expected output's file name: a path in it escaped the folder.
+    text = (ROOT / "configs" / "default.toml").read_text("utf-8")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace('name = "default"', 'name = "/../../pwned"', 1), "utf-8")
+    code, _, err = run("check", str(sample), "--config", str(bad))
+    assert code == 1 and "name = '/../../pwned'" in err and err.count("\n") == 1
+
+
+@pytest.fixture
+def torn(tmp_path: Path) -> Path:
+    """static_osd cut inside its last chunk, with its expected outputs beside it."""
+    for f in ROOT.joinpath("recordings").glob("static_osd.*"):
+        shutil.copyfile(f, tmp_path / f.name)
+    path = tmp_path / "static_osd.mcap"
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * 0.9)])
+    return path
+
+
+def test_check_update_refuses_a_damaged_recording_and_keeps_its_expected_outputs(
+    torn: Path,
+) -> None:
+    expected = sorted(torn.parent.glob("*.expected.tsv"))
+    before = [e.read_bytes() for e in expected]
+    code, out, err = run("check", "--update", str(torn))
+    assert code == 1 and "the recording is damaged" in out + err
+    assert [e.read_bytes() for e in expected] == before
+
+
+@pytest.mark.parametrize("command", ["eval", "calibrate"])
+def test_eval_and_calibrate_refuse_a_damaged_recording(torn: Path, command: str) -> None:
+    extra = ["-o", str(torn.with_name("v.toml"))] if command == "calibrate" else []
+    code, _, err = run(command, str(torn), *extra)
+    assert code == 1 and "the recording is damaged" in err and err.count("\n") == 1
+    assert not torn.with_name("v.toml").exists()
+
+
+def test_events_says_a_recording_is_damaged_and_shows_what_is_readable(torn: Path) -> None:
+    code, out, err = run("events", str(torn))
+    assert code == 0
+    assert "damaged, showing what is readable" in err
+    assert "frames" in out
+
+
+@pytest.mark.parametrize(
+    ("window", "says"),
+    [
+        (["--start", "100"], "after the recording's end"),
+        (["--start", "1", "--end", "0.5"], "is not after --start"),
+        (["--end", "0"], "at or before the recording's start"),
+    ],
+)
+@pytest.mark.parametrize("command", ["replay", "events"])
+def test_a_window_with_no_frame_in_it_is_an_error_not_an_empty_success(
+    sample: Path, command: str, window: list[str], says: str
+) -> None:
+    code, _out, err = run(command, str(sample), *window)
+    assert code == 1 and says in err and err.count("\n") == 1
+
+
+def test_a_can_log_of_which_not_one_frame_reads_is_said(tmp_path: Path) -> None:
+    video = ROOT / "tests" / "data" / "dashcam_highway_1280x720.mp4"
+    log = tmp_path / "wrong.asc"
+    log.write_text("this is no ASC log at all\n", "utf-8")
+    code, out, err = run("import", str(video), "--can", str(log), "-o", str(tmp_path / "o.mcap"))
+    assert code == 0 and "0 CAN frames" in out
+    assert "not one CAN frame could be read" in err
+
+
+def test_view_web_on_a_port_in_use_is_refused_before_replaying(sample: Path) -> None:
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        code, out, err = run("view", str(sample), "--web", "--web-port", str(port))
+    assert code == 1 and f"127.0.0.1:{port} is in use" in err
+    assert out == ""
+
+
+def test_eval_of_recordings_without_labels_is_an_error_not_a_table_of_zeros(
+    tmp_path: Path,
+) -> None:
+    from tests.framegen import clip
+    from tests.recgen import write_recording
+
+    rec = write_recording(tmp_path / "plain.mcap", clip(lambda i: (0.0, 0.0), frames=8))
+    code, out, err = run("eval", str(rec), "--profile", "default")
+    assert code == 1 and "no labelled recording among the 1 given" in err
+    assert out == ""
+
+
+def test_replay_jsonl_dash_is_stdout_with_the_report_on_stderr(sample: Path, tmp_path) -> None:
+    import json
+
+    code, out, err = run("replay", str(sample), "--jsonl", "-")
+    assert code == 0
+    frames = [json.loads(line) for line in out.splitlines()]
+    assert frames and all("state" in f for f in frames)
+    assert "digest" in err
+    assert not Path("-").exists()
