@@ -206,3 +206,27 @@ def test_replay_jsonl_dash_is_stdout_with_the_report_on_stderr(sample: Path, tmp
     assert frames and all("state" in f for f in frames)
     assert "digest" in err
     assert not Path("-").exists()
+
+
+def test_sigterm_unwinds_like_ctrl_c_and_leaves_no_partial_output(sample: Path, tmp_path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out.mcap"
+    exe = Path(sys.executable).with_name("zsd-replay")
+    proc = subprocess.Popen(
+        [str(exe), "replay", str(sample), "-o", str(out), "--rate", "1"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 30
+    while not list(tmp_path.glob(".out.mcap.*")) and time.monotonic() < deadline:
+        time.sleep(0.05)  # the output is being written under its temporary name
+    assert list(tmp_path.glob(".out.mcap.*")), "the replay never started writing"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143
+    assert err.strip().splitlines()[-1] == "zsd-replay: terminated"
+    assert list(tmp_path.iterdir()) == [sample]  # no output, no .out.mcap.*.tmp

@@ -5,6 +5,8 @@ from __future__ import annotations
 import glob
 import math
 import os
+import signal
+import threading
 
 # OpenCV and its FFmpeg backend print warnings of their own on a bad file; the CLI reports
 # errors in one line of its own, so they are silenced before cv2 is first imported.
@@ -71,11 +73,22 @@ def handle_errors(func: F) -> F:
         except ZsdError as err:
             click.echo(f"zsd-replay: error: {_one_line(str(err))}", err=True)
             sys.exit(1)
+        except _Terminated:
+            click.echo("zsd-replay: terminated", err=True)
+            sys.exit(143)
         except KeyboardInterrupt:
             click.echo("zsd-replay: interrupted", err=True)
             sys.exit(130)
 
     return wrapper  # type: ignore[return-value]
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so that it unwinds as from Ctrl-C."""
+
+
+def _terminate(_signum: int, _frame: Any) -> None:
+    raise _Terminated
 
 
 class _OneLineErrors(click.Group):
@@ -88,6 +101,11 @@ class _OneLineErrors(click.Group):
     def main(self, *args: Any, **kwargs: Any) -> Any:
         """Run the command line; every error ends in one line and an exit status."""
         kwargs["standalone_mode"] = False
+        if threading.current_thread() is threading.main_thread():
+            # A SIGTERM (a service manager, `timeout`, a CI job cancelled) unwinds as Ctrl-C
+            # does: outputs being written are removed, not left as .NAME.tmp files, and a
+            # server started is stopped. `record` sets its own handlers while it records.
+            signal.signal(signal.SIGTERM, _terminate)
         try:
             code = super().main(*args, **kwargs)
         except click.UsageError as err:
