@@ -230,3 +230,14 @@ def test_sigterm_unwinds_like_ctrl_c_and_leaves_no_partial_output(sample: Path, 
     assert proc.returncode == 143
     assert err.strip().splitlines()[-1] == "zsd-replay: terminated"
     assert list(tmp_path.iterdir()) == [sample]  # no output, no .out.mcap.*.tmp
+
+
+@pytest.mark.parametrize(
+    ("table", "says"),
+    [("garbage,,,\n", "not a batch table"), ("", "not a batch table")],
+)
+def test_report_of_a_table_batch_did_not_write_is_an_error(tmp_path: Path, table, says) -> None:
+    (tmp_path / "batch.csv").write_text(table, "utf-8")
+    code, _, err = run("report", str(tmp_path), "-o", str(tmp_path / "r"))
+    assert code == 1 and says in err
+    assert not (tmp_path / "r").exists()

@@ -123,11 +123,19 @@ def read_batch(batch_dir: Path) -> list[FleetRow]:
     table = batch_dir / CSV_NAME
     try:
         with table.open(encoding="utf-8", newline="") as f:
-            records = list(csv.DictReader(f))
+            reader = csv.DictReader(f)
+            records = list(reader)
+            header = reader.fieldnames or []
     except FileNotFoundError as err:
         raise ZsdError(f"{table}: no batch table (run zsd-replay batch -o {batch_dir})") from err
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise ZsdError(f"{table}: cannot read the batch table: {err}") from err
+    missing = [c for c in ("name", "path", "error") if c not in header]
+    if missing:
+        # Not a table `batch` wrote: an empty report would read as an empty fleet.
+        raise ZsdError(f"{table}: not a batch table: no column {', '.join(missing)}")
+    if not records:
+        raise ZsdError(f"{table}: the batch table has no recordings")
     rows = []
     for rec in records:
         name, path, error = rec.get("name", ""), rec.get("path", ""), rec.get("error", "")
