@@ -241,3 +241,13 @@ def test_report_of_a_table_batch_did_not_write_is_an_error(tmp_path: Path, table
     code, _, err = run("report", str(tmp_path), "-o", str(tmp_path / "r"))
     assert code == 1 and says in err
     assert not (tmp_path / "r").exists()
+
+
+def test_record_with_a_camera_that_cannot_open_leaves_no_empty_folder(tmp_path: Path) -> None:
+    out = tmp_path / "segments"
+    code, _, err = run("record", "--camera", str(tmp_path / "nosuch.mp4"), "-o", str(out))
+    assert code == 1 and "no such file" in err
+    assert not out.exists()
+    out.mkdir()  # a folder that was there before is the user's: it stays
+    code, _, _ = run("record", "--camera", str(tmp_path / "nosuch.mp4"), "-o", str(out))
+    assert code == 1 and out.is_dir()

@@ -8,6 +8,7 @@ skips frames (counted), never recorded ones.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import queue
 import threading
@@ -348,12 +349,19 @@ class Recorder:
         ``RecordingError`` when segments cannot be written.
         """
         cfg = self.config
+        made = not cfg.output_dir.exists()
         try:
             cfg.output_dir.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise RecordingError(f"{cfg.output_dir}: cannot create directory: {err}") from err
         recovered = recover_open_segments(cfg.output_dir)
-        camera = self._open_camera()
+        try:
+            camera = self._open_camera()
+        except BaseException:
+            if made:
+                with contextlib.suppress(OSError):
+                    cfg.output_dir.rmdir()  # made for this run and still empty: not left
+            raise
         self._metadata = RecordingMetadata(
             vehicle_id=cfg.vehicle_id,
             camera_name=cfg.camera_name,
