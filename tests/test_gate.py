@@ -569,6 +569,38 @@ def test_property_hysteresis_never_suppresses_on_motion_or_doubt(
         assert can_allows(sc.speeds, request.log_time, config)
 
 
+@st.composite
+def can_streams(draw: st.DrawFn) -> tuple[list[SpeedSample], list[int]]:
+    """Speeds of two sources over 12 s (valid, invalid, negative, far above the limit) and
+    request times, for a camera that confirms a standstill throughout."""
+    speeds: list[SpeedSample] = []
+    t = 0
+    for _ in range(draw(st.integers(1, 60))):
+        t += draw(st.sampled_from([1, 20 * MS, 100 * MS, 100 * MS, 500 * MS, 1_500 * MS]))
+        value = draw(st.sampled_from([0.0, 0.0, 3.0, -3.0, 9.9, 10.5, -12.0, 30.0, 60.0, None]))
+        speeds.append(SpeedSample(t, value, draw(st.sampled_from(["ccvs1", "obd2", "dbc"]))))
+    requests = sorted(
+        draw(st.lists(st.integers(500 * MS, 12_000 * MS), min_size=1, max_size=30, unique=True))
+    )
+    return speeds, requests
+
+
+@settings(max_examples=300, deadline=None)
+@given(can_streams())
+def test_property_the_can_side_suppresses_exactly_when_the_rule_allows(
+    stream: tuple[list[SpeedSample], list[int]],
+) -> None:
+    """Over a confirmed standstill the gate holds a brake back exactly when the CAN rule,
+    written from scratch (``can_allows``), allows: every source fresh and valid is at or
+    under the limit, one is fresh, and no speed above the limit still vetoes."""
+    speeds, times = stream
+    config = GateConfig()
+    results = [result(t, S) for t in range(0, 12_040 * MS, FRAME)]
+    decisions = run_gate(results, [BrakeRequestEvent(t, "xbr") for t in times], speeds)
+    for t, decision in zip(times, decisions, strict=True):
+        assert decision.suppressed is can_allows(speeds, t, config), (t, decision)
+
+
 # --- the gate as a filter over brake messages: when in doubt, brake ------------------------------
 
 
