@@ -324,3 +324,39 @@ def test_imported_still_scene_is_never_moving_and_reads_frozen_once_the_encoder_
     # While x264 still codes the noise the scene reads standing, as from a live camera.
     assert set(states[WINDOW - 1 : 15]) <= {"static", "vibration"}
     assert {r["reason"] for r in results if not r["valid"]} <= {"warmup", "frozen", "frame_gap"}
+
+
+def test_the_thumb_pre_check_never_hides_a_repeat_the_whole_compare_finds():
+    # Random ROIs (any offset), masks (some keeping no pixel on the 4-px grid) and frames
+    # that differ from the one before in a few pixels, some of them all on the grid: the
+    # health check says frozen exactly when the whole ROI differs in frozen_share or less.
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        h, w = int(rng.integers(24, 80)), int(rng.integers(24, 80))
+        y0, x0 = int(rng.integers(0, 9)), int(rng.integers(0, 9))
+        roi = Roi(x0, y0, int(rng.integers(x0 + 8, w + 1)), int(rng.integers(y0 + 8, h + 1)))
+        prev = rng.integers(0, 256, (h, w), dtype=np.uint8)
+        cur = prev.copy()
+        rh, rw = roi.y1 - roi.y0, roi.x1 - roi.x0
+        mask = None
+        if trial % 3 == 0:
+            mask = np.zeros((rh, rw), np.uint8)
+            mask[(4 - roi.y0 % 4) % 4 + 1 :: 4, :] = 255  # rows off the grid only
+        elif trial % 3 == 1:
+            mask = np.where(rng.random((rh, rw)) < 0.5, 255, 0).astype(np.uint8)
+        on_grid = trial % 2 == 0
+        ys, xs = np.mgrid[roi.y0 : roi.y1, roi.x0 : roi.x1]
+        cells = (ys % 4 == 0) & (xs % 4 == 0) if on_grid else np.ones_like(ys, bool)
+        ys, xs = ys[cells], xs[cells]
+        pick = rng.choice(len(ys), size=min(len(ys), int(rng.integers(0, 6))), replace=False)
+        cur[ys[pick], xs[pick]] ^= 0x80
+        health = CameraHealth(HealthConfig())
+        health.check(prev, roi, 0, mask)
+        verdict = health.check(cur, roi, 40_000_000, mask)
+        crop_a, crop_b = (
+            prev[roi.y0 : roi.y1, roi.x0 : roi.x1],
+            cur[roi.y0 : roi.y1, roi.x0 : roi.x1],
+        )
+        whole = changed_share(crop_a, crop_b, mask) <= HealthConfig().frozen_share
+        if frame_fault(crop_b, mask=mask) is UnknownReason.NONE:
+            assert (verdict.reason is UnknownReason.FROZEN) is whole, trial

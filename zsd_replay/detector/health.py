@@ -87,11 +87,9 @@ NO_EVIDENCE = frozenset(
 
 _PERIODS = 8  # frame intervals the frame period is the median of
 # Every _THUMB-th pixel each way is looked at first; a frame that differs from an earlier
-# one in more than _THUMB_SHARE of those is no repeat of it (a repeat within frozen_share
-# of the whole ROI, at most 2 %, differs there in about as few: 15,000 pixels looked at
-# over a 704 x 576 frame's ROI leave no chance of 5 % among them).
+# one in more of those than a repeat could (see CameraHealth._repeats) is no repeat of it.
 _THUMB = 4
-_THUMB_SHARE = 0.05
+_THUMB_SHARE = 0.05  # never prune below this: a live frame differs in 6-96 % of its pixels
 
 
 @dataclass(frozen=True, slots=True)
@@ -292,24 +290,29 @@ class CameraHealth:
 
         Each frame seen is first compared on every ``_THUMB``-th pixel each way (its
         ``thumb``, 1/16 of the pixels): a live frame differs there in most of them and needs
-        no more; only a near repeat (``_THUMB_SHARE`` changed or less) is compared whole.
+        no more; one that differs there in no more pixels than a repeat could is compared
+        whole, so the pre-check never hides a repeat (nor with a mask that keeps few or none
+        of the pixels looked at).
         """
         share = self.config.frozen_share
         t = _THUMB
         box = (slice(-(-roi.y0 // t), -(-roi.y1 // t)), slice(-(-roi.x0 // t), -(-roi.x1 // t)))
         small = thumb[box]
         small_mask = None
+        looked, kept = small.size, crop.size
         if mask is not None:
             # the ROI's mask on the pixels the thumb keeps: those at multiples of _THUMB
             small_mask = np.ascontiguousarray(mask[(-roi.y0) % t :: t, (-roi.x0) % t :: t])
-            if small_mask.shape != small.shape:
-                small_mask = None  # cannot happen; the whole compare decides then
-        near = max(_THUMB_SHARE, 4.0 * share)
+            looked, kept = cv2.countNonZero(small_mask), cv2.countNonZero(mask)
+        # A frame within `share` of an earlier one over the ROI differs from it in at most
+        # share * kept pixels, so in at most that many of the `looked` at: a bound, not a
+        # guess (16 x share when nothing is masked). Above it, the frame is no repeat.
+        near = max(_THUMB_SHARE, share * kept / looked) if looked else 1.0
         for before, before_thumb in reversed(self._seen):  # the frame before first
             if before.shape != shape:
                 continue
-            if small.size and changed_share(before_thumb[box], small, small_mask) > near:
-                continue  # a live frame: it differs in most of the pixels looked at
+            if near < 1.0 and changed_share(before_thumb[box], small, small_mask) > near:
+                continue  # a live frame: it differs in more of the pixels looked at
             if changed_share(before[roi.y0 : roi.y1, roi.x0 : roi.x1], crop, mask) <= share:
                 return True
         return False
