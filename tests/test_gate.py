@@ -321,6 +321,10 @@ def test_one_source_in_doubt_is_doubt_whatever_another_says() -> None:
         *(SpeedSample(t, 0.0, "obd2") for t in range(0, 1_000 * MS, 100 * MS)),
     ]
     assert _can_verdicts(quiet, [1_500 * MS]) == [GateReason.CONFIRMED_STANDING]
+    # Two DBC messages that carry a speed are two sources: one's doubt is not hidden by
+    # the other's value (both were "dbc" to the join, and the newer one decided).
+    dbc = [SpeedSample(900 * MS, None, "dbc", 0x100), SpeedSample(901 * MS, 0.0, "dbc", 0x200)]
+    assert _can_verdicts(dbc, at) == [GateReason.CAN_UNKNOWN]
     # Two valid sources that disagree: the higher speed counts.
     split = [SpeedSample(900 * MS, 0.0, "ccvs1"), SpeedSample(950 * MS, 12.0, "obd2")]
     assert _can_verdicts(split, at) == [GateReason.CAN_MOVING]

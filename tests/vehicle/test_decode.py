@@ -209,3 +209,30 @@ def test_a_dbc_speed_outside_its_range_is_not_available(speeds_decoder: CanDecod
         _dbc(speeds_decoder.decode(ext(0x18FEF100, data))), timestamp=1, arbitration_id=0x18FEF100
     )
     assert not msg.message.valid
+
+
+@pytest.mark.parametrize(
+    ("name", "unit", "factor"),
+    [
+        ("WheelBasedVehicleSpeed", "km/h", 1.0),
+        ("VehSpd", "kmph", 1.0),
+        ("EgoVehicleSpeed", "m/s", 3.6),
+        ("VEH_SPEED", "mph", 1.609344),
+        ("ForwardVehicleSpeed", "km/h", None),  # the vehicle ahead, not this truck
+        ("LeadVehicleSpeed", "km/h", None),
+        ("ObjVehSpd", "km/h", None),
+        ("VehSpdReq", "km/h", None),  # a request, a command, a threshold, a limit
+        ("VehicleSpeedCommand", "km/h", None),
+        ("VehicleSpeedThreshold", "km/h", None),
+        ("MaxVehicleSpeed", "km/h", None),
+        ("CruiseCtrlSetSpeed", "km/h", None),
+        ("VehicleSpeed", "%", None),  # not a speed's unit
+        ("EngineSpeed", "rpm", None),
+    ],
+)
+def test_which_dbc_signals_are_the_trucks_speed(name: str, unit: str, factor) -> None:
+    from types import SimpleNamespace
+
+    from zsd_replay.vehicle.decode import vehicle_speed_kmh
+
+    assert vehicle_speed_kmh(SimpleNamespace(name=name, unit=unit)) == factor

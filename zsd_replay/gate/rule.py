@@ -365,8 +365,8 @@ class AebGate:
 class CanSpeedGuard:
     """What the gate knows of the CAN speed at a time: the fresh one and the recent highest.
 
-    Feed every speed sample, valid or not, in time order. Each source (CCVS1, OBD-II, a DBC
-    signal) is joined on its own by the one speed join
+    Feed every speed sample, valid or not, in time order. Each source (CCVS1, OBD-II, each
+    DBC message that carries a speed) is joined on its own by the one speed join
     (:class:`~zsd_replay.recording.records.SpeedJoin`: its newest sample, if valid and no
     older than ``speed_stale_ns``), and doubt wins between them:
 
@@ -385,15 +385,17 @@ class CanSpeedGuard:
 
     def __init__(self, config: GateConfig | None = None) -> None:
         self.config = config if config is not None else GateConfig()
-        self._joins: dict[str, SpeedJoin] = {}
+        self._joins: dict[tuple[str, int], SpeedJoin] = {}
         self._recent: deque[tuple[int, float]] = deque()
         self._held: tuple[int, float] | None = None  # (veto until, speed) of the longest hold
 
     def update(self, sample: SpeedSample) -> None:
         """Take the next speed sample."""
-        join = self._joins.get(sample.source)
+        # A DBC's speeds each come in their own frame: each is a source of its own.
+        key = (sample.source, sample.arbitration_id if sample.source == "dbc" else 0)
+        join = self._joins.get(key)
         if join is None:
-            join = self._joins[sample.source] = SpeedJoin(self.config.speed_stale_ns)
+            join = self._joins[key] = SpeedJoin(self.config.speed_stale_ns)
         join.update(sample)
         speed = sample.speed_kmh
         if speed is None or math.isnan(speed):

@@ -71,6 +71,8 @@ class SpeedSample:
     log_time: int
     speed_kmh: float | None
     source: str = "ccvs1"
+    # The CAN frame it came in (0: not known): two DBC speeds are two sources.
+    arbitration_id: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,7 +125,7 @@ Record = SpeedSample | AebSample | XbrSample | LabelRecord | ResultRecord
 
 def _speed(log_time: int, m: Any) -> SpeedSample:
     speed = float(m.speed_kmh) if m.valid else None
-    return SpeedSample(log_time, speed, speed_source_name(int(m.source)))
+    return SpeedSample(log_time, speed, speed_source_name(int(m.source)), int(m.arbitration_id))
 
 
 def _aeb(log_time: int, m: Any) -> AebSample:

@@ -50,9 +50,22 @@ class DbcSignals:
 # the vehicle's (J1939's WheelBasedVehicleSpeed, a car's VehicleSpeed or VehSpd): a fan's,
 # an engine's or a shaft's speed is no speed of the truck, nor is a cruise control's set
 # speed or a limit, and any of them read as a valid 0 km/h would let the gate hold a brake.
-_SPEED_UNITS = {"km/h": 1.0, "kph": 1.0, "kmh": 1.0, "km/hr": 1.0, "m/s": 3.6, "mph": 1.609344}
+_SPEED_UNITS = {
+    "km/h": 1.0,
+    "kph": 1.0,
+    "kmh": 1.0,
+    "kmph": 1.0,
+    "km/hr": 1.0,
+    "m/s": 3.6,
+    "mph": 1.609344,
+}
 _SPEED_NAMES = re.compile(r"veh(icle)?(speed|spd)|wheelbased\w*speed|groundspeed")
-_NOT_SPEED = re.compile(r"set|limit|target|desired|cruise|max|min|relative|diff")
+# Another vehicle's speed (the one ahead, a tracked object) and any set-point, request,
+# command, threshold or limit: none is how fast this truck goes.
+_NOT_SPEED = re.compile(
+    r"set|limit|target|desired|cruise|max|minimum|minspeed|speedmin|relative|diff|req|cmd"
+    r"|command|thresh|forward|lead|preced|ahead|obj|other|front|rear|next"
+)
 
 
 def vehicle_speed_kmh(signal: Any) -> float | None:
