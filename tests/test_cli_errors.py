@@ -87,6 +87,7 @@ def test_a_time_out_of_range_is_one_line(sample: Path, value: str) -> None:
         ["bench-recorder", "--fps", "nan"],
         ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "1e12"],
         ["no-such-command"],
+        ["synth"],  # a missing choice: Click lists the choices over several lines
     ],
 )
 def test_a_bad_option_or_argument_is_one_line_with_exit_status_2(args) -> None:
@@ -101,6 +102,17 @@ def test_help_and_version_still_exit_0() -> None:
     assert run("--version")[0] == 0
     code, out, _ = run("replay", "--help")
     assert code == 0 and out.startswith("Usage: ")
+
+
+def test_the_command_alone_shows_its_help_as_click_does() -> None:
+    import subprocess
+    import sys
+
+    exe = Path(sys.executable).with_name("zsd-replay")  # the console script itself
+    proc = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("Usage: zsd-replay") and "Commands:" in proc.stderr
+    assert "error" not in proc.stderr
 
 
 def test_a_config_name_that_is_no_word_is_refused(tmp_path: Path, sample: Path) -> None:

@@ -108,13 +108,16 @@ class _OneLineErrors(click.Group):
             signal.signal(signal.SIGTERM, _terminate)
         try:
             code = super().main(*args, **kwargs)
+        except click.exceptions.NoArgsIsHelpError as err:
+            click.echo(err.format_message(), err=True)  # `zsd-replay` alone: the help
+            sys.exit(err.exit_code)
         except click.UsageError as err:
             where = err.ctx.command_path if err.ctx is not None else "zsd-replay"
             hint = f"(see '{where} --help')"
-            click.echo(f"zsd-replay: error: {err.format_message()} {hint}", err=True)
+            click.echo(f"zsd-replay: error: {_one_line(err.format_message())} {hint}", err=True)
             sys.exit(err.exit_code)
         except click.ClickException as err:
-            click.echo(f"zsd-replay: error: {err.format_message()}", err=True)
+            click.echo(f"zsd-replay: error: {_one_line(err.format_message())}", err=True)
             sys.exit(err.exit_code)
         except click.Abort:
             click.echo("zsd-replay: interrupted", err=True)
@@ -144,9 +147,9 @@ def _same_file(a: Path, b: Path) -> bool:
     try:
         if a.exists() and b.exists():
             return os.path.samefile(a, b)
-    except OSError:
-        pass
-    return a.resolve() == b.resolve()
+        return a.resolve() == b.resolve()
+    except (OSError, RuntimeError):  # a symlink loop (RuntimeError before Python 3.13)
+        return os.path.abspath(a) == os.path.abspath(b)
 
 
 def _keep_inputs(inputs: Iterable[Path | None], outputs: Iterable[Path | None]) -> None:
