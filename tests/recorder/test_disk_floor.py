@@ -38,11 +38,29 @@ def test_the_default_floor_deletes_and_says_so(tmp_path: Path) -> None:
         return floor - 150_000 + sum(100_000 for p in old if not p.exists())
 
     result = _run(RecorderConfig(tmp_path, duration_s=0.4), free_bytes=free_bytes)
-    assert [p for p in old if not p.exists()] == old[:2]
+    # Two make the floor; the third makes room for the open segment to grow as large.
+    assert [p for p in old if not p.exists()] == old
     guard = [s for s in _statuses(result.segments) if s.kind == Kind.KIND_DISK_GUARD_DELETED]
     assert guard and old[0].name in guard[0].message
     started = [s.message for s in _statuses(result.segments) if s.kind == Kind.KIND_STARTED]
     assert any("disk floor" in m for m in started)
+
+
+def test_the_guard_keeps_room_for_the_open_segment_to_grow(tmp_path: Path) -> None:
+    # A floor of 150 KB under 1.2 MB segments: at the floor, the open segment alone filled
+    # the disk and the recorder stopped on ENOSPC (found by an audit on a 3 MB tmpfs).
+    old = [_old_segment(tmp_path, 1_000_000_000 + i, i, 1_200_000, event=False) for i in range(4)]
+    free = {"bytes": 200_000}
+
+    def free_bytes(directory: Path) -> int:
+        return free["bytes"] + sum(1_200_000 for p in old if not p.exists())
+
+    guard = DiskGuard(tmp_path, 150_000, free_bytes=free_bytes)
+    assert 1_200_000 <= guard.reserve_bytes() < 1_210_000  # the newest segments' largest
+    deleted = guard.enforce()
+    assert deleted == old[:1]  # 200 KB + 1.2 MB free: the floor and a whole segment's room
+    free["bytes"] = 1_400_000
+    assert guard.enforce() == []
 
 
 @pytest.fixture

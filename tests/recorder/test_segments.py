@@ -67,7 +67,9 @@ def test_disk_guard_deletes_oldest_non_event_segments(tmp_path: Path) -> None:
     event = _old_segment(tmp_path, 1_000_000_000, 0, mb, event=True)  # the oldest of all
     regular = [_old_segment(tmp_path, 1_000_000_100 + i, i, mb, event=False) for i in range(3)]
     capacity = 10 * mb
-    floor = capacity - int(2.5 * mb)  # needs two of the four old files gone
+    # Two of the four old files must go: the floor, and room for the open segment to grow
+    # as large as the newest closed one (1 MB).
+    floor = capacity - int(3.5 * mb)
 
     def free_bytes(directory: Path) -> int:
         return capacity - sum(p.stat().st_size for p in directory.iterdir())

@@ -9,12 +9,14 @@ skips frames (counted), never recorded ones.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import math
+import os
 import queue
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -289,6 +291,48 @@ class _Reported:
     detector_skipped: int = 0
 
 
+LOCK_NAME = ".zsd-record.lock"
+"""The file in a segments folder that the recorder writing into it holds locked."""
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: Path) -> Iterator[None]:
+    """Hold ``folder``'s lock for the block; a second recorder there is refused in one line.
+
+    Two recorders in one folder would each take the other's open segment for one a crash
+    left and "recover" it from under the writer (found by an audit: the first lost all it
+    wrote after the second started). The lock is an advisory ``flock`` on ``LOCK_NAME``:
+    the kernel drops it when the process dies, so a kill -9 leaves no stale lock behind.
+    """
+    path = folder / LOCK_NAME
+    try:
+        handle = path.open("a+")
+    except OSError as err:
+        raise RecordingError(f"{path}: cannot create the folder's lock: {err}") from err
+    held = False
+    try:
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise RecordingError(
+                f"{folder}: another recorder is writing into it (pid {holder}); "
+                "one folder, one recorder"
+            ) from None
+        held = True
+        handle.seek(0)
+        handle.truncate()
+        handle.write(str(os.getpid()))
+        handle.flush()
+        yield
+    finally:
+        if held:  # a clean run leaves only its segments (a kill leaves the file: harmless)
+            with contextlib.suppress(OSError):
+                path.unlink()
+        handle.close()
+
+
 class Recorder:
     """Records a camera and a CAN bus, synchronized, into MCAP segments under one directory.
 
@@ -354,14 +398,22 @@ class Recorder:
             cfg.output_dir.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise RecordingError(f"{cfg.output_dir}: cannot create directory: {err}") from err
+        with _folder_lock(cfg.output_dir):
+            try:
+                camera = self._open_camera()
+            except BaseException:
+                if made:
+                    with contextlib.suppress(OSError):
+                        (cfg.output_dir / LOCK_NAME).unlink()
+                        cfg.output_dir.rmdir()  # made for this run and still empty: not left
+                raise
+            return self._run_locked(stop, camera)
+
+    def _run_locked(self, stop: threading.Event, camera: Camera) -> RecordResult:
+        """:meth:`run` once the folder is this recorder's and the camera is open."""
+        cfg = self.config
+        # After the lock: a second recorder must not "recover" the first one's open segment.
         recovered = recover_open_segments(cfg.output_dir)
-        try:
-            camera = self._open_camera()
-        except BaseException:
-            if made:
-                with contextlib.suppress(OSError):
-                    cfg.output_dir.rmdir()  # made for this run and still empty: not left
-            raise
         self._metadata = RecordingMetadata(
             vehicle_id=cfg.vehicle_id,
             camera_name=cfg.camera_name,
@@ -372,7 +424,7 @@ class Recorder:
         )
         mode = "snapshot" if cfg.snapshot_mode else "continuous"
         floor = self._guard.min_free_bytes
-        guard = f"disk floor {floor / 2**20:.0f} MiB" if floor else "no disk floor"
+        guard = f"disk floor {floor / 2**20:.2f} MiB" if floor else "no disk floor"
         self._status(Kind.KIND_STARTED, f"recording {camera.name!r} ({mode}, {guard})")
         for seg in recovered:
             self._status(

@@ -122,6 +122,7 @@ def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
 DEFAULT_FLOOR_BYTES = 300 * 1024 * 1024
 """The default disk floor, unless a twentieth of the disk is less (a small SD card)."""
 DEFAULT_FLOOR_SHARE = 0.05
+_RESERVE_FROM = 3  # newest closed segments whose largest sets the room kept for the open one
 
 
 def default_floor_bytes(directory: Path) -> int:
@@ -159,15 +160,37 @@ class DiskGuard:
             self._floor = default_floor_bytes(self.directory)
         return self._floor
 
-    def below_floor(self) -> bool:
-        """Whether free space is under the floor."""
+    def below_floor(self, reserve: int = 0) -> bool:
+        """Whether free space is under the floor (plus ``reserve`` bytes)."""
         floor = self.min_free_bytes
-        return floor > 0 and self._free(self.directory) < floor
+        return floor > 0 and self._free(self.directory) < floor + reserve
+
+    def reserve_bytes(self) -> int:
+        """Room for the segment being written to grow to a whole one.
+
+        The largest of the newest closed segments (``_RESERVE_FROM``): the open one will be
+        about as large. Without it the floor is crossed from above by the open segment
+        alone, whose chunks no deletion can make room for once the disk is full (a 5 %
+        floor of a small card is less than one 60 s segment of 720p).
+        """
+        sizes = []
+        for path in closed_segments(self.directory)[-_RESERVE_FROM:]:
+            try:
+                sizes.append(path.stat().st_size)
+            except OSError:
+                continue
+        return max(sizes, default=0)
 
     def enforce(self, keep: Iterable[Path] = ()) -> list[Path]:
-        """Delete oldest deletable segments until free space is at the floor; return them."""
+        """Delete the oldest deletable segments until the floor is kept; return them.
+
+        Kept with room for the open segment to grow (:meth:`reserve_bytes`).
+        """
         deleted: list[Path] = []
-        if not self.below_floor():
+        if self.min_free_bytes <= 0:
+            return deleted
+        reserve = self.reserve_bytes()
+        if not self.below_floor(reserve):
             return deleted
         keep_set = {p.resolve() for p in keep}
         for path in closed_segments(self.directory):
@@ -175,7 +198,7 @@ class DiskGuard:
                 continue
             path.unlink(missing_ok=True)
             deleted.append(path)
-            if not self.below_floor():
+            if not self.below_floor(reserve):
                 break
         return deleted
 
