@@ -263,3 +263,22 @@ def test_record_with_a_camera_that_cannot_open_leaves_no_empty_folder(tmp_path: 
     out.mkdir()  # a folder that was there before is the user's: it stays
     code, _, _ = run("record", "--camera", str(tmp_path / "nosuch.mp4"), "-o", str(out))
     assert code == 1 and out.is_dir()
+
+
+def test_check_update_with_an_unreadable_recording_exits_1(tmp_path: Path) -> None:
+    # --junit keeps going past it; the run still failed, and CI must say so.
+    for f in ROOT.joinpath("recordings").glob("static_osd.*"):
+        shutil.copyfile(f, tmp_path / f.name)
+    (tmp_path / "broken.mcap").write_bytes(b"not a recording at all")
+    code, out, _ = run("check", str(tmp_path), "--update", "--junit", str(tmp_path / "j.xml"))
+    assert code == 1 and "broken.mcap" in out
+
+
+def test_a_recording_named_with_glob_characters_finds_its_own_expected_outputs(
+    tmp_path: Path,
+) -> None:
+    for f in ROOT.joinpath("recordings").glob("static_osd.*"):
+        shutil.copyfile(f, tmp_path / f.name.replace("static_osd", "osd[1]"))
+    code, out, _ = run("check", str(tmp_path / "osd[1].mcap"))
+    assert code == 0, out
+    assert out.count(": ok") == 2

@@ -221,3 +221,55 @@ def test_ray_batch_gives_the_same_digests_as_the_pool(local_ray, fleet, single_d
     assert sorted(seen) == sorted([*GOOD, *BAD])
     assert report.engine.value == "ray"
     _assert_batch(report.to_json(), outdir, single_digests)
+
+
+def _children() -> list[int]:
+    """The pids of this process's pool workers."""
+    import os
+
+    pids: list[int] = []
+    for task in Path(f"/proc/{os.getpid()}/task").iterdir():
+        for child in (task / "children").read_text().split():
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+            if b"spawn_main" in cmdline:  # a pool worker, not the resource tracker
+                pids.append(int(child))
+    return pids
+
+
+def test_a_killed_pool_worker_costs_no_recording_but_its_own_retry(tmp_path):
+    # kill -9 of one worker broke the pool: every recording running or queued came back
+    # FAILED (BrokenProcessPool), 9 of 12 in the audit. Now those are run again, each in
+    # a pool of its own, and all twelve replay.
+    import os
+    import signal
+
+    folder = tmp_path / "many"
+    folder.mkdir()
+    src = Path(__file__).parents[2] / "recordings" / "static_osd.mcap"
+    for k in range(6):
+        (folder / f"r{k}.mcap").write_bytes(src.read_bytes())
+    paths = collect_recordings([folder])
+    rows: list[BatchRow] = []
+    killed: list[int] = []
+
+    @contextlib.contextmanager
+    def progress(total: int):
+        def seen(row: BatchRow) -> None:
+            rows.append(row)
+            if len(rows) == 1:  # the workers are up and busy: kill one
+                workers = [p for p in _children() if p not in killed]
+                if workers:
+                    os.kill(workers[0], signal.SIGKILL)
+                    killed.append(workers[0])
+
+        yield seen
+
+    report = run_batch(
+        paths, tmp_path / "out", config=load_profile("default"), workers=2, progress=progress
+    )
+    assert killed, "no worker was there to kill"
+    assert len(report.rows) == 6
+    assert [r.error for r in report.rows] == [None] * 6
+    digests = {r.digest for r in report.rows}
+    assert len(digests) == 1  # the same recording six times: one digest
+    assert not list((tmp_path / "out").glob(".*.tmp"))

@@ -16,13 +16,15 @@ from __future__ import annotations
 import contextlib
 import csv
 import enum
+import glob
 import json
 import logging
 import os
 import socket
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -265,20 +267,64 @@ Done = Callable[[BatchRow], None]
 def _run_pool(
     tasks: Sequence[Task], job: ReplayJob, workers: int, done: Done
 ) -> Iterator[tuple[int, BatchRow]]:
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        pending: dict[Future[BatchRow], Task] = {
-            pool.submit(replay_one, path, job): (i, path) for i, path in tasks
-        }
+    """Replay ``tasks`` on a pool of ``workers`` processes, a row as each finishes.
+
+    A worker that dies (killed, or a crash in a native library) breaks the whole pool and
+    every task in it: those tasks are run again, each alone in a pool of its own, so that
+    only the one that kills its worker is a crashed row and the others are replayed. An
+    interrupt (Ctrl-C, SIGTERM) stops the workers at once and removes what the tasks in
+    flight had begun to write.
+    """
+    broken = yield from _pool_round(tasks, job, workers, done, last=False)
+    for task in broken:
+        yield from _pool_round([task], job, 1, done, last=True)
+
+
+def _pool_round(
+    tasks: Sequence[Task], job: ReplayJob, workers: int, done: Done, *, last: bool
+) -> Generator[tuple[int, BatchRow], None, list[Task]]:
+    """One pool over ``tasks``; the tasks a broken pool took down (unless ``last``)."""
+    broken: list[Task] = []
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    pending: dict[Future[BatchRow], Task] = {}
+    try:
+        pending = {pool.submit(replay_one, path, job): (i, path) for i, path in tasks}
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
                 i, path = pending.pop(fut)
                 try:
                     row = fut.result()
+                except BrokenProcessPool as err:
+                    # What a dead worker had begun to write stays behind: not its outputs.
+                    _remove_partial(Path(job.outdir), Path(path).stem)
+                    if not last:
+                        broken.append((i, path))  # maybe only beside the one that died
+                        continue
+                    row = _crashed(path, err)
                 except Exception as err:  # a crashed worker must not stop the batch
                     row = _crashed(path, err)
                 done(row)
                 yield i, row
+    except BaseException:
+        # Interrupted: no task waits for its turn, no worker finishes its recording.
+        workers_now = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in workers_now:
+            with contextlib.suppress(OSError):
+                process.kill()
+        for _, path in pending.values():
+            _remove_partial(Path(job.outdir), Path(path).stem)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return broken
+
+
+def _remove_partial(outdir: Path, name: str) -> None:
+    """A killed task's outputs: the files it had begun (``.NAME.*.tmp``) and any it ended."""
+    for tmp in outdir.glob(f".{glob.escape(name)}.*.tmp"):
+        _remove(tmp)
 
 
 def _reachable(address: str, timeout: float = 5.0) -> None:

@@ -131,7 +131,13 @@ class CheckReport:
 
     @property
     def exit_code(self) -> int:
-        """0 when everything matched or the expected files were updated, else 1."""
+        """0 when everything matched or the expected files were updated, else 1.
+
+        A recording that could not be checked at all (unreadable, damaged) is 1 with
+        ``--update`` too: its expected output was not written, and CI must not go green.
+        """
+        if any(e.message is not None for e in self.entries):
+            return 1
         return 0 if self.update or self.passed else 1
 
     def to_json(self) -> dict[str, Any]:

@@ -10,6 +10,7 @@ frames changed state, which statistics moved beyond ``DEFAULT_TOLERANCES`` and h
 
 from __future__ import annotations
 
+import glob
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -195,7 +196,7 @@ def expected_profiles(recording: Path) -> list[str]:
     """The profiles that have an expected output beside ``recording``, sorted."""
     prefix = recording.stem + "."
     found = []
-    for p in recording.parent.glob(f"{recording.stem}.*{EXPECTED_SUFFIX}"):
+    for p in recording.parent.glob(f"{glob.escape(recording.stem)}.*{EXPECTED_SUFFIX}"):
         middle = p.name[len(prefix) : -len(EXPECTED_SUFFIX)]
         if middle and "." not in middle:
             found.append(middle)
