@@ -75,3 +75,31 @@ def test_signal_and_can_trigger_frame(tmp_path, buses) -> None:
         if m.topic == topics.RECORDER_STATUS and m.message.kind == pb.RecorderStatus.KIND_SNAPSHOT
     ]
     assert Trigger.SIGNAL.value in reasons[0] and Trigger.CAN_FRAME.value in reasons[1]
+
+
+def test_the_seconds_before_a_trigger_are_on_the_disk_at_once(tmp_path) -> None:
+    # The ring was copied into the event segment's open chunk and written at the next tick:
+    # a power cut right after a brake lost the seconds before it. With ticks 5 s apart,
+    # the open segment must hold them as soon as it exists.
+    import shutil
+    import time
+
+    from zsd_replay.recording import RecordingReader
+
+    cfg = RecorderConfig(
+        tmp_path, snapshot_before_s=BEFORE, snapshot_after_s=AFTER, flush_interval_s=5.0
+    )
+    recorder = Recorder(cfg, camera=GeneratedCamera)
+    running = Running(recorder)
+    running.wait_for(lambda: recorder.stats().frames_captured > 20)
+    recorder.trigger_snapshot()
+    deadline = time.monotonic() + 10
+    while not list(tmp_path.glob("*.open")) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    (opened,) = list(tmp_path.glob("*.open"))
+    time.sleep(0.1)
+    copy = tmp_path / "at_the_cut.mcap"
+    shutil.copyfile(opened, copy)  # what a power cut now would leave
+    running.stop()
+    frames = list(RecordingReader(copy.open("rb"), scan=True).messages([topics.CAMERA_IMAGE]))
+    assert len(frames) >= BEFORE * 20 - 2  # the ring: 0.6 s at 20 fps

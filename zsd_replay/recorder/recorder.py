@@ -867,6 +867,11 @@ class _Writer:
         self.window = SnapshotWindow(log_time + self.after_ns, reason)
         for old in items:
             self._write(old)
+        # The seconds before the trigger are the event: on the disk now, not at the next
+        # tick, so that a power cut right after a brake keeps them (an audit lost 2.5 s of
+        # them to a kill 30 ms after the trigger, 3 times in 4).
+        assert self.segment is not None
+        self.segment.flush()
         before, after = self.cfg.snapshot_before_s, self.cfg.snapshot_after_s
         self.rec._status(
             Kind.KIND_SNAPSHOT,
