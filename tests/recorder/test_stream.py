@@ -118,3 +118,69 @@ def test_can_silence_and_recovery_are_recorded(tmp_path: Path, buses) -> None:
     ]
     silent, back = pb.RecorderStatus.KIND_CAN_SILENT, pb.RecorderStatus.KIND_CAN_RECOVERED
     assert silent in kinds and back in kinds and kinds.index(silent) < kinds.index(back)
+
+
+def _mjpeg_server(frames: list[bytes]) -> tuple[socket.socket, int]:
+    """A multipart MJPEG stream on 127.0.0.1 of ``frames`` at 25 fps, over and over."""
+    import threading
+    import time
+
+    server = socket.socket()
+    server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    server.bind(("127.0.0.1", 0))
+    server.listen(2)
+
+    def serve(conn: socket.socket) -> None:
+        try:
+            conn.recv(65536)
+            conn.sendall(
+                b"HTTP/1.0 200 OK\r\nContent-Type: multipart/x-mixed-replace;boundary=f\r\n\r\n"
+            )
+            start = time.monotonic()
+            for i in range(10_000):
+                data = frames[i % len(frames)]
+                head = b"--f\r\nContent-Type: image/jpeg\r\nContent-Length: %d\r\n\r\n" % len(data)
+                conn.sendall(head + data + b"\r\n")
+                time.sleep(max(0.0, start + (i + 1) / 25 - time.monotonic()))
+        except OSError:
+            pass
+        finally:
+            conn.close()
+
+    def accept() -> None:
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            threading.Thread(target=serve, args=(conn,), daemon=True).start()
+
+    threading.Thread(target=accept, daemon=True).start()
+    return server, int(server.getsockname()[1])
+
+
+def test_a_corrupt_frame_in_an_mjpeg_stream_is_a_bad_frame_not_a_lost_camera() -> None:
+    # Every 10th frame is random bytes. It was read as the camera lost: a reconnect each
+    # time (1 s of video with a slow server). Now it is a frame, kept as it came.
+    import cv2
+    import numpy as np
+
+    from tests.framegen import texture
+
+    good = [
+        cv2.imencode(".jpg", np.clip(texture(120, 160, seed=k), 0, 255).astype(np.uint8))[
+            1
+        ].tobytes()
+        for k in range(9)
+    ]
+    garbage = np.random.default_rng(0).integers(0, 256, 3000, dtype=np.uint8).tobytes()
+    server, port = _mjpeg_server([*good, garbage])
+    try:
+        camera = CvCamera(f"http://127.0.0.1:{port}/cam.mjpg", open_timeout_s=5.0)
+        frames = [camera.read() for _ in range(30)]
+        camera.close()
+    finally:
+        server.close()
+    assert all(f is not None for f in frames)
+    bad = [f for f in frames if f is not None and f.jpeg is not None and f.jpeg == garbage]
+    assert len(bad) >= 2

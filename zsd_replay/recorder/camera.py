@@ -124,7 +124,10 @@ class CvCamera:
                 return CameraFrame(None, payload, device_time)
             image = cv2.imdecode(np.frombuffer(payload, np.uint8), cv2.IMREAD_COLOR)
             if image is None:
-                return None
+                # A corrupt frame from a live stream is a bad frame, not a lost camera: kept
+                # as it came (replay and the live detector call it bad_frame), and the
+                # stream goes on. Taken for a loss, each cost a reconnect (1 s of video).
+                return CameraFrame(None, payload, device_time)
             return CameraFrame(np.asarray(image, np.uint8), None, device_time)
         return CameraFrame(np.asarray(data, np.uint8), None, device_time)
 
