@@ -205,6 +205,22 @@ def local_ray():
     assert not ray.is_initialized()
 
 
+def test_the_local_ray_cluster_listens_on_loopback_only(local_ray) -> None:
+    # Ray made 127.0.0.1 into the machine's routable address and listened on every
+    # interface, with no authentication: anyone on the network could submit code.
+    gcs = local_ray.get_runtime_context().gcs_address
+    assert gcs.startswith("127.0.0.1:"), gcs
+    port = int(gcs.rsplit(":", 1)[1])
+    listening = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            if state == "0A" and int(local.rsplit(":", 1)[1], 16) == port:  # LISTEN
+                listening.add(local.rsplit(":", 1)[0])
+    loopback = {"0100007F", "0000000000000000FFFF00000100007F"}
+    assert listening and listening <= loopback, listening
+
+
 @pytest.mark.slow
 def test_ray_batch_gives_the_same_digests_as_the_pool(local_ray, fleet, single_digests, tmp_path):
     outdir = tmp_path / "out"

@@ -348,11 +348,20 @@ def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
     used as it is and left running.
     """
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # never phone home
+    local = address in (None, "", "local")
+    if local:
+        # Ray turns a node address of 127.0.0.1 into the machine's routable one unless it
+        # is told there is no cluster, and then listens on every interface, with no
+        # authentication (found by an audit): told so, every server binds to 127.0.0.1.
+        os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
     try:
         import ray
+        import ray._private.ray_constants as ray_constants
     except ImportError as err:  # pragma: no cover - ray is a dependency
         raise ConfigError(f"engine 'ray': ray is not importable ({err})") from err
     started = False
+    if local and not ray.is_initialized():
+        ray_constants.ENABLE_RAY_CLUSTER = False  # read at call time; ray may be imported
     if not ray.is_initialized():
         quiet: dict[str, Any] = {
             "include_dashboard": False,
@@ -361,7 +370,7 @@ def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
             "configure_logging": True,
         }
         try:
-            if address in (None, "", "local"):
+            if address is None or local:
                 ray.init(num_cpus=workers, _node_ip_address="127.0.0.1", **quiet)
             else:
                 _reachable(address)
