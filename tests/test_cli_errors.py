@@ -282,3 +282,16 @@ def test_a_recording_named_with_glob_characters_finds_its_own_expected_outputs(
     code, out, _ = run("check", str(tmp_path / "osd[1].mcap"))
     assert code == 0, out
     assert out.count(": ok") == 2
+
+
+def test_junit_of_a_recording_named_with_control_characters_parses(tmp_path: Path) -> None:
+    import xml.etree.ElementTree as ET
+
+    (tmp_path / "empty\x01.mcap").write_bytes(b"")
+    (tmp_path / "esc\x1b.mcap").write_bytes(b"not a recording")
+    junit = tmp_path / "j.xml"
+    code, _, _ = run("check", str(tmp_path), "--junit", str(junit))
+    assert code == 1
+    root = ET.parse(junit).getroot()  # raised "not well-formed (invalid token)"
+    files = [c.get("file") for c in root.iter("testcase")]
+    assert any("empty\\x01.mcap" in (f or "") for f in files)

@@ -9,6 +9,7 @@ has no timestamps, so the same check gives the same bytes.
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -77,9 +78,23 @@ def junit_xml(report: CheckReport) -> str:
     root = ET.Element("testsuites", {"name": SUITE_NAME, **counts})
     suite = ET.SubElement(root, "testsuite", {"name": SUITE_NAME, **counts, "skipped": "0"})
     suite.extend(cases)
+    for node in root.iter():
+        # XML 1.0 has no control characters (a file name may hold one): each is written as
+        # its escape, so the file parses and says what the name was.
+        node.attrib = {k: _xml_text(v) for k, v in node.attrib.items()}
+        if node.text:
+            node.text = _xml_text(node.text)
     ET.indent(root)
     body = ET.tostring(root, encoding="unicode")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n"
+
+
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def _xml_text(text: str) -> str:
+    """``text`` with each character XML 1.0 cannot hold written as its Python escape."""
+    return _NOT_XML.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), text)
 
 
 def write_junit(report: CheckReport, path: Path) -> None:
