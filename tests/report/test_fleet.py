@@ -182,3 +182,19 @@ def test_the_moments_worth_a_look_link_every_event_held_back_first(
         page, anchor = link.attrs["href"].split("#")
         rows = parse(fleet["report"] / page).all("tr", id=anchor)
         assert len(rows) == 1 and rows[0].attrs["data-kind"] == tr.attrs["data-kind"]
+
+
+def test_a_recording_without_a_camera_frame_is_a_damaged_row(
+    fleet: dict[str, Path], tmp_path: Path
+) -> None:
+    # It replayed "fine" to 0 frames and sorted last, as the healthiest row of all.
+    batch = tmp_path / "batch"
+    shutil.copytree(fleet["out"], batch)
+    triage = triage_path(batch, "slow")
+    data = json.loads(triage.read_text("utf-8"))
+    data["frames"] = 0
+    triage.write_text(json.dumps(data), "utf-8")
+    report = write_fleet_report(batch, tmp_path / "report")
+    rows = _rows(parse(report.index))
+    assert rows["slow"].attrs["data-damaged"] == "1"
+    assert "no camera frame" in rows["slow"].content()
