@@ -295,3 +295,11 @@ def test_junit_of_a_recording_named_with_control_characters_parses(tmp_path: Pat
     root = ET.parse(junit).getroot()  # raised "not well-formed (invalid token)"
     files = [c.get("file") for c in root.iter("testcase")]
     assert any("empty\\x01.mcap" in (f or "") for f in files)
+
+
+def test_replay_and_events_say_a_recording_was_recovered(torn: Path) -> None:
+    fixed = torn.with_name("fixed.mcap")
+    assert run("recover", str(torn), "-o", str(fixed))[0] == 3
+    for command in ("replay", "events"):
+        code, _, err = run(command, str(fixed))
+        assert code == 0 and "recovered after a loss, not the whole drive" in err

@@ -173,12 +173,29 @@ def _keep_inputs(inputs: Iterable[Path | None], outputs: Iterable[Path | None]) 
 
 
 def _warn_if_damaged(reader: Any, recording: Path) -> None:
-    """Say on stderr that ``recording`` lost data: what follows shows only what is readable."""
+    """Say on stderr that ``recording`` lost data: what follows shows only what is readable.
+
+    A file ``recover`` rewrote is whole again, and says what it lost: said here too.
+    """
     report = reader.report
     if report.data_lost:
         first = report.problems[0] if report.problems else "data lost"
         click.echo(
             f"zsd-replay: warning: {recording}: damaged, showing what is readable: {first}",
+            err=True,
+        )
+    _warn_if_recovered(reader, recording)
+
+
+def _warn_if_recovered(reader: Any, recording: Path) -> None:
+    """Say on stderr that ``recording`` is a file ``recover`` rewrote after a loss."""
+    from zsd_replay.recording.recover import recovered_loss
+
+    lost = recovered_loss(reader) if hasattr(reader, "metadata_records") else None
+    if lost is not None:
+        click.echo(
+            f"zsd-replay: warning: {recording}: recovered after a loss, not the whole drive: "
+            f"{_one_line(lost)}",
             err=True,
         )
 
@@ -513,6 +530,7 @@ def replay(
         options = _window(reader, start, end, camera_topic=None if bag else camera_topic, rate=rate)
         if not allow_damaged:
             require_intact(reader.report, str(recording), "replay")
+        _warn_if_recovered(reader, recording)  # the damage itself is said after the replay
         results = stack.enter_context(atomic_binary(output)) if output else None
         if bag and copy_inputs and results is not None:
             # The bag's own channels join the results once they are whole.

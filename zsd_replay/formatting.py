@@ -103,6 +103,9 @@ def format_info(path: Path, result: RecordingInfo) -> str:
     lines.append(f"file:      {report.bytes_total} bytes, {state}, library {result.library!r}")
     for problem in report.problems:
         lines.append(f"  problem: {problem}")
+    for name, record in result.metadata_records:
+        if name == "zsd_recovered":  # recording.recover.RECOVERED_NAME
+            lines.append(f"  recovered: rewritten after a loss: {record.get('lost', 'data lost')}")
     for name in result.damaged_attachments:
         lines.append(f"  problem: attachment {name!r} is damaged (CRC mismatch)")
     lines.append(

@@ -21,7 +21,7 @@ from mcap.reader import make_reader
 from zsd_replay.cli import main
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordingReader, recover
-from zsd_replay.recording.recover import RecoverOutcome
+from zsd_replay.recording.recover import RECOVERED_NAME, RecoverOutcome
 
 _OPCODES = {
     0x01: "HEADER", 0x02: "FOOTER", 0x03: "SCHEMA", 0x04: "CHANNEL", 0x05: "MESSAGE",
@@ -93,7 +93,10 @@ def _assert_honest(original: Content, outcome: RecoverOutcome, got: Content | No
         return
     # Nothing in the output that the original did not hold, byte for byte.
     assert not got.messages - original.messages
-    assert set(got.metadata) <= set(original.metadata)
+    # but the record saying what was lost, which a file rewritten after a loss carries
+    told = {m for m in got.metadata if m[0] == RECOVERED_NAME}
+    assert set(got.metadata) - told <= set(original.metadata)
+    assert bool(told) is (outcome is not RecoverOutcome.NOTHING_LOST)
     assert set(got.attachments) <= set(original.attachments)
     if outcome is RecoverOutcome.NOTHING_LOST:
         assert got == original

@@ -85,6 +85,32 @@ def test_a_lost_first_chunk_keeps_the_messages_of_the_others_through_the_summary
     assert any("taken from the summary" in n for n in report.read.notes)
 
 
+def test_a_recovered_file_says_what_it_lost_and_commands_say_so(
+    tmp_path: Path, small_chunks_file
+) -> None:
+    # Rewritten whole, it read as complete everywhere: the recorder's restart recovery of
+    # a killed segment left no trace of the loss but one status message (an audit).
+    from zsd_replay.recording.recover import recovered_loss
+
+    data, _ = small_chunks_file
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(_torn_mid_chunk(data))
+    fixed = tmp_path / "fixed.mcap"
+    runner = CliRunner()
+    assert runner.invoke(main, ["recover", str(torn), "-o", str(fixed)]).exit_code == 3
+    reader = RecordingReader(fixed.open("rb"))
+    assert reader.report.complete
+    lost = recovered_loss(reader)
+    assert lost is not None and "torn" in lost
+    info = runner.invoke(main, ["info", str(fixed)])
+    assert "recovered: rewritten after a loss" in info.output
+    whole = tmp_path / "whole.mcap"
+    whole.write_bytes(data)
+    again = tmp_path / "again.mcap"
+    assert runner.invoke(main, ["recover", str(whole), "-o", str(again)]).exit_code == 0
+    assert recovered_loss(RecordingReader(again.open("rb"))) is None  # nothing lost: no mark
+
+
 def test_recover_cli_exit_codes(tmp_path: Path, small_chunks_file) -> None:
     data, _ = small_chunks_file
     whole = tmp_path / "whole.mcap"

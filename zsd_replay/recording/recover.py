@@ -11,7 +11,15 @@ from zsd_replay.errors import RecordingError
 from zsd_replay.recording.reader import ReadReport, RecordingReader
 from zsd_replay.recording.writer import DEFAULT_CHUNK_SIZE
 
-__all__ = ["RecoverOutcome", "RecoverReport", "describe_loss", "recover", "require_intact"]
+__all__ = [
+    "RECOVERED_NAME",
+    "RecoverOutcome",
+    "RecoverReport",
+    "describe_loss",
+    "recover",
+    "recovered_loss",
+    "require_intact",
+]
 
 
 class RecoverOutcome(enum.Enum):
@@ -37,6 +45,18 @@ class RecoverReport:
     channels_written: int
     metadata_written: int
     attachments_written: int
+
+
+RECOVERED_NAME = "zsd_recovered"
+"""The metadata record ``recover`` writes into a file rewritten after a loss: what was lost."""
+
+
+def recovered_loss(reader: RecordingReader) -> str | None:
+    """What a recording rewritten by ``recover`` lost, None for one that was never damaged."""
+    found = [
+        r.get("lost", "data lost") for n, r in reader.metadata_records() if n == RECOVERED_NAME
+    ]
+    return "; ".join(found) if found else None
 
 
 def recover(src: BinaryIO, dst: BinaryIO, *, chunk_size: int = DEFAULT_CHUNK_SIZE) -> RecoverReport:
@@ -105,6 +125,11 @@ def recover(src: BinaryIO, dst: BinaryIO, *, chunk_size: int = DEFAULT_CHUNK_SIZ
             sequence=message.sequence,
         )
         written += 1
+    if report.data_lost:
+        # The rewritten file is whole and would say nothing of what it lost: it says so
+        # itself, for `info` and every command that reads it (RECOVERED_NAME).
+        lost = "; ".join(report.problems) or "data lost"
+        writer.add_metadata(RECOVERED_NAME, {"lost": lost[:4000]})
     writer.finish()  # type: ignore[no-untyped-call]
     if written == 0 and (report.data_lost or not report.data_section_closed):
         outcome = RecoverOutcome.NOTHING_READ
