@@ -26,6 +26,7 @@ from zsd_replay.errors import ZsdError
 from zsd_replay.recording import RecordingReader, RecoverOutcome, recover
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import detector_result_from_proto
+from zsd_replay.recording.recover import RECOVERED_NAME
 from zsd_replay.vehicle import CanDecoder
 from zsd_replay.vehicle.sources import SkippedFrames, read_log
 
@@ -98,8 +99,12 @@ def mcap_target(data: bytes) -> str:
     if report.outcome is not RecoverOutcome.NOTHING_READ:
         got = content(out.getvalue())
         base = _base_content()
-        if got.messages - base.messages or not set(got.metadata) <= set(base.metadata):
+        # The record saying what was lost is recover's own, on every file that lost some.
+        told = {m for m in got.metadata if m[0] == RECOVERED_NAME}
+        if got.messages - base.messages or not set(got.metadata) - told <= set(base.metadata):
             raise AssertionError("recover wrote a message or metadata the input never held")
+        if bool(told) is (report.outcome is RecoverOutcome.NOTHING_LOST):
+            raise AssertionError("recover's record of what was lost is wrong")
         if not set(got.attachments) <= set(base.attachments):
             raise AssertionError("recover wrote an attachment the input never held")
         if report.outcome is RecoverOutcome.NOTHING_LOST and got != base:
