@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tests.recording.conftest import can_and_camera, write_recording
 from tests.recording.test_damage import KINDS, _cases, _recover, content
-from zsd_replay.recording.recover import RecoverOutcome
+from zsd_replay.recording.recover import RECOVERED_NAME, RecoverOutcome
 
 
 def main() -> None:
@@ -44,9 +44,11 @@ def main() -> None:
                     case = data[:at]
                 outcome, got, _ = _recover(case)
                 counts[outcome.name] += 1
+                # recover's own record of what was lost is no metadata passed off as good
+                told = {m for m in got.metadata if m[0] == RECOVERED_NAME} if got else set()
                 if got is not None and (
                     got.messages - original.messages
-                    or not set(got.metadata) <= set(original.metadata)
+                    or not set(got.metadata) - told <= set(original.metadata)
                     or not set(got.attachments) <= set(original.attachments)
                     or (outcome is RecoverOutcome.NOTHING_LOST and got != original)
                 ):
