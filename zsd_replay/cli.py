@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import glob
 import math
 import os
 import signal
@@ -540,13 +539,11 @@ def replay(
                 )
             )
         to_stdout = jsonl_path is not None and str(jsonl_path) == "-"
-        lines = (
-            sys.stdout
-            if to_stdout
-            else stack.enter_context(_open_text(jsonl_path))
-            if jsonl_path
-            else None
-        )
+        lines: TextIO | None = None
+        if to_stdout:
+            lines = sys.stdout
+        elif jsonl_path is not None:
+            lines = stack.enter_context(_open_text(jsonl_path))
         progress = stack.enter_context(
             _frame_progress(camera_message_count(reader, options.camera_topic), "replaying")
         )
@@ -1249,6 +1246,7 @@ def check(
     from zsd_replay.config import load_config
     from zsd_replay.replay.batch import collect_recordings
     from zsd_replay.replay.check import check_recordings
+    from zsd_replay.replay.regression import expected_path, expected_profiles
 
     if junit_path is not None and not junit_path.absolute().parent.is_dir():
         # Said before the check runs, not after minutes of replaying.
@@ -1256,7 +1254,7 @@ def check(
     paths = collect_recordings(recordings or (Path("recordings"),))
     # The recordings and every expected output beside them are inputs (--update rewrites
     # the expected outputs itself, never through --junit or --report).
-    expected = [e for p in paths for e in p.parent.glob(f"{glob.escape(p.stem)}.*.expected.tsv")]
+    expected = [expected_path(p, name) for p in paths for name in expected_profiles(p)]
     _keep_inputs([*paths, *expected, config_path, topic_map], [junit_path, report_dir])
     report = check_recordings(
         paths,
@@ -1787,12 +1785,11 @@ def view(
     from zsd_replay.atomic import atomic_path
     from zsd_replay.recording import camera_message_count
     from zsd_replay.sources.inputs import open_input
-    from zsd_replay.viewer import ViewMode, port_free, serve_web, view_recording
+    from zsd_replay.viewer import ViewMode, require_free_ports, serve_web, view_recording
 
     _keep_inputs([recording, config_path, vehicle_path, topic_map], [save_path])
-    for name, port in (("--web-port", web_port), ("--grpc-port", grpc_port)):
-        if web and not port_free(port):  # said before the replay, not after it
-            raise ZsdError(f"{name} {port}: 127.0.0.1:{port} is in use; choose another port")
+    if web:
+        require_free_ports(web_port, grpc_port)  # said before the replay, not after it
     cfg, gate_config = _setup(config_path, profile, vehicle_path)
     with contextlib.ExitStack() as stack:
         if web and save_path is None:

@@ -606,28 +606,25 @@ def serve_web(
     Runs rerun's own CLI (``rerun FILE --web-viewer --bind 127.0.0.1``): the SDK's
     ``serve_grpc`` cannot choose its bind address and would listen on every interface.
     """
-    for name, port in (("--web-port", web_port), ("--grpc-port", grpc_port)):
-        if not port_free(port):
-            raise ZsdError(f"{name} {port}: 127.0.0.1:{port} is in use; choose another port")
+    require_free_ports(web_port, grpc_port)
     proc = start_web_server(rrd_path, web_port=web_port, grpc_port=grpc_port)
-    # A SIGTERM (a service manager, `timeout`) stops the server as Ctrl-C does, rather
-    # than leave it holding both ports.
-    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         if on_ready is not None:
             on_ready(web_viewer_url(web_port, grpc_port))
         return proc.wait()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM, which the CLI raises as one
         stop_web_server(proc)
         return 0
     finally:
-        signal.signal(signal.SIGTERM, previous)
         if proc.poll() is None:
             stop_web_server(proc)
 
 
-def _interrupt(_signum: int, _frame: Any) -> None:
-    raise KeyboardInterrupt
+def require_free_ports(web_port: int, grpc_port: int) -> None:
+    """Raise ``ZsdError`` in one line when the web viewer's ports are taken on 127.0.0.1."""
+    for name, port in (("--web-port", web_port), ("--grpc-port", grpc_port)):
+        if not port_free(port):
+            raise ZsdError(f"{name} {port}: 127.0.0.1:{port} is in use; choose another port")
 
 
 def port_free(port: int) -> bool:
