@@ -398,16 +398,15 @@ class Recorder:
             cfg.output_dir.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise RecordingError(f"{cfg.output_dir}: cannot create directory: {err}") from err
-        with _folder_lock(cfg.output_dir):
-            try:
+        camera: Camera | None = None
+        try:
+            with _folder_lock(cfg.output_dir):
                 camera = self._open_camera()
-            except BaseException:
-                if made:
-                    with contextlib.suppress(OSError):
-                        (cfg.output_dir / LOCK_NAME).unlink()
-                        cfg.output_dir.rmdir()  # made for this run and still empty: not left
-                raise
-            return self._run_locked(stop, camera)
+                return self._run_locked(stop, camera)
+        finally:
+            if made and camera is None:
+                with contextlib.suppress(OSError):
+                    cfg.output_dir.rmdir()  # made for a run that never began: not left
 
     def _run_locked(self, stop: threading.Event, camera: Camera) -> RecordResult:
         """:meth:`run` once the folder is this recorder's and the camera is open."""
