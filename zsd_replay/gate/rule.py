@@ -411,8 +411,7 @@ class CanSpeedGuard:
         """The fresh, valid speed at ``log_time``, None when none is known or any is in doubt."""
         speeds = []
         for join in self._joins.values():
-            last = join.last
-            if last is None or log_time - last.log_time > join.stale_ns:
+            if join.fresh(log_time) is None:
                 continue  # this source is quiet: it says nothing now
             sample = join.at(log_time)
             if sample is None or sample.speed_kmh is None:

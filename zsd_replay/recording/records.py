@@ -215,17 +215,17 @@ class SpeedJoin:
         """Take the next sample."""
         self._last = sample
 
-    @property
-    def last(self) -> SpeedSample | None:
-        """The newest sample fed, valid or not."""
-        return self._last
+    def fresh(self, log_time: int) -> SpeedSample | None:
+        """The newest sample, valid or not, if no older than ``stale_ns`` at ``log_time``."""
+        last = self._last
+        if last is None or log_time - last.log_time > self.stale_ns:
+            return None
+        return last
 
     def at(self, log_time: int) -> SpeedSample | None:
         """The speed known at ``log_time``: the newest sample if valid and fresh, else None."""
-        last = self._last
+        last = self.fresh(log_time)
         if last is None or last.speed_kmh is None or math.isnan(last.speed_kmh):
-            return None
-        if log_time - last.log_time > self.stale_ns:
             return None
         return last
 
