@@ -8,7 +8,7 @@ import struct
 import zlib
 from array import array
 from collections.abc import Callable, Collection, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, BinaryIO
 
@@ -312,6 +312,43 @@ def _iter_records(data: bytes) -> Iterator[tuple[int, int, int]]:
         pos += 9 + length
 
 
+@dataclass(slots=True)
+class _SummaryRecords:
+    """The records of a summary section, by kind."""
+
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    stats: Statistics | None = None
+    chunk_indexes: list[ChunkIndex] = field(default_factory=list)
+    metadata_indexes: list[MetadataIndex] = field(default_factory=list)
+    attachment_indexes: list[AttachmentIndex] = field(default_factory=list)
+
+    @classmethod
+    def parse(cls, summary: bytes) -> _SummaryRecords | None:
+        """Every record of ``summary``; None when one is torn or does not parse."""
+        out = cls()
+        try:
+            for op, pos, size in _iter_records(summary):
+                body = _body(summary[pos : pos + size])
+                if op == Opcode.SCHEMA:
+                    schema = Schema.read(body)
+                    out.schemas[schema.id] = schema
+                elif op == Opcode.CHANNEL:
+                    channel = Channel.read(body)
+                    out.channels[channel.id] = channel
+                elif op == Opcode.STATISTICS:
+                    out.stats = Statistics.read(body)
+                elif op == Opcode.CHUNK_INDEX:
+                    out.chunk_indexes.append(ChunkIndex.read(body))
+                elif op == Opcode.METADATA_INDEX:
+                    out.metadata_indexes.append(MetadataIndex.read(body))
+                elif op == Opcode.ATTACHMENT_INDEX:
+                    out.attachment_indexes.append(AttachmentIndex.read(body))
+        except (_TornError, McapError, struct.error, UnicodeDecodeError):
+            return None
+        return out
+
+
 class RecordingReader:
     """Reads a recording from a seekable binary stream; never closes it.
 
@@ -428,53 +465,21 @@ class RecordingReader:
     def _summary_definitions(self) -> tuple[dict[int, Schema], dict[int, Channel]]:
         """The schemas and channels of a summary whose CRC matches; empty without one."""
         found = self._summary_bytes()
-        schemas: dict[int, Schema] = {}
-        channels: dict[int, Channel] = {}
         if found is None or not found[1]:
-            return schemas, channels  # no summary, or none a checksum vouches for
-        try:
-            for op, pos, size in _iter_records(found[0]):
-                if op == Opcode.SCHEMA:
-                    schema = Schema.read(_body(found[0][pos : pos + size]))
-                    schemas[schema.id] = schema
-                elif op == Opcode.CHANNEL:
-                    channel = Channel.read(_body(found[0][pos : pos + size]))
-                    channels[channel.id] = channel
-        except (_TornError, McapError, struct.error, UnicodeDecodeError):
-            return {}, {}
-        return schemas, channels
+            return {}, {}  # no summary, or none a checksum vouches for
+        records = _SummaryRecords.parse(found[0])
+        return (records.schemas, records.channels) if records is not None else ({}, {})
 
     def _read_summary(self) -> bool:
         """Load schemas, channels, chunk indexes... from the summary; False when unusable."""
         found = self._summary_bytes()
-        if found is None:
+        records = _SummaryRecords.parse(found[0]) if found is not None else None
+        if records is None:
             return False
-        summary = found[0]
-        schemas: dict[int, Schema] = {}
-        channels: dict[int, Channel] = {}
-        stats: Statistics | None = None
-        chunk_indexes: list[ChunkIndex] = []
-        metadata_indexes: list[MetadataIndex] = []
-        attachment_indexes: list[AttachmentIndex] = []
-        try:
-            for op, pos, size in _iter_records(summary):
-                body = _body(summary[pos : pos + size])
-                if op == Opcode.SCHEMA:
-                    schema = Schema.read(body)
-                    schemas[schema.id] = schema
-                elif op == Opcode.CHANNEL:
-                    channel = Channel.read(body)
-                    channels[channel.id] = channel
-                elif op == Opcode.STATISTICS:
-                    stats = Statistics.read(body)
-                elif op == Opcode.CHUNK_INDEX:
-                    chunk_indexes.append(ChunkIndex.read(body))
-                elif op == Opcode.METADATA_INDEX:
-                    metadata_indexes.append(MetadataIndex.read(body))
-                elif op == Opcode.ATTACHMENT_INDEX:
-                    attachment_indexes.append(AttachmentIndex.read(body))
-        except (_TornError, McapError, struct.error, UnicodeDecodeError):
-            return False
+        schemas, channels, stats = records.schemas, records.channels, records.stats
+        chunk_indexes = records.chunk_indexes
+        metadata_indexes = records.metadata_indexes
+        attachment_indexes = records.attachment_indexes
         if stats is None or (stats.message_count > 0 and not chunk_indexes):
             return False  # no statistics, or unchunked messages: read record by record
         try:
