@@ -322,7 +322,7 @@ def _pool_round(
 
 
 def _remove_partial(outdir: Path, name: str) -> None:
-    """A killed task's outputs: the files it had begun (``.NAME.*.tmp``) and any it ended."""
+    """Remove what a killed task had begun to write: its ``.NAME.*.tmp`` files."""
     for tmp in outdir.glob(f".{glob.escape(name)}.*.tmp"):
         _remove(tmp)
 
@@ -360,8 +360,6 @@ def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
     except ImportError as err:  # pragma: no cover - ray is a dependency
         raise ConfigError(f"engine 'ray': ray is not importable ({err})") from err
     started = False
-    if local and not ray.is_initialized():
-        ray_constants.ENABLE_RAY_CLUSTER = False  # read at call time; ray may be imported
     if not ray.is_initialized():
         quiet: dict[str, Any] = {
             "include_dashboard": False,
@@ -370,11 +368,12 @@ def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
             "configure_logging": True,
         }
         try:
-            if address is None or local:
-                ray.init(num_cpus=workers, _node_ip_address="127.0.0.1", **quiet)
-            else:
+            if address is not None and not local:
                 _reachable(address)
                 ray.init(address=address, **quiet)
+            else:
+                ray_constants.ENABLE_RAY_CLUSTER = False  # read at call time; ray may be imported
+                ray.init(num_cpus=workers, _node_ip_address="127.0.0.1", **quiet)
         except (ConnectionError, RuntimeError, ValueError) as err:
             raise ConfigError(f"ray address {address!r}: cannot connect: {err}") from err
         started = True
