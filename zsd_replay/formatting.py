@@ -95,6 +95,8 @@ def _ns(value: int | None) -> str:
 
 def format_info(path: Path, result: RecordingInfo) -> str:
     """What ``info`` prints of a ``RecordingInfo``."""
+    from zsd_replay.recording.metadata import RECOVERED_NAME
+
     lines = [f"recording: {path}"]
     report = result.report
     state = (
@@ -104,7 +106,7 @@ def format_info(path: Path, result: RecordingInfo) -> str:
     for problem in report.problems:
         lines.append(f"  problem: {problem}")
     for name, record in result.metadata_records:
-        if name == "zsd_recovered":  # recording.recover.RECOVERED_NAME
+        if name == RECOVERED_NAME:
             lines.append(f"  recovered: rewritten after a loss: {record.get('lost', 'data lost')}")
     for name in result.damaged_attachments:
         lines.append(f"  problem: attachment {name!r} is damaged (CRC mismatch)")

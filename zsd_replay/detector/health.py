@@ -52,9 +52,11 @@ through its ring of buffers (V4L2 drivers keep 4 by default, double buffering 2)
 ring of N shows the same pixels every N frames. A ring of 2 or 4 divides the trajectory
 window's four intervals, so the window starts and ends on the same buffer and reads
 standing still, though no frame equals the one just before it. So a frame is compared
-with each of the ``repeat_frames`` frames seen before it (8: every ring up to 8 buffers;
-27 us a compare over a 704 x 576 frame's ROI on one core): a live sensor's noise never
-repeats an earlier frame, a ring of buffers does.
+with each of the ``repeat_frames`` frames seen before it (8: every ring up to 8 buffers):
+a live sensor's noise never repeats an earlier frame, a ring of buffers does. Each
+compare looks at every 4th pixel each way first, and at the whole ROI only for a frame
+that could still be a repeat (27 us a whole compare over a 704 x 576 frame's ROI on one
+core; the check as a whole, eight earlier frames, about 0.25 ms).
 """
 
 from __future__ import annotations

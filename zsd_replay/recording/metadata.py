@@ -13,6 +13,7 @@ __all__ = [
     "CONFIG_ATTACHMENT",
     "FORMAT_VERSION",
     "METADATA_NAME",
+    "RECOVERED_NAME",
     "RecordingMetadata",
     "config_hash",
 ]
@@ -21,6 +22,8 @@ METADATA_NAME = "zsd_replay"
 """Name of the MCAP metadata record written by ``RecordingWriter``."""
 CONFIG_ATTACHMENT = "config.toml"
 """Name of the attachment that holds the configuration in force."""
+RECOVERED_NAME = "zsd_recovered"
+"""The metadata record ``recover`` writes into a file rewritten after a loss: what was lost."""
 FORMAT_VERSION = "2"
 """Version of the recording layout (topics, schemas, metadata keys); 2 seals the metadata."""
 

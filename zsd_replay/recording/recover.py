@@ -8,6 +8,7 @@ from typing import BinaryIO
 
 from zsd_replay import __version__
 from zsd_replay.errors import RecordingError
+from zsd_replay.recording.metadata import RECOVERED_NAME
 from zsd_replay.recording.reader import ReadReport, RecordingReader
 from zsd_replay.recording.writer import DEFAULT_CHUNK_SIZE
 
@@ -45,10 +46,6 @@ class RecoverReport:
     channels_written: int
     metadata_written: int
     attachments_written: int
-
-
-RECOVERED_NAME = "zsd_recovered"
-"""The metadata record ``recover`` writes into a file rewritten after a loss: what was lost."""
 
 
 def recovered_loss(reader: RecordingReader) -> str | None:
