@@ -111,11 +111,16 @@ class CanDecoder:
         self._dbc = dbc
         self._by_id: dict[tuple[bool, int], Any] = {}
         self._by_pgn: dict[int, Any] = {}
+        # Per message, its signals that are the vehicle's speed and their factor to km/h:
+        # found once from the DBC, not again on every frame.
+        self._speeds: dict[str, tuple[tuple[Any, float], ...]] = {}
         if dbc is not None:
             for message in dbc.messages:
                 self._by_id[(bool(message.is_extended_frame), message.frame_id)] = message
                 if message.is_extended_frame:
                     self._by_pgn.setdefault(parse_id(message.frame_id).pgn, message)
+                found = ((sig, vehicle_speed_kmh(sig)) for sig in message.signals)
+                self._speeds[message.name] = tuple((g, f) for g, f in found if f is not None)
 
     def decode(self, msg: can.Message) -> tuple[VehicleRecord, ...]:
         """All records that ``msg`` carries; empty for a frame nothing here knows."""
@@ -159,9 +164,8 @@ class CanDecoder:
             # frame is still recorded, so a wrong frame is skipped rather than fatal.
             return None
         speeds = []
-        for signal in message.signals:
-            factor = vehicle_speed_kmh(signal)
-            if factor is None or signal.name not in values:
+        for signal, factor in self._speeds.get(message.name, ()):
+            if signal.name not in values:
                 continue
             value = values[signal.name]
             lo, hi = signal.minimum, signal.maximum
