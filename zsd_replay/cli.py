@@ -962,6 +962,15 @@ def _can_id(value: str | None) -> int | None:
     show_default=True,
     help="JPEG quality of frames the camera gives decoded (1-100; MJPEG is kept as sent).",
 )
+@click.option(
+    "--camera-wait",
+    type=click.FloatRange(min=0),
+    default=0.0,
+    show_default=True,
+    help="A camera not there at start (one that boots after the recorder): keep trying this "
+    "many seconds, recording CAN meanwhile, then stop with an error; 0: stop at once; inf: "
+    "forever. A camera lost later is always retried.",
+)
 @click.option("--simulate-ecu-kmh", type=float, hidden=True, help="Test aid: ECU sim (virtual).")
 @click.option("--json", "as_json", is_flag=True, help="Print the totals as JSON.")
 @handle_errors
@@ -987,6 +996,7 @@ def record(
     vehicle_id: str | None,
     duration: float | None,
     jpeg_quality: int,
+    camera_wait: float,
     simulate_ecu_kmh: float | None,
     as_json: bool,
 ) -> None:
@@ -1024,6 +1034,7 @@ def record(
         vehicle_id=vehicle_id,
         duration_s=duration,
         jpeg_quality=jpeg_quality,
+        camera_wait_s=camera_wait,
         simulate_ecu_kmh=simulate_ecu_kmh,
     )
     result = run_recorder(options)

@@ -37,6 +37,18 @@ def test_unknown_camera_fails_fast(tmp_path: Path, camera: str) -> None:
     _one_error_line(result, camera)
 
 
+def test_a_camera_still_missing_after_the_wait_is_one_line_and_the_can_is_kept(
+    tmp_path: Path,
+) -> None:
+    result = _cli(
+        "record", "--camera", "/no/such/camera.mp4", "--camera-wait", "1",
+        "--can-interface", "virtual", "--can-channel", "cli-wait", "--simulate-ecu-kmh", "5",
+        "-o", str(tmp_path / "o"),
+    )  # fmt: skip
+    _one_error_line(result, "/no/such/camera.mp4", "for 1 s since the start")
+    assert list((tmp_path / "o").glob("*.mcap"))
+
+
 def test_not_a_video_as_camera(tmp_path: Path) -> None:
     text = tmp_path / "notes.txt"
     text.write_text("not a video\n")

@@ -122,6 +122,9 @@ class RecorderConfig:
     queue_size: int = 4096
     can_silence_s: float = 1.0
     camera_retry_max_s: float = 4.0
+    # At start, how long to keep trying to open a camera that is not there yet (one that
+    # boots later than the recorder), recording CAN meanwhile; 0 gives up at once, inf never.
+    camera_wait_s: float = 0.0
     duration_s: float | None = None
 
     def __post_init__(self) -> None:
@@ -145,6 +148,8 @@ class RecorderConfig:
             raise ConfigError(f"trigger_can_id {self.trigger_can_id!r} is not a CAN identifier")
         if self.duration_s is not None:
             _positive("duration_s", self.duration_s, allow_zero=False)
+        if not self.camera_wait_s >= 0:  # nan too; inf is "forever"
+            raise ConfigError(f"recorder camera_wait_s must be >= 0, got {self.camera_wait_s!r}")
 
     @property
     def snapshot_mode(self) -> bool:
@@ -373,6 +378,7 @@ class Recorder:
         self._speed: tuple[float, str] | None = None
         self._errors: list[BaseException] = []
         self._metadata: RecordingMetadata | None = None
+        self._camera_deadline = math.inf  # a camera not there at start: when to give up
         self._closed: list[Path] = []
         self._deleted: list[Path] = []
 
@@ -389,7 +395,8 @@ class Recorder:
     def run(self, stop: threading.Event) -> RecordResult:
         """Record until ``stop`` is set (or ``duration_s`` passes); close segments cleanly.
 
-        Raises ``SourceError`` when the camera cannot be opened at all at start, and
+        Raises ``SourceError`` when the camera cannot be opened at start (with
+        ``camera_wait_s``: within that long, the CAN recorded meanwhile kept), and
         ``RecordingError`` when segments cannot be written.
         """
         cfg = self.config
@@ -398,33 +405,54 @@ class Recorder:
             cfg.output_dir.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise RecordingError(f"{cfg.output_dir}: cannot create directory: {err}") from err
-        camera: Camera | None = None
+        began = False
         try:
             with _folder_lock(cfg.output_dir):
-                camera = self._open_camera()
-                return self._run_locked(stop, camera)
+                camera: Camera | None = None
+                try:
+                    camera = self._open_camera()
+                except SourceError as err:
+                    if not cfg.camera_wait_s > 0:
+                        raise
+                    missing = str(err)
+                else:
+                    missing = ""
+                began = True
+                return self._run_locked(stop, camera, missing)
         finally:
-            if made and camera is None:
+            if made and not began:
                 with contextlib.suppress(OSError):
                     cfg.output_dir.rmdir()  # made for a run that never began: not left
 
-    def _run_locked(self, stop: threading.Event, camera: Camera) -> RecordResult:
-        """:meth:`run` once the folder is this recorder's and the camera is open."""
+    def _run_locked(
+        self, stop: threading.Event, camera: Camera | None, missing: str = ""
+    ) -> RecordResult:
+        """:meth:`run` once the folder is this recorder's: ``camera`` open, or None and why."""
         cfg = self.config
         # After the lock: a second recorder must not "recover" the first one's open segment.
         recovered = recover_open_segments(cfg.output_dir)
         self._metadata = RecordingMetadata(
             vehicle_id=cfg.vehicle_id,
             camera_name=cfg.camera_name,
-            width=camera.width,
-            height=camera.height,
+            # 0 x 0 (unknown) until a camera not there at start opens: the segments after
+            # that carry its size.
+            width=camera.width if camera is not None else 0,
+            height=camera.height if camera is not None else 0,
             roi_profile=cfg.roi_profile,
             recording_id=f"{cfg.vehicle_id}-{self.clock.anchor_ns}",
         )
         mode = "snapshot" if cfg.snapshot_mode else "continuous"
         floor = self._guard.min_free_bytes
         guard = f"disk floor {floor / 2**20:.2f} MiB" if floor else "no disk floor"
-        self._status(Kind.KIND_STARTED, f"recording {camera.name!r} ({mode}, {guard})")
+        name = camera.name if camera is not None else cfg.camera_name
+        self._status(Kind.KIND_STARTED, f"recording {name!r} ({mode}, {guard})")
+        if camera is None:
+            wait = "ever" if math.isinf(cfg.camera_wait_s) else f" {cfg.camera_wait_s:g} s"
+            self._status(
+                Kind.KIND_CAMERA_LOST,
+                f"{missing}; recording without it and retrying for{wait}",
+            )
+            self._camera_deadline = time.monotonic() + cfg.camera_wait_s
         for seg in recovered:
             self._status(
                 Kind.KIND_STARTED,
@@ -441,7 +469,7 @@ class Recorder:
         for thread in threads:
             thread.start()
         deadline = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
-        while not stop.is_set() and writer.is_alive():
+        while not stop.is_set() and writer.is_alive() and not self._errors:
             remaining = None if deadline is None else deadline - time.monotonic()
             if remaining is not None and remaining <= 0:
                 break
@@ -491,12 +519,27 @@ class Recorder:
             if camera is None:
                 try:
                     camera = self._open_camera()
-                except SourceError:
+                except SourceError as err:
+                    if time.monotonic() > self._camera_deadline:
+                        # Never there since the start, for longer than the recorder waits:
+                        # the run stops, the CAN recorded meanwhile closed and kept.
+                        self._errors.append(
+                            SourceError(f"{err} (for {cfg.camera_wait_s:g} s since the start)")
+                        )
+                        return
                     # Said once by the CAMERA_LOST status; retried with exponential back-off.
                     self._stop.wait(backoff)
                     backoff = min(backoff * 2, cfg.camera_retry_max_s)
                     continue
-                self._status(Kind.KIND_CAMERA_REOPENED, f"camera {camera.name!r} reopened")
+                self._camera_deadline = math.inf  # once open, a lost camera is always retried
+                if self._metadata is not None and self._metadata.width == 0:
+                    # The segments opened from now on carry the size of the camera.
+                    self._metadata = replace(
+                        self._metadata, width=camera.width, height=camera.height
+                    )
+                    self._status(Kind.KIND_CAMERA_REOPENED, f"camera {camera.name!r} opened")
+                else:
+                    self._status(Kind.KIND_CAMERA_REOPENED, f"camera {camera.name!r} reopened")
                 backoff = 0.1
             try:
                 frame = camera.read()

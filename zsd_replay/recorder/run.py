@@ -49,6 +49,8 @@ class RecordOptions:
     vehicle_id: str = "vehicle"
     duration_s: float | None = None
     jpeg_quality: int = 85
+    camera_wait_s: float = 0.0
+    """At start, keep trying a camera that is not there this long (inf: forever)."""
     simulate_ecu_kmh: float | None = None
     """Run a simulated truck ECU at this speed on the same virtual bus (tests, benchmarks)."""
 
@@ -83,6 +85,7 @@ class RecordOptions:
             can_channel=self.can_channel or "",
             config_toml=config_to_toml(self.config),
             duration_s=self.duration_s,
+            camera_wait_s=self.camera_wait_s,
         )
 
 
