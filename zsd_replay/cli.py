@@ -1267,6 +1267,8 @@ def check(
     # the expected outputs itself, never through --junit or --report).
     expected = [expected_path(p, name) for p in paths for name in expected_profiles(p)]
     _keep_inputs([*paths, *expected, config_path, topic_map], [junit_path, report_dir])
+    if not profiles and config_path is None and not update:
+        _warn_unchecked_profiles(paths)
     report = check_recordings(
         paths,
         profiles=profiles,
@@ -1288,6 +1290,29 @@ def check(
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))
     sys.exit(report.exit_code)
+
+
+def _warn_unchecked_profiles(paths: Sequence[Path]) -> None:
+    """Say which shipped profile a recording with expected outputs is not checked with.
+
+    A recording is checked with the profiles that have an expected output beside it: one
+    deleted by mistake would silently drop that profile from the check.
+    """
+    from zsd_replay.config import PROFILES
+    from zsd_replay.replay.regression import expected_path, expected_profiles
+
+    for path in paths:
+        have = set(expected_profiles(path))
+        if not have & set(PROFILES):
+            continue  # no expected output at all: check reports it missing
+        for name in PROFILES:
+            if name not in have:
+                click.echo(
+                    f"zsd-replay: warning: {path}: not checked with profile {name!r}: no "
+                    f"{expected_path(path, name).name} (check --update --profile {name} "
+                    "writes it)",
+                    err=True,
+                )
 
 
 @contextlib.contextmanager

@@ -295,6 +295,19 @@ def test_a_missing_expected_output_fails(recs):
     assert "no expected output" in result.output
 
 
+def test_a_profile_whose_expected_output_was_deleted_is_said_not_checked(recs):
+    """Checked with the profiles that have an expected output, a recording whose paper file
+    was deleted passes on default, and stderr names the profile left out and its file."""
+    expected_path(recs / "stop.mcap", "paper").unlink()
+    result = CliRunner().invoke(main, ["check", str(recs)])
+    assert result.exit_code == 0, result.output
+    assert "stop.mcap [default]: ok" in result.stdout and "[paper]" not in result.stdout
+    assert "not checked with profile 'paper': no stop.paper.expected.tsv" in result.stderr
+    # asked for one profile only, nothing is said about the other
+    quiet = CliRunner().invoke(main, ["check", str(recs), "--profile", "default"])
+    assert quiet.exit_code == 0 and "not checked" not in quiet.stderr
+
+
 def test_a_shorter_replay_lists_the_missing_frames(recs):
     path = expected_path(recs / "stop.mcap", "default")
     expected = parse_expected(path.read_text(encoding="utf-8"), source=str(path))
