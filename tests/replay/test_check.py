@@ -164,3 +164,11 @@ def test_collect_recordings_rejects_a_missing_root_and_an_empty_folder(tmp_path)
         collect_recordings([tmp_path / "nope"])
     with pytest.raises(ZsdError, match=r"^no \.mcap recordings in "):
         collect_recordings([tmp_path])
+
+
+def test_a_recording_named_twice_is_collected_once_where_it_first_came(tmp_path) -> None:
+    for name in ("a", "b", "c"):
+        (tmp_path / f"{name}.mcap").write_bytes(b"")
+    a, b, c = (tmp_path / f"{n}.mcap" for n in "abc")
+    got = collect_recordings([b, tmp_path, tmp_path / "." / "b.mcap", a])
+    assert got == [b, a, c]

@@ -520,12 +520,17 @@ def batch_replay(
 def collect_recordings(roots: Sequence[Path]) -> list[Path]:
     """The ``.mcap`` recordings under ``roots`` (files, or directories giving their own).
 
-    A root that does not exist, or roots holding no recording at all, is a ``ZsdError``.
+    A root that does not exist, or roots holding no recording at all, is a ``ZsdError``. A
+    recording named twice (a folder and a file in it, or one path given twice) is taken
+    once, where it first came: replayed twice, its outputs would be written twice over.
     """
     for root in roots:
         if not root.exists():
             raise ZsdError(f"{root}: no such file or directory")
-    paths = find_recordings(roots)
+    first: dict[Path, Path] = {}
+    for path in find_recordings(roots):
+        first.setdefault(path.resolve(), path)
+    paths = list(first.values())
     if not paths:
         raise ZsdError(f"no .mcap recordings in {', '.join(str(r) for r in roots)}")
     return paths
