@@ -230,6 +230,15 @@ def _setup(
     return chosen.detector, chosen.gate
 
 
+def _setup_args(config: Path | None, vehicle: Path | None) -> tuple[str, ...]:
+    """The options that give another command the setup of ``_setup`` (a profile is not one)."""
+    if vehicle is not None:
+        return ("--vehicle", str(vehicle))
+    if config is not None:
+        return ("--config", str(config))
+    return ()
+
+
 class _LazyChoice(click.Choice[str]):
     """A ``click.Choice`` whose choices are looked up when first needed, not at start-up."""
 
@@ -1434,7 +1443,12 @@ def batch(
         from zsd_replay.report.fleet import write_fleet_report
 
         fleet = write_fleet_report(
-            outdir, report_dir, cuts=cuts, config=cfg, gate_config=gate_config
+            outdir,
+            report_dir,
+            cuts=cuts,
+            config=cfg,
+            gate_config=gate_config,
+            setup=_setup_args(config_path, vehicle_path),
         )
         for problem in fleet.cut_errors:
             click.echo(f"zsd-replay: cut failed: {problem}", err=True)
@@ -1453,18 +1467,34 @@ def batch(
 )
 @click.option("--cuts", is_flag=True, help="Also write an .rrd of each event (replays its window).")
 @_config_option
+@_vehicle_option
 @handle_errors
-def report_command(batch_dir: Path, outdir: Path, cuts: bool, config_path: Path | None) -> None:
+def report_command(
+    batch_dir: Path,
+    outdir: Path,
+    cuts: bool,
+    config_path: Path | None,
+    vehicle_path: Path | None,
+) -> None:
     """The fleet's HTML triage report of a batch already run into BATCH_DIR (no replay).
 
     Reads BATCH_DIR/batch.csv and each NAME.triage.json; --cuts replays each event's window
-    with the profile the batch ran with (its name in the triage), or with --config FILE.
+    with the profile the batch ran with (its name in the triage), or with --config FILE or
+    --vehicle FILE (give the batch's). The view commands shown carry the same option.
     """
-    from zsd_replay.config import load_config
     from zsd_replay.report.fleet import write_fleet_report
 
-    cfg = load_config(config_path) if cuts and config_path is not None else None
-    fleet = write_fleet_report(batch_dir, outdir, cuts=cuts, config=cfg)
+    cfg = gate_config = None
+    if config_path is not None or vehicle_path is not None:
+        cfg, gate_config = _setup(config_path, "default", vehicle_path)
+    fleet = write_fleet_report(
+        batch_dir,
+        outdir,
+        cuts=cuts,
+        config=cfg,
+        gate_config=gate_config,
+        setup=_setup_args(config_path, vehicle_path),
+    )
     for problem in fleet.cut_errors:
         click.echo(f"zsd-replay: cut failed: {problem}", err=True)
     click.echo(

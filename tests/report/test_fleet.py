@@ -166,6 +166,25 @@ def test_the_report_command_rebuilds_it_from_the_batch_folder(
     assert "no batch table" in missing.output
 
 
+def test_the_view_commands_carry_the_vehicle_file_the_report_is_given(
+    fleet: dict[str, Path], tmp_path: Path
+) -> None:
+    """A batch run with --vehicle (its detector overrides, its gate) is looked at with the
+    same file: each command the report shows says it, instead of the profile's name."""
+    vehicle = Path(__file__).parents[2] / "configs" / "vehicles" / "example.toml"
+    out = invoke("report", str(fleet["out"]), "-o", str(tmp_path / "r"), "--vehicle", str(vehicle))
+    assert out.exit_code == 0, out.output
+    index = parse(tmp_path / "r" / INDEX_NAME)
+    commands = [c.content() for c in index.all("code")]
+    page = parse(tmp_path / "r" / "rec" / "idle.html")
+    commands += [c.content() for c in page.all("code") if "zsd-replay view" in c.content()]
+    assert len(commands) > 2
+    assert all(f"--vehicle {vehicle}" in c and "--profile" not in c for c in commands)
+    # without it, the commands are as the batch's own report wrote them
+    plain = [c.content() for c in parse(fleet["report"] / INDEX_NAME).all("code")]
+    assert plain and not any("--vehicle" in c for c in plain)
+
+
 def test_the_moments_worth_a_look_link_every_event_held_back_first(
     fleet: dict[str, Path],
 ) -> None:

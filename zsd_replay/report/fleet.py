@@ -161,12 +161,24 @@ def _utc(log_time: int) -> str:
 
 
 def view_command(
-    path: str, start_s: float, end_s: float, profile: str, pad_s: float = CUT_PAD_S
+    path: str,
+    start_s: float,
+    end_s: float,
+    profile: str,
+    pad_s: float = CUT_PAD_S,
+    setup: Sequence[str] = (),
 ) -> str:
-    """The command that opens an event: ``zsd-replay view REC --start S --end E``."""
+    """The command that opens an event: ``zsd-replay view REC --start S --end E``.
+
+    ``setup``: the options the batch was configured with (``--vehicle FILE`` or ``--config
+    FILE``), which the command then carries instead of the profile's name, so that the
+    viewer runs the detector and the gate the batch ran.
+    """
     parts = ["zsd-replay", "view", path, "--start", f"{max(0.0, start_s - pad_s):.3f}"]
     parts += ["--end", f"{end_s + pad_s:.3f}"]
-    if profile in PROFILES and profile != "default":
+    if setup:
+        parts += list(setup)
+    elif profile in PROFILES and profile != "default":
         parts += ["--profile", profile]
     return shlex.join(parts)
 
@@ -273,7 +285,7 @@ def _plots(rows: Sequence[FleetRow]) -> str:
     )
 
 
-def _moments(ordered: Sequence[FleetRow]) -> str:
+def _moments(ordered: Sequence[FleetRow], setup: Sequence[str] = ()) -> str:
     """The ``MOMENTS`` events to look at first: by kind, then by recording, worst first."""
     found = []
     for rank, row in enumerate(ordered):
@@ -288,7 +300,7 @@ def _moments(ordered: Sequence[FleetRow]) -> str:
     for _order, _rank, i, t, e in found[:MOMENTS]:
         kind = str(e["kind"])
         start_s, end_s = float(e["start_s"]), float(e["end_s"])
-        cmd = view_command(t.path, start_s, end_s, t.profile)
+        cmd = view_command(t.path, start_s, end_s, t.profile, setup=setup)
         rows.append(
             f'<tr class="moment" data-name="{esc(t.name)}" data-kind="{esc(kind)}">'
             f'<td class="l"><a href="{href(f"rec/{t.name}.html")}#e{i}">{esc(t.name)} #{i}</a></td>'
@@ -361,6 +373,7 @@ def _recording_page(
     cut_links: Mapping[int, str],
     cut_failures: Mapping[int, str],
     thumbs: Mapping[int, str],
+    setup: Sequence[str] = (),
 ) -> str:
     t = row.triage
     back = '<p><a href="../index.html">&larr; fleet</a></p>'
@@ -386,7 +399,7 @@ def _recording_page(
             if thumb
             else "no image"
         )
-        cmd = view_command(t.path, float(e["start_s"]), float(e["end_s"]), t.profile)
+        cmd = view_command(t.path, float(e["start_s"]), float(e["end_s"]), t.profile, setup=setup)
         cut = cut_links.get(i)
         cut_html = (
             f'<br><a class="cut" href="{href(cut)}">{esc(Path(cut).name)}</a>'
@@ -439,13 +452,15 @@ def write_fleet_report(
     pad_s: float = CUT_PAD_S,
     on_cut: Callable[[str], None] | None = None,
     gate_config: GateConfig | None = None,
+    setup: Sequence[str] = (),
 ) -> FleetReport:
     """Write the report of the batch in ``batch_dir`` to ``report_dir`` (see the module).
 
     ``cuts`` writes each event's ``.rrd`` (``pad_s`` either side) to ``report_dir/cuts``
     with ``config`` (the batch's; that costs a replay of each cut's window); a cut that
     fails is said on the page and in ``cut_errors``, and the report is still written.
-    ``on_cut`` sees each recording's name before its cuts are written.
+    ``on_cut`` sees each recording's name before its cuts are written. ``setup``: the
+    options the batch was configured with, carried by every ``view`` command shown.
     """
     rows = read_batch(batch_dir)
     ordered = sorted(rows, key=lambda r: (tuple(-v for v in r.severity()), r.name))
@@ -474,7 +489,9 @@ def write_fleet_report(
         # what makes the report whole (a thousand fsyncs would cost more than the report).
         try:
             thumbs = _write_thumbnails(row, report_dir)
-            target.write_text(_recording_page(row, links, failures, thumbs), encoding="utf-8")
+            target.write_text(
+                _recording_page(row, links, failures, thumbs, setup), encoding="utf-8"
+            )
         except OSError as err:
             raise ZsdError(f"{target}: cannot write: {err.strerror or err}") from err
         pages.append(target)
@@ -490,7 +507,7 @@ def write_fleet_report(
         f"{esc(', '.join(profiles) or '?')}; from {esc(batch_dir)}. Worst first: damaged, "
         "then brakes held back, disagreements, brakes at standstill, unknown share. Click a "
         "column to sort.</p>"
-        f"{legend()}{_plots(ordered)}<h2>Moments worth a look</h2>{_moments(ordered)}"
+        f"{legend()}{_plots(ordered)}<h2>Moments worth a look</h2>{_moments(ordered, setup)}"
         "<h2>Recordings</h2>"
         f"{table(_HEADERS, [_table_row(r, i) for i, r in enumerate(ordered, 1)], css_id='fleet')}"
     )
