@@ -159,3 +159,32 @@ def test_sigusr1_to_a_real_record_process_writes_an_event_segment(
     assert len(frames) >= 10  # about 0.9 s at 25 fps
     span_s = (int(frames[-1]) - int(frames[0])) / 1e9
     assert 0.5 <= span_s <= 1.5
+
+
+def test_sigusr1_while_record_starts_up_does_not_kill_it(tmp_path: Path, clip: Path) -> None:
+    """A snapshot trigger sent while the recorder is still importing (its handler is not in
+    place yet) is dropped, not the recorder: SIGUSR1's default action would end it."""
+    out = tmp_path / "early"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "zsd_replay", "record", "--camera", str(clip),
+         "--snapshot-before", "0.5", "--vehicle-id", "early", "-o", str(out)],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    sent = 0
+    try:
+        time.sleep(0.15)  # the interpreter has started and is importing
+        deadline = time.monotonic() + 30
+        while not out.exists():  # every 20 ms until the recorder runs
+            assert proc.poll() is None, (sent, proc.communicate())
+            assert time.monotonic() < deadline, "the recorder did not start"
+            proc.send_signal(signal.SIGUSR1)
+            sent += 1
+            time.sleep(0.02)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert sent >= 5, "the signals must have come before the recorder ran"
+    assert proc.returncode == 0, err
