@@ -954,6 +954,14 @@ def _can_id(value: str | None) -> int | None:
     default=0.0,
     help="Seconds after a trigger that its snapshot keeps.",
 )
+@click.option(
+    "--snapshot-max",
+    type=_FiniteRange(0.1, 3600.0),
+    default=60.0,
+    show_default=True,
+    help="The longest one event grows while triggers keep coming (a brake demand held on); "
+    "then it ends, and that demand starts no new one until it clears.",
+)
 @click.option("--trigger-can-id", help="A CAN id (0x.. or decimal) that triggers a snapshot.")
 @click.option("--detect", is_flag=True, help="Run the detector live (/detector/live_result).")
 @_config_option
@@ -997,6 +1005,7 @@ def record(
     min_free_mb: float | None,
     snapshot_before: float,
     snapshot_after: float,
+    snapshot_max: float,
     trigger_can_id: str | None,
     detect: bool,
     config_path: Path | None,
@@ -1038,6 +1047,7 @@ def record(
         min_free_mb=min_free_mb,
         snapshot_before_s=snapshot_before,
         snapshot_after_s=snapshot_after,
+        snapshot_max_s=snapshot_max,
         trigger_can_id=_can_id(trigger_can_id),
         detect=detect,
         vehicle_id=vehicle_id,

@@ -103,3 +103,57 @@ def test_the_seconds_before_a_trigger_are_on_the_disk_at_once(tmp_path) -> None:
     running.stop()
     frames = list(RecordingReader(copy.open("rb"), scan=True).messages([topics.CAMERA_IMAGE]))
     assert len(frames) >= BEFORE * 20 - 2  # the ring: 0.6 s at 20 fps
+
+
+def _stuck(t: float) -> AebsState:
+    # a brake demand held from 0.5 s to 3 s (stuck on), then a short real one at 3.6 s
+    braking = 0.5 <= t < 3.0 or 3.6 <= t < 3.8
+    return AebsState(system_state=7 if braking else 3, warning_level=3 if braking else 0)
+
+
+def test_a_brake_demand_held_on_makes_one_capped_event_cut_into_segments(tmp_path, buses) -> None:
+    """A demand that stays on (a stuck bit) would make one event of the rest of the drive,
+    in one file the disk guard never deletes. The event stops growing at snapshot_max_s,
+    is cut at segment_seconds like any recording, and the held demand starts no new event;
+    the next demand, after it cleared, does."""
+    rec_bus, ecu_bus = buses
+    cfg = RecorderConfig(
+        tmp_path, snapshot_before_s=0.3, snapshot_after_s=0.3, snapshot_max_s=1.0,
+        segment_seconds=0.4,
+    )  # fmt: skip
+    recorder = Recorder(cfg, camera=GeneratedCamera, bus=rec_bus)
+    running = Running(recorder)
+    running.wait_for(lambda: recorder.stats().frames_captured > 0)
+    with SimulatedTruckEcu(ecu_bus, lambda t: 0.0, aebs_at=_stuck) as ecu:
+        running.wait_for(lambda: ecu.stats.aebs1 >= 4.4 / 0.05, timeout=30)
+    running.wait_for(lambda: not list(tmp_path.glob("*.open")))
+    result = running.stop()
+
+    assert result.segments and all(map(is_event_segment, result.segments))
+    per_file = [read_all(p) for p in result.segments]
+    messages = [m for ms in per_file for m in ms]
+    demands = sorted(
+        m.log_time for m in messages if m.topic == topics.AEB_STATE and m.message.brake_demand
+    )
+    first = demands[0]
+    # the held demand extended the event for 1 s, then no further: it is recorded for the
+    # 0.3 s after that last extension, then not until the next demand, 3.1 s after the first
+    held = [t for t in demands if t < first + 3.0e9]
+    assert 1.2e9 <= held[-1] - first <= 1.35e9
+    later = [t for t in demands if t >= first + 3.0e9]
+    assert later and later[0] - first >= 3.05e9
+    # the capped event is cut into segments of at most 0.4 s (and a message)
+    for ms in per_file:
+        times = [m.log_time for m in ms if m.topic == topics.CAMERA_IMAGE]
+        if times:
+            assert times[-1] - times[0] <= 0.45e9
+    events = [p for p in result.segments if any(
+        m.topic == topics.AEB_STATE and m.message.brake_demand for m in read_all(p))]  # fmt: skip
+    assert len(result.segments) >= 4 and len(events) >= 3
+    snaps = [
+        m.message.message
+        for m in messages
+        if m.topic == topics.RECORDER_STATUS and m.message.kind == pb.RecorderStatus.KIND_SNAPSHOT
+    ]
+    assert sum("at its longest" in s for s in snaps) == 1
+    assert sum(s.startswith("snapshot on") for s in snaps) == 2

@@ -110,6 +110,9 @@ class RecorderConfig:
     min_free_bytes: int | None = None
     snapshot_before_s: float = 0.0
     snapshot_after_s: float = 0.0
+    # The longest one event is extended by triggers that keep coming (a brake demand held
+    # on); after it, the event ends and the brake demand starts no new one until it clears.
+    snapshot_max_s: float = 60.0
     trigger_can_id: int | None = None
     jpeg_quality: int = 85
     obd_poll_hz: float = 0.0
@@ -131,7 +134,7 @@ class RecorderConfig:
         _positive("segment_seconds", self.segment_seconds, allow_zero=False)
         for name in ("snapshot_before_s", "snapshot_after_s", "obd_poll_hz"):
             _positive(name, getattr(self, name))
-        for name in ("flush_interval_s", "can_silence_s", "camera_retry_max_s"):
+        for name in ("flush_interval_s", "can_silence_s", "camera_retry_max_s", "snapshot_max_s"):
             _positive(name, getattr(self, name), allow_zero=False)
         if self.segment_bytes < 0 or (self.min_free_bytes or 0) < 0:
             raise ConfigError(
@@ -728,6 +731,10 @@ class _Writer:
         self.reported = _Reported()
         self.segment_ns = round(self.cfg.segment_seconds * _NS)
         self.after_ns = round(self.cfg.snapshot_after_s * _NS)
+        self.max_ns = round(self.cfg.snapshot_max_s * _NS)
+        # After an event that reached its longest, the brake demand that kept it going
+        # starts no new event until a message says it has cleared.
+        self.demand_spent = False
 
     def run(self) -> None:
         rec = self.rec
@@ -876,12 +883,6 @@ class _Writer:
         if limit and self.segment is not None and self.segment.size >= limit:
             self._rotate(item.log_time)
 
-    def _is_trigger(self, item: Envelope) -> bool:
-        message = item.message
-        if isinstance(message, pb.AebState):
-            return bool(message.brake_demand)
-        return False
-
     def _handle_snapshot(self, item: Envelope) -> None:
         window = self.window
         if (
@@ -893,20 +894,39 @@ class _Writer:
         if self.window is None:
             self.ring.push(item)
         else:
+            segment = self.segment
+            if segment is not None and (
+                item.log_time - segment.start_ns >= self.segment_ns
+                or (self.cfg.segment_bytes and segment.size >= self.cfg.segment_bytes)
+            ):
+                # A long event is cut like any recording: its segments stay a size that
+                # can be copied off, each an event segment the disk guard keeps.
+                self._close()
+                self._open(item.log_time, event=True)
             self._write(item)
-        if self._is_trigger(item):
-            self._trigger(Trigger.AEB_BRAKE_DEMAND, item.log_time)
+        if isinstance(item.message, pb.AebState):
+            if not item.message.brake_demand:
+                self.demand_spent = False
+            elif not self.demand_spent:
+                self._trigger(Trigger.AEB_BRAKE_DEMAND, item.log_time)
 
     def _trigger(self, reason: Trigger, log_time: int) -> None:
         if not self.cfg.snapshot_mode:
             return
         if self.window is not None:
-            self.window.extend(log_time, self.after_ns)
+            extended = self.window.extend(log_time, self.after_ns, self.max_ns)
+            if not extended and reason is Trigger.AEB_BRAKE_DEMAND and not self.demand_spent:
+                self.demand_spent = True
+                self.rec._status(
+                    Kind.KIND_SNAPSHOT,
+                    f"event at its longest ({self.cfg.snapshot_max_s:g} s): it ends, and "
+                    "the brake demand starts no new one until it clears",
+                )
             return
         items = list(self.ring.drain())
         start = items[0].log_time if items else log_time
         self._open(start, event=True)
-        self.window = SnapshotWindow(log_time + self.after_ns, reason)
+        self.window = SnapshotWindow(log_time + self.after_ns, reason, start_ns=log_time)
         for old in items:
             self._write(old)
         # The seconds before the trigger are the event: on the disk now, not at the next

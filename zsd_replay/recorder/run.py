@@ -44,6 +44,7 @@ class RecordOptions:
     """Disk floor in MiB; ``None``: the recorder's default (see ``RecorderConfig``)."""
     snapshot_before_s: float = 0.0
     snapshot_after_s: float = 0.0
+    snapshot_max_s: float = 60.0
     trigger_can_id: int | None = None
     detect: bool = False
     vehicle_id: str = "vehicle"
@@ -79,6 +80,7 @@ class RecordOptions:
             else round(self.min_free_mb * 1024 * 1024),
             snapshot_before_s=self.snapshot_before_s,
             snapshot_after_s=self.snapshot_after_s,
+            snapshot_max_s=self.snapshot_max_s,
             trigger_can_id=self.trigger_can_id,
             jpeg_quality=self.jpeg_quality,
             obd_poll_hz=self.obd_poll_hz,

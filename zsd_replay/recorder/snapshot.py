@@ -47,11 +47,23 @@ class MessageRing:
 
 @dataclass(slots=True)
 class SnapshotWindow:
-    """An open snapshot: it ends ``after_ns`` after the last trigger inside it."""
+    """An open snapshot: it ends ``after_ns`` after the last trigger inside it.
+
+    ``start_ns`` is its first trigger: a trigger more than ``max_ns`` after it no longer
+    extends it (a brake demand stuck on would make one event of the rest of the drive).
+    """
 
     end_ns: int
     reason: Trigger
+    start_ns: int = 0
 
-    def extend(self, trigger_ns: int, after_ns: int) -> None:
-        """Push the end out to ``after_ns`` after a new trigger at ``trigger_ns``."""
+    def extend(self, trigger_ns: int, after_ns: int, max_ns: int | None = None) -> bool:
+        """Push the end out to ``after_ns`` after a new trigger at ``trigger_ns``.
+
+        False, and the end left as it was, when the trigger comes more than ``max_ns``
+        after the first.
+        """
+        if max_ns is not None and trigger_ns - self.start_ns > max_ns:
+            return False
         self.end_ns = max(self.end_ns, trigger_ns + after_ns)
+        return True
