@@ -7,7 +7,8 @@ import threading
 from pathlib import Path
 
 from tests.recorder.conftest import GeneratedCamera, read_all
-from zsd_replay.recorder import Recorder, RecorderConfig, segment_name
+from zsd_replay.recorder import Recorder, RecorderClock, RecorderConfig, segment_name
+from zsd_replay.recorder.segments import next_segment_index, segment_index
 from zsd_replay.recording import RecordingMetadata, RecordingReader, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 
@@ -107,3 +108,45 @@ def test_crash_left_open_segment_is_recovered_on_start(tmp_path: Path) -> None:
     assert [m.message.timestamp for m in recovered] == list(range(len(recovered)))
     notes = [s.message for s in _statuses(result.segments) if s.kind == Kind.KIND_STARTED]
     assert any(left.name in note and "recovered" in note for note in notes)
+
+
+def test_the_disk_guard_deletes_by_index_when_the_clock_came_back_wrong(tmp_path: Path) -> None:
+    """A truck's clock that came back at 2000-01-01 (a flat RTC battery) names the new
+    segments before the old ones: by name the guard deleted the new drive, segment after
+    segment, and kept the old. The indices run on across restarts, and the guard deletes
+    by them."""
+    mb = 1_000_000
+    y2026, y2000 = 1_797_000_000, 946_684_800
+    old = [_old_segment(tmp_path, y2026 + 60 * i, i, mb, event=False) for i in range(3)]
+    # room at start for the floor and the open segment to grow as large as the newest (1 MB),
+    # and 50 kB: the new segments cross the floor after a segment or two
+    capacity = int(4.55 * mb)
+
+    def free_bytes(directory: Path) -> int:
+        return capacity - sum(p.stat().st_size for p in directory.iterdir())
+
+    clock = RecorderClock(wall_ns=y2000 * 10**9)  # the clock after the battery went flat
+    cfg = RecorderConfig(
+        tmp_path, vehicle_id="old", min_free_bytes=mb // 2, segment_seconds=0.3, duration_s=1.3
+    )
+    result = _run(cfg, free_bytes=free_bytes, clock=clock)
+    new = list(result.segments)
+    assert len(new) >= 3 and all(p.name.startswith("old_20000101T") for p in new)
+    assert [segment_index(p) for p in new] == list(range(3, 3 + len(new)))
+    assert sorted(tmp_path.glob("*.mcap"))[0] == new[0]  # by name the new come first
+    # the oldest drive went, the new one is whole
+    assert result.deleted and set(result.deleted) <= set(old) and old[0] in result.deleted
+    assert all(p.exists() for p in new)
+    # and a restart goes on from there
+    again = _run(RecorderConfig(tmp_path, vehicle_id="old", duration_s=0.3), clock=clock)
+    assert [segment_index(p) for p in again.segments] == [3 + len(new)]
+    assert next_segment_index(tmp_path) == 4 + len(new)
+
+
+def test_segment_index_reads_every_kind_of_segment_name() -> None:
+    name = segment_name("v", 10**18, 42)
+    assert segment_index(Path(name)) == 42
+    assert segment_index(Path(name + ".open")) == 42
+    assert segment_index(Path(name + ".open.broken")) == 42
+    assert segment_index(Path(segment_name("v", 10**18, 7, event=True))) == 7
+    assert segment_index(Path("notes.mcap")) is None

@@ -35,6 +35,7 @@ from zsd_replay.recorder.segments import (
     RecoveredSegment,
     SegmentFile,
     disk_free_bytes,
+    next_segment_index,
     recover_open_segments,
 )
 from zsd_replay.recorder.snapshot import Envelope, MessageRing, SnapshotWindow, Trigger
@@ -725,7 +726,9 @@ class _Writer:
         self.rec = rec
         self.cfg = rec.config
         self.segment: SegmentFile | None = None
-        self.index = 0
+        # On from the segments already in the folder: indices order them across restarts
+        # whatever the wall clock says (the disk guard deletes by them).
+        self.index = next_segment_index(self.cfg.output_dir)
         self.ring = MessageRing(round(self.cfg.snapshot_before_s * _NS))
         self.window: SnapshotWindow | None = None
         self.reported = _Reported()

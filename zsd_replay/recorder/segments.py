@@ -28,7 +28,9 @@ __all__ = [
     "default_floor_bytes",
     "disk_free_bytes",
     "is_event_segment",
+    "next_segment_index",
     "recover_open_segments",
+    "segment_index",
     "segment_name",
 ]
 
@@ -58,9 +60,39 @@ def is_event_segment(path: Path) -> bool:
     return name.removesuffix(".mcap").endswith(EVENT_TAG)
 
 
+_INDEX = re.compile(
+    rf"_(\d+)(?:{re.escape(EVENT_TAG)})?\.mcap(?:{re.escape(OPEN_SUFFIX)})?"
+    rf"(?:{re.escape(BROKEN_SUFFIX)})?$"
+)
+
+
+def segment_index(path: Path) -> int | None:
+    """The index in a segment's name (``..._0042[_event].mcap[.open][.broken]``), or None."""
+    found = _INDEX.search(path.name)
+    return int(found.group(1)) if found else None
+
+
+def next_segment_index(directory: Path) -> int:
+    """The index the next segment in ``directory`` gets: one past every segment there.
+
+    Indices run on across restarts, so that they order a folder's segments whatever the
+    wall clock said when each was named (a truck whose clock came back at 2000-01-01
+    after a flat RTC battery names its new segments before its old ones).
+    """
+    found = [segment_index(p) for p in directory.iterdir()] if directory.is_dir() else []
+    return 1 + max((i for i in found if i is not None), default=-1)
+
+
 def closed_segments(directory: Path) -> list[Path]:
-    """The finished segments in ``directory``, oldest first (by name: start time, index)."""
-    return sorted(p for p in directory.glob("*.mcap") if p.is_file())
+    """The finished segments in ``directory``, oldest first.
+
+    By index (:func:`next_segment_index`), which runs on across restarts whatever the wall
+    clock says; files of other names first, by name.
+    """
+    paths = [p for p in directory.glob("*.mcap") if p.is_file()]
+    return sorted(
+        paths, key=lambda p: (segment_index(p) is not None, segment_index(p) or 0, p.name)
+    )
 
 
 def disk_free_bytes(directory: Path) -> int:
