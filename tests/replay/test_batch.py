@@ -289,3 +289,47 @@ def test_a_killed_pool_worker_costs_no_recording_but_its_own_retry(tmp_path):
     digests = {r.digest for r in report.rows}
     assert len(digests) == 1  # the same recording six times: one digest
     assert not list((tmp_path / "out").glob(".*.tmp"))
+
+
+@pytest.fixture
+def full_disk(tmp_path: Path):
+    """A 4 MiB tmpfs with about 300 kB left (mounting needs root; CI runs as root)."""
+    import os
+    import shutil
+    import subprocess
+
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("mounting a tmpfs needs root and mount")
+    point = tmp_path / "small"
+    point.mkdir()
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(point)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip()}")
+    try:
+        (point / "filler").write_bytes(bytes(shutil.disk_usage(point).free - 300_000))
+        yield point
+    finally:
+        subprocess.run(["umount", str(point)], check=False)
+
+
+def test_a_full_output_disk_stops_the_batch_in_one_line_and_keeps_what_was_done(
+    full_disk: Path,
+) -> None:
+    """Disk full is the batch's own failure, not the recordings': it was reported as each
+    recording "damaged" in turn, every one after the first failing the same way. Now the
+    batch stops at the first, says so in one line (exit 1), removes what it had begun to
+    write and keeps the outputs of the recordings done before."""
+    recs = sorted((Path(__file__).parents[2] / "recordings").glob("*.mcap"))
+    out = full_disk / "out"
+    result = CliRunner().invoke(main, ["batch", *map(str, recs), "-o", str(out), "--workers", "1"])
+    assert result.exit_code == 1, result.output
+    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, result.stderr
+    assert f"{out}: cannot write: No space left on device" in lines[0]
+    assert "the batch stopped at" in lines[0] and f"of {len(recs)} recordings replayed" in lines[0]
+    assert not list(out.glob(".*.tmp"))
+    for results in out.glob("*.results.mcap"):  # what was done before is whole
+        assert RecordingReader(results.open("rb")).report.complete

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import enum
+import errno
 import glob
 import json
 import logging
@@ -28,7 +29,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from zsd_replay.atomic import atomic_binary, atomic_path, atomic_text
 from zsd_replay.config import DetectorConfig, config_digest
@@ -90,6 +91,9 @@ class BatchRow:
     input_complete: bool = True
     results_path: str = ""
     jsonl_path: str = ""
+    # The error was the batch's own: its outputs could not be written (a full disk), not
+    # the recording; every recording after it would fail the same way.
+    output_failed: bool = False
 
     @property
     def ok(self) -> bool:
@@ -235,6 +239,10 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
             json.dump(found.to_json(), triage, separators=(",", ":"))
     except (ZsdError, OSError) as err:
         _remove(results_path, jsonl_path, triage_file)
+        if isinstance(err, OSError) and _writing_failed(err, out):
+            error = f"{out}: cannot write: {err.strerror or err}"
+            seconds = time.perf_counter() - start
+            return BatchRow(name, path, seconds=seconds, error=error, output_failed=True)
         message = str(err) if isinstance(err, ZsdError) else (err.strerror or str(err))
         # Opening the input names its path already; anything else gets it here.
         error = message if message.startswith(f"{path}: ") else f"{path}: {message}"
@@ -255,6 +263,18 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
     )
 
 
+_OUTPUT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
+"""Errors only writing gives: reading a recording never fills or freezes a disk."""
+
+
+def _writing_failed(err: OSError, outdir: Path) -> bool:
+    """Whether ``err`` came from writing the outputs into ``outdir``, not from the input."""
+    if err.errno in _OUTPUT_ERRNOS:
+        return True
+    names = [n for n in (err.filename, err.filename2) if isinstance(n, str | os.PathLike)]
+    return any(Path(n).absolute().parent == outdir.absolute() for n in names)
+
+
 def _crashed(path: str, err: BaseException) -> BatchRow:
     """The row of a task that died of something unexpected (a bug, a killed worker)."""
     return BatchRow(name=Path(path).stem, path=path, error=f"{path}: {type(err).__name__}: {err}")
@@ -266,7 +286,7 @@ Done = Callable[[BatchRow], None]
 
 def _run_pool(
     tasks: Sequence[Task], job: ReplayJob, workers: int, done: Done
-) -> Iterator[tuple[int, BatchRow]]:
+) -> Generator[tuple[int, BatchRow], None, None]:
     """Replay ``tasks`` on a pool of ``workers`` processes, a row as each finishes.
 
     A worker that dies (killed, or a crash in a native library) breaks the whole pool and
@@ -386,21 +406,26 @@ def ray_session(address: str | None = None, workers: int = 1) -> Iterator[Any]:
 
 def _run_ray(
     tasks: Sequence[Task], job: ReplayJob, workers: int, done: Done, address: str | None
-) -> Iterator[tuple[int, BatchRow]]:
+) -> Generator[tuple[int, BatchRow], None, None]:
     with ray_session(address, workers) as ray:
         remote = ray.remote(num_cpus=1, max_retries=0)(replay_one)
         job_ref = ray.put(job)  # stored once, not sent again with every task
         pending = {remote.remote(path, job_ref): (i, path) for i, path in tasks}
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                i, path = pending.pop(ref)
-                try:
-                    row = ray.get(ref)
-                except Exception as err:  # a crashed task must not stop the batch
-                    row = _crashed(path, err)
-                done(row)
-                yield i, row
+        try:
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1)
+                for ref in ready:
+                    i, path = pending.pop(ref)
+                    try:
+                        row = ray.get(ref)
+                    except Exception as err:  # a crashed task must not stop the batch
+                        row = _crashed(path, err)
+                    done(row)
+                    yield i, row
+        finally:
+            for ref in pending:  # stopped early: the rest is not replayed
+                with contextlib.suppress(Exception):
+                    ray.cancel(ref, force=True)
 
 
 def _write_csv(path: Path, rows: Sequence[BatchRow]) -> None:
@@ -494,8 +519,16 @@ def batch_replay(
             if kind is BatchEngine.POOL
             else _run_ray(tasks, job, workers, done, ray_address)
         )
-        for i, row in runs:
-            rows[i] = row
+        try:
+            for i, row in runs:
+                rows[i] = row
+                if row.output_failed:
+                    break
+        finally:
+            runs.close()  # stops the workers and removes what they had begun to write
+        failed = next((r for r in rows if r is not None and r.output_failed), None)
+        if failed is not None:
+            _stop_on_output_error(failed, rows, outdir)
     seconds = time.perf_counter() - start
     final = tuple(r for r in rows if r is not None)
     csv_path = outdir / CSV_NAME
@@ -514,6 +547,23 @@ def batch_replay(
         config_digest=config_digest(config),
         csv_path=str(csv_path),
         parquet_path=None if parquet_path is None else str(parquet_path),
+    )
+
+
+def _stop_on_output_error(
+    failed: BatchRow, rows: Sequence[BatchRow | None], outdir: Path
+) -> NoReturn:
+    """Raise the batch's own error: every recording after it would fail the same way.
+
+    The recordings replayed before it keep their outputs, and the table lists them when
+    it can still be written.
+    """
+    done = tuple(r for r in rows if r is not None and r.ok)
+    with contextlib.suppress(ZsdError):
+        _write_csv(outdir / CSV_NAME, done)
+    raise ZsdError(
+        f"{failed.error}; the batch stopped at {failed.path}, {len(done)} of "
+        f"{len(rows)} recordings replayed (their outputs kept)"
     )
 
 
