@@ -1426,7 +1426,8 @@ def batch(
 
     A local process pool by default, Ray with --ray. Each recording gives the same results
     and digest as `replay`; one that fails is reported and the others go on. Exit 0 when
-    every recording was replayed, 3 when some (or all) failed.
+    every recording was replayed, 3 when some (or all) failed, 1 when the outputs cannot be
+    written (a full disk: the batch stops there, keeping what was done).
     """
     from zsd_replay.replay.batch import collect_recordings, run_batch
 
