@@ -1426,8 +1426,9 @@ def batch(
 
     A local process pool by default, Ray with --ray. Each recording gives the same results
     and digest as `replay`; one that fails is reported and the others go on. Exit 0 when
-    every recording was replayed, 3 when some (or all) failed, 1 when the outputs cannot be
-    written (a full disk: the batch stops there, keeping what was done).
+    every recording was replayed whole, 3 when some (or all) failed or were damaged (the
+    readable part replayed, said in the table), 1 when the outputs cannot be written (a
+    full disk: the batch stops there, keeping what was done).
     """
     from zsd_replay.replay.batch import collect_recordings, run_batch
 
@@ -1464,7 +1465,7 @@ def batch(
         for problem in fleet.cut_errors:
             click.echo(f"zsd-replay: cut failed: {problem}", err=True)
         click.echo(f"report: {fleet.index}", err=as_json)
-    sys.exit(3 if report.failed else 0)
+    sys.exit(3 if report.failed or report.damaged else 0)
 
 
 @main.command(name="report")

@@ -205,8 +205,9 @@ def format_batch(report: BatchReport) -> str:
         else:
             lines.append(f"{r.name:<{width}}  FAILED: {r.error}")
     j = report.to_json()
+    part = f" ({j['damaged']} of them in part: input damaged)" if j["damaged"] else ""
     lines.append(
-        f"{j['recordings']} recordings, {j['succeeded']} replayed, {j['failed']} failed; "
+        f"{j['recordings']} recordings, {j['succeeded']} replayed{part}, {j['failed']} failed; "
         f"{j['frames']} frames in {report.seconds:.2f} s ({report.frames_per_second:.1f} "
         f"frames/s) on {report.workers} {report.engine.value} workers, profile {j['profile']}"
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import json
 from pathlib import Path
 
@@ -333,3 +334,25 @@ def test_a_full_output_disk_stops_the_batch_in_one_line_and_keeps_what_was_done(
     assert not list(out.glob(".*.tmp"))
     for results in out.glob("*.results.mcap"):  # what was done before is whole
         assert RecordingReader(results.open("rb")).report.complete
+
+
+def test_a_damaged_input_is_replayed_in_part_and_the_batch_says_so_in_its_exit(
+    tmp_path: Path,
+) -> None:
+    """A recording torn in its last chunk is replayed as far as it reads and marked; the
+    batch exited 0 as if every recording had been replayed whole."""
+    from mcap.reader import make_reader
+
+    data = (Path(__file__).parents[2] / "recordings" / "stop_and_go.mcap").read_bytes()
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    assert summary is not None
+    last = summary.chunk_indexes[-1]
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(data[: last.chunk_start_offset + last.chunk_length // 2])
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["batch", str(torn), "-o", str(out), "--workers", "1"])
+    assert result.exit_code == 3, result.output
+    assert "(input damaged)" in result.stdout
+    assert "1 replayed (1 of them in part: input damaged), 0 failed" in result.stdout
+    [row] = _csv(out / "batch.csv")
+    assert row["input_complete"] == "False" and int(row["frames"]) > 0

@@ -142,6 +142,11 @@ class BatchReport:
         return tuple(r for r in self.rows if not r.ok)
 
     @property
+    def damaged(self) -> tuple[BatchRow, ...]:
+        """The rows of recordings replayed only in part: their input was damaged."""
+        return tuple(r for r in self.rows if r.ok and not r.input_complete)
+
+    @property
     def frames(self) -> int:
         """Frames replayed over every recording."""
         return sum(r.frames for r in self.rows)
@@ -163,6 +168,7 @@ class BatchReport:
             "recordings": len(self.rows),
             "succeeded": len(self.rows) - len(self.failed),
             "failed": len(self.failed),
+            "damaged": len(self.damaged),
             "frames": self.frames,
             "states": states,
             "seconds": round(self.seconds, 6),
