@@ -13,7 +13,6 @@ from zsd_replay.detector import MotionState, ZeroSpeedDetector
 from zsd_replay.detector.background import (
     _median,
     occupied_cells,
-    still_part,
     translation_cluster,
 )
 from zsd_replay.detector.result import Roi
@@ -96,59 +95,10 @@ def test_translation_cluster_finds_the_densest_motion():
     assert members[:60].all() and not members[60:].any()
 
 
-def _rigid(rng, n, t):
-    return rng.normal(0.0, 0.05, (n, 2)) + np.asarray(t, float)
-
-
-def test_still_part_finds_the_still_background_one_homography_straddled_with_cars():
-    """A still background and one or two cars, each a rigid translation, kept together by
-    one homography: the background's pairs are the still part, whatever their share."""
-    rng = np.random.default_rng(2)
-    two = np.concatenate([_rigid(rng, 40, (5.2, 0.0)), _rigid(rng, 80, (0.0, 0.0))])
-    got = still_part(two, 1.0, 10, 0.2)
-    assert got is not None and not got[:40].any() and got[40:].all()
-    # the background outnumbered by two cars going opposite ways
-    three = np.concatenate(
-        [_rigid(rng, 60, (5.2, 0.0)), _rigid(rng, 30, (0.0, 0.0)), _rigid(rng, 25, (-4.5, 0.1))]
-    )
-    got = still_part(three, 1.0, 10, 0.2)
-    assert got is not None and got[60:90].all() and got.sum() == 30
-
-
-def test_still_part_leaves_one_motion_a_continuum_and_close_motions_alone():
-    """The camera's own motion (a translation, an expansion about where it heads, parallax)
-    is no set of rigid translations, nor are two motions within twice the radius: None."""
-    rng = np.random.default_rng(3)
-    assert still_part(_rigid(rng, 120, (3.0, 0.0)), 1.0, 10, 0.2) is None
-    # a forward camera's expansion: displacement grows with the distance from the centre
-    pts = rng.uniform(-300.0, 300.0, (200, 2))
-    assert still_part(pts * 0.02, 1.0, 10, 0.2) is None
-
-    # ... and one like a real forward view's (lanes clip, frame 119): most pairs within a
-    # pixel of 0, a tail near 2 px, that balls of the radius cut into two "motions" whose
-    # pairs fill their balls instead of sitting on their modes
-    def disc(n, centre):
-        r, a = 0.95 * np.sqrt(rng.uniform(0, 1, n)), rng.uniform(0, 2 * np.pi, n)
-        return np.stack([r * np.cos(a), r * np.sin(a)], axis=1) + np.asarray(centre)
-
-    span = np.concatenate([disc(90, (0.0, 0.0)), disc(30, (2.2, 0.0))])
-    assert still_part(span, 1.0, 10, 0.2) is None
-    assert still_part(span, 1.0, 10, 1.0) is not None  # the same without the rigidity test
-    close = np.concatenate([_rigid(rng, 60, (0.0, 0.0)), _rigid(rng, 60, (1.8, 0.0))])
-    assert still_part(close, 1.0, 10, 0.2) is None
-    # two tight clusters that leave a fifth of the pairs in neither: no clean split
-    loose = np.concatenate(
-        [_rigid(rng, 50, (0.0, 0.0)), _rigid(rng, 50, (5.0, 0.0)), rng.uniform(-20, 20, (25, 2))]
-    )
-    assert still_part(loose, 1.0, 10, 0.2) is None
-    # a cluster too small to be a motion of its own
-    few = np.concatenate([_rigid(rng, 100, (5.0, 0.0)), _rigid(rng, 6, (0.0, 0.0))])
-    assert still_part(few, 1.0, 10, 0.2) is None
-
-
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 7, 50, 51, 300])
 def test_the_median_is_numpys_bit_for_bit(n):
-    """The background's results go into the digest: its faster median must be numpy's."""
+    """The background's results go into the digest: its faster median must be numpy's
+    (equal values; a zero's sign may differ, which no caller sees)."""
     rng = np.random.default_rng(n)
     for _ in range(50):
         x = np.round(rng.normal(0.0, 3.0, (n, 2)), int(rng.integers(0, 4)))  # ties too

@@ -47,12 +47,8 @@ SECONDS = 8.0
 # from 42 of 217 frames read standing to 1 (test_calibrate_real_parts.py). With Debian 12's
 # ffmpeg 5.1.9 encoding the clip, the same main reads it 110 unmoving and 73 moving, the
 # shaking one 106 and 79, and the scene-span check (a band two cars fill together is no
-# view) changes neither: the floors were what both encoders reach. One homography kept a
-# still background and cars together (background.still_part): with the cars alone as
-# the dominant motion, Debian 12's ffmpeg 5.1.9 clip reads 131 unmoving (58 static, 73
-# vibration), 33 unknown, 32 moving, the shaking one 106 unmoving, 40 unknown, 50 moving;
-# the floors are now those figures (the older encoder is gone from these machines).
-FLOORS = {0.0: (131, 32), 0.7: (106, 50)}
+# view) changes neither: the floors are what both encoders reach.
+FLOORS = {0.0: (58, 89), 0.7: (106, 84)}
 
 
 @pytest.fixture(scope="module", params=sorted(FLOORS))

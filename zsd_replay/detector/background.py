@@ -42,7 +42,6 @@ __all__ = [
     "cell_index",
     "kept_background",
     "occupied_cells",
-    "still_part",
     "translation_cluster",
 ]
 
@@ -58,7 +57,10 @@ _CELL_POINTS = 2  # points that make a cell occupied (one stray point does not)
 
 
 def _median(x: F64Array) -> F64Array:
-    """``np.median(x, axis=0)`` of an n x 2 array, bit for bit, a third of the cost.
+    """``np.median(x, axis=0)`` of an n x 2 array, the same values at a third of the cost.
+
+    The same bits, but for the sign of a zero (-0.0 where numpy gives 0.0), which no
+    caller can see: the displacements are compared by magnitude only.
 
     ``np.median`` is Python around a partition; on the few hundred pairs of a frame its
     overhead is most of it (25 us against 7 on 300 pairs, one core).
@@ -90,63 +92,6 @@ def translation_cluster(disp: F64Array, radius: float, *, rounds: int = 3) -> Bo
             break
         centre = _median(disp[members])
     return members
-
-
-def still_part(
-    disp: F64Array,
-    radius: float,
-    least: float,
-    jitter: float,
-    *,
-    cover: float = 0.9,
-    most: int = 3,
-) -> BoolArray | None:
-    """Of pairs (n x 2 displacements, px) one homography kept: the still motion among movers.
-
-    With a threshold of a pixel, one homography can fit a still background and cars
-    translating over parts of it: its projective terms bend the plane so that one region
-    maps to itself and others to shifts of several pixels. The camera's own motion over
-    the ground gives a continuum of displacements (expansion, parallax), never a few rigid
-    translations; tight ones are separate motions. When the pairs are two to ``most``
-    translations (clusters within ``radius`` of their modes, each of at least ``least``
-    pairs, together at least ``cover`` of them) and each is rigid (its pairs' median
-    distance from its mode at most ``jitter``, a feature's localisation jitter), True for
-    the pairs of the slowest when its mode lies more than ``2 * radius`` from every
-    other's; else None. A continuum cut into balls of ``radius`` fills them: on real
-    forward footage its pieces lie 0.48-0.61 px from their modes, a car crossing a still
-    real scene (the traffic stand-in) 0.09-0.3 px.
-
-    Only the slowest motion is taken out of the dominant one, so this never makes the
-    global motion slower: the still one is left to the background rule, which needs a
-    whole window of it spread over the ROI before it decides.
-    """
-    n = disp.shape[0]
-    if n == 0 or float(np.hypot(*np.ptp(disp, axis=0))) <= 2.0 * radius:
-        return None  # the pairs span too little for two modes 2 * radius apart (cheap)
-    left = np.arange(n)
-    clusters: list[npt.NDArray[np.int64]] = []
-    modes: list[F64Array] = []
-    while left.shape[0] >= least and len(clusters) < most:
-        members = translation_cluster(disp[left], radius)
-        if int(members.sum()) < least:
-            break
-        cluster = left[members]
-        mode = _median(disp[cluster])
-        off = disp[cluster] - mode
-        if float(np.median(np.hypot(off[:, 0], off[:, 1]))) > jitter:
-            return None  # a piece of a continuum, no rigid motion
-        clusters.append(cluster)
-        modes.append(mode)
-        left = left[~members]
-    if len(clusters) < 2 or sum(c.shape[0] for c in clusters) < cover * n:
-        return None
-    slowest = min(range(len(modes)), key=lambda k: float(np.hypot(*modes[k])))
-    others = [m for k, m in enumerate(modes) if k != slowest]
-    if any(float(np.hypot(*(m - modes[slowest]))) <= 2.0 * radius for m in others):
-        return None
-    out = np.zeros(n, bool)
-    out[clusters[slowest]] = True
-    return out
 
 
 def cell_index(

@@ -18,7 +18,6 @@ from zsd_replay.detector.background import (
     MIN_SHARE,
     kept_background,
     occupied_cells,
-    still_part,
     translation_cluster,
 )
 from zsd_replay.detector.decision import (
@@ -528,15 +527,6 @@ class ZeroSpeedDetector:
         inl = match.inlier
         radius = self.config.matching.ransac_threshold_px
         need = max(th.min_tracks, MIN_SHARE * n)
-        own_idx = np.flatnonzero(inl)
-        still = still_part(disp[own_idx], radius, need, th.stuck)
-        if still is not None:
-            # One homography straddled a still background and movers: the movers alone
-            # are the dominant motion, and the background is among the pairs it rejected.
-            inl = _flags(n, own_idx[~still])
-            t = np.median(disp[inl], axis=0)
-            model = np.array([[1.0, 0.0, t[0]], [0.0, 1.0, t[1]], [0.0, 0.0, 1.0]], np.float64)
-            match = MatchResult(pi, ci, inl, model, True)
         cand = np.zeros(n, bool)
         outliers = np.flatnonzero(~inl)
         if outliers.shape[0] >= need and inl.any():
