@@ -157,3 +157,66 @@ def test_a_brake_demand_held_on_makes_one_capped_event_cut_into_segments(tmp_pat
     ]
     assert sum("at its longest" in s for s in snaps) == 1
     assert sum(s.startswith("snapshot on") for s in snaps) == 2
+
+
+_S = 1_000_000_000
+
+
+def _events(tmp_path, scenario, *, sources: int = 1) -> list[tuple[float, float]]:
+    """Drive the recorder's writer with 130 s of AEBS1 at 10 Hz (no camera, no threads):
+    ``scenario(s)`` gives (demand per source, a SIGUSR1 now); each event file's first and
+    last AEBS1 time, in seconds."""
+    from zsd_replay.recorder.recorder import _Writer
+    from zsd_replay.recording import RecordingMetadata, RecordingReader
+    from zsd_replay.recording.envelope import Envelope
+
+    cfg = RecorderConfig(
+        tmp_path, snapshot_before_s=2, snapshot_after_s=10, snapshot_max_s=60,
+        segment_seconds=1000, min_free_bytes=0,
+    )  # fmt: skip
+    rec = Recorder(cfg, camera=GeneratedCamera)
+    rec._metadata = RecordingMetadata("v", "c", 1, 1, "default")
+    writer = _Writer(rec)
+    t0 = 1_700_000_000 * _S
+    for k in range(1300):
+        t = t0 + k * _S // 10
+        demands, signal = scenario(k / 10)
+        if signal:
+            writer._trigger(Trigger.SIGNAL, t)
+        for source, demand in enumerate(demands[:sources]):
+            state = pb.AebState(timestamp=t, brake_demand=demand, source_address=0x2A + source)
+            writer._handle(Envelope(topics.AEB_STATE, state, t, t))
+        rec._statuses.clear()
+    writer._close()
+    spans = []
+    for path in closed_segments(tmp_path):
+        with path.open("rb") as f:
+            times = [m.log_time for m in RecordingReader(f).messages([topics.AEB_STATE])]
+        spans.append(((times[0] - t0) / _S, (times[-1] - t0) / _S))
+    return spans
+
+
+def test_a_brake_after_a_held_demand_is_an_event_of_its_own(tmp_path) -> None:
+    # held from 0 to 65 s (the event stops growing at 60 s), a real brake from 67 to 75 s
+    spans = _events(tmp_path, lambda s: ((s < 65 or 67 <= s < 75,), False))
+    assert spans == [(0.0, 67.0), (67.1, 84.9)]
+
+
+def test_repeated_short_brakes_then_a_long_one_are_all_recorded(tmp_path) -> None:
+    # a second of braking every 9 s up to 55 s (dense traffic), then a brake held from 63 s
+    def scenario(s):
+        return ((s < 56 and s % 9 < 1) or 63 <= s < 90,), False
+
+    assert _events(tmp_path, scenario) == [(0.0, 63.0), (63.1, 99.9)]
+
+
+def test_a_snapshot_asked_for_during_a_held_demand_is_recorded(tmp_path) -> None:
+    # held from 0 to 100 s; SIGUSR1 at 65 s, after the event's longest: an event of its
+    # own from there (it was dropped), and the held demand starts none
+    spans = _events(tmp_path, lambda s: ((s < 100,), abs(s - 65) < 1e-9))
+    assert spans == [(0.0, 64.9), (65.0, 75.0)]
+
+
+def test_a_demand_held_by_one_sender_is_not_cleared_by_another(tmp_path) -> None:
+    # source 0x2a stuck on for the whole drive, 0x2b never braking: one capped event
+    assert _events(tmp_path, lambda s: ((True, False), False), sources=2) == [(0.0, 70.0)]

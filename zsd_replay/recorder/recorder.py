@@ -735,9 +735,11 @@ class _Writer:
         self.segment_ns = round(self.cfg.segment_seconds * _NS)
         self.after_ns = round(self.cfg.snapshot_after_s * _NS)
         self.max_ns = round(self.cfg.snapshot_max_s * _NS)
-        # After an event that reached its longest, the brake demand that kept it going
-        # starts no new event until a message says it has cleared.
-        self.demand_spent = False
+        # Per AEBS1 sender (its source address): when its brake demand began, and whether
+        # that demand kept an event going to its longest (then it starts no new event
+        # until the sender itself says the demand has cleared).
+        self.demand_since: dict[int, int] = {}
+        self.demand_spent: set[int] = set()
 
     def run(self) -> None:
         rec = self.rec
@@ -908,24 +910,38 @@ class _Writer:
                 self._open(item.log_time, event=True)
             self._write(item)
         if isinstance(item.message, pb.AebState):
+            source = item.message.source_address
             if not item.message.brake_demand:
-                self.demand_spent = False
-            elif not self.demand_spent:
-                self._trigger(Trigger.AEB_BRAKE_DEMAND, item.log_time)
+                self.demand_since.pop(source, None)
+                self.demand_spent.discard(source)
+            else:
+                self.demand_since.setdefault(source, item.log_time)
+                if source not in self.demand_spent:
+                    self._trigger(Trigger.AEB_BRAKE_DEMAND, item.log_time, source)
 
-    def _trigger(self, reason: Trigger, log_time: int) -> None:
+    def _trigger(self, reason: Trigger, log_time: int, source: int | None = None) -> None:
+        """Open an event at a trigger, or extend the open one (``source``: an AEBS1 sender)."""
         if not self.cfg.snapshot_mode:
             return
-        if self.window is not None:
-            extended = self.window.extend(log_time, self.after_ns, self.max_ns)
-            if not extended and reason is Trigger.AEB_BRAKE_DEMAND and not self.demand_spent:
-                self.demand_spent = True
+        window = self.window
+        if window is not None:
+            if window.extend(log_time, self.after_ns, self.max_ns):
+                return
+            # The event is at its longest. A brake demand that began within it is what kept
+            # it going (held on, or stuck): spent until its sender says it cleared. Any
+            # other trigger (a demand that began after, a signal, a CAN frame) is an event
+            # of its own: this one ends here and the next begins, with nothing in between.
+            began = self.demand_since.get(source, log_time) if source is not None else log_time
+            if source is not None and began <= window.start_ns + self.max_ns:
+                self.demand_spent.add(source)
                 self.rec._status(
                     Kind.KIND_SNAPSHOT,
-                    f"event at its longest ({self.cfg.snapshot_max_s:g} s): it ends, and "
-                    "the brake demand starts no new one until it clears",
+                    f"event at its longest ({self.cfg.snapshot_max_s:g} s): the brake demand "
+                    f"of source {source:#04x} that kept it going starts no new one until it "
+                    "clears",
                 )
-            return
+                return
+            self._end_snapshot()
         items = list(self.ring.drain())
         start = items[0].log_time if items else log_time
         self._open(start, event=True)
