@@ -63,7 +63,7 @@ def test_a_camera_that_boots_after_the_recorder_is_waited_for_and_can_recorded_m
     lost = [s for s in statuses if s.kind == pb.RecorderStatus.KIND_CAMERA_LOST]
     assert "recording without it and retrying for 30 s" in lost[0].message
     opened = [s for s in statuses if s.kind == pb.RecorderStatus.KIND_CAMERA_REOPENED]
-    assert "opened" in opened[0].message
+    assert "opened" in opened[0].message and "reopened" not in opened[0].message
 
 
 def test_a_camera_that_never_comes_stops_the_recorder_after_the_wait_and_keeps_the_can(

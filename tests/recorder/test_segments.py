@@ -8,7 +8,12 @@ from pathlib import Path
 
 from tests.recorder.conftest import GeneratedCamera, read_all
 from zsd_replay.recorder import Recorder, RecorderClock, RecorderConfig, segment_name
-from zsd_replay.recorder.segments import next_segment_index, segment_index
+from zsd_replay.recorder.segments import (
+    INDEX_BASE_NAME,
+    closed_segments,
+    next_segment_index,
+    segment_index,
+)
 from zsd_replay.recording import RecordingMetadata, RecordingReader, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 
@@ -28,7 +33,11 @@ def test_segments_rotate_by_seconds(tmp_path: Path) -> None:
     cfg = RecorderConfig(tmp_path, vehicle_id="t/1", segment_seconds=0.4, duration_s=1.5)
     result = _run(cfg)
     assert len(result.segments) >= 3
-    assert sorted(tmp_path.iterdir()) == sorted(result.segments)  # nothing left .open
+    # nothing left .open; beside the segments only the folder's index base (0: it was empty)
+    assert sorted(p for p in tmp_path.iterdir() if p.name != INDEX_BASE_NAME) == sorted(
+        result.segments
+    )
+    assert (tmp_path / INDEX_BASE_NAME).read_text() == "0\n"
     assert [p.name.split("_")[0] for p in result.segments] == ["t-1"] * len(result.segments)
     indexes = [int(p.stem.split("_")[-1]) for p in result.segments]
     assert indexes == list(range(len(indexes)))
@@ -150,3 +159,20 @@ def test_segment_index_reads_every_kind_of_segment_name() -> None:
     assert segment_index(Path(name + ".open.broken")) == 42
     assert segment_index(Path(segment_name("v", 10**18, 7, event=True))) == 7
     assert segment_index(Path("notes.mcap")) is None
+
+
+def test_segments_recorded_before_indices_ran_on_stay_first_and_in_their_order(
+    tmp_path: Path,
+) -> None:
+    """A folder recorded by runs that each counted from 0: the old segments share indices.
+    By index they would interleave two drives; they stay ordered by name, before every
+    segment recorded since."""
+    mb = 1_000
+    run1 = [_old_segment(tmp_path, 1_790_000_000 + 60 * i, i, mb, event=False) for i in range(3)]
+    run2 = [_old_segment(tmp_path, 1_790_100_000 + 60 * i, i, mb, event=False) for i in range(2)]
+    (tmp_path / "notes.mcap").write_bytes(b"")
+    clock = RecorderClock(wall_ns=946_684_800 * 10**9)  # and the clock came back at 2000
+    result = _run(RecorderConfig(tmp_path, vehicle_id="old", duration_s=0.3), clock=clock)
+    [new] = result.segments
+    assert segment_index(new) == 3 and (tmp_path / INDEX_BASE_NAME).read_text() == "3\n"
+    assert closed_segments(tmp_path) == [tmp_path / "notes.mcap", *run1, *run2, new]

@@ -35,6 +35,7 @@ from zsd_replay.recorder.segments import (
     RecoveredSegment,
     SegmentFile,
     disk_free_bytes,
+    ensure_index_base,
     next_segment_index,
     recover_open_segments,
 )
@@ -435,11 +436,15 @@ class Recorder:
         cfg = self.config
         # After the lock: a second recorder must not "recover" the first one's open segment.
         recovered = recover_open_segments(cfg.output_dir)
+        try:
+            ensure_index_base(cfg.output_dir)
+        except OSError as err:
+            raise RecordingError(f"{cfg.output_dir}: cannot write: {err.strerror or err}") from err
         self._metadata = RecordingMetadata(
             vehicle_id=cfg.vehicle_id,
             camera_name=cfg.camera_name,
-            # 0 x 0 (unknown) until a camera not there at start opens: the segments after
-            # that carry its size.
+            # 0 x 0 (unknown) until a camera not there at start opens: the segments opened
+            # after that carry its size (the one it opened in does not).
             width=camera.width if camera is not None else 0,
             height=camera.height if camera is not None else 0,
             roi_profile=cfg.roi_profile,

@@ -20,6 +20,7 @@ __all__ = [
     "BROKEN_SUFFIX",
     "DEFAULT_FLOOR_BYTES",
     "EVENT_TAG",
+    "INDEX_BASE_NAME",
     "OPEN_SUFFIX",
     "DiskGuard",
     "RecoveredSegment",
@@ -27,6 +28,8 @@ __all__ = [
     "closed_segments",
     "default_floor_bytes",
     "disk_free_bytes",
+    "ensure_index_base",
+    "index_base",
     "is_event_segment",
     "next_segment_index",
     "recover_open_segments",
@@ -83,16 +86,49 @@ def next_segment_index(directory: Path) -> int:
     return 1 + max((i for i in found if i is not None), default=-1)
 
 
+INDEX_BASE_NAME = ".zsd-record.base"
+"""In a recording folder: the first index given since indices run on across restarts."""
+
+
+def index_base(directory: Path) -> int | None:
+    """The first index given in ``directory`` since indices run on, or None: never yet."""
+    try:
+        return int((directory / INDEX_BASE_NAME).read_text(encoding="ascii").strip())
+    except (OSError, ValueError):
+        return None
+
+
+def ensure_index_base(directory: Path) -> int:
+    """:func:`index_base`, written first if the folder has none (the next index then).
+
+    Segments recorded before (each run counting from 0 again) are all older than the
+    base, and stay ordered by name among themselves, as they were.
+    """
+    base = index_base(directory)
+    if base is None:
+        base = next_segment_index(directory)
+        tmp = directory / f"{INDEX_BASE_NAME}.tmp"
+        tmp.write_text(f"{base}\n", encoding="ascii")
+        os.replace(tmp, directory / INDEX_BASE_NAME)
+    return base
+
+
 def closed_segments(directory: Path) -> list[Path]:
     """The finished segments in ``directory``, oldest first.
 
-    By index (:func:`next_segment_index`), which runs on across restarts whatever the wall
-    clock says; files of other names first, by name.
+    Those from the index base on (:func:`ensure_index_base`) by index, which runs on across
+    restarts whatever the wall clock says; before them every other file, by name (start
+    time): segments recorded before indices ran on, and files of other names.
     """
     paths = [p for p in directory.glob("*.mcap") if p.is_file()]
-    return sorted(
-        paths, key=lambda p: (segment_index(p) is not None, segment_index(p) or 0, p.name)
-    )
+    base = index_base(directory)
+
+    def order(path: Path) -> tuple[bool, int, str]:
+        index = segment_index(path)
+        counted = base is not None and index is not None and index >= base
+        return (counted, index if counted and index is not None else 0, path.name)
+
+    return sorted(paths, key=order)
 
 
 def disk_free_bytes(directory: Path) -> int:
