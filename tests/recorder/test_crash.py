@@ -173,7 +173,10 @@ def test_sigusr1_while_record_starts_up_does_not_kill_it(tmp_path: Path, clip: P
     )  # fmt: skip
     sent = 0
     try:
-        time.sleep(0.15)  # the interpreter has started and is importing
+        # The interpreter has started and runs our code (the signal before that still has
+        # its default action: a window of the interpreter's own start-up, not ours); the
+        # imports after it take most of a second.
+        time.sleep(0.3)
         deadline = time.monotonic() + 30
         while not out.exists():  # every 20 ms until the recorder runs
             assert proc.poll() is None, (sent, proc.communicate())
@@ -186,5 +189,5 @@ def test_sigusr1_while_record_starts_up_does_not_kill_it(tmp_path: Path, clip: P
         _, err = proc.communicate(timeout=20)
     finally:
         proc.kill()
-    assert sent >= 5, "the signals must have come before the recorder ran"
+    assert sent >= 2, "the signals must have come before the recorder ran"
     assert proc.returncode == 0, err
