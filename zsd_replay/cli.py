@@ -15,7 +15,7 @@ os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 import contextlib
 import json
 import sys
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from functools import wraps
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO, TypeVar
@@ -1284,10 +1284,11 @@ def check(
     paths = collect_recordings(recordings or (Path("recordings"),))
     # The recordings and every expected output beside them are inputs (--update rewrites
     # the expected outputs itself, never through --junit or --report).
-    expected = [expected_path(p, name) for p in paths for name in expected_profiles(p)]
+    have = {p: expected_profiles(p) for p in paths}
+    expected = [expected_path(p, name) for p in paths for name in have[p]]
     _keep_inputs([*paths, *expected, config_path, topic_map], [junit_path, report_dir])
     if not profiles and config_path is None and not update:
-        _warn_unchecked_profiles(paths)
+        _warn_unchecked_profiles(have)
     report = check_recordings(
         paths,
         profiles=profiles,
@@ -1311,17 +1312,17 @@ def check(
     sys.exit(report.exit_code)
 
 
-def _warn_unchecked_profiles(paths: Sequence[Path]) -> None:
+def _warn_unchecked_profiles(expected: Mapping[Path, Sequence[str]]) -> None:
     """Say which shipped profile a recording with expected outputs is not checked with.
 
-    A recording is checked with the profiles that have an expected output beside it: one
-    deleted by mistake would silently drop that profile from the check.
+    ``expected``: each recording's profiles with an expected output beside it, the ones it
+    is checked with; one deleted by mistake would silently drop that profile from the check.
     """
     from zsd_replay.config import PROFILES
-    from zsd_replay.replay.regression import expected_path, expected_profiles
+    from zsd_replay.replay.regression import expected_path
 
-    for path in paths:
-        have = set(expected_profiles(path))
+    for path, profiles in expected.items():
+        have = set(profiles)
         if not have & set(PROFILES):
             continue  # no expected output at all: check reports it missing
         for name in PROFILES:

@@ -936,8 +936,8 @@ class _Writer:
             # it going (held on, or stuck): spent until its sender says it cleared. Any
             # other trigger (a demand that began after, a signal, a CAN frame) is an event
             # of its own: this one ends here and the next begins, with nothing in between.
-            began = self.demand_since.get(source, log_time) if source is not None else log_time
-            if source is not None and began <= window.start_ns + self.max_ns:
+            cap = window.start_ns + self.max_ns
+            if source is not None and self.demand_since.get(source, log_time) <= cap:
                 self.demand_spent.add(source)
                 self.rec._status(
                     Kind.KIND_SNAPSHOT,

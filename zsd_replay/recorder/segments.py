@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
-from zsd_replay.atomic import fsync_dir
+from zsd_replay.atomic import fsync_dir, write_text
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, RecoverOutcome, recover
 from zsd_replay.recording.messages import ProtoMessage
@@ -107,9 +107,7 @@ def ensure_index_base(directory: Path) -> int:
     base = index_base(directory)
     if base is None:
         base = next_segment_index(directory)
-        tmp = directory / f"{INDEX_BASE_NAME}.tmp"
-        tmp.write_text(f"{base}\n", encoding="ascii")
-        os.replace(tmp, directory / INDEX_BASE_NAME)
+        write_text(directory / INDEX_BASE_NAME, f"{base}\n")
     return base
 
 

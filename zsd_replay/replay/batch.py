@@ -525,14 +525,15 @@ def batch_replay(
             if kind is BatchEngine.POOL
             else _run_ray(tasks, job, workers, done, ray_address)
         )
+        failed = None
         try:
             for i, row in runs:
                 rows[i] = row
                 if row.output_failed:
+                    failed = row
                     break
         finally:
             runs.close()  # stops the workers and removes what they had begun to write
-        failed = next((r for r in rows if r is not None and r.output_failed), None)
         if failed is not None:
             _stop_on_output_error(failed, rows, outdir)
     seconds = time.perf_counter() - start
