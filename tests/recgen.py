@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import cv2
 import numpy as np
+from mcap.reader import make_reader
 
 from zsd_replay.recording import RecordingMetadata, RecordingWriter
 from zsd_replay.recording.messages import AebState, GroundTruthLabel, SpeedSource, VehicleSpeed
@@ -68,3 +70,11 @@ def write_recording(
                     log_time=ts + 1,
                 )
     return path
+
+
+def last_chunk(data: bytes) -> tuple[int, int]:
+    """Where a whole recording's last chunk starts in ``data``, and its length (bytes)."""
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    assert summary is not None and summary.chunk_indexes
+    last = summary.chunk_indexes[-1]
+    return last.chunk_start_offset, last.chunk_length

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import os
 import shutil
 import signal
@@ -13,8 +12,8 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from mcap.reader import make_reader
 
+from tests.recgen import last_chunk
 from zsd_replay.atomic import TMP_SUFFIX, atomic_binary, atomic_text, write_text
 from zsd_replay.cli import main
 from zsd_replay.errors import ZsdError
@@ -84,11 +83,9 @@ def test_replay_of_a_damaged_recording_fails_unless_allowed_and_writes_nothing(
     tmp_path: Path,
 ) -> None:
     data = SAMPLE.read_bytes()
-    summary = make_reader(io.BytesIO(data)).get_summary()
-    assert summary is not None
-    last = summary.chunk_indexes[-1]
+    start, length = last_chunk(data)
     torn = tmp_path / "torn.mcap"
-    torn.write_bytes(data[: last.chunk_start_offset + last.chunk_length // 2])
+    torn.write_bytes(data[: start + length // 2])
     out = tmp_path / "results.mcap"
     lines = tmp_path / "results.jsonl"
     runner = CliRunner()
@@ -121,10 +118,8 @@ def test_check_update_and_import_write_through_the_same_helper(tmp_path: Path) -
 
 def test_replay_allowed_past_a_corrupt_chunk_of_a_whole_file_leaves_it_out(tmp_path: Path) -> None:
     data = bytearray(SAMPLE.read_bytes())
-    summary = make_reader(io.BytesIO(bytes(data))).get_summary()
-    assert summary is not None
-    last = summary.chunk_indexes[-1]
-    data[last.chunk_start_offset + last.chunk_length - 20] ^= 0xFF  # inside the compressed data
+    start, length = last_chunk(bytes(data))
+    data[start + length - 20] ^= 0xFF  # inside the compressed data
     broken = tmp_path / "flipped.mcap"
     broken.write_bytes(bytes(data))
     runner = CliRunner()

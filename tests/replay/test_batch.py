@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import io
 import json
 from pathlib import Path
 
@@ -12,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from tests.framegen import clip
-from tests.recgen import write_recording
+from tests.recgen import last_chunk, write_recording
 from zsd_replay.cli import main
 from zsd_replay.config import load_profile
 from zsd_replay.errors import ZsdError
@@ -341,14 +340,10 @@ def test_a_damaged_input_is_replayed_in_part_and_the_batch_says_so_in_its_exit(
 ) -> None:
     """A recording torn in its last chunk is replayed as far as it reads and marked; the
     batch exited 0 as if every recording had been replayed whole."""
-    from mcap.reader import make_reader
-
     data = (Path(__file__).parents[2] / "recordings" / "stop_and_go.mcap").read_bytes()
-    summary = make_reader(io.BytesIO(data)).get_summary()
-    assert summary is not None
-    last = summary.chunk_indexes[-1]
+    start, length = last_chunk(data)
     torn = tmp_path / "torn.mcap"
-    torn.write_bytes(data[: last.chunk_start_offset + last.chunk_length // 2])
+    torn.write_bytes(data[: start + length // 2])
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["batch", str(torn), "-o", str(out), "--workers", "1"])
     assert result.exit_code == 3, result.output
