@@ -988,6 +988,15 @@ def _can_id(value: str | None) -> int | None:
     "many seconds, recording CAN meanwhile, then stop with an error; 0: stop at once; inf: "
     "forever. A camera lost later is always retried.",
 )
+@click.option(
+    "--can-wait",
+    type=click.FloatRange(min=0),
+    default=0.0,
+    show_default=True,
+    help="A CAN interface not there at start (an adapter not yet up): keep trying this many "
+    "seconds, recording the camera meanwhile, then stop with an error; 0: stop at once; inf: "
+    "forever. A bus that fails later is opened again.",
+)
 @click.option("--simulate-ecu-kmh", type=float, hidden=True, help="Test aid: ECU sim (virtual).")
 @click.option("--json", "as_json", is_flag=True, help="Print the totals as JSON.")
 @handle_errors
@@ -1015,6 +1024,7 @@ def record(
     duration: float | None,
     jpeg_quality: int,
     camera_wait: float,
+    can_wait: float,
     simulate_ecu_kmh: float | None,
     as_json: bool,
 ) -> None:
@@ -1054,6 +1064,7 @@ def record(
         duration_s=duration,
         jpeg_quality=jpeg_quality,
         camera_wait_s=camera_wait,
+        can_wait_s=can_wait,
         simulate_ecu_kmh=simulate_ecu_kmh,
     )
     result = run_recorder(options)

@@ -49,6 +49,18 @@ def test_a_camera_still_missing_after_the_wait_is_one_line_and_the_can_is_kept(
     assert list((tmp_path / "o").glob("*.mcap"))
 
 
+def test_a_can_interface_that_never_comes_is_one_line_and_the_camera_is_kept(
+    tmp_path: Path, clip: Path
+) -> None:
+    result = _cli(
+        "record", "--camera", str(clip), "--can-wait", "1",
+        "--can-interface", "socketcan", "--can-channel", "zsd-absent0",
+        "-o", str(tmp_path / "o"),
+    )  # fmt: skip
+    _one_error_line(result, "zsd-absent0", "for 1 s since the start")
+    assert list((tmp_path / "o").glob("*.mcap"))
+
+
 def test_not_a_video_as_camera(tmp_path: Path) -> None:
     text = tmp_path / "notes.txt"
     text.write_text("not a video\n")

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.detector.result import DetectorResult, VehicleSignals
-from zsd_replay.errors import ConfigError, RecordingError, SourceError, ZsdError
+from zsd_replay.errors import CanError, ConfigError, RecordingError, SourceError, ZsdError
 from zsd_replay.recorder.camera import Camera, CameraFrame, CameraOpener, encode_jpeg
 from zsd_replay.recorder.clock import RecorderClock
 from zsd_replay.recorder.segments import (
@@ -43,7 +43,7 @@ from zsd_replay.recorder.snapshot import Envelope, MessageRing, SnapshotWindow, 
 from zsd_replay.recording import RecordingMetadata, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import detector_result_to_proto
-from zsd_replay.recording.records import speed_source_name
+from zsd_replay.recording.records import SPEED_STALE_NS, SpeedJoin, SpeedSample, speed_source_name
 from zsd_replay.vehicle.decode import CanDecoder
 from zsd_replay.vehicle.mapping import can_frame_to_proto, device_time_ns, vehicle_record_to_protos
 from zsd_replay.vehicle.obd2 import build_speed_request
@@ -71,6 +71,14 @@ class CanBus(Protocol):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         """Transmit ``msg``."""
         ...
+
+    def shutdown(self) -> None:
+        """Release the interface."""
+        ...
+
+
+BusOpener = Callable[[], CanBus]
+"""Opens the CAN bus; raises ``CanError`` when the interface is not there."""
 
 
 class FrameDetector(Protocol):
@@ -127,6 +135,12 @@ class RecorderConfig:
     queue_size: int = 4096
     can_silence_s: float = 1.0
     camera_retry_max_s: float = 4.0
+    # A bus that fails this long without a frame in between (an adapter unplugged, an
+    # interface gone down) is shut down and opened again, with the camera's back-off.
+    can_reopen_s: float = 1.0
+    # At start, how long to keep trying to open a CAN interface that is not there yet,
+    # recording the camera meanwhile; 0 gives up at once, inf never.
+    can_wait_s: float = 0.0
     # At start, how long to keep trying to open a camera that is not there yet (one that
     # boots later than the recorder), recording CAN meanwhile; 0 gives up at once, inf never.
     camera_wait_s: float = 0.0
@@ -136,7 +150,13 @@ class RecorderConfig:
         _positive("segment_seconds", self.segment_seconds, allow_zero=False)
         for name in ("snapshot_before_s", "snapshot_after_s", "obd_poll_hz"):
             _positive(name, getattr(self, name))
-        for name in ("flush_interval_s", "can_silence_s", "camera_retry_max_s", "snapshot_max_s"):
+        for name in (
+            "flush_interval_s",
+            "can_silence_s",
+            "camera_retry_max_s",
+            "snapshot_max_s",
+            "can_reopen_s",
+        ):
             _positive(name, getattr(self, name), allow_zero=False)
         if self.segment_bytes < 0 or (self.min_free_bytes or 0) < 0:
             raise ConfigError(
@@ -153,8 +173,9 @@ class RecorderConfig:
             raise ConfigError(f"trigger_can_id {self.trigger_can_id!r} is not a CAN identifier")
         if self.duration_s is not None:
             _positive("duration_s", self.duration_s, allow_zero=False)
-        if not self.camera_wait_s >= 0:  # nan too; inf is "forever"
-            raise ConfigError(f"recorder camera_wait_s must be >= 0, got {self.camera_wait_s!r}")
+        for name in ("camera_wait_s", "can_wait_s"):
+            if not getattr(self, name) >= 0:  # nan too; inf is "forever"
+                raise ConfigError(f"recorder {name} must be >= 0, got {getattr(self, name)!r}")
 
     @property
     def snapshot_mode(self) -> bool:
@@ -347,7 +368,9 @@ class Recorder:
     """Records a camera and a CAN bus, synchronized, into MCAP segments under one directory.
 
     ``camera`` opens the camera and is called again to reopen it after a loss; ``bus`` is
-    any python-can bus (or None for camera only); ``detector`` enables live detection.
+    any python-can bus, used as it is, or ``open_bus`` opens one and is called again to
+    reopen it after it fails (the recorder then shuts it down at the end); neither: camera
+    only. ``detector`` enables live detection.
     ``free_bytes`` tells the disk guard the free space (injectable for tests). Call
     :meth:`run` with an event that stops it; :meth:`trigger_snapshot` may be called from
     any thread or a signal handler.
@@ -359,6 +382,7 @@ class Recorder:
         *,
         camera: CameraOpener,
         bus: CanBus | None = None,
+        open_bus: BusOpener | None = None,
         decoder: CanDecoder | None = None,
         detector: FrameDetector | None = None,
         attachments: Iterable[tuple[str, bytes, str]] = (),
@@ -367,7 +391,11 @@ class Recorder:
     ) -> None:
         self.config = config
         self._open_camera = camera
+        if bus is not None and open_bus is not None:
+            raise ConfigError("Recorder: give a bus or an opener for one, not both")
         self._bus = bus
+        self._open_bus = open_bus
+        self._owned_bus: CanBus | None = None  # opened by ``open_bus``: shut down at the end
         self._decoder = decoder if decoder is not None else CanDecoder()
         self._detector = detector
         self._attachments = tuple(attachments)
@@ -380,10 +408,13 @@ class Recorder:
         self._slot = _LatestSlot()
         self._counters = _Counters()
         self._stop = threading.Event()
-        self._speed: tuple[float, str] | None = None
+        # The one speed join, as replay has it: the newest sample decides, one older than
+        # SPEED_STALE_NS is not known (a bus gone quiet is no speed for the detector).
+        self._speeds = SpeedJoin(SPEED_STALE_NS)
         self._errors: list[BaseException] = []
         self._metadata: RecordingMetadata | None = None
         self._camera_deadline = math.inf  # a camera not there at start: when to give up
+        self._can_deadline = math.inf  # a CAN interface not there at start: the same
         self._closed: list[Path] = []
         self._deleted: list[Path] = []
 
@@ -401,8 +432,9 @@ class Recorder:
         """Record until ``stop`` is set (or ``duration_s`` passes); close segments cleanly.
 
         Raises ``SourceError`` when the camera cannot be opened at start (with
-        ``camera_wait_s``: within that long, the CAN recorded meanwhile kept), and
-        ``RecordingError`` when segments cannot be written.
+        ``camera_wait_s``: within that long, the CAN recorded meanwhile kept), ``CanError``
+        the same for the CAN interface (``can_wait_s``), and ``RecordingError`` when segments
+        cannot be written.
         """
         cfg = self.config
         made = not cfg.output_dir.exists()
@@ -422,17 +454,48 @@ class Recorder:
                     missing = str(err)
                 else:
                     missing = ""
+                try:
+                    bus_missing = self._first_bus()
+                except CanError:
+                    if camera is not None:
+                        camera.close()
+                    raise
                 began = True
-                return self._run_locked(stop, camera, missing)
+                return self._run_locked(stop, camera, missing, bus_missing)
         finally:
             if made and not began:
                 with contextlib.suppress(OSError):
                     cfg.output_dir.rmdir()  # made for a run that never began: not left
+            self._shutdown_bus()
+
+    def _first_bus(self) -> str:
+        """Open the bus at start: "" when open (or none asked), else why it is not there yet.
+
+        Raises the ``CanError`` at once unless ``can_wait_s`` allows a wait.
+        """
+        if self._open_bus is None:
+            return ""
+        try:
+            self._owned_bus = self._bus = self._open_bus()
+        except CanError as err:
+            if not self.config.can_wait_s > 0:
+                raise
+            return str(err)
+        return ""
+
+    def _shutdown_bus(self) -> None:
+        bus, self._owned_bus = self._owned_bus, None
+        if bus is not None:
+            with contextlib.suppress(can.CanError, OSError):
+                bus.shutdown()
 
     def _run_locked(
-        self, stop: threading.Event, camera: Camera | None, missing: str = ""
+        self, stop: threading.Event, camera: Camera | None, missing: str = "", bus_missing: str = ""
     ) -> RecordResult:
-        """:meth:`run` once the folder is this recorder's: ``camera`` open, or None and why."""
+        """:meth:`run` once the folder is this recorder's: ``camera`` open, or None and why.
+
+        ``bus_missing``: why the CAN interface to be opened is not there yet ("": it is).
+        """
         cfg = self.config
         # After the lock: a second recorder must not "recover" the first one's open segment.
         recovered = recover_open_segments(cfg.output_dir)
@@ -462,6 +525,12 @@ class Recorder:
                 f"{missing}; recording without it and retrying for{wait}",
             )
             self._camera_deadline = time.monotonic() + cfg.camera_wait_s
+        if bus_missing:
+            wait = "ever" if math.isinf(cfg.can_wait_s) else f" {cfg.can_wait_s:g} s"
+            self._status(
+                Kind.KIND_CAN_ERROR, f"{bus_missing}; recording without it and retrying for{wait}"
+            )
+            self._can_deadline = time.monotonic() + cfg.can_wait_s
         for seg in recovered:
             self._status(
                 Kind.KIND_STARTED,
@@ -469,7 +538,7 @@ class Recorder:
                 f"{seg.messages} messages, {seg.outcome.name.lower().replace('_', ' ')}",
             )
         threads = [threading.Thread(target=self._camera_loop, args=(camera,), name="rec-camera")]
-        if self._bus is not None:
+        if self._bus is not None or self._open_bus is not None:
             threads.append(threading.Thread(target=self._can_loop, name="rec-can"))
         if self._detector is not None:
             threads.append(threading.Thread(target=self._detector_loop, name="rec-detector"))
@@ -585,19 +654,52 @@ class Recorder:
         if camera is not None:
             camera.close()
 
+    def _reopen_bus(self, backoff: float) -> CanBus | None:
+        """Try to open the bus (not there at start, or shut down after it failed).
+
+        None, after waiting ``backoff``, while it cannot be opened; when the interface was
+        never there and ``can_wait_s`` has passed, the run is stopped with its error.
+        """
+        assert self._open_bus is not None
+        try:
+            bus = self._open_bus()
+        except CanError as err:
+            if time.monotonic() > self._can_deadline:
+                self._errors.append(
+                    CanError(f"{err} (for {self.config.can_wait_s:g} s since the start)")
+                )
+                self._stop.set()
+                return None
+            self._stop.wait(backoff)
+            return None
+        first = math.isfinite(self._can_deadline)
+        self._can_deadline = math.inf  # once open, a failed bus is always opened again
+        self._owned_bus = self._bus = bus
+        self._status(Kind.KIND_CAN_RECOVERED, f"CAN interface {'opened' if first else 'reopened'}")
+        return bus
+
     def _can_loop(self) -> None:
         cfg = self.config
         bus = self._bus
-        assert bus is not None
         counters = self._counters
         silence_ns = round(cfg.can_silence_s * _NS)
+        reopen_ns = round(cfg.can_reopen_s * _NS)
         last_rx = self.clock.now()
         silent = False
         last_error_status = 0
+        failing_since: int | None = None  # the first receive error since the last frame
+        backoff = 0.1
         poll_ns = round(_NS / cfg.obd_poll_hz) if cfg.obd_poll_hz > 0 else 0
         next_poll = self.clock.now()
         request = build_speed_request()
         while not self._stop.is_set():
+            if bus is None:
+                bus = self._reopen_bus(backoff)
+                if bus is None:
+                    backoff = min(backoff * 2, cfg.camera_retry_max_s)
+                    continue
+                backoff = 0.1
+                failing_since = None
             if poll_ns and self.clock.now() >= next_poll:
                 next_poll += poll_ns
                 self._poll(bus, request)
@@ -609,11 +711,23 @@ class Recorder:
             except (can.CanError, OSError) as err:
                 counters.can_errors += 1
                 now = self.clock.now()
+                failing_since = now if failing_since is None else failing_since
+                if self._open_bus is not None and now - failing_since >= reopen_ns:
+                    # The interface under it has gone (the socket of an unplugged adapter
+                    # stays dead when it comes back): a new bus, not more of the same.
+                    self._status(
+                        Kind.KIND_CAN_ERROR,
+                        f"CAN receive failing for {cfg.can_reopen_s:g} s ({err}); reopening",
+                    )
+                    self._shutdown_bus()
+                    bus = self._bus = None
+                    continue
                 if now - last_error_status >= _NS:
                     last_error_status = now
                     self._status(Kind.KIND_CAN_ERROR, f"CAN receive failed: {err}")
                 self._stop.wait(0.2)
                 continue
+            failing_since = None
             now = self.clock.now()
             if msg is None:
                 if not silent and now - last_rx > silence_ns:
@@ -660,9 +774,16 @@ class Recorder:
             for item in vehicle_record_to_protos(
                 record, timestamp=device, arbitration_id=msg.arbitration_id, data=bytes(msg.data)
             ):
-                if isinstance(item.message, pb.VehicleSpeed) and item.message.valid:
-                    source = speed_source_name(item.message.source)
-                    self._speed = (item.message.speed_kmh, source)
+                if isinstance(item.message, pb.VehicleSpeed):
+                    speed = item.message
+                    self._speeds.update(
+                        SpeedSample(
+                            now,
+                            float(speed.speed_kmh) if speed.valid else None,
+                            speed_source_name(int(speed.source)),
+                            msg.arbitration_id,
+                        )
+                    )
                 if not self._offer(Envelope(item.topic, item.message, now, device)):
                     counters.can_dropped += 1
         trigger_id = self.config.trigger_can_id
@@ -684,9 +805,11 @@ class Recorder:
                     np.frombuffer(pending.frame.jpeg, np.uint8), cv2.IMREAD_COLOR
                 )
                 image = np.asarray(decoded, np.uint8) if decoded is not None else None
-            speed = self._speed
+            # At the frame's time, as replay joins it (a sample newer than the frame, from
+            # the CAN thread, is the newest known).
+            speed = self._speeds.at(pending.log_time)
             signals = (
-                VehicleSignals(speed_kmh=speed[0], speed_source=speed[1])
+                VehicleSignals(speed_kmh=speed.speed_kmh, speed_source=speed.source)
                 if speed is not None
                 else VehicleSignals()
             )

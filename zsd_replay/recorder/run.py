@@ -1,8 +1,9 @@
 """The recorder wired up as ``record`` runs it: bus, DBC, live detector, signals, simulated ECU.
 
-``RecordOptions`` holds what the command line says; ``run_recorder`` opens the bus, builds
-the ``Recorder``, runs it until its duration ends or ``stop`` is set (SIGINT and SIGTERM set
-it, SIGUSR1 triggers a snapshot) and closes everything it opened.
+``RecordOptions`` holds what the command line says; ``run_recorder`` builds the ``Recorder``
+(which opens the bus, and opens it again when it fails), runs it until its duration ends or
+``stop`` is set (SIGINT and SIGTERM set it, SIGUSR1 triggers a snapshot) and closes everything
+it opened.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from zsd_replay.detector import ZeroSpeedDetector
 from zsd_replay.errors import ConfigError
 from zsd_replay.recorder.camera import CvCamera
 from zsd_replay.recorder.recorder import Recorder, RecorderConfig, RecordResult
-from zsd_replay.vehicle import CanDecoder, SimulatedTruckEcu, load_dbc, open_bus
+from zsd_replay.vehicle import CanDecoder, SimulatedTruckEcu, check_interface, load_dbc, open_bus
 
 __all__ = ["RecordOptions", "run_recorder"]
 
@@ -52,6 +53,8 @@ class RecordOptions:
     jpeg_quality: int = 85
     camera_wait_s: float = 0.0
     """At start, keep trying a camera that is not there this long (inf: forever)."""
+    can_wait_s: float = 0.0
+    """At start, keep trying a CAN interface that is not there this long (inf: forever)."""
     simulate_ecu_kmh: float | None = None
     """Run a simulated truck ECU at this speed on the same virtual bus (tests, benchmarks)."""
 
@@ -88,6 +91,7 @@ class RecordOptions:
             config_toml=config_to_toml(self.config),
             duration_s=self.duration_s,
             camera_wait_s=self.camera_wait_s,
+            can_wait_s=self.can_wait_s,
         )
 
 
@@ -124,16 +128,20 @@ def run_recorder(
     if options.dbc is not None:
         attachments.append((options.dbc.name, options.dbc.read_bytes(), "application/x-dbc"))
     rec_cfg = options.recorder_config()
-    bus = ecu_bus = ecu = None
-    if options.can_interface is not None:
-        assert options.can_channel is not None
-        bus = open_bus(options.can_interface, options.can_channel, options.can_bitrate)
+    ecu_bus = ecu = None
+    opener = None
+    interface, channel = options.can_interface, options.can_channel
+    if interface is not None:
+        assert channel is not None
+        check_interface(interface)  # a misspelt name: at once, whatever the wait
+        bitrate = options.can_bitrate
+        opener = lambda: open_bus(interface, channel, bitrate)  # noqa: E731
     camera_source = options.camera_source
     try:
         recorder = Recorder(
             rec_cfg,
             camera=lambda: CvCamera(camera_source),
-            bus=bus,
+            open_bus=opener,
             decoder=CanDecoder(db),
             detector=ZeroSpeedDetector(options.config) if options.detect else None,
             attachments=attachments,
@@ -150,6 +158,5 @@ def run_recorder(
     finally:
         if ecu is not None:
             ecu.stop()
-        for b in (bus, ecu_bus):
-            if b is not None:
-                b.shutdown()
+        if ecu_bus is not None:
+            ecu_bus.shutdown()

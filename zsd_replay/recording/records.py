@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "SPEED_SOURCE_NAMES",
+    "SPEED_STALE_NS",
     "UNTEXTURED",
     "VEHICLE_TOPICS",
     "AebSample",
@@ -194,6 +195,10 @@ def read_labels(reader: RecordingReader) -> dict[int, Truth]:
         if isinstance(record, LabelRecord):
             out[record.log_time] = record.truth
     return out
+
+
+SPEED_STALE_NS = 1_000_000_000
+"""A CAN speed older than this at a frame is not known to the detector (replay and live)."""
 
 
 class SpeedJoin:

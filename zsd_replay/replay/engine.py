@@ -22,7 +22,13 @@ from zsd_replay.detector import DetectorResult, VehicleSignals, ZeroSpeedDetecto
 from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordedMessage, RecordingReader
 from zsd_replay.recording import topics as t
-from zsd_replay.recording.records import VEHICLE_TOPICS, SpeedJoin, SpeedSample, decode
+from zsd_replay.recording.records import (
+    SPEED_STALE_NS,
+    VEHICLE_TOPICS,
+    SpeedJoin,
+    SpeedSample,
+    decode,
+)
 
 __all__ = [
     "FrameStep",
@@ -48,7 +54,7 @@ class ReplayOptions:
     end: int | None = None
     rate: float | None = None
     overlay: bool = False
-    speed_stale_ns: int = 1_000_000_000
+    speed_stale_ns: int = SPEED_STALE_NS
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -23,7 +23,13 @@ if TYPE_CHECKING:
         parse_id,
     )
     from zsd_replay.vehicle.obd2 import Obd2Poller, ObdSpeed
-    from zsd_replay.vehicle.sources import LOG_FORMATS, CanFrameSource, open_bus, read_log
+    from zsd_replay.vehicle.sources import (
+        LOG_FORMATS,
+        CanFrameSource,
+        check_interface,
+        open_bus,
+        read_log,
+    )
 
 __all__ = [
     "LOG_FORMATS",
@@ -41,6 +47,7 @@ __all__ = [
     "WheelSpeed",
     "XbrRequest",
     "build_id",
+    "check_interface",
     "load_dbc",
     "open_bus",
     "parse_id",
@@ -65,6 +72,7 @@ _MODULE_OF = {
     "ObdSpeed": "obd2",
     "LOG_FORMATS": "sources",
     "CanFrameSource": "sources",
+    "check_interface": "sources",
     "open_bus": "sources",
     "read_log": "sources",
 }

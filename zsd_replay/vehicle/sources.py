@@ -22,7 +22,15 @@ from can.io.blf import BLFParseError
 from zsd_replay.errors import CanError
 from zsd_replay.vehicle.frame_check import frame_problem
 
-__all__ = ["LOG_FORMATS", "MDF_INSTALL", "CanFrameSource", "SkippedFrames", "open_bus", "read_log"]
+__all__ = [
+    "LOG_FORMATS",
+    "MDF_INSTALL",
+    "CanFrameSource",
+    "SkippedFrames",
+    "check_interface",
+    "open_bus",
+    "read_log",
+]
 
 #: Log suffixes read through ``can.LogReader``, with the format each one names.
 LOG_FORMATS: dict[str, str] = {
@@ -69,6 +77,13 @@ class CanFrameSource(Protocol):
         ...
 
 
+def check_interface(interface: str) -> None:
+    """Refuse an interface name python-can does not know (no wait makes it appear)."""
+    if interface not in can.VALID_INTERFACES:
+        known = ", ".join(sorted(can.VALID_INTERFACES))
+        raise CanError(f"unknown CAN interface {interface!r}; python-can knows: {known}")
+
+
 def open_bus(
     interface: str,
     channel: str | int,
@@ -76,9 +91,7 @@ def open_bus(
     **options: Any,
 ) -> can.BusABC:
     """Open a python-can bus (socketcan, pcan, vector, virtual, ...) on ``channel``."""
-    if interface not in can.VALID_INTERFACES:
-        known = ", ".join(sorted(can.VALID_INTERFACES))
-        raise CanError(f"unknown CAN interface {interface!r}; python-can knows: {known}")
+    check_interface(interface)
     if bitrate is not None:
         options["bitrate"] = bitrate
     try:
