@@ -4,6 +4,7 @@ from __future__ import annotations
 
 __all__ = [
     "CanError",
+    "CanUnavailableError",
     "ConfigError",
     "RecordingError",
     "SourceError",
@@ -25,6 +26,14 @@ class RecordingError(ZsdError):
 
 class CanError(ZsdError):
     """A CAN interface, log or DBC file cannot be used."""
+
+
+class CanUnavailableError(CanError):
+    """A CAN interface that is installed but whose device is not there (yet).
+
+    An adapter not plugged in or not yet enumerated, an interface down or still loading: a
+    wait can end it, unlike a driver that is missing or a bad setting (a plain ``CanError``).
+    """
 
 
 class SourceError(ZsdError):

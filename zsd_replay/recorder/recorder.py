@@ -27,7 +27,14 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.detector.result import DetectorResult, VehicleSignals
-from zsd_replay.errors import CanError, ConfigError, RecordingError, SourceError, ZsdError
+from zsd_replay.errors import (
+    CanError,
+    CanUnavailableError,
+    ConfigError,
+    RecordingError,
+    SourceError,
+    ZsdError,
+)
 from zsd_replay.recorder.camera import Camera, CameraFrame, CameraOpener, encode_jpeg
 from zsd_replay.recorder.clock import RecorderClock
 from zsd_replay.recorder.segments import (
@@ -59,6 +66,7 @@ __all__ = [
 
 Kind = pb.RecorderStatus.Kind
 _NS = 1_000_000_000
+_WAIT_STATUS_S = 60.0  # a device still not there is said again this often
 
 
 class CanBus(Protocol):
@@ -302,6 +310,38 @@ class _LatestSlot:
             return item
 
 
+class _SpeedsSeen:
+    """The speeds the CAN thread received, joined to a frame's time as replay joins them.
+
+    Replay feeds its one speed join (``SpeedJoin``) the samples at or before a frame: the
+    newest of those decides, and one older than ``SPEED_STALE_NS`` is not known (a bus
+    gone quiet is no speed). The detector here runs behind the CAN thread, so the samples
+    of the last ``keep_ns`` are kept and the join is made over those at or before the frame.
+    """
+
+    def __init__(self, keep_ns: int = 2 * SPEED_STALE_NS) -> None:
+        self._keep_ns = keep_ns
+        self._samples: deque[SpeedSample] = deque()
+        self._lock = threading.Lock()
+
+    def update(self, sample: SpeedSample) -> None:
+        """Take the next sample (in time order)."""
+        with self._lock:
+            samples = self._samples
+            samples.append(sample)
+            while len(samples) > 1 and samples[1].log_time <= sample.log_time - self._keep_ns:
+                samples.popleft()
+
+    def at(self, log_time: int) -> SpeedSample | None:
+        """The speed known at ``log_time``: what replay's join gives at that frame."""
+        with self._lock:
+            before = next((s for s in reversed(self._samples) if s.log_time <= log_time), None)
+        join = SpeedJoin(SPEED_STALE_NS)
+        if before is not None:
+            join.update(before)
+        return join.at(log_time)
+
+
 @dataclass(frozen=True, slots=True)
 class _Control:
     """A trigger request for the writer."""
@@ -320,6 +360,15 @@ class _Reported:
     frames_dropped: int = 0
     can_dropped: int = 0
     detector_skipped: int = 0
+
+
+def _missing_folders(folder: Path) -> list[Path]:
+    """``folder`` and each of its parents that does not exist yet, deepest first."""
+    missing = []
+    while not folder.exists() and folder.parent != folder:
+        missing.append(folder)
+        folder = folder.parent
+    return missing
 
 
 LOCK_NAME = ".zsd-record.lock"
@@ -396,6 +445,7 @@ class Recorder:
         self._bus = bus
         self._open_bus = open_bus
         self._owned_bus: CanBus | None = None  # opened by ``open_bus``: shut down at the end
+        self._bus_opened = False  # whether ``open_bus`` has ever opened one
         self._decoder = decoder if decoder is not None else CanDecoder()
         self._detector = detector
         self._attachments = tuple(attachments)
@@ -408,9 +458,7 @@ class Recorder:
         self._slot = _LatestSlot()
         self._counters = _Counters()
         self._stop = threading.Event()
-        # The one speed join, as replay has it: the newest sample decides, one older than
-        # SPEED_STALE_NS is not known (a bus gone quiet is no speed for the detector).
-        self._speeds = SpeedJoin(SPEED_STALE_NS)
+        self._speeds = _SpeedsSeen()
         self._errors: list[BaseException] = []
         self._metadata: RecordingMetadata | None = None
         self._camera_deadline = math.inf  # a camera not there at start: when to give up
@@ -437,7 +485,7 @@ class Recorder:
         cannot be written.
         """
         cfg = self.config
-        made = not cfg.output_dir.exists()
+        made = _missing_folders(cfg.output_dir)
         try:
             cfg.output_dir.mkdir(parents=True, exist_ok=True)
         except OSError as err:
@@ -445,6 +493,8 @@ class Recorder:
         began = False
         try:
             with _folder_lock(cfg.output_dir):
+                # The bus first: a missing interface is said before a slow camera times out.
+                bus_missing = self._first_bus()
                 camera: Camera | None = None
                 try:
                     camera = self._open_camera()
@@ -454,33 +504,30 @@ class Recorder:
                     missing = str(err)
                 else:
                     missing = ""
-                try:
-                    bus_missing = self._first_bus()
-                except CanError:
-                    if camera is not None:
-                        camera.close()
-                    raise
                 began = True
                 return self._run_locked(stop, camera, missing, bus_missing)
         finally:
-            if made and not began:
-                with contextlib.suppress(OSError):
-                    cfg.output_dir.rmdir()  # made for a run that never began: not left
+            if not began:
+                for folder in made:  # made for a run that never began: not left
+                    with contextlib.suppress(OSError):
+                        folder.rmdir()
             self._shutdown_bus()
 
     def _first_bus(self) -> str:
         """Open the bus at start: "" when open (or none asked), else why it is not there yet.
 
-        Raises the ``CanError`` at once unless ``can_wait_s`` allows a wait.
+        Raises the ``CanError`` at once when no wait can mend it: a driver that is not
+        installed or a bad setting, or any error without ``can_wait_s``.
         """
         if self._open_bus is None:
             return ""
         try:
             self._owned_bus = self._bus = self._open_bus()
-        except CanError as err:
+        except CanUnavailableError as err:
             if not self.config.can_wait_s > 0:
                 raise
             return str(err)
+        self._bus_opened = True
         return ""
 
     def _shutdown_bus(self) -> None:
@@ -497,12 +544,20 @@ class Recorder:
         ``bus_missing``: why the CAN interface to be opened is not there yet ("": it is).
         """
         cfg = self.config
-        # After the lock: a second recorder must not "recover" the first one's open segment.
-        recovered = recover_open_segments(cfg.output_dir)
         try:
-            ensure_index_base(cfg.output_dir)
-        except OSError as err:
-            raise RecordingError(f"{cfg.output_dir}: cannot write: {err.strerror or err}") from err
+            # After the lock: a second recorder must not "recover" the first one's open
+            # segment.
+            recovered = recover_open_segments(cfg.output_dir)
+            try:
+                ensure_index_base(cfg.output_dir)
+            except OSError as err:
+                raise RecordingError(
+                    f"{cfg.output_dir}: cannot write: {err.strerror or err}"
+                ) from err
+        except BaseException:
+            if camera is not None:
+                camera.close()
+            raise
         self._metadata = RecordingMetadata(
             vehicle_id=cfg.vehicle_id,
             camera_name=cfg.camera_name,
@@ -537,28 +592,37 @@ class Recorder:
                 f"recovered crash-left segment {seg.open_path.name!r} -> {seg.path.name!r}: "
                 f"{seg.messages} messages, {seg.outcome.name.lower().replace('_', ' ')}",
             )
-        threads = [threading.Thread(target=self._camera_loop, args=(camera,), name="rec-camera")]
+        loops: list[tuple[str, Callable[[], None]]] = [
+            ("rec-camera", lambda: self._camera_loop(camera))
+        ]
         if self._bus is not None or self._open_bus is not None:
-            threads.append(threading.Thread(target=self._can_loop, name="rec-can"))
+            loops.append(("rec-can", self._can_loop))
         if self._detector is not None:
-            threads.append(threading.Thread(target=self._detector_loop, name="rec-detector"))
+            loops.append(("rec-detector", self._detector_loop))
+        threads = [threading.Thread(target=self._guarded(loop), name=n) for n, loop in loops]
         writer = threading.Thread(target=self._writer_loop, name="rec-writer")
         writer.start()
-        for thread in threads:
-            thread.start()
-        deadline = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
-        while not stop.is_set() and writer.is_alive() and not self._errors:
-            remaining = None if deadline is None else deadline - time.monotonic()
-            if remaining is not None and remaining <= 0:
-                break
-            stop.wait(0.1 if remaining is None else min(0.1, remaining))
-        self._stop.set()
-        for thread in threads:
-            thread.join()
-        self._status(Kind.KIND_STOPPED, "stopped")
-        if writer.is_alive():
-            self._queue.put(_STOP)
-        writer.join()
+        started: list[threading.Thread] = []
+        try:
+            for thread in threads:
+                thread.start()
+                started.append(thread)
+            deadline = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
+            while not stop.is_set() and writer.is_alive() and not self._errors:
+                remaining = None if deadline is None else deadline - time.monotonic()
+                if remaining is not None and remaining <= 0:
+                    break
+                stop.wait(0.1 if remaining is None else min(0.1, remaining))
+        finally:
+            # Also on an exception here (a KeyboardInterrupt in library use): the threads
+            # stop and the segment is closed before the folder's lock and the bus go.
+            self._stop.set()
+            for thread in started:
+                thread.join()
+            self._status(Kind.KIND_STOPPED, "stopped")
+            if writer.is_alive():
+                self._queue.put(_STOP)
+            writer.join()
         if self._errors:
             failure = self._errors[0]
             if isinstance(failure, ZsdError):
@@ -572,6 +636,25 @@ class Recorder:
         )
 
     # --- producers --------------------------------------------------------------------------
+
+    def _guarded(self, loop: Callable[[], None]) -> Callable[[], None]:
+        """``loop`` as a thread's body: an error it did not expect stops the run, said once.
+
+        Without this a thread that died took its source with it and the run went on
+        without it, said nowhere.
+        """
+
+        def body() -> None:
+            try:
+                loop()
+            except Exception as err:
+                name = threading.current_thread().name
+                self._errors.append(
+                    err if isinstance(err, ZsdError) else RecordingError(f"{name} failed: {err!r}")
+                )
+                self._stop.set()
+
+        return body
 
     def _status(self, kind: pb.RecorderStatus.Kind, message: str) -> None:
         with self._status_lock:
@@ -654,29 +737,18 @@ class Recorder:
         if camera is not None:
             camera.close()
 
-    def _reopen_bus(self, backoff: float) -> CanBus | None:
-        """Try to open the bus (not there at start, or shut down after it failed).
-
-        None, after waiting ``backoff``, while it cannot be opened; when the interface was
-        never there and ``can_wait_s`` has passed, the run is stopped with its error.
-        """
+    def _try_open_bus(self) -> tuple[CanBus | None, str]:
+        """One try to open the bus: (the bus, "") or (None, why it could not be opened)."""
         assert self._open_bus is not None
         try:
             bus = self._open_bus()
         except CanError as err:
-            if time.monotonic() > self._can_deadline:
-                self._errors.append(
-                    CanError(f"{err} (for {self.config.can_wait_s:g} s since the start)")
-                )
-                self._stop.set()
-                return None
-            self._stop.wait(backoff)
-            return None
-        first = math.isfinite(self._can_deadline)
-        self._can_deadline = math.inf  # once open, a failed bus is always opened again
+            return None, str(err)
         self._owned_bus = self._bus = bus
-        self._status(Kind.KIND_CAN_RECOVERED, f"CAN interface {'opened' if first else 'reopened'}")
-        return bus
+        again = "reopened" if self._bus_opened else "opened"
+        self._bus_opened = True
+        self._status(Kind.KIND_CAN_RECOVERED, f"CAN interface {again}")
+        return bus, ""
 
     def _can_loop(self) -> None:
         cfg = self.config
@@ -686,57 +758,93 @@ class Recorder:
         reopen_ns = round(cfg.can_reopen_s * _NS)
         last_rx = self.clock.now()
         silent = False
-        last_error_status = 0
-        failing_since: int | None = None  # the first receive error since the last frame
-        backoff = 0.1
+        last_error_status = -_NS  # statuses of errors: one a second at most
+        last_wait_status = time.monotonic()
+        # The first receive or send error since the last frame. A socketcan bus whose
+        # adapter is unplugged raises once and then receives nothing for ever (its socket is
+        # unbound), so errors and the silence after them count alike.
+        failing_since: int | None = None
+        last_error = ""
+        backoff = 0.0  # before the next open: grows while opening fails or the bus does
         poll_ns = round(_NS / cfg.obd_poll_hz) if cfg.obd_poll_hz > 0 else 0
         next_poll = self.clock.now()
         request = build_speed_request()
         while not self._stop.is_set():
             if bus is None:
-                bus = self._reopen_bus(backoff)
+                if backoff and self._stop.wait(backoff):
+                    break
+                backoff = min(max(2 * backoff, 0.1), cfg.camera_retry_max_s)
+                bus, why = self._try_open_bus()
                 if bus is None:
-                    backoff = min(backoff * 2, cfg.camera_retry_max_s)
+                    if time.monotonic() > self._can_deadline:
+                        # Never there since the start, for longer than the recorder waits:
+                        # the run stops, the camera recorded meanwhile closed and kept.
+                        self._errors.append(
+                            CanError(f"{why} (for {cfg.can_wait_s:g} s since the start)")
+                        )
+                        self._stop.set()
+                        return
+                    if time.monotonic() - last_wait_status >= _WAIT_STATUS_S:
+                        last_wait_status = time.monotonic()
+                        self._status(Kind.KIND_CAN_ERROR, f"{why}; still retrying")
                     continue
-                backoff = 0.1
+                self._can_deadline = math.inf  # once open, a failed bus is always reopened
                 failing_since = None
+                last_rx = next_poll = self.clock.now()  # no burst of the polls missed
             if poll_ns and self.clock.now() >= next_poll:
-                next_poll += poll_ns
-                self._poll(bus, request)
+                next_poll = max(next_poll + poll_ns, self.clock.now())
+                error = self._poll(bus, request)
+                if error:
+                    counters.can_errors += 1
+                    last_error = f"OBD-II request failed: {error}"
+                    now = self.clock.now()
+                    failing_since = now if failing_since is None else failing_since
+                    if now - last_error_status >= _NS:
+                        last_error_status = now
+                        self._status(Kind.KIND_CAN_ERROR, last_error)
             timeout = 0.1
             if poll_ns:
                 timeout = max(0.0, min(timeout, (next_poll - self.clock.now()) / _NS))
+            failed = False
             try:
                 msg = bus.recv(timeout=timeout)
             except (can.CanError, OSError) as err:
+                msg, failed = None, True
                 counters.can_errors += 1
+                last_error = f"CAN receive failed: {err}"
                 now = self.clock.now()
                 failing_since = now if failing_since is None else failing_since
-                if self._open_bus is not None and now - failing_since >= reopen_ns:
+                if now - last_error_status >= _NS:
+                    last_error_status = now
+                    self._status(Kind.KIND_CAN_ERROR, last_error)
+            now = self.clock.now()
+            if msg is None:
+                if (
+                    self._open_bus is not None
+                    and failing_since is not None
+                    and now - failing_since >= reopen_ns
+                ):
                     # The interface under it has gone (the socket of an unplugged adapter
                     # stays dead when it comes back): a new bus, not more of the same.
                     self._status(
                         Kind.KIND_CAN_ERROR,
-                        f"CAN receive failing for {cfg.can_reopen_s:g} s ({err}); reopening",
+                        f"CAN bus failing for {cfg.can_reopen_s:g} s with no frame "
+                        f"({last_error}); reopening",
                     )
                     self._shutdown_bus()
                     bus = self._bus = None
                     continue
-                if now - last_error_status >= _NS:
-                    last_error_status = now
-                    self._status(Kind.KIND_CAN_ERROR, f"CAN receive failed: {err}")
-                self._stop.wait(0.2)
-                continue
-            failing_since = None
-            now = self.clock.now()
-            if msg is None:
-                if not silent and now - last_rx > silence_ns:
+                if failed:
+                    self._stop.wait(0.2)
+                elif not silent and now - last_rx > silence_ns:
                     silent = True
                     self._status(
                         Kind.KIND_CAN_SILENT,
                         f"no CAN frame for more than {cfg.can_silence_s:g} s",
                     )
                 continue
+            failing_since = None
+            backoff = 0.0
             if silent:
                 silent = False
                 self._status(Kind.KIND_CAN_RECOVERED, "CAN frames again")
@@ -744,13 +852,12 @@ class Recorder:
             counters.can_received += 1
             self._record_can(msg, now, rx=True)
 
-    def _poll(self, bus: CanBus, request: can.Message) -> None:
+    def _poll(self, bus: CanBus, request: can.Message) -> str:
+        """Send one OBD-II speed request and record it: "" when sent, else the error."""
         try:
             bus.send(request)
         except (can.CanError, OSError) as err:
-            self._counters.can_errors += 1
-            self._status(Kind.KIND_CAN_ERROR, f"OBD-II request failed: {err}")
-            return
+            return str(err) or type(err).__name__
         self._counters.can_sent += 1
         now = self.clock.now()
         sent = can.Message(
@@ -761,6 +868,7 @@ class Recorder:
             is_rx=False,
         )
         self._record_can(sent, now, rx=False)
+        return ""
 
     def _record_can(self, msg: can.Message, now: int, *, rx: bool) -> None:
         counters = self._counters
@@ -805,8 +913,6 @@ class Recorder:
                     np.frombuffer(pending.frame.jpeg, np.uint8), cv2.IMREAD_COLOR
                 )
                 image = np.asarray(decoded, np.uint8) if decoded is not None else None
-            # At the frame's time, as replay joins it (a sample newer than the frame, from
-            # the CAN thread, is the newest known).
             speed = self._speeds.at(pending.log_time)
             signals = (
                 VehicleSignals(speed_kmh=speed.speed_kmh, speed_source=speed.source)

@@ -19,7 +19,7 @@ from typing import Any, Protocol, TextIO, runtime_checkable
 import can
 from can.io.blf import BLFParseError
 
-from zsd_replay.errors import CanError
+from zsd_replay.errors import CanError, CanUnavailableError
 from zsd_replay.vehicle.frame_check import frame_problem
 
 __all__ = [
@@ -90,17 +90,29 @@ def open_bus(
     bitrate: int | None = None,
     **options: Any,
 ) -> can.BusABC:
-    """Open a python-can bus (socketcan, pcan, vector, virtual, ...) on ``channel``."""
+    """Open a python-can bus (socketcan, pcan, vector, virtual, ...) on ``channel``.
+
+    Raises ``CanUnavailableError`` when the device is not there (an ``OSError`` with an
+    errno: no such device, network down; python-can's initialisation or operation error),
+    which a wait may end, and ``CanError`` for what no wait mends (a driver or library not
+    installed, a bad setting).
+    """
     check_interface(interface)
     if bitrate is not None:
         options["bitrate"] = bitrate
     try:
         return can.Bus(interface=interface, channel=channel, **options)
-    except (can.CanError, OSError, ImportError, ValueError, TypeError) as err:
+    except (can.CanError, OSError, ImportError, ValueError, TypeError, NameError) as err:
+        # NameError: python-can's kvaser module when its canlib is missing.
         detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise CanError(
-            f"cannot open CAN interface {interface!r} channel {channel!r}: {detail}"
-        ) from err
+        message = f"cannot open CAN interface {interface!r} channel {channel!r}: {detail}"
+        missing = isinstance(err, can.CanInterfaceNotImplementedError) or (
+            isinstance(err, OSError) and err.errno is None  # "pcanbasic library not found."
+        )
+        absent = isinstance(err, (can.CanInitializationError, can.CanOperationError, OSError))
+        if absent and not missing:
+            raise CanUnavailableError(message) from err
+        raise CanError(message) from err
 
 
 def _formats() -> str:
