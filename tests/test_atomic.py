@@ -5,8 +5,10 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import stat
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -128,3 +130,64 @@ def test_replay_allowed_past_a_corrupt_chunk_of_a_whole_file_leaves_it_out(tmp_p
     allowed = runner.invoke(main, ["replay", str(broken), "--allow-damaged"])
     assert allowed.exit_code == 0, allowed.output
     assert "CHUNK at byte" in allowed.stderr and "does not decompress" in allowed.stderr
+
+
+def _null_device(folder: Path) -> Path:
+    """A character device like /dev/null in ``folder`` (the real one is the machine's)."""
+    node = folder / "null"
+    try:
+        os.mknod(node, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    except PermissionError:
+        pytest.skip("making a device node needs root")
+    return node
+
+
+def test_a_device_is_written_into_and_stays_a_device(tmp_path: Path) -> None:
+    node = _null_device(tmp_path)
+    result = CliRunner().invoke(main, ["replay", str(SAMPLE), "--jsonl", str(node)])
+    assert result.exit_code == 0, result.output
+    assert stat.S_ISCHR(node.lstat().st_mode)  # before, a regular file named "null"
+    write_text(node, "x")
+    assert stat.S_ISCHR(node.lstat().st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["null"]
+
+
+def test_a_fifo_is_written_into_and_its_reader_gets_every_line(tmp_path: Path) -> None:
+    fifo = tmp_path / "results.fifo"
+    os.mkfifo(fifo)
+    got: list[bytes] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    result = CliRunner().invoke(main, ["replay", str(SAMPLE), "--jsonl", str(fifo)])
+    reader.join(timeout=60)
+    assert result.exit_code == 0, result.output
+    assert stat.S_ISFIFO(fifo.lstat().st_mode)
+    lines = got[0].decode().splitlines()
+    assert len(lines) > 10 and all(line.startswith("{") for line in lines)
+
+
+def test_a_symlink_is_followed_and_stays_a_link(tmp_path: Path) -> None:
+    (tmp_path / "real").mkdir()
+    target = tmp_path / "real" / "target.txt"
+    target.write_text("old\n")
+    link = tmp_path / "link.txt"
+    link.symlink_to(target)
+    write_text(link, "new\n")
+    assert link.is_symlink() and link.resolve() == target
+    assert target.read_text() == "new\n"
+    with pytest.raises(RuntimeError), atomic_text(link) as stream:
+        stream.write("half")
+        raise RuntimeError("the run failed")
+    assert target.read_text() == "new\n"  # still whole through the link
+    assert sorted(p.name for p in (tmp_path / "real").iterdir()) == ["target.txt"]
+
+
+def test_a_recover_that_reads_nothing_keeps_the_file_at_its_output(tmp_path: Path) -> None:
+    keep = tmp_path / "keep.mcap"
+    shutil.copy(SAMPLE, keep)
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(SAMPLE.read_bytes()[:100])
+    result = CliRunner().invoke(main, ["recover", str(torn), "-o", str(keep)])
+    assert result.exit_code == 1
+    assert keep.read_bytes() == SAMPLE.read_bytes()  # before, it was gone
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.mcap", "torn.mcap"]

@@ -4,12 +4,18 @@ The content goes to a temporary name in the same folder (a rename is atomic only
 file system), is flushed and fsynced, and is renamed over the final name on success; on any
 failure, or a kill, the temporary file is what is left (removed on failure), and the final
 name keeps what it held before.
+
+Two kinds of final name are not a file to replace. A device or a FIFO (``--jsonl
+/dev/stdout``, ``/dev/null``, a named pipe) is written into as it is: there is nothing to
+keep whole, and replacing it with a file broke the device for the whole machine. A symbolic
+link is followed: the file it points to is written (atomically), and the link stays.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -48,6 +54,23 @@ def fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
+def _target(path: Path) -> tuple[Path, bool]:
+    """Where to write for the final name ``path``, and whether it is a device or FIFO.
+
+    A symlink is followed to the file it names (the link is kept); a device, FIFO or socket
+    (through a link too) is written into directly.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        mode = 0  # not there yet, or a dangling link: a new file
+    if mode and not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+        return path, True
+    if path.is_symlink() and mode:
+        return path.resolve(), False
+    return path, False
+
+
 def _temp_name(path: Path) -> Path:
     fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
     os.close(fd)
@@ -69,7 +92,10 @@ def atomic_path(path: Path) -> Iterator[Path]:
 
     On success it is fsynced and renamed to ``path``; on an exception it is removed.
     """
-    path = Path(path)
+    path, special = _target(Path(path))
+    if special:
+        yield path
+        return
     try:
         tmp = _temp_name(path)
     except OSError as err:
@@ -89,6 +115,17 @@ def _atomic_stream(path: Path, text: bool) -> Iterator[IO[Any]]:
     path = Path(path)
     if path.is_dir():
         raise ZsdError(f"{path}: is a directory")
+    path, special = _target(path)
+    if special:
+        try:
+            direct: IO[Any] = (
+                path.open("w", encoding="utf-8", newline="") if text else path.open("wb")
+            )
+        except OSError as err:
+            raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+        with direct:
+            yield direct
+        return
     try:
         tmp = _temp_name(path)
     except FileNotFoundError as err:

@@ -66,8 +66,9 @@ def recover_file(broken: Path, output: Path) -> RecoverReport:
     """``recover`` from the file ``broken`` into a new file ``output``.
 
     ``output`` must not be ``broken`` itself. It is written under a temporary name and
-    renamed when whole (``atomic_binary``), and removed again when nothing could be read,
-    so that no empty or partial file is left behind.
+    renamed when whole (``atomic_binary``); when nothing could be read the temporary file
+    is dropped instead, so that no empty or partial file is left behind and a file that
+    was at ``output`` before stays as it was.
     """
     from zsd_replay.atomic import atomic_binary  # tempfile and random: not for `info`
 
@@ -77,10 +78,20 @@ def recover_file(broken: Path, output: Path) -> RecoverReport:
         try:
             with atomic_binary(output) as dst:
                 result = recover(src, dst)
+                if result.outcome is RecoverOutcome.NOTHING_READ:
+                    raise _NothingReadError(result)
+        except _NothingReadError as nothing:
+            return nothing.report
         except RecordingError as err:
             raise RecordingError(f"{broken}: {err}") from err
         except OSError as err:
             raise RecordingError(f"{output}: cannot write: {err}") from err
-    if result.outcome is RecoverOutcome.NOTHING_READ:
-        output.unlink(missing_ok=True)
     return result
+
+
+class _NothingReadError(Exception):
+    """Drops the output of a recover that read nothing (the atomic write is not committed)."""
+
+    def __init__(self, report: RecoverReport) -> None:
+        super().__init__("nothing read")
+        self.report = report
