@@ -135,6 +135,24 @@ def test_recordings_with_one_name_are_refused_before_any_work(fleet, tmp_path):
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
+@pytest.mark.parametrize("clash", ["y.results.mcap", "y.jsonl", "y.triage.json", "batch.csv"])
+def test_an_input_named_like_an_output_is_refused_before_anything_is_written(
+    fleet, tmp_path, clash
+):
+    folder = tmp_path / "dd"
+    folder.mkdir()
+    (folder / "y.mcap").write_bytes((fleet / "parked.mcap").read_bytes())
+    other = (fleet / "driving.mcap").read_bytes()
+    (folder / clash).write_bytes(other)
+    # y.jsonl beside y.mcap is refused as a name collision; alone it is its own output
+    inputs = [folder / clash] if clash == "y.jsonl" else [folder / "y.mcap", folder / clash]
+    result = CliRunner().invoke(main, ["batch", *map(str, inputs), "-o", str(folder)])
+    assert result.exit_code == 1
+    assert "the batch would write over it" in result.output
+    assert (folder / clash).read_bytes() == other  # before, replaced by y's output
+    assert sorted(p.name for p in folder.iterdir()) == sorted(["y.mcap", clash])
+
+
 def test_run_batch_collects_tracks_progress_and_uses_the_pool(fleet, single_digests, tmp_path):
     paths = collect_recordings([fleet])
     assert [p.stem for p in paths] == sorted([*GOOD, *BAD])

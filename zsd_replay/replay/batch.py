@@ -48,6 +48,7 @@ __all__ = [
     "BatchRow",
     "ReplayJob",
     "TableFormat",
+    "batch_outputs",
     "batch_replay",
     "collect_recordings",
     "engine_for",
@@ -509,6 +510,7 @@ def batch_replay(
             raise ZsdError(
                 f"{p}: has the same name as {other}; their outputs in {outdir} would collide"
             )
+    _refuse_outputs_over_inputs(paths, outdir, fmt)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -555,6 +557,46 @@ def batch_replay(
         csv_path=str(csv_path),
         parquet_path=None if parquet_path is None else str(parquet_path),
     )
+
+
+def batch_outputs(paths: Sequence[Path], outdir: Path, fmt: TableFormat) -> list[Path]:
+    """Every file a batch of ``paths`` writes into ``outdir``."""
+    outputs = [outdir / CSV_NAME]
+    if fmt is TableFormat.PARQUET:
+        outputs.append(outdir / PARQUET_NAME)
+    for p in paths:
+        name = p.stem
+        outputs += [
+            outdir / f"{name}.results.mcap",
+            outdir / f"{name}.jsonl",
+            triage_path(outdir, name),
+        ]
+    return outputs
+
+
+def _refuse_outputs_over_inputs(paths: Sequence[Path], outdir: Path, fmt: TableFormat) -> None:
+    """Refuse, in one line and before any work, a batch that would write over an input.
+
+    A recording in OUTDIR named like another's output (``y.results.mcap`` beside
+    ``y.mcap``, or ``batch.csv``) was replaced by that output, then read back as itself.
+    """
+    inputs: dict[object, Path] = {}
+    for p in paths:
+        with contextlib.suppress(OSError, RuntimeError):
+            inputs[p.resolve()] = p
+            st = p.stat()
+            inputs[(st.st_dev, st.st_ino)] = p  # a hard link too
+    for out in batch_outputs(paths, outdir, fmt):
+        hit = None
+        with contextlib.suppress(OSError, RuntimeError):
+            hit = inputs.get(out.resolve())
+            if hit is None and out.exists():
+                st = out.stat()
+                hit = inputs.get((st.st_dev, st.st_ino))
+        if hit is not None:
+            raise ZsdError(
+                f"{out}: is the input {hit}: the batch would write over it (give another OUTDIR)"
+            )
 
 
 def _stop_on_output_error(
