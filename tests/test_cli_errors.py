@@ -303,3 +303,26 @@ def test_replay_and_events_say_a_recording_was_recovered(torn: Path) -> None:
     for command in ("replay", "events"):
         code, _, err = run(command, str(fixed))
         assert code == 0 and "recovered after a loss, not the whole drive" in err
+
+
+@pytest.mark.parametrize("command", ["eval", "check", "batch"])
+def test_a_report_folder_under_a_file_is_one_line_before_any_work(
+    sample: Path, tmp_path: Path, command: str
+) -> None:
+    regular = tmp_path / "regular"
+    regular.write_text("a file\n")
+    args = [command, str(sample), "--report", str(regular / "r")]
+    if command == "batch":
+        args += ["-o", str(tmp_path / "out")]
+    code, out, err = run(*args)
+    assert code == 1 and err.count("\n") == 1, err
+    assert f"--report {regular / 'r'}: cannot create: {regular} is not a folder" in err
+    assert not (tmp_path / "out").exists()  # before any work
+    assert "Traceback" not in out + err
+
+
+def test_a_junit_file_under_a_file_says_so(sample: Path, tmp_path: Path) -> None:
+    regular = tmp_path / "regular"
+    regular.write_text("a file\n")
+    code, _out, err = run("check", str(sample), "--junit", str(regular / "j.xml"))
+    assert code == 1 and "is not a folder" in err and err.count("\n") == 1

@@ -151,6 +151,20 @@ def _same_file(a: Path, b: Path) -> bool:
         return os.path.abspath(a) == os.path.abspath(b)
 
 
+def _creatable_folder(path: Path | None, option: str) -> None:
+    """Refuse, before the work, an output folder that cannot be made (under a file).
+
+    Found only when the report was written, it cost the whole run and a traceback.
+    """
+    if path is None:
+        return
+    existing = path
+    while not existing.exists() and existing.parent != existing:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ZsdError(f"{option} {path}: cannot create: {existing} is not a folder")
+
+
 def _keep_inputs(inputs: Iterable[Path | None], outputs: Iterable[Path | None]) -> None:
     """Refuse, in one line, an output that is one of the inputs or given twice.
 
@@ -850,6 +864,7 @@ def eval_command(
     from zsd_replay.vehicle_config import load_vehicle
 
     paths = _recording_paths(recordings)
+    _creatable_folder(report_dir, "--report")
     alone = config_paths or vehicle_for
     configs: list[DetectorConfig | PerMount] = [
         load_profile(p) for p in (profiles or (() if alone else PROFILES))
@@ -1291,7 +1306,10 @@ def check(
 
     if junit_path is not None and not junit_path.absolute().parent.is_dir():
         # Said before the check runs, not after minutes of replaying.
-        raise ZsdError(f"{junit_path}: cannot write: no such folder '{junit_path.parent}'")
+        parent = junit_path.absolute().parent
+        why = "is not a folder" if parent.exists() else "no such folder"
+        raise ZsdError(f"{junit_path}: cannot write: {why} '{junit_path.parent}'")
+    _creatable_folder(report_dir, "--report")
     paths = collect_recordings(recordings or (Path("recordings"),))
     # The recordings and every expected output beside them are inputs (--update rewrites
     # the expected outputs itself, never through --junit or --report).
@@ -1446,6 +1464,7 @@ def batch(
 
     if cuts and report_dir is None:
         raise ConfigError("--cuts: needs --report DIR (the cuts are written beside it)")
+    _creatable_folder(report_dir, "--report")
     paths = collect_recordings(recordings)
     cfg, gate_config = _setup(config_path, profile, vehicle_path)
     report = run_batch(

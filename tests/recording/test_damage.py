@@ -208,3 +208,22 @@ def test_garbage_after_the_last_chunk_is_counted_once(small_chunks_file) -> None
     assert report.outcome is RecoverOutcome.SOME_LOST
     assert report.read.bytes_unread == len(garbage)
     assert report.read.lost_by_kind() == {"BYTES": 1}
+
+
+def test_a_chunk_whose_header_times_are_damaged_is_read_in_log_time_order() -> None:
+    from pathlib import Path
+
+    data = (Path(__file__).resolve().parents[2] / "recordings" / "stop_and_go.mcap").read_bytes()
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 2
+    first = summary.chunk_indexes[0]
+    # CHUNK: opcode, record length, then message_start_time: outside the chunk's CRC.
+    start_at = first.chunk_start_offset + 9
+    damaged = bytearray(data)
+    struct.pack_into("<Q", damaged, start_at, first.message_end_time + 10**9)
+    whole = [(m.topic, m.log_time) for m in RecordingReader(io.BytesIO(data)).messages()]
+    reader = RecordingReader(io.BytesIO(bytes(damaged)), scan=True)
+    got = [(m.topic, m.log_time) for m in reader.messages()]
+    # Filed under its damaged start, the first chunk came after the second: out of order.
+    assert got == whole
+    assert any("header's log-time span" in n for n in reader.report.notes)

@@ -146,6 +146,24 @@ def test_a_damaged_triage_file_is_a_damaged_row_not_a_missing_one(
     assert "slow.triage.json" in rows["slow"].content()
 
 
+@pytest.mark.parametrize("events", ['"x"', "[1]", '{"a": 1}', '[{"kind": "held_back"}]'])
+def test_a_triage_file_whose_events_are_not_events_is_a_damaged_row(
+    fleet: dict[str, Path], tmp_path: Path, events: str
+) -> None:
+    import json
+
+    batch = tmp_path / "batch"
+    shutil.copytree(fleet["out"], batch)
+    triage = triage_path(batch, "slow")
+    data = json.loads(triage.read_text())
+    data["events"] = json.loads(events)
+    triage.write_text(json.dumps(data))
+    report = write_fleet_report(batch, tmp_path / "report")  # before: AttributeError
+    rows = _rows(parse(report.index))
+    assert rows["slow"].attrs["data-damaged"] == "1"
+    assert "damaged triage file" in rows["slow"].content()
+
+
 def test_a_folder_without_a_batch_table_is_one_error(tmp_path: Path) -> None:
     from zsd_replay.errors import ZsdError
 

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from zsd_replay.atomic import write_bytes, write_text
+from zsd_replay.errors import ZsdError
 from zsd_replay.evaluation.metrics import ClassScores, Confusion, EvalScores
 from zsd_replay.evaluation.run import EvalRun
 
@@ -276,7 +277,10 @@ def confusion_png(c: Confusion, title: str) -> bytes:
 
 def write_report(run: EvalRun, directory: Path) -> Path:
     """Write ``report.md`` with the tables and a confusion PNG per profile; its path."""
-    directory.mkdir(parents=True, exist_ok=True)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ZsdError(f"{directory}: cannot create: {err.strerror or err}") from err
     lines = ["# Evaluation", "", f"Recordings: {len(run.recordings)}"]
     if run.unlabelled:
         lines.append(f"Without labels (left out): {', '.join(run.unlabelled)}")

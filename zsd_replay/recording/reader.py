@@ -362,6 +362,7 @@ class RecordingReader:
         self._schemas: dict[int, Schema] = {}
         self._channels: dict[int, Channel] = {}
         self._refs: list[_Ref] = []
+        self._header_times_wrong: list[int] = []  # chunks whose header's span is not theirs
         self._metadata: list[tuple[str, Mapping[str, str]]] = []
         self._attachments: list[_AttachmentRef] = []
         self._unverified: list[tuple[str, int, int, int]] = []
@@ -562,7 +563,13 @@ class RecordingReader:
         for channel_id, log_time in times:
             self._note_message(channel_id, log_time)
         if times:
-            self._refs.append(_Ref(offset, length, Opcode.CHUNK, start, end, frozenset(channels)))
+            # The messages' own times, not the header's: those are outside the chunk's CRC,
+            # and a chunk filed under a damaged start came out of log-time order.
+            first = min(lt for _, lt in times)
+            last = max(lt for _, lt in times)
+            if (first, last) != (start, end):
+                self._header_times_wrong.append(offset)
+            self._refs.append(_Ref(offset, length, Opcode.CHUNK, first, last, frozenset(channels)))
         return positions
 
     def _resync(self, after: int) -> int | None:
@@ -730,6 +737,11 @@ class RecordingReader:
             )
         if unverified_chunks:
             notes.append(f"{unverified_chunks} chunks carry no CRC: copied unverified")
+        for offset in self._header_times_wrong:
+            notes.append(
+                f"chunk at byte {offset}: its header's log-time span is not its messages' "
+                "(the header is damaged; the messages' own times are used)"
+            )
         self._settle_unverified(lost, notes, drop=data_crc_ok is False)
         missing = [c for c in self._counts if c not in self._channels]
         if missing:

@@ -157,7 +157,7 @@ class Triage:
                 states={str(k): int(v) for k, v in data["states"].items()},
                 brake_messages=int(data["brake_messages"]),
                 held_back=int(data["held_back"]),
-                events=tuple(data["events"]),
+                events=tuple(_event(e) for e in _list(data["events"])),
                 strip=str(data["strip"]),
                 histograms={
                     str(k): {str(s): [int(c) for c in counts] for s, counts in v.items()}
@@ -169,6 +169,30 @@ class Triage:
             )
         except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise RecordingError(f"{source}: damaged triage file: {err!r}") from err
+
+
+def _list(value: Any) -> list[Any]:
+    if not isinstance(value, list):
+        raise TypeError(f"expected a list, got {type(value).__name__}")
+    return value
+
+
+def _event(value: Any) -> dict[str, Any]:
+    """One event of a triage file, its fields of the types the report reads them as."""
+    if not isinstance(value, dict):
+        raise TypeError(f"an event is {type(value).__name__}, not an object")
+    event = dict(value)
+    event["kind"] = str(event["kind"])
+    for key in ("start_s", "end_s"):
+        event[key] = float(event[key])
+    for key in ("start_ns", "end_ns"):
+        event[key] = int(event[key])
+    for key in ("start_utc", "end_utc"):
+        event[key] = str(event[key])
+    for key in ("figures", "thresholds"):
+        if not isinstance(event.get(key) or {}, dict):
+            raise TypeError(f"an event's {key} is not an object")
+    return event
 
 
 def read_triage(path: Path) -> Triage:
