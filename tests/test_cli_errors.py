@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -303,6 +304,27 @@ def test_replay_and_events_say_a_recording_was_recovered(torn: Path) -> None:
     for command in ("replay", "events"):
         code, _, err = run(command, str(fixed))
         assert code == 0 and "recovered after a loss, not the whole drive" in err
+
+
+@pytest.mark.parametrize("command", ["eval", "calibrate"])
+def test_eval_and_calibrate_refuse_a_recovered_drive(torn: Path, command: str) -> None:
+    fixed = torn.with_name("fixed.mcap")
+    assert run("recover", str(torn), "-o", str(fixed))[0] == 3
+    args = [command, str(fixed)]
+    if command == "calibrate":
+        args += ["-o", str(torn.with_name("v.toml"))]
+    code, _, err = run(*args)
+    assert code == 1 and err.count("\n") == 1, err
+    assert "recovered after a loss, not the whole drive" in err
+    assert not torn.with_name("v.toml").exists()
+
+
+def test_batch_marks_a_recovered_drive_as_replayed_in_part(torn: Path, tmp_path: Path) -> None:
+    fixed = torn.with_name("fixed.mcap")
+    assert run("recover", str(torn), "-o", str(fixed))[0] == 3
+    code, out, _ = run("batch", str(fixed), "-o", str(tmp_path / "b"), "--json")
+    row = json.loads(out)["rows"][0]
+    assert code == 3 and row["error"] == "" and row["input_complete"] is False
 
 
 @pytest.mark.parametrize("command", ["eval", "check", "batch"])

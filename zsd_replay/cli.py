@@ -1780,7 +1780,8 @@ def calibrate(
     keys and comments stay as they were. Calibrate on a drive of minutes.
     """
     from zsd_replay.atomic import write_text
-    from zsd_replay.recording import camera_message_count, require_intact
+    from zsd_replay.recording import camera_message_count
+    from zsd_replay.recording.recover import require_whole_drive
     from zsd_replay.replay.calibrate import calibrate_recording, vehicle_text_with_mask
     from zsd_replay.replay.sensitivity import calibrate_sensitivity
     from zsd_replay.sources.inputs import open_input
@@ -1793,7 +1794,7 @@ def calibrate(
     cfg, _ = _setup(None, profile, vehicle_path)
     with open_input(recording, topic_map=topic_map) as reader:
         # What is learned goes into the vehicle's file: never from a part of a drive.
-        require_intact(reader.report, str(recording), None)
+        require_whole_drive(reader, str(recording))
         with _frame_progress(camera_message_count(reader), "learning the mask") as progress:
             found = calibrate_recording(reader, cfg, min_pairs=min_pairs, on_frame=progress)
     text, profiles = vehicle_text_with_mask(

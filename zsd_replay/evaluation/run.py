@@ -17,7 +17,7 @@ from zsd_replay.evaluation.labels import join_labels, read_labels
 from zsd_replay.evaluation.metrics import EvalScores, LabelledResult, score
 from zsd_replay.evaluation.per_mount import PerMount
 from zsd_replay.gate import GateConfig
-from zsd_replay.recording.recover import require_intact
+from zsd_replay.recording.recover import require_whole_drive
 from zsd_replay.replay import run_replay
 from zsd_replay.sources.inputs import open_input
 
@@ -87,7 +87,7 @@ def evaluate_recording(
     try:
         with open_input(path, topic_map=topic_map) as reader:  # a ROS bag too
             # Scored on what is readable, a damaged recording would flatter the figures.
-            require_intact(reader.report, str(path), None)
+            require_whole_drive(reader, str(path))
             labels = read_labels(reader)
             if not labels:
                 return [], []

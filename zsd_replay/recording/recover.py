@@ -20,6 +20,7 @@ __all__ = [
     "recover",
     "recovered_loss",
     "require_intact",
+    "require_whole_drive",
 ]
 
 
@@ -172,6 +173,21 @@ def describe_loss(report: RecoverReport) -> str:
     if read.data_crc_ok is False:
         parts.append("data section CRC mismatch")
     return "lost: " + "; ".join(parts)
+
+
+def require_whole_drive(reader: RecordingReader, source: str) -> None:
+    """``require_intact``, and refuse a file ``recover`` rewrote after a loss too.
+
+    For what is learned or scored from a drive (a vehicle file, eval's figures): a recovered
+    file is whole as a file but holds only part of the drive.
+    """
+    require_intact(reader.report, source, None)
+    lost = recovered_loss(reader) if hasattr(reader, "metadata_records") else None
+    if lost is not None:
+        first = lost.splitlines()[0] if lost.strip() else "data lost"
+        raise RecordingError(
+            f"{source}: recovered after a loss, not the whole drive ({first}); use a whole one"
+        )
 
 
 def require_intact(report: ReadReport, source: str, what: str | None) -> None:

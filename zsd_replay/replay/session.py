@@ -14,6 +14,7 @@ from zsd_replay.gate.run import GateRun
 from zsd_replay.recording import RecordedMessage, RecordingMetadata, RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.records import ResultRecord, XbrSample, decode, present
+from zsd_replay.recording.recover import recovered_loss
 from zsd_replay.replay.engine import (
     FrameStep,
     ReplayOptions,
@@ -253,6 +254,10 @@ def run_replay(
     if mcap is not None:
         mcap.close()
     read = reader.report
+    problems = tuple(read.problems)
+    lost = recovered_loss(reader) if hasattr(reader, "metadata_records") else None
+    if lost is not None:  # whole as a file, but only part of the drive
+        problems += (f"recovered after a loss: {lost.splitlines()[0] if lost else 'data lost'}",)
     return ReplayReport(
         camera_topic=camera,
         recording_start=reader.summary().start_time or 0,
@@ -266,6 +271,6 @@ def run_replay(
         gate_changes=len(gate.changes),
         gate=gate,
         results=kept,
-        input_complete=not read.data_lost,
-        input_problems=tuple(read.problems),
+        input_complete=not read.data_lost and lost is None,
+        input_problems=problems,
     )
