@@ -348,3 +348,26 @@ def test_a_junit_file_under_a_file_says_so(sample: Path, tmp_path: Path) -> None
     regular.write_text("a file\n")
     code, _out, err = run("check", str(sample), "--junit", str(regular / "j.xml"))
     assert code == 1 and "is not a folder" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "window", [["--start", "1.78"], ["--start", "0.001", "--end", "0.002"]], ids=["tail", "gap"]
+)
+@pytest.mark.parametrize("command", ["replay", "events", "view"])
+def test_a_window_between_frames_or_after_the_last_is_refused_and_outputs_kept(
+    tmp_path: Path, command: str, window: list[str]
+) -> None:
+    # idle_false_brake: frames every 40 ms to 1.76 s, CAN to 1.788 s
+    rec = tmp_path / "idle.mcap"
+    shutil.copyfile(ROOT / "recordings" / "idle_false_brake.mcap", rec)
+    out = tmp_path / ("b.rrd" if command == "view" else "r.mcap")
+    out.write_bytes(b"an earlier output\n")
+    args = [command, str(rec), *window]
+    if command == "replay":
+        args += ["-o", str(out)]
+    elif command == "view":
+        args += ["--save", str(out)]
+    code, _, err = run(*args)
+    assert code == 1 and "no camera frame lies in the window" in err and err.count("\n") == 1
+    assert out.read_bytes() == b"an earlier output\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([rec.name, out.name])

@@ -580,6 +580,7 @@ def replay(
             on_frame=progress,
             gate_config=gate_config,
         )
+        _frames_in_window(report.summary.frames, start, end)  # before the outputs are kept
     for problem in report.input_problems:
         click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
     # With the JSON lines on stdout (--jsonl -) the report goes to stderr.
@@ -1628,6 +1629,21 @@ def _window(
     return ReplayOptions(camera_topic=camera_topic, start=lo, end=hi, rate=rate)
 
 
+def _frames_in_window(frames: int, start: str | None, end: str | None) -> None:
+    """Refuse a --start/--end window in which no frame lay, as ``_window`` refuses one.
+
+    Raised inside the outputs' block, so that an earlier file under their names stays (a
+    window after the last frame but before the CAN's end wrote empty outputs, exit 0).
+    """
+    if frames == 0 and (start or end):
+        span = (
+            f"--start {start} --end {end}"
+            if start and end
+            else f"--{'start' if start else 'end'} {start or end}"
+        )
+        raise ZsdError(f"{span}: no camera frame lies in the window")
+
+
 _start_option = click.option(
     "--start",
     help="From this time: seconds into the recording, HH:MM[:SS] UTC, or a log time with 'ns'.",
@@ -1700,6 +1716,7 @@ def events(
                 on_frame=progress,
                 gate_config=gate_config,
             )
+        _frames_in_window(review.frames, start, end)
         cut_paths: list[Path] = []
         if cuts_dir is not None:
             from zsd_replay.report.cuts import write_event_cuts
@@ -1924,6 +1941,7 @@ def view(
                 on_frame=progress,
                 gate_config=gate_config,
             )
+            _frames_in_window(review.frames, start, end)  # before the .rrd is kept
         click.echo(format_events(review, recording))
         if save_path is not None and not web:
             click.echo(f"rerun: {save_path}")
