@@ -371,3 +371,11 @@ def test_a_window_between_frames_or_after_the_last_is_refused_and_outputs_kept(
     assert code == 1 and "no camera frame lies in the window" in err and err.count("\n") == 1
     assert out.read_bytes() == b"an earlier output\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([rec.name, out.name])
+
+
+def test_eval_refuses_two_configurations_of_one_name(sample: Path, tmp_path: Path) -> None:
+    mine = tmp_path / "mypaper.toml"
+    text = (ROOT / "configs" / "paper.toml").read_text()
+    mine.write_text(text.replace("mean_threshold_px = ", "mean_threshold_px = 0.2 #", 1))
+    code, _, err = run("eval", str(sample), "--profile", "paper", "--config", str(mine))
+    assert code == 1 and "2 configurations are named 'paper'" in err and err.count("\n") == 1

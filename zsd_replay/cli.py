@@ -882,6 +882,14 @@ def eval_command(
                 {m: v.gate for m, v in vehicles.items()},
             )
         )
+    names = [c.name for c in configs]
+    for name in names:
+        if names.count(name) > 1:
+            # One column per name: their frames were pooled into one column of wrong figures.
+            raise ConfigError(
+                f"{names.count(name)} configurations are named {name!r}: eval shows one column "
+                "per name; give each --config file a `name` of its own"
+            )
     total = len(paths) * len(configs)
     with _frame_progress(total, "evaluating") as progress:
         run = evaluate(
