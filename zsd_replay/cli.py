@@ -1505,6 +1505,8 @@ def batch(
         for problem in fleet.cut_errors:
             click.echo(f"zsd-replay: cut failed: {problem}", err=True)
         click.echo(f"report: {fleet.index}", err=as_json)
+        if fleet.cut_errors:
+            sys.exit(3)
     sys.exit(3 if report.failed or report.damaged else 0)
 
 
@@ -1533,6 +1535,7 @@ def report_command(
     Reads BATCH_DIR/batch.csv and each NAME.triage.json; --cuts replays each event's window
     with the profile the batch ran with (its name in the triage), or with --config FILE or
     --vehicle FILE (give the batch's). The view commands shown carry the same option.
+    Exit 0, or 3 when a cut asked for could not be made (the report is written).
     """
     from zsd_replay.report.fleet import write_fleet_report
 
@@ -1553,6 +1556,8 @@ def report_command(
         f"{len(fleet.rows)} recordings ({fleet.damaged} damaged), {len(fleet.cuts)} cuts: "
         f"{fleet.index}"
     )
+    if fleet.cut_errors:
+        sys.exit(3)  # the report is there, some of the cuts asked for are not
 
 
 @main.command(name="bench-replay")

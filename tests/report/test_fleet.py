@@ -235,3 +235,23 @@ def test_a_recording_without_a_camera_frame_is_a_damaged_row(
     rows = _rows(parse(report.index))
     assert rows["slow"].attrs["data-damaged"] == "1"
     assert "no camera frame" in rows["slow"].content()
+
+
+def test_a_batch_run_on_relative_paths_is_reported_from_anywhere_and_a_lost_cut_is_exit_3(
+    fleet: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "day" / "fleet").mkdir(parents=True)
+    shutil.copy(fleet["recs"] / "idle.mcap", tmp_path / "day" / "fleet" / "idle.mcap")
+    monkeypatch.chdir(tmp_path / "day")
+    assert invoke("batch", "fleet/idle.mcap", "-o", "out").exit_code == 0
+    assert Path(_table(Path("out") / "batch.csv")["idle"]["path"]).is_absolute()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)  # the paths the batch was given mean nothing from here
+    done = invoke("report", str(tmp_path / "day" / "out"), "-o", "rep", "--cuts")
+    assert done.exit_code == 0, done.output
+    assert "cut failed" not in done.output and list((elsewhere / "rep" / "cuts").glob("*.rrd"))
+    (tmp_path / "day" / "fleet" / "idle.mcap").unlink()
+    lost = invoke("report", str(tmp_path / "day" / "out"), "-o", "rep2", "--cuts")
+    assert lost.exit_code == 3 and "cut failed" in lost.output
+    assert (elsewhere / "rep2" / INDEX_NAME).exists()  # the report itself is written

@@ -515,13 +515,15 @@ def batch_replay(
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise ZsdError(f"{outdir}: cannot create: {err.strerror or err}") from err
-    tasks = [(i, str(p)) for i, p in enumerate(paths)]
+    # Absolute in the table and the triage: the report's cuts and view commands are run
+    # from wherever it is read, not from where the batch ran.
+    tasks = [(i, str(p.absolute())) for i, p in enumerate(paths)]
     cv = max(1, (os.cpu_count() or 1) // min(workers, max(1, len(tasks))))
     done = on_done or (lambda _row: None)
     rows: list[BatchRow | None] = [None] * len(tasks)
     start = time.perf_counter()
     if tasks:
-        job = ReplayJob(str(outdir), config, cv, gate_config, overlays)
+        job = ReplayJob(str(outdir.absolute()), config, cv, gate_config, overlays)
         runs = (
             _run_pool(tasks, job, workers, done)
             if kind is BatchEngine.POOL
