@@ -379,3 +379,44 @@ def test_eval_refuses_two_configurations_of_one_name(sample: Path, tmp_path: Pat
     mine.write_text(text.replace("mean_threshold_px = ", "mean_threshold_px = 0.2 #", 1))
     code, _, err = run("eval", str(sample), "--profile", "paper", "--config", str(mine))
     assert code == 1 and "2 configurations are named 'paper'" in err and err.count("\n") == 1
+
+
+@pytest.fixture
+def flipped(tmp_path: Path) -> Path:
+    """stop_and_go with a byte flipped inside its first chunk: it fails its CRC, the
+    summary is whole, so only reading that chunk finds the damage."""
+    import io
+
+    from mcap.reader import make_reader
+
+    data = bytearray((ROOT / "recordings" / "stop_and_go.mcap").read_bytes())
+    summary = make_reader(io.BytesIO(bytes(data))).get_summary()
+    assert summary is not None
+    first = summary.chunk_indexes[0]
+    data[first.chunk_start_offset + first.chunk_length // 2] ^= 0x55
+    path = tmp_path / "flipped.mcap"
+    path.write_bytes(bytes(data))
+    return path
+
+
+@pytest.mark.parametrize("command", ["info", "events", "view"])
+def test_a_chunk_failing_its_crc_behind_a_whole_summary_is_said_and_the_rest_shown(
+    flipped: Path, command: str
+) -> None:
+    args = [command, str(flipped)]
+    if command == "view":
+        args += ["--save", str(flipped.with_suffix(".rrd"))]
+    code, out, err = run(*args)
+    # before: exit 1, "chunk at byte N is corrupt (chunk CRC mismatch)"
+    assert code == 0, err
+    said = out if command == "info" else err
+    assert "CRC" in said and "Traceback" not in out + err
+
+
+def test_batch_replays_what_is_readable_of_a_chunk_failing_its_crc(
+    flipped: Path, tmp_path: Path
+) -> None:
+    code, out, _ = run("batch", str(flipped), "-o", str(tmp_path / "b"), "--json")
+    row = json.loads(out)["rows"][0]
+    assert code == 3 and row["error"] == "" and row["input_complete"] is False
+    assert row["frames"] > 0

@@ -411,7 +411,7 @@ def info(recording: Path, topic_map: Path | None, as_json: bool) -> None:
     from zsd_replay.recording import recording_info
     from zsd_replay.sources.inputs import open_input
 
-    with open_input(recording, topic_map=topic_map) as reader:
+    with open_input(recording, verify=True, topic_map=topic_map) as reader:
         result = recording_info(reader)
     if as_json:
         click.echo(json.dumps({"path": str(recording), **jsonable(result)}, indent=2))
@@ -1716,7 +1716,7 @@ def events(
     from zsd_replay.sources.inputs import open_input
 
     cfg, gate_config = _setup(config_path, profile, vehicle_path)
-    with open_input(recording, topic_map=topic_map) as reader:
+    with open_input(recording, verify=True, topic_map=topic_map) as reader:
         _warn_if_damaged(reader, recording)
         options = _window(reader, start, end)
         with _frame_progress(camera_message_count(reader), "replaying") as progress:
@@ -1937,7 +1937,7 @@ def view(
             save_path = tmp / f"{recording.stem}.rrd"
         # A saved .rrd is written under a temporary name and renamed when whole.
         with (
-            open_input(recording, topic_map=topic_map) as reader,
+            open_input(recording, verify=True, topic_map=topic_map) as reader,
             atomic_path(save_path)
             if save_path is not None and not web
             else contextlib.nullcontext(None) as rrd_tmp,

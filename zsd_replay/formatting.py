@@ -100,7 +100,9 @@ def format_info(path: Path, result: RecordingInfo) -> str:
     lines = [f"recording: {path}"]
     report = result.report
     state = (
-        "complete" if report.complete else "INCOMPLETE (no valid summary; read record by record)"
+        "complete"
+        if report.complete
+        else "INCOMPLETE (read record by record: no valid summary, or a damaged chunk)"
     )
     lines.append(f"file:      {report.bytes_total} bytes, {state}, library {result.library!r}")
     for problem in report.problems:

@@ -32,8 +32,12 @@ def open_binary(path: Path, mode: str) -> BinaryIO:
 
 
 @contextlib.contextmanager
-def open_recording(path: Path, *, scan: bool = False) -> Iterator[RecordingReader]:
-    """A reader on the recording at ``path`` (``scan``: see ``RecordingReader``), closed on exit.
+def open_recording(
+    path: Path, *, scan: bool = False, verify: bool = False
+) -> Iterator[RecordingReader]:
+    """A reader on the recording at ``path`` (``scan``, ``verify``: see ``RecordingReader``).
+
+    Closed on exit.
 
     A ``RecordingError`` from opening it or from reading it inside the ``with`` block comes
     out as one ``RecordingError`` whose message starts with ``path`` (once: one that names
@@ -41,7 +45,7 @@ def open_recording(path: Path, *, scan: bool = False) -> Iterator[RecordingReade
     """
     with open_binary(path, "rb") as stream:
         try:
-            yield RecordingReader(stream, scan=scan)
+            yield RecordingReader(stream, scan=scan, verify=verify)
         except RecordingError as err:
             if str(err).startswith(f"{path}: "):
                 raise

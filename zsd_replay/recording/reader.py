@@ -355,20 +355,16 @@ class RecordingReader:
     A file with a valid footer and summary is read through its indexes. Any other MCAP
     file (writer killed, torn tail, corrupt chunk), or any file with ``scan=True``, is read
     record by record: what is whole is read, and ``report`` says what was lost.
+
+    A chunk that fails its CRC behind an intact summary is found only when it is read
+    (an error then). ``verify=True`` checks every chunk at open and, finding one, reads the
+    file record by record instead: for what shows what is readable (``events``, ``view``,
+    ``info``, ``batch``). It costs one decompression of the file.
     """
 
-    def __init__(self, stream: BinaryIO, *, scan: bool = False) -> None:
+    def __init__(self, stream: BinaryIO, *, scan: bool = False, verify: bool = False) -> None:
         self._stream = stream
-        self._schemas: dict[int, Schema] = {}
-        self._channels: dict[int, Channel] = {}
-        self._refs: list[_Ref] = []
-        self._header_times_wrong: list[int] = []  # chunks whose header's span is not theirs
-        self._metadata: list[tuple[str, Mapping[str, str]]] = []
-        self._attachments: list[_AttachmentRef] = []
-        self._unverified: list[tuple[str, int, int, int]] = []
-        self._counts: dict[int, int] = {}
-        self._start: int | None = None
-        self._end: int | None = None
+        self._clear()
         self._decoders: dict[int, Callable[[bytes], Any]] = {}
         try:
             self._size = stream.seek(0, io.SEEK_END)
@@ -396,7 +392,7 @@ class RecordingReader:
             raise RecordingError(f"corrupt MCAP header record: {err}") from err
         self._header = header
         self._data_start = header_pos + 9 + length
-        if not scan and self._read_summary():
+        if not scan and self._read_summary() and (not verify or self._chunks_whole()):
             self._report = ReadReport(
                 complete=True,
                 data_section_closed=True,
@@ -410,8 +406,33 @@ class RecordingReader:
                 problems=(),
             )
         else:
+            self._clear()  # what the summary gave, if anything: the scan finds it again
             self._report = self._scan()
         self._refs.sort(key=lambda r: (r.start, r.offset))
+
+    def _clear(self) -> None:
+        self._schemas: dict[int, Schema] = {}
+        self._channels: dict[int, Channel] = {}
+        self._refs: list[_Ref] = []
+        self._header_times_wrong: list[int] = []  # chunks whose header's span is not theirs
+        self._metadata: list[tuple[str, Mapping[str, str]]] = []
+        self._attachments: list[_AttachmentRef] = []
+        self._unverified: list[tuple[str, int, int, int]] = []
+        self._counts: dict[int, int] = {}
+        self._start: int | None = None
+        self._end: int | None = None
+
+    def _chunks_whole(self) -> bool:
+        """Whether every chunk the summary lists reads and passes its CRC."""
+        for ref in self._refs:
+            if ref.opcode != Opcode.CHUNK:
+                continue
+            try:
+                _, body = self._read_record(ref.offset, ref.opcode)
+                _chunk_records(body)
+            except (RecordingError, struct.error, UnicodeDecodeError):
+                return False
+        return True
 
     # -- low-level I/O -------------------------------------------------------------------
 

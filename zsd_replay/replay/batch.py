@@ -227,7 +227,7 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
     start = time.perf_counter()
     try:
         with (
-            open_input(src) as reader,  # a ROS bag too
+            open_input(src, verify=True) as reader,  # a ROS bag too
             atomic_binary(results_path) as res,
             atomic_text(jsonl_path) as lines,
             atomic_text(triage_file) as triage,

@@ -27,21 +27,23 @@ def open_input(
     path: Path,
     *,
     scan: bool = False,
+    verify: bool = False,
     topic_map: Path | None = None,
     camera_topic: str | None = None,
 ) -> Iterator[RecordingReader]:
     """A reader on the recording or ROS bag at ``path``, closed on exit.
 
-    A recording opens as ``recording.open.open_recording`` does (``scan``: check every
-    chunk first). A bag (ROS 1 ``.bag``, rosbag2 MCAP, ``.db3`` or folder) is imported
-    into a temporary recording with the ``topic_map`` TOML and ``camera_topic``, so it
-    reads exactly as its import would; ``scan`` does not apply (the import reads it whole).
+    A recording opens as ``recording.open.open_recording`` does (``scan``: read record by
+    record; ``verify``: check every chunk first, and so when one is damaged). A bag (ROS 1
+    ``.bag``, rosbag2 MCAP, ``.db3`` or folder) is imported into a temporary recording with
+    the ``topic_map`` TOML and ``camera_topic``, so it reads exactly as its import would;
+    ``scan`` and ``verify`` do not apply (the import reads it whole).
     A ``RecordingError`` inside the block names ``path`` once, as for a recording.
     """
     if not is_ros_bag(path):
         if topic_map is not None:
             raise SourceError(f"{path}: --topic-map is for ROS bags")
-        with open_recording(path, scan=scan) as reader:
+        with open_recording(path, scan=scan, verify=verify) as reader:
             yield reader
         return
     from zsd_replay.sources.bag_importer import open_bag
