@@ -369,3 +369,14 @@ def test_a_damaged_input_is_replayed_in_part_and_the_batch_says_so_in_its_exit(
     assert "1 replayed (1 of them in part: input damaged), 0 failed" in result.stdout
     [row] = _csv(out / "batch.csv")
     assert row["input_complete"] == "False" and int(row["frames"]) > 0
+
+
+def test_a_recording_torn_in_its_only_chunk_fails_with_its_damage_as_the_reason(tmp_path):
+    torn = tmp_path / "torn.mcap"
+    whole = (Path(__file__).resolve().parents[2] / "recordings" / "stop_and_go.mcap").read_bytes()
+    torn.write_bytes(whole[:500_000])  # inside the first chunk, which holds every frame
+    report = batch_replay([torn], tmp_path / "out", config=load_profile("default"))
+    [row] = report.rows
+    # before: "no foxglove.CompressedImage camera topic", and the input said complete
+    assert row.error.startswith(f"{torn.absolute()}: damaged (CHUNK at byte")
+    assert not row.input_complete

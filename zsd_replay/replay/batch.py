@@ -225,6 +225,7 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
     jsonl_path = out / f"{name}.jsonl"
     triage_file = triage_path(out, name)
     start = time.perf_counter()
+    damage = ""  # what the input lost, once it is open
     try:
         with (
             open_input(src, verify=True) as reader,  # a ROS bag too
@@ -232,6 +233,9 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
             atomic_text(jsonl_path) as lines,
             atomic_text(triage_file) as triage,
         ):
+            read = reader.report
+            if read.data_lost:
+                damage = read.problems[0] if read.problems else "data lost"
             report = run_replay(
                 reader,
                 job.config,
@@ -251,9 +255,17 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
             seconds = time.perf_counter() - start
             return BatchRow(name, path, seconds=seconds, error=error, output_failed=True)
         message = str(err) if isinstance(err, ZsdError) else (err.strerror or str(err))
+        if damage:  # a torn file with no camera left: the damage is the reason, said first
+            message = f"damaged ({damage}): {message.removeprefix(f'{path}: ')}"
         # Opening the input names its path already; anything else gets it here.
         error = message if message.startswith(f"{path}: ") else f"{path}: {message}"
-        return BatchRow(name=name, path=path, seconds=time.perf_counter() - start, error=error)
+        return BatchRow(
+            name=name,
+            path=path,
+            seconds=time.perf_counter() - start,
+            error=error,
+            input_complete=not damage,
+        )
     summary = report.summary
     return BatchRow(
         name=name,
