@@ -85,6 +85,7 @@ def test_a_time_out_of_range_is_one_line(sample: Path, value: str) -> None:
         ["info"],
         ["synth", "static", "-o", "x.mcap", "--size", "704"],
         ["replay", "x.mcap", "--rate", "nan"],
+        ["replay", "x.mcap", "--rate", "1e-9"],  # accepted, it paced one frame a century
         ["bench-recorder", "--fps", "nan"],
         ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "1e12"],
         ["no-such-command"],

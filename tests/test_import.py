@@ -169,3 +169,19 @@ def test_bad_inputs_fail_in_one_line(tmp_path: Path, video: Path) -> None:
         lines = result.output.strip().splitlines()
         assert len(lines) == 1 and needle in lines[0], (args, result.output)
         assert not out.exists()
+
+
+REAL = Path(__file__).resolve().parent / "data" / "dashcam_highway_1280x720.mp4"
+
+
+@pytest.mark.parametrize("command", ["import", "detect"])
+def test_a_video_cut_short_is_said_and_a_whole_one_is_not(tmp_path: Path, command: str) -> None:
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(REAL.read_bytes()[: REAL.stat().st_size * 2 // 5])
+    for video, short in ((cut, True), (REAL, False)):
+        args = [command, str(video)]
+        args += ["-o", str(tmp_path / "out.mcap")] if command == "import" else ["--jsonl", "-"]
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 0, result.output
+        said = "frames its container declares could be decoded" in result.stderr
+        assert said is short, result.stderr  # before: 'N frames' and nothing more

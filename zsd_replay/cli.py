@@ -348,6 +348,8 @@ def detect(
     with contextlib.ExitStack() as stack:
         out = sys.stdout if to_stdout else stack.enter_context(_open_text(jsonl_path))  # type: ignore[arg-type]
         summary = detect_video(video, ZeroSpeedDetector(cfg), lambda line: out.write(line + "\n"))
+    if video.cut_short:
+        click.echo(f"zsd-replay: warning: {source}: {video.cut_short}", err=True)
     if as_json:
         click.echo(json.dumps({"profile": cfg.name, **summary.to_json()}), file=summary_stream)
     else:
@@ -495,8 +497,8 @@ def _frame_progress(total: int | None, label: str) -> Iterator[Callable[[Any], N
 @_topic_map_option
 @click.option(
     "--rate",
-    type=_FiniteRange(min=0.0, max=1000.0, min_open=True),
-    help="Pace at this multiple of real time, up to 1000 (default: as fast as possible).",
+    type=_FiniteRange(min=0.01, max=1000.0),
+    help="Pace at this multiple of real time, 0.01-1000 (default: as fast as possible).",
 )
 @click.option(
     "--copy-inputs",
@@ -1177,6 +1179,8 @@ def import_command(
         report.can_skipped.count or report.can_skipped.rest_unreadable
     ):
         click.echo(f"zsd-replay: warning: {can_log}: {report.can_skipped.summary()}", err=True)
+    if report.video_cut_short:
+        click.echo(f"zsd-replay: warning: {video}: {report.video_cut_short}", err=True)
     if can_log is not None and report.can_frames == 0:
         click.echo(
             f"zsd-replay: warning: {can_log}: not one CAN frame could be read, so the "

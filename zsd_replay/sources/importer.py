@@ -60,6 +60,8 @@ class ImportReport:
     end_time: int
     can_skipped: SkippedFrames | None = None
     """Malformed lines and impossible frames of the CAN log left out (``None``: no log)."""
+    video_cut_short: str = ""
+    """Why the video seems cut short (``VideoSource.cut_short``); "" when it does not."""
 
 
 def read_label_csv(stream: TextIO, *, source: str = "<labels>") -> dict[int, CsvLabel]:
@@ -287,4 +289,5 @@ def import_recording(
         start_time=start,
         end_time=end,
         can_skipped=skipped,
+        video_cut_short=video.cut_short,
     )

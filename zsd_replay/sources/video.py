@@ -85,6 +85,10 @@ class VideoSource:
         self.fps = fps if 0.0 < fps < 1000.0 else 25.0
         self.width = int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH))
         self.height = int(self._cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        declared = 0 if self.live else int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+        self.declared_frames = max(declared, 0)
+        """Frames the file's container says it holds (0: not known, or a live source)."""
+        self.decoded_frames = 0
         self._start = start_time
         self._max = max_frames
 
@@ -106,8 +110,26 @@ class VideoSource:
                 index += 1
         finally:
             self._cap.release()
+            self.decoded_frames = index
         if index == 0 and not self.live:
             raise SourceError(f"{self.source}: no frame could be decoded (corrupt or not video)")
+
+    @property
+    def cut_short(self) -> str:
+        """Why the file seems cut short ("": it does not): far fewer frames than declared.
+
+        A container's count can be off by a frame or two; a file cut off in a copy, or a
+        recorder killed, decodes what it holds and stops, without an error of its own.
+        """
+        declared, decoded = self.declared_frames, self.decoded_frames
+        if self.live or not declared or (self._max is not None and decoded >= self._max):
+            return ""
+        if decoded >= declared - max(2, declared // 50):
+            return ""
+        return (
+            f"{decoded} of the {declared} frames its container declares could be decoded: "
+            "the file is cut short or damaged"
+        )
 
     def close(self) -> None:
         """Release the capture."""
