@@ -310,6 +310,29 @@ class _LatestSlot:
             return item
 
 
+@dataclass(slots=True)
+class _BusTrouble:
+    """The CAN thread's errors since the last frame, and when one was last said.
+
+    A socketcan bus whose adapter is unplugged raises once and then receives nothing for
+    ever (its socket is unbound), so an error and the silence after it count alike: from
+    ``since`` until a frame comes.
+    """
+
+    since: int | None = None  # the first receive or send error since the last frame
+    last: str = ""  # what the newest one said
+    said_at: int = -_NS  # statuses of errors: one a second at most
+
+    def error(self, text: str, now: int) -> bool:
+        """Note an error at ``now``; True when it is to be said (a second after the last)."""
+        self.since = now if self.since is None else self.since
+        self.last = text
+        if now - self.said_at < _NS:
+            return False
+        self.said_at = now
+        return True
+
+
 class _SpeedsSeen:
     """The speeds the CAN thread received, joined to a frame's time as replay joins them.
 
@@ -758,13 +781,8 @@ class Recorder:
         reopen_ns = round(cfg.can_reopen_s * _NS)
         last_rx = self.clock.now()
         silent = False
-        last_error_status = -_NS  # statuses of errors: one a second at most
         last_wait_status = time.monotonic()
-        # The first receive or send error since the last frame. A socketcan bus whose
-        # adapter is unplugged raises once and then receives nothing for ever (its socket is
-        # unbound), so errors and the silence after them count alike.
-        failing_since: int | None = None
-        last_error = ""
+        trouble = _BusTrouble()
         backoff = 0.0  # before the next open: grows while opening fails or the bus does
         poll_ns = round(_NS / cfg.obd_poll_hz) if cfg.obd_poll_hz > 0 else 0
         next_poll = self.clock.now()
@@ -789,19 +807,15 @@ class Recorder:
                         self._status(Kind.KIND_CAN_ERROR, f"{why}; still retrying")
                     continue
                 self._can_deadline = math.inf  # once open, a failed bus is always reopened
-                failing_since = None
+                trouble.since = None
                 last_rx = next_poll = self.clock.now()  # no burst of the polls missed
             if poll_ns and self.clock.now() >= next_poll:
                 next_poll = max(next_poll + poll_ns, self.clock.now())
                 error = self._poll(bus, request)
                 if error:
                     counters.can_errors += 1
-                    last_error = f"OBD-II request failed: {error}"
-                    now = self.clock.now()
-                    failing_since = now if failing_since is None else failing_since
-                    if now - last_error_status >= _NS:
-                        last_error_status = now
-                        self._status(Kind.KIND_CAN_ERROR, last_error)
+                    if trouble.error(f"OBD-II request failed: {error}", self.clock.now()):
+                        self._status(Kind.KIND_CAN_ERROR, trouble.last)
             timeout = 0.1
             if poll_ns:
                 timeout = max(0.0, min(timeout, (next_poll - self.clock.now()) / _NS))
@@ -811,25 +825,21 @@ class Recorder:
             except (can.CanError, OSError) as err:
                 msg, failed = None, True
                 counters.can_errors += 1
-                last_error = f"CAN receive failed: {err}"
-                now = self.clock.now()
-                failing_since = now if failing_since is None else failing_since
-                if now - last_error_status >= _NS:
-                    last_error_status = now
-                    self._status(Kind.KIND_CAN_ERROR, last_error)
+                if trouble.error(f"CAN receive failed: {err}", self.clock.now()):
+                    self._status(Kind.KIND_CAN_ERROR, trouble.last)
             now = self.clock.now()
             if msg is None:
                 if (
                     self._open_bus is not None
-                    and failing_since is not None
-                    and now - failing_since >= reopen_ns
+                    and trouble.since is not None
+                    and now - trouble.since >= reopen_ns
                 ):
                     # The interface under it has gone (the socket of an unplugged adapter
                     # stays dead when it comes back): a new bus, not more of the same.
                     self._status(
                         Kind.KIND_CAN_ERROR,
                         f"CAN bus failing for {cfg.can_reopen_s:g} s with no frame "
-                        f"({last_error}); reopening",
+                        f"({trouble.last}); reopening",
                     )
                     self._shutdown_bus()
                     bus = self._bus = None
@@ -843,7 +853,7 @@ class Recorder:
                         f"no CAN frame for more than {cfg.can_silence_s:g} s",
                     )
                 continue
-            failing_since = None
+            trouble.since = None
             backoff = 0.0
             if silent:
                 silent = False
