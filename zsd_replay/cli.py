@@ -347,7 +347,16 @@ def detect(
     summary_stream = sys.stderr if to_stdout else sys.stdout
     with contextlib.ExitStack() as stack:
         out = sys.stdout if to_stdout else stack.enter_context(_open_text(jsonl_path))  # type: ignore[arg-type]
-        summary = detect_video(video, ZeroSpeedDetector(cfg), lambda line: out.write(line + "\n"))
+        total = video.declared_frames or None
+        if max_frames is not None and total is not None:
+            total = min(total, max_frames)
+        progress = stack.enter_context(_frame_progress(total, "detecting"))
+        summary = detect_video(
+            video,
+            ZeroSpeedDetector(cfg),
+            lambda line: out.write(line + "\n"),
+            on_frame=progress,
+        )
     if video.cut_short:
         click.echo(f"zsd-replay: warning: {source}: {video.cut_short}", err=True)
     if as_json:
