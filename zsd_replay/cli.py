@@ -1170,20 +1170,24 @@ def import_command(
     can_msgs/msg/Frame topics and the --topic-map's speed field.
     """
     from zsd_replay.sources.import_file import import_file
+    from zsd_replay.sources.video import declared_frame_count
 
     _keep_inputs([video, can_log, labels, dbc, topic_map], [output])
-    report = import_file(
-        video,
-        output,
-        can_log=can_log,
-        labels=labels,
-        dbc=dbc,
-        can_offset_s=can_offset,
-        topic_map=topic_map,
-        camera_topic=camera_topic,
-        vehicle_id=vehicle_id,
-        strict=strict,
-    )
+    total = declared_frame_count(str(video)) if video.is_file() else None
+    with _frame_progress(total, "importing") as progress:
+        report = import_file(
+            video,
+            output,
+            can_log=can_log,
+            labels=labels,
+            dbc=dbc,
+            can_offset_s=can_offset,
+            topic_map=topic_map,
+            camera_topic=camera_topic,
+            vehicle_id=vehicle_id,
+            strict=strict,
+            on_frame=progress,
+        )
     if report.can_skipped is not None and (
         report.can_skipped.count or report.can_skipped.rest_unreadable
     ):

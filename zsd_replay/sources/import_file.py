@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,6 +30,7 @@ def import_file(
     camera_topic: str | None = None,
     vehicle_id: str = "imported",
     strict: bool = False,
+    on_frame: Callable[[int], None] | None = None,
 ) -> ImportReport:
     """``import_recording`` of the files at these paths into a new recording at ``output``.
 
@@ -82,6 +83,7 @@ def import_file(
             dbc=db,
             vehicle_id=vehicle_id,
             strict=strict,
+            on_frame=on_frame,
         )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import heapq
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import BinaryIO, TextIO
 
@@ -163,8 +163,11 @@ def _video_envelopes(
     camera_name: str,
     quality: int,
     counts: list[int],
+    on_frame: Callable[[int], None] | None = None,
 ) -> Iterator[Envelope]:
     for frame in video.frames():
+        if on_frame is not None:
+            on_frame(frame.index)
         image = pb.CompressedImage(
             frame_id=camera_name, data=encode_jpeg(frame.image, quality), format="jpeg"
         )
@@ -226,6 +229,7 @@ def import_recording(
     jpeg_quality: int = 90,
     compression: str = "zstd",
     strict: bool = False,
+    on_frame: Callable[[int], None] | None = None,
 ) -> ImportReport:
     """Write ``video_path`` (and ``can_log``, ``labels``) to ``out`` as one recording.
 
@@ -234,7 +238,8 @@ def import_recording(
     earlier of the two (a negative offset puts CAN before the video). Labels naming a
     frame the video does not have are an error (``SourceError``). A malformed line or an
     impossible frame of the CAN log is skipped and counted in ``can_skipped``; with
-    ``strict`` it is an error (``CanError``) instead.
+    ``strict`` it is an error (``CanError``) instead. ``on_frame`` sees each frame's index
+    as it is read (a progress bar).
     """
     if not math.isfinite(can_offset_s):
         raise SourceError(f"CAN offset {can_offset_s!r} s is not a finite number")
@@ -261,7 +266,12 @@ def import_recording(
     )
     video_counts = [0, 0]
     frames = _video_envelopes(
-        video, labels, camera_name=camera_name, quality=jpeg_quality, counts=video_counts
+        video,
+        labels,
+        camera_name=camera_name,
+        quality=jpeg_quality,
+        counts=video_counts,
+        on_frame=on_frame,
     )
     start, end = write_recording(
         out,

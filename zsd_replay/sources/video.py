@@ -15,7 +15,15 @@ import numpy.typing as npt
 
 from zsd_replay.errors import SourceError
 
-__all__ = ["Frame", "FrameSource", "VideoSource", "encode_jpeg", "is_stream_url", "open_capture"]
+__all__ = [
+    "Frame",
+    "FrameSource",
+    "VideoSource",
+    "declared_frame_count",
+    "encode_jpeg",
+    "is_stream_url",
+    "open_capture",
+]
 
 _URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
 
@@ -134,6 +142,18 @@ class VideoSource:
     def close(self) -> None:
         """Release the capture."""
         self._cap.release()
+
+
+def declared_frame_count(source: str) -> int | None:
+    """The frames a video file's container declares (None: a live source, or not known)."""
+    if source.isdigit() or is_stream_url(source):
+        return None
+    cap = cv2.VideoCapture(source)
+    try:
+        count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0) if cap.isOpened() else 0
+    finally:
+        cap.release()
+    return count if count > 0 else None
 
 
 def encode_jpeg(image: npt.NDArray[np.uint8], quality: int) -> bytes:
