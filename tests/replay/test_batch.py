@@ -153,6 +153,13 @@ def test_an_input_named_like_an_output_is_refused_before_anything_is_written(
     assert sorted(p.name for p in folder.iterdir()) == sorted(["y.mcap", clash])
 
 
+def test_more_workers_than_recordings_are_not_asked_for(fleet, tmp_path):
+    report = batch_replay(
+        [fleet / "parked.mcap"], tmp_path / "out", config=load_profile("default"), workers=100_000
+    )
+    assert report.workers == 1 and report.rows[0].error is None  # said "on 100000 workers"
+
+
 def test_run_batch_collects_tracks_progress_and_uses_the_pool(fleet, single_digests, tmp_path):
     paths = collect_recordings([fleet])
     assert [p.stem for p in paths] == sorted([*GOOD, *BAD])

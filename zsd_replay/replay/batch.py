@@ -530,7 +530,8 @@ def batch_replay(
     # Absolute in the table and the triage: the report's cuts and view commands are run
     # from wherever it is read, not from where the batch ran.
     tasks = [(i, str(p.absolute())) for i, p in enumerate(paths)]
-    cv = max(1, (os.cpu_count() or 1) // min(workers, max(1, len(tasks))))
+    workers = min(workers, max(1, len(tasks)))  # no more than there is work for
+    cv = max(1, (os.cpu_count() or 1) // workers)
     done = on_done or (lambda _row: None)
     rows: list[BatchRow | None] = [None] * len(tasks)
     start = time.perf_counter()
