@@ -156,14 +156,45 @@ def test_a_fifo_is_written_into_and_its_reader_gets_every_line(tmp_path: Path) -
     fifo = tmp_path / "results.fifo"
     os.mkfifo(fifo)
     got: list[bytes] = []
-    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()), daemon=True)
     reader.start()
     result = CliRunner().invoke(main, ["replay", str(SAMPLE), "--jsonl", str(fifo)])
     reader.join(timeout=60)
+    if reader.is_alive():  # nothing was written into the FIFO: let its reader go
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
     assert result.exit_code == 0, result.output
     assert stat.S_ISFIFO(fifo.lstat().st_mode)
     lines = got[0].decode().splitlines()
     assert len(lines) > 10 and all(line.startswith("{") for line in lines)
+
+
+def test_our_own_stdout_is_written_where_it_is_redirected_and_appended_to(
+    tmp_path: Path,
+) -> None:
+    log = tmp_path / "log.txt"
+    log.write_text("an earlier line of the log\n")
+    stdout_link = tmp_path / "stdout"  # what /dev/stdout is: a link to /proc/self/fd/1
+    stdout_link.symlink_to("/proc/self/fd/1")
+    exe = Path(sys.executable).with_name("zsd-replay")
+    with log.open("a") as appended:  # >> log.txt
+        done = subprocess.run(
+            [str(exe), "replay", str(SAMPLE), "--jsonl", str(stdout_link)],
+            stdout=appended, stderr=subprocess.PIPE, text=True, timeout=120, check=False,
+        )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    text = log.read_text()
+    # before: the log was replaced by the JSON lines, the summary lost with the old file
+    assert text.startswith("an earlier line of the log\n")
+    assert text.count('{"frame"') > 10 and "digest:" in text
+    assert stdout_link.is_symlink()
+
+
+def test_a_link_to_a_file_not_there_yet_makes_that_file(tmp_path: Path) -> None:
+    (tmp_path / "real").mkdir()
+    link = tmp_path / "link.txt"
+    link.symlink_to(tmp_path / "real" / "new.txt")
+    write_text(link, "new\n")
+    assert link.is_symlink() and (tmp_path / "real" / "new.txt").read_text() == "new\n"
 
 
 def test_a_symlink_is_followed_and_stays_a_link(tmp_path: Path) -> None:

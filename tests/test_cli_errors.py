@@ -421,3 +421,33 @@ def test_batch_replays_what_is_readable_of_a_chunk_failing_its_crc(
     row = json.loads(out)["rows"][0]
     assert code == 3 and row["error"] == "" and row["input_complete"] is False
     assert row["frames"] > 0
+
+
+@pytest.mark.parametrize("command", ["replay", "recover", "import"])
+def test_a_fifo_as_a_recordings_output_is_refused_before_anything_is_written(
+    sample: Path, tmp_path: Path, command: str
+) -> None:
+    import os
+
+    fifo = tmp_path / "out.mcap"
+    os.mkfifo(fifo)
+    source = ROOT / "tests" / "data" / "dashcam_highway_1280x720.mp4"
+    code, _, err = run(command, str(source if command == "import" else sample), "-o", str(fifo))
+    # before: "...idle_false_brake.mcap: cannot write the recording header: Illegal seek"
+    assert code == 1 and "needs a file it can seek in" in err and err.count("\n") == 1
+
+
+def test_one_device_as_two_outputs_is_written_into_not_refused(
+    sample: Path, tmp_path: Path
+) -> None:
+    import os
+    import stat
+
+    node = tmp_path / "null"
+    try:
+        os.mknod(node, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    except PermissionError:
+        pytest.skip("making a device node needs root")
+    code, _, err = run("replay", str(sample), "-o", str(node), "--jsonl", str(node))
+    assert code == 0, err
+    assert stat.S_ISCHR(node.lstat().st_mode)

@@ -5,10 +5,13 @@ file system), is flushed and fsynced, and is renamed over the final name on succ
 failure, or a kill, the temporary file is what is left (removed on failure), and the final
 name keeps what it held before.
 
-Two kinds of final name are not a file to replace. A device or a FIFO (``--jsonl
-/dev/stdout``, ``/dev/null``, a named pipe) is written into as it is: there is nothing to
-keep whole, and replacing it with a file broke the device for the whole machine. A symbolic
-link is followed: the file it points to is written (atomically), and the link stays.
+Some final names are not a file to replace. A device or a FIFO (``/dev/null``, a named
+pipe, a terminal) is written into as it is: there is nothing to keep whole, and replacing it
+with a file broke the device for the whole machine. So is this process's own stdout or
+stderr (``--jsonl /dev/stdout``) whatever it is redirected to, through its descriptor: a
+log appended to (``>>``) is appended to, never truncated or replaced. A symbolic link is
+followed: the file it points to is written (atomically), and the link stays; one that
+points at a file not there yet makes that file, when its folder exists.
 """
 
 from __future__ import annotations
@@ -54,6 +57,19 @@ def fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
+def _std_stream(path: Path) -> int | None:
+    """1 or 2 when ``path`` is this process's stdout or stderr (``/dev/stdout``), else None."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    for fd in (1, 2):
+        with contextlib.suppress(OSError):
+            if os.path.samestat(st, os.fstat(fd)):
+                return fd
+    return None
+
+
 def _target(path: Path) -> tuple[Path, bool]:
     """Where to write for the final name ``path``, and whether it is a device or FIFO.
 
@@ -63,11 +79,13 @@ def _target(path: Path) -> tuple[Path, bool]:
     try:
         mode = os.stat(path).st_mode
     except OSError:
-        mode = 0  # not there yet, or a dangling link: a new file
+        mode = 0  # not there yet, or a dangling link
     if mode and not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
         return path, True
-    if path.is_symlink() and mode:
-        return path.resolve(), False
+    if path.is_symlink():
+        target = Path(os.path.realpath(path))
+        if mode or target.parent.is_dir():
+            return target, False
     return path, False
 
 
@@ -92,8 +110,11 @@ def atomic_path(path: Path) -> Iterator[Path]:
 
     On success it is fsynced and renamed to ``path``; on an exception it is removed.
     """
-    path, special = _target(Path(path))
-    if special:
+    path = Path(path)
+    if path.is_dir():
+        raise ZsdError(f"{path}: is a directory")
+    path, special = _target(path)
+    if special or _std_stream(path) is not None:
         yield path
         return
     try:
@@ -115,11 +136,18 @@ def _atomic_stream(path: Path, text: bool) -> Iterator[IO[Any]]:
     path = Path(path)
     if path.is_dir():
         raise ZsdError(f"{path}: is a directory")
+    std = _std_stream(path)
     path, special = _target(path)
-    if special:
+    if special or std is not None:
+        # Our own stdout or stderr through its descriptor: a redirect's file is written
+        # where it stands (appended to with >>), not truncated by opening it again.
+        text_args: dict[str, Any] = {"encoding": "utf-8", "newline": ""} if text else {}
+        mode = "w" if text else "wb"
         try:
             direct: IO[Any] = (
-                path.open("w", encoding="utf-8", newline="") if text else path.open("wb")
+                os.fdopen(os.dup(std), mode, **text_args)
+                if std is not None
+                else path.open(mode, **text_args)
             )
         except OSError as err:
             raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err

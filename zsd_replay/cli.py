@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import stat
 import threading
 
 # OpenCV and its FFmpeg backend print warnings of their own on a bad file; the CLI reports
@@ -165,6 +166,24 @@ def _creatable_folder(path: Path | None, option: str) -> None:
         raise ZsdError(f"{option} {path}: cannot create: {existing} is not a folder")
 
 
+def _stream_like(path: Path) -> bool:
+    """Whether ``path`` is a device, FIFO or socket (written into as it is, not replaced)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not stat.S_ISREG(mode) and not stat.S_ISDIR(mode)
+
+
+def _seekable_output(path: Path | None, option: str) -> None:
+    """Refuse a FIFO or socket as an MCAP output: the writer seeks back into what it wrote."""
+    if path is None or not _stream_like(path):
+        return
+    mode = os.stat(path).st_mode
+    if stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode):
+        raise ZsdError(f"{option} {path}: a recording needs a file it can seek in, not a pipe")
+
+
 def _keep_inputs(inputs: Iterable[Path | None], outputs: Iterable[Path | None]) -> None:
     """Refuse, in one line, an output that is one of the inputs or given twice.
 
@@ -174,8 +193,8 @@ def _keep_inputs(inputs: Iterable[Path | None], outputs: Iterable[Path | None]) 
     given = [p for p in inputs if p is not None]
     seen: list[Path] = []
     for out in outputs:
-        if out is None or str(out) == "-":
-            continue
+        if out is None or str(out) == "-" or _stream_like(out):
+            continue  # a device or FIFO is written into, never replaced
         for p in given:
             if _same_file(out, p):
                 raise ZsdError(f"{out}: is the input {p}: writing it would destroy the input")
@@ -350,7 +369,9 @@ def detect(
         total = video.declared_frames or None
         if max_frames is not None and total is not None:
             total = min(total, max_frames)
-        progress = stack.enter_context(_frame_progress(total, "detecting"))
+        progress = stack.enter_context(
+            _frame_progress(total, "detecting", lines_on_stdout=to_stdout)
+        )
         summary = detect_video(
             video,
             ZeroSpeedDetector(cfg),
@@ -447,6 +468,7 @@ def recover_command(broken: Path, output: Path) -> None:
     """
     from zsd_replay.recording import RecoverOutcome, describe_loss, recover_file
 
+    _seekable_output(output, "-o")
     result = recover_file(broken, output)
     read = result.read
     for problem in read.problems:
@@ -468,9 +490,15 @@ def recover_command(broken: Path, output: Path) -> None:
 
 
 @contextlib.contextmanager
-def _frame_progress(total: int | None, label: str) -> Iterator[Callable[[Any], None]]:
-    """A progress bar with counts and rate on a terminal; nothing in CI or a pipe."""
-    if not _progress_enabled():
+def _frame_progress(
+    total: int | None, label: str, *, lines_on_stdout: bool = False
+) -> Iterator[Callable[[Any], None]]:
+    """A progress bar with counts and rate on a terminal; nothing in CI or a pipe.
+
+    ``lines_on_stdout``: the command's JSON lines go to stdout; on the same terminal the
+    bar would be drawn into them, so there is none then.
+    """
+    if not _progress_enabled() or (lines_on_stdout and sys.stdout.isatty()):
         yield lambda _step: None
         return
     with click.progressbar(
@@ -550,6 +578,7 @@ def replay(
     from zsd_replay.sources.ros.kind import is_ros_bag
 
     _keep_inputs([recording, config_path, vehicle_path, topic_map], [output, jsonl_path])
+    _seekable_output(output, "-o")
     cfg, gate_config = _setup(config_path, profile, vehicle_path)
     bag = is_ros_bag(recording)
     with contextlib.ExitStack() as stack:
@@ -579,7 +608,11 @@ def replay(
         elif jsonl_path is not None:
             lines = stack.enter_context(_open_text(jsonl_path))
         progress = stack.enter_context(
-            _frame_progress(camera_message_count(reader, options.camera_topic), "replaying")
+            _frame_progress(
+                camera_message_count(reader, options.camera_topic),
+                "replaying",
+                lines_on_stdout=to_stdout,
+            )
         )
         report = run_replay(
             reader,
@@ -593,7 +626,8 @@ def replay(
         )
         _frames_in_window(report.summary.frames, start, end)  # before the outputs are kept
     for problem in report.input_problems:
-        click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
+        if not problem.startswith("recovered after a loss"):  # said before the replay
+            click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
     # With the JSON lines on stdout (--jsonl -) the report goes to stderr.
     if as_json:
         click.echo(
@@ -1173,6 +1207,7 @@ def import_command(
     from zsd_replay.sources.video import declared_frame_count
 
     _keep_inputs([video, can_log, labels, dbc, topic_map], [output])
+    _seekable_output(output, "-o")
     total = declared_frame_count(str(video)) if video.is_file() else None
     with _frame_progress(total, "importing") as progress:
         report = import_file(

@@ -146,7 +146,9 @@ def test_a_damaged_triage_file_is_a_damaged_row_not_a_missing_one(
     assert "slow.triage.json" in rows["slow"].content()
 
 
-@pytest.mark.parametrize("events", ['"x"', "[1]", '{"a": 1}', '[{"kind": "held_back"}]'])
+@pytest.mark.parametrize(
+    "events", ['"x"', "[1]", '{"a": 1}', '[{"kind": "held_back"}]', "figure_as_text"]
+)
 def test_a_triage_file_whose_events_are_not_events_is_a_damaged_row(
     fleet: dict[str, Path], tmp_path: Path, events: str
 ) -> None:
@@ -154,14 +156,18 @@ def test_a_triage_file_whose_events_are_not_events_is_a_damaged_row(
 
     batch = tmp_path / "batch"
     shutil.copytree(fleet["out"], batch)
-    triage = triage_path(batch, "slow")
+    name = "idle" if events == "figure_as_text" else "slow"  # idle's triage has events
+    triage = triage_path(batch, name)
     data = json.loads(triage.read_text())
-    data["events"] = json.loads(events)
+    if events == "figure_as_text":  # a TypeError comparing "0.5" with a threshold
+        data["events"][0]["figures"]["mean_displacement_px"] = "0.5"
+    else:
+        data["events"] = json.loads(events)
     triage.write_text(json.dumps(data))
     report = write_fleet_report(batch, tmp_path / "report")  # before: AttributeError
     rows = _rows(parse(report.index))
-    assert rows["slow"].attrs["data-damaged"] == "1"
-    assert "damaged triage file" in rows["slow"].content()
+    assert rows[name].attrs["data-damaged"] == "1"
+    assert "damaged triage file" in rows[name].content()
 
 
 def test_a_folder_without_a_batch_table_is_one_error(tmp_path: Path) -> None:

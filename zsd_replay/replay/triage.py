@@ -190,8 +190,15 @@ def _event(value: Any) -> dict[str, Any]:
     for key in ("start_utc", "end_utc"):
         event[key] = str(event[key])
     for key in ("figures", "thresholds"):
-        if not isinstance(event.get(key) or {}, dict):
+        table = event.get(key) or {}
+        if not isinstance(table, dict):
             raise TypeError(f"an event's {key} is not an object")
+        for name, value in table.items():
+            # The report compares figures with thresholds: numbers (or none); the state,
+            # the reason and the state a large spread gives are the only words among them.
+            words = name in ("state", "reason", "spread_state")
+            if value is not None and not isinstance(value, str if words else int | float):
+                raise TypeError(f"an event's {key}.{name} is {value!r}")
     return event
 
 
