@@ -95,3 +95,17 @@ def test_a_frame_that_does_not_decode_gets_a_live_unknown_result(tmp_path) -> No
     for t in torn:
         assert live[t].state == pb.MotionState.MOTION_STATE_UNKNOWN
         assert live[t].reason == pb.UnknownReason.UNKNOWN_REASON_BAD_FRAME
+
+
+def test_replay_compares_its_results_with_the_live_ones_frame_by_frame(tmp_path) -> None:
+    from zsd_replay.recording import RecordingReader
+    from zsd_replay.replay import run_replay
+
+    cfg = RecorderConfig(tmp_path, duration_s=1.5)
+    detector = ZeroSpeedDetector(load_profile("default"))
+    result = Recorder(cfg, camera=GeneratedCamera, detector=detector).run(threading.Event())
+    with result.segments[0].open("rb") as f:
+        report = run_replay(RecordingReader(f), load_profile("default"))
+    assert report.live is not None and report.live.live_results > 10
+    # before: "compared 0", the live results keyed by when they were written
+    assert report.live.compared == report.live.live_results

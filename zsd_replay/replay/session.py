@@ -121,7 +121,9 @@ def _live_results(reader: RecordingReader, options: ReplayOptions) -> dict[int, 
     for msg in reader.messages(topics, options.start, options.end):
         record = decode(msg)
         if isinstance(record, ResultRecord):
-            live[record.log_time] = record.result
+            # By its frame's time: the recorder stamps the message when the detector is
+            # done with the frame, later than the frame (none was ever compared).
+            live[record.result.log_time] = record.result
     return live
 
 
