@@ -16,6 +16,7 @@ import pytest
 from click.testing import CliRunner
 
 from tests.recgen import last_chunk
+from tests.replay.test_batch import full_disk  # noqa: F401  (fixture)
 from zsd_replay.atomic import TMP_SUFFIX, atomic_binary, atomic_text, write_text
 from zsd_replay.cli import main
 from zsd_replay.errors import ZsdError
@@ -222,3 +223,30 @@ def test_a_recover_that_reads_nothing_keeps_the_file_at_its_output(tmp_path: Pat
     assert result.exit_code == 1
     assert keep.read_bytes() == SAMPLE.read_bytes()  # before, it was gone
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.mcap", "torn.mcap"]
+
+
+@pytest.mark.parametrize("command", ["synth", "replay", "check"])
+def test_a_full_disk_is_one_line_and_the_earlier_output_stays(
+    full_disk: Path,  # noqa: F811  (the fixture)
+    tmp_path: Path,
+    command: str,
+) -> None:
+    out = full_disk / "out.mcap"
+    out.write_bytes(b"an earlier output\n")
+    if command == "synth":
+        args = ["synth", "idle", "-o", str(out), "--seconds", "3"]
+    elif command == "replay":
+        args = ["replay", str(SAMPLE), "--jsonl", str(out)]
+    else:  # the expected outputs of a recording on the full disk
+        (full_disk / "filler").write_bytes(bytes(0))  # room for the recording
+        rec = full_disk / "r.mcap"
+        shutil.copyfile(SAMPLE, rec)
+        args = ["check", str(rec), "--update"]
+    room = shutil.disk_usage(full_disk).free - 2_000
+    (full_disk / "filler2").write_bytes(bytes(max(room, 0)))  # a few kB left
+    result = CliRunner().invoke(main, args)
+    # before: a chained traceback of some 80 lines ending in OSError: [Errno 28]
+    assert result.exit_code == 1, result.output
+    assert "No space left on device" in result.stderr and result.stderr.count("\n") == 1
+    assert out.read_bytes() == b"an earlier output\n"
+    assert not list(full_disk.glob(".*.tmp"))

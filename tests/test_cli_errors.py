@@ -86,6 +86,9 @@ def test_a_time_out_of_range_is_one_line(sample: Path, value: str) -> None:
         ["synth", "static", "-o", "x.mcap", "--size", "704"],
         ["replay", "x.mcap", "--rate", "nan"],
         ["replay", "x.mcap", "--rate", "1e-9"],  # accepted, it paced one frame a century
+        ["record", "--camera", "0", "-o", "o", "--min-free-mb", "nan"],  # was a traceback
+        ["record", "--camera", "0", "-o", "o", "--min-free-mb", "inf"],
+        ["bench", "--frames", "99999999999999999999"],  # was a traceback
         ["bench-recorder", "--fps", "nan"],
         ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "1e12"],
         ["no-such-command"],
@@ -423,7 +426,7 @@ def test_batch_replays_what_is_readable_of_a_chunk_failing_its_crc(
     assert row["frames"] > 0
 
 
-@pytest.mark.parametrize("command", ["replay", "recover", "import"])
+@pytest.mark.parametrize("command", ["replay", "recover", "import", "synth"])
 def test_a_fifo_as_a_recordings_output_is_refused_before_anything_is_written(
     sample: Path, tmp_path: Path, command: str
 ) -> None:
@@ -432,7 +435,8 @@ def test_a_fifo_as_a_recordings_output_is_refused_before_anything_is_written(
     fifo = tmp_path / "out.mcap"
     os.mkfifo(fifo)
     source = ROOT / "tests" / "data" / "dashcam_highway_1280x720.mp4"
-    code, _, err = run(command, str(source if command == "import" else sample), "-o", str(fifo))
+    first = "idle" if command == "synth" else str(source if command == "import" else sample)
+    code, _, err = run(command, first, "-o", str(fifo))  # synth hung on it
     # before: "...idle_false_brake.mcap: cannot write the recording header: Illegal seek"
     assert code == 1 and "needs a file it can seek in" in err and err.count("\n") == 1
 
@@ -451,3 +455,8 @@ def test_one_device_as_two_outputs_is_written_into_not_refused(
     code, _, err = run("replay", str(sample), "-o", str(node), "--jsonl", str(node))
     assert code == 0, err
     assert stat.S_ISCHR(node.lstat().st_mode)
+
+
+def test_view_web_with_one_port_for_both_servers_is_one_line(sample: Path) -> None:
+    code, _, err = run("view", str(sample), "--web", "--web-port", "19092", "--grpc-port", "19092")
+    assert code == 1 and "both 19092" in err and err.count("\n") == 1

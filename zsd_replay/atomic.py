@@ -17,6 +17,7 @@ points at a file not there yet makes that file, when its folder exists.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import stat
 import tempfile
@@ -24,7 +25,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any, BinaryIO, TextIO, cast
 
-from zsd_replay.errors import ZsdError
+from zsd_replay.errors import OutputError, ZsdError
 
 __all__ = [
     "TMP_SUFFIX",
@@ -55,6 +56,17 @@ def fsync_dir(directory: Path) -> None:
         pass
     finally:
         os.close(fd)
+
+
+_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
+"""Errors only writing gives (a full or read-only disk): said in one line naming the file."""
+
+
+def _said(err: BaseException, path: Path) -> BaseException:
+    """``err``, or a ``ZsdError`` naming ``path`` when writing it hit a full disk."""
+    if isinstance(err, OSError) and err.errno in _WRITE_ERRNOS:
+        return OutputError(f"{path}: cannot write: {err.strerror or err}")
+    return err
 
 
 def _std_stream(path: Path) -> int | None:
@@ -126,9 +138,12 @@ def atomic_path(path: Path) -> Iterator[Path]:
         with tmp.open("rb+") as stream:
             os.fsync(stream.fileno())
         _commit(tmp, path)
-    except BaseException:
+    except BaseException as err:
         tmp.unlink(missing_ok=True)
-        raise
+        said = _said(err, path)
+        if said is err:
+            raise
+        raise said from err
 
 
 @contextlib.contextmanager
@@ -167,9 +182,12 @@ def _atomic_stream(path: Path, text: bool) -> Iterator[IO[Any]]:
             stream.flush()
             os.fsync(stream.fileno())
         _commit(tmp, path)
-    except BaseException:
+    except BaseException as err:
         tmp.unlink(missing_ok=True)
-        raise
+        said = _said(err, path)
+        if said is err:
+            raise
+        raise said from err
 
 
 def atomic_binary(path: Path) -> contextlib.AbstractContextManager[BinaryIO]:

@@ -399,7 +399,7 @@ def _open_text(path: Path) -> contextlib.AbstractContextManager[TextIO]:
 @main.command()
 @click.option(
     "--frames",
-    type=click.IntRange(min=5),
+    type=click.IntRange(min=5, max=100_000),
     default=60,
     show_default=True,
     help="Frames timed per case.",
@@ -750,6 +750,7 @@ def synth(
         parse_confounders(confounders),
         mount=parse_mount(mount),
     )
+    _seekable_output(output, "-o")
     report = write_synth_file(spec, output, jpeg_quality=jpeg_quality)
     click.echo(
         f"{output}: {spec.name}, {report.frames} frames, {report.can_frames} CAN frames, "
@@ -1007,7 +1008,7 @@ def _can_id(value: str | None) -> int | None:
 @click.option("--segment-bytes", type=click.IntRange(min=0), default=0, help="0: no limit.")
 @click.option(
     "--min-free-mb",
-    type=click.FloatRange(min=0),
+    type=_FiniteRange(min=0.0, max=1e9),
     help="Disk floor: oldest non-event segments go below it (default: 300 MiB or 5 % of the "
     "disk, whichever is less; 0: off).",
 )
@@ -1066,7 +1067,12 @@ def _can_id(value: str | None) -> int | None:
     "seconds, recording the camera meanwhile, then stop with an error; 0: stop at once; inf: "
     "forever. A bus that fails later is opened again.",
 )
-@click.option("--simulate-ecu-kmh", type=float, hidden=True, help="Test aid: ECU sim (virtual).")
+@click.option(
+    "--simulate-ecu-kmh",
+    type=_FiniteRange(0.0, 400.0),
+    hidden=True,
+    help="Test aid: ECU sim (virtual).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the totals as JSON.")
 @handle_errors
 def record(
@@ -1981,6 +1987,8 @@ def view(
 
     _keep_inputs([recording, config_path, vehicle_path, topic_map], [save_path])
     if web:
+        if web_port == grpc_port:
+            raise ConfigError(f"--web-port and --grpc-port are both {web_port}: give two ports")
         require_free_ports(web_port, grpc_port)  # said before the replay, not after it
     cfg, gate_config = _setup(config_path, profile, vehicle_path)
     with contextlib.ExitStack() as stack:

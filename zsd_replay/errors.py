@@ -6,6 +6,7 @@ __all__ = [
     "CanError",
     "CanUnavailableError",
     "ConfigError",
+    "OutputError",
     "RecordingError",
     "SourceError",
     "ZsdError",
@@ -34,6 +35,10 @@ class CanUnavailableError(CanError):
     An adapter not plugged in or not yet enumerated, an interface down or still loading: a
     wait can end it, unlike a driver that is missing or a bad setting (a plain ``CanError``).
     """
+
+
+class OutputError(ZsdError):
+    """An output cannot be written: its disk is full or read-only (nothing of the input's)."""
 
 
 class SourceError(ZsdError):

@@ -34,7 +34,7 @@ from typing import Any, NoReturn
 from zsd_replay.atomic import atomic_binary, atomic_path, atomic_text
 from zsd_replay.config import DetectorConfig, config_digest
 from zsd_replay.detector.result import MotionState
-from zsd_replay.errors import ConfigError, ZsdError
+from zsd_replay.errors import ConfigError, OutputError, ZsdError
 from zsd_replay.gate.rule import GateConfig
 from zsd_replay.replay.regression import find_recordings
 from zsd_replay.replay.triage import triage_path
@@ -250,8 +250,13 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
             json.dump(found.to_json(), triage, separators=(",", ":"))
     except (ZsdError, OSError) as err:
         _remove(results_path, jsonl_path, triage_file)
-        if isinstance(err, OSError) and _writing_failed(err, out):
-            error = f"{out}: cannot write: {err.strerror or err}"
+        # A full or read-only output disk (OutputError from the atomic writer, or the
+        # OSError under it): the batch's own failure, said of its folder.
+        cause = err.__cause__ if isinstance(err, OutputError) else err
+        if isinstance(cause, OSError) and (
+            isinstance(err, OutputError) or _writing_failed(cause, out)
+        ):
+            error = f"{out}: cannot write: {cause.strerror or cause}"
             seconds = time.perf_counter() - start
             return BatchRow(name, path, seconds=seconds, error=error, output_failed=True)
         message = str(err) if isinstance(err, ZsdError) else (err.strerror or str(err))
