@@ -150,6 +150,21 @@ def test_check_update_refuses_a_damaged_recording_and_keeps_its_expected_outputs
     assert [e.read_bytes() for e in expected] == before
 
 
+def test_check_update_with_a_damaged_recording_after_a_whole_one_rewrites_nothing(
+    torn: Path,
+) -> None:
+    folder = torn.parent
+    for f in ROOT.joinpath("recordings").glob("idle_false_brake.*"):
+        shutil.copyfile(f, folder / f.name)
+    torn.rename(folder / "zz_torn.mcap")  # after idle_false_brake in the folder's order
+    expected = folder / "idle_false_brake.default.expected.tsv"
+    edited = expected.read_text().replace("vibration", "static", 1)
+    expected.write_text(edited)
+    code, out, err = run("check", "--update", str(folder))
+    assert code == 1 and "zz_torn.mcap: the recording is damaged" in out + err
+    assert expected.read_text() == edited  # before: rewritten, the torn one found after
+
+
 @pytest.mark.parametrize("command", ["eval", "calibrate"])
 def test_eval_and_calibrate_refuse_a_damaged_recording(torn: Path, command: str) -> None:
     extra = ["-o", str(torn.with_name("v.toml"))] if command == "calibrate" else []

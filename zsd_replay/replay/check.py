@@ -270,6 +270,12 @@ def check_recordings(
     actual output is written as the new expected one (after it was compared).
     """
     show = on_entry or (lambda _entry: None)
+    if update and not keep_going:
+        # Every recording is whole before one expected output is written: a damaged one
+        # later in the list stopped the update with the earlier ones already rewritten.
+        for recording in paths:
+            with open_input(recording, verify=True, topic_map=topic_map) as reader:
+                require_intact(reader.report, str(recording), None)
     entries: list[CheckEntry] = []
     for recording in paths:
         configs = check_configs(recording, config, profiles, update)
