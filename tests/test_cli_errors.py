@@ -89,6 +89,8 @@ def test_a_time_out_of_range_is_one_line(sample: Path, value: str) -> None:
         ["record", "--camera", "0", "-o", "o", "--min-free-mb", "nan"],  # was a traceback
         ["record", "--camera", "0", "-o", "o", "--min-free-mb", "inf"],
         ["bench", "--frames", "99999999999999999999"],  # was a traceback
+        ["synth-set", "-o", "s", "--seeds", "0,0"],  # said 43 recordings, wrote 34
+        ["synth-set", "-o", "s", "--mount", ""],  # exit 0, "0 recordings"
         ["bench-recorder", "--fps", "nan"],
         ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "1e12"],
         ["no-such-command"],

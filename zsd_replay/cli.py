@@ -824,11 +824,16 @@ def synth_set(
         raise click.BadParameter(f"{seeds!r}: expected integers like 0,1") from err
     if not seed_list:
         raise click.BadParameter(f"{seeds!r}: expected integers like 0,1", param_hint="--seeds")
+    if len(set(seed_list)) != len(seed_list):
+        # A seed twice wrote its clips twice over under the same names, and counted them.
+        raise click.BadParameter(f"{seeds!r}: a seed is given twice", param_hint="--seeds")
     chosen = select_seeds(seed_list, held_out=held_out)
     if mounts:
         if faults:
             raise click.UsageError("--faults and --mount are different sets: choose one")
         names = [m for name in mounts for m in name.split(",") if m.strip()]
+        if not names:
+            raise click.BadParameter(f"{mounts!r}: no mount named", param_hint="--mount")
         everything = any(n.strip() == "all" for n in names)
         from zsd_replay.synth.mounts import Mount
 
