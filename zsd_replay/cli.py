@@ -223,7 +223,7 @@ def _warn_if_recovered(reader: Any, recording: Path) -> None:
     """Say on stderr that ``recording`` is a file ``recover`` rewrote after a loss."""
     from zsd_replay.recording.recover import recovered_loss
 
-    lost = recovered_loss(reader) if hasattr(reader, "metadata_records") else None
+    lost = recovered_loss(reader)
     if lost is not None:
         click.echo(
             f"zsd-replay: warning: {recording}: recovered after a loss, not the whole drive: "
@@ -573,6 +573,7 @@ def replay(
     """
     from zsd_replay.atomic import atomic_binary
     from zsd_replay.recording import camera_message_count, require_intact
+    from zsd_replay.recording.recover import RECOVERED_PROBLEM
     from zsd_replay.replay import run_replay
     from zsd_replay.sources.inputs import open_input, with_bag_channels
     from zsd_replay.sources.ros.kind import is_ros_bag
@@ -626,7 +627,7 @@ def replay(
         )
         _frames_in_window(report.summary.frames, start, end)  # before the outputs are kept
     for problem in report.input_problems:
-        if not problem.startswith("recovered after a loss"):  # said before the replay
+        if not problem.startswith(RECOVERED_PROBLEM):  # said before the replay
             click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
     # With the JSON lines on stdout (--jsonl -) the report goes to stderr.
     if as_json:

@@ -14,6 +14,7 @@ from zsd_replay.recording.writer import DEFAULT_CHUNK_SIZE
 
 __all__ = [
     "RECOVERED_NAME",
+    "RECOVERED_PROBLEM",
     "RecoverOutcome",
     "RecoverReport",
     "describe_loss",
@@ -49,8 +50,17 @@ class RecoverReport:
     attachments_written: int
 
 
+RECOVERED_PROBLEM = "recovered after a loss"
+"""How a replay's input problems begin for a recording ``recover`` rewrote."""
+
+
 def recovered_loss(reader: RecordingReader) -> str | None:
-    """What a recording rewritten by ``recover`` lost, None for one that was never damaged."""
+    """What a recording rewritten by ``recover`` lost, None for one that was never damaged.
+
+    None too for a reader with no metadata records of its own (a ROS bag's import).
+    """
+    if not hasattr(reader, "metadata_records"):
+        return None
     found = [
         r.get("lost", "data lost") for n, r in reader.metadata_records() if n == RECOVERED_NAME
     ]
@@ -182,7 +192,7 @@ def require_whole_drive(reader: RecordingReader, source: str) -> None:
     file is whole as a file but holds only part of the drive.
     """
     require_intact(reader.report, source, None)
-    lost = recovered_loss(reader) if hasattr(reader, "metadata_records") else None
+    lost = recovered_loss(reader)
     if lost is not None:
         first = lost.splitlines()[0] if lost.strip() else "data lost"
         raise RecordingError(

@@ -14,7 +14,7 @@ from zsd_replay.gate.run import GateRun
 from zsd_replay.recording import RecordedMessage, RecordingMetadata, RecordingReader
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.records import ResultRecord, XbrSample, decode, present
-from zsd_replay.recording.recover import recovered_loss
+from zsd_replay.recording.recover import RECOVERED_PROBLEM, recovered_loss
 from zsd_replay.replay.engine import (
     FrameStep,
     ReplayOptions,
@@ -257,9 +257,9 @@ def run_replay(
         mcap.close()
     read = reader.report
     problems = tuple(read.problems)
-    lost = recovered_loss(reader) if hasattr(reader, "metadata_records") else None
+    lost = recovered_loss(reader)
     if lost is not None:  # whole as a file, but only part of the drive
-        problems += (f"recovered after a loss: {lost.splitlines()[0] if lost else 'data lost'}",)
+        problems += (f"{RECOVERED_PROBLEM}: {lost.splitlines()[0] if lost else 'data lost'}",)
     return ReplayReport(
         camera_topic=camera,
         recording_start=reader.summary().start_time or 0,
