@@ -29,6 +29,7 @@ from zsd_replay.errors import OutputError, ZsdError
 
 __all__ = [
     "TMP_SUFFIX",
+    "WRITE_ERRNOS",
     "atomic_binary",
     "atomic_path",
     "atomic_text",
@@ -58,14 +59,20 @@ def fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
-_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
 """Errors only writing gives (a full or read-only disk): said in one line naming the file."""
 
 
+def _cannot_write(err: OSError, path: Path) -> ZsdError:
+    """The one line of ``err`` writing ``path``: an ``OutputError`` for a full disk."""
+    kind = OutputError if err.errno in WRITE_ERRNOS else ZsdError
+    return kind(f"{path}: cannot write: {err.strerror or err}")
+
+
 def _said(err: BaseException, path: Path) -> BaseException:
-    """``err``, or a ``ZsdError`` naming ``path`` when writing it hit a full disk."""
-    if isinstance(err, OSError) and err.errno in _WRITE_ERRNOS:
-        return OutputError(f"{path}: cannot write: {err.strerror or err}")
+    """``err``, or an ``OutputError`` naming ``path`` when writing it hit a full disk."""
+    if isinstance(err, OSError) and err.errno in WRITE_ERRNOS:
+        return _cannot_write(err, path)
     return err
 
 
@@ -132,7 +139,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
     try:
         tmp = _temp_name(path)
     except OSError as err:
-        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+        raise _cannot_write(err, path) from err
     try:
         yield tmp
         with tmp.open("rb+") as stream:
@@ -165,7 +172,7 @@ def _atomic_stream(path: Path, text: bool) -> Iterator[IO[Any]]:
                 else path.open(mode, **text_args)
             )
         except OSError as err:
-            raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+            raise _cannot_write(err, path) from err
         with direct:
             yield direct
         return
@@ -174,7 +181,7 @@ def _atomic_stream(path: Path, text: bool) -> Iterator[IO[Any]]:
     except FileNotFoundError as err:
         raise ZsdError(f"{path}: cannot write: no such folder {str(path.parent)!r}") from err
     except OSError as err:
-        raise ZsdError(f"{path}: cannot write: {err.strerror or err}") from err
+        raise _cannot_write(err, path) from err
     try:
         stream: IO[Any] = tmp.open("w", encoding="utf-8", newline="") if text else tmp.open("wb")
         with stream:

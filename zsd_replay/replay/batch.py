@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import enum
-import errno
 import glob
 import json
 import logging
@@ -31,7 +30,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, NoReturn
 
-from zsd_replay.atomic import atomic_binary, atomic_path, atomic_text
+from zsd_replay.atomic import WRITE_ERRNOS, atomic_binary, atomic_path, atomic_text
 from zsd_replay.config import DetectorConfig, config_digest
 from zsd_replay.detector.result import MotionState
 from zsd_replay.errors import ConfigError, OutputError, ZsdError
@@ -221,9 +220,7 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
     src = Path(path)
     name = src.stem
     out = Path(job.outdir)
-    results_path = out / f"{name}.results.mcap"
-    jsonl_path = out / f"{name}.jsonl"
-    triage_file = triage_path(out, name)
+    results_path, jsonl_path, triage_file = _recording_outputs(out, name)
     start = time.perf_counter()
     damage = ""  # what the input lost, once it is open
     try:
@@ -287,13 +284,9 @@ def replay_one(path: str, job: ReplayJob) -> BatchRow:
     )
 
 
-_OUTPUT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
-"""Errors only writing gives: reading a recording never fills or freezes a disk."""
-
-
 def _writing_failed(err: OSError, outdir: Path) -> bool:
     """Whether ``err`` came from writing the outputs into ``outdir``, not from the input."""
-    if err.errno in _OUTPUT_ERRNOS:
+    if err.errno in WRITE_ERRNOS:  # reading a recording never fills or freezes a disk
         return True
     names = [n for n in (err.filename, err.filename2) if isinstance(n, str | os.PathLike)]
     return any(Path(n).absolute().parent == outdir.absolute() for n in names)
@@ -579,18 +572,18 @@ def batch_replay(
     )
 
 
+def _recording_outputs(outdir: Path, name: str) -> tuple[Path, Path, Path]:
+    """The results MCAP, JSON lines and triage ``replay_one`` writes for recording ``name``."""
+    return outdir / f"{name}.results.mcap", outdir / f"{name}.jsonl", triage_path(outdir, name)
+
+
 def batch_outputs(paths: Sequence[Path], outdir: Path, fmt: TableFormat) -> list[Path]:
     """Every file a batch of ``paths`` writes into ``outdir``."""
     outputs = [outdir / CSV_NAME]
     if fmt is TableFormat.PARQUET:
         outputs.append(outdir / PARQUET_NAME)
     for p in paths:
-        name = p.stem
-        outputs += [
-            outdir / f"{name}.results.mcap",
-            outdir / f"{name}.jsonl",
-            triage_path(outdir, name),
-        ]
+        outputs += _recording_outputs(outdir, p.stem)
     return outputs
 
 
