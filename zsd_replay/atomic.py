@@ -34,6 +34,7 @@ __all__ = [
     "atomic_path",
     "atomic_text",
     "fsync_dir",
+    "stream_mode",
     "write_bytes",
     "write_text",
 ]
@@ -89,21 +90,30 @@ def _std_stream(path: Path) -> int | None:
     return None
 
 
+def stream_mode(path: Path) -> int:
+    """The file type (``stat.S_IFMT``) of a device, FIFO or socket at ``path``, else 0.
+
+    Through a link too; 0 for a file, a folder, or nothing there. Such a name is written
+    into as it is, never replaced.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return 0  # not there yet, or a dangling link
+    return 0 if stat.S_ISREG(mode) or stat.S_ISDIR(mode) else stat.S_IFMT(mode)
+
+
 def _target(path: Path) -> tuple[Path, bool]:
     """Where to write for the final name ``path``, and whether it is a device or FIFO.
 
     A symlink is followed to the file it names (the link is kept); a device, FIFO or socket
     (through a link too) is written into directly.
     """
-    try:
-        mode = os.stat(path).st_mode
-    except OSError:
-        mode = 0  # not there yet, or a dangling link
-    if mode and not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+    if stream_mode(path):
         return path, True
     if path.is_symlink():
         target = Path(os.path.realpath(path))
-        if mode or target.parent.is_dir():
+        if target.exists() or target.parent.is_dir():
             return target, False
     return path, False
 

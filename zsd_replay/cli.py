@@ -166,21 +166,11 @@ def _creatable_folder(path: Path | None, option: str) -> None:
         raise ZsdError(f"{option} {path}: cannot create: {existing} is not a folder")
 
 
-def _stream_like(path: Path) -> bool:
-    """Whether ``path`` is a device, FIFO or socket (written into as it is, not replaced)."""
-    try:
-        mode = os.stat(path).st_mode
-    except OSError:
-        return False
-    return not stat.S_ISREG(mode) and not stat.S_ISDIR(mode)
-
-
 def _seekable_output(path: Path | None, option: str) -> None:
     """Refuse a FIFO or socket as an MCAP output: the writer seeks back into what it wrote."""
-    if path is None or not _stream_like(path):
-        return
-    mode = os.stat(path).st_mode
-    if stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode):
+    from zsd_replay.atomic import stream_mode
+
+    if path is not None and stream_mode(path) in (stat.S_IFIFO, stat.S_IFSOCK):
         raise ZsdError(f"{option} {path}: a recording needs a file it can seek in, not a pipe")
 
 
@@ -190,10 +180,12 @@ def _keep_inputs(inputs: Iterable[Path | None], outputs: Iterable[Path | None]) 
     Writing it would replace the input: the atomic rename replaces even a read-only file,
     so a recording, a video or a CAN log given as its own output would be gone.
     """
+    from zsd_replay.atomic import stream_mode
+
     given = [p for p in inputs if p is not None]
     seen: list[Path] = []
     for out in outputs:
-        if out is None or str(out) == "-" or _stream_like(out):
+        if out is None or str(out) == "-" or stream_mode(out):
             continue  # a device or FIFO is written into, never replaced
         for p in given:
             if _same_file(out, p):
