@@ -139,7 +139,9 @@ def test_a_brake_demand_held_on_makes_one_capped_event_cut_into_segments(tmp_pat
     # the held demand extended the event for 1 s, then no further: it is recorded for the
     # 0.3 s after that last extension, then not until the next demand, 3.1 s after the first
     held = [t for t in demands if t < first + 3.0e9]
-    assert 1.2e9 <= held[-1] - first <= 1.35e9
+    # Counted in AEBS1 periods (50 ms), as the ECU sends them: the receive times jitter by
+    # tens of microseconds on a loaded machine (1.19996 s once, for the 24th period).
+    assert 24 <= round((held[-1] - first) / 50e6) <= 27
     later = [t for t in demands if t >= first + 3.0e9]
     assert later and later[0] - first >= 3.05e9
     # the capped event is cut into segments of at most 0.4 s (and a message)
