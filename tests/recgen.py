@@ -26,15 +26,18 @@ def write_recording(
     label: Callable[[int], int] | None = None,
     quality: int = 95,
     unreadable: Iterable[int] = (),
+    camera: bool = True,
 ) -> Path:
     """Write frames at 25 fps, CAN speed every 20 ms, AEBS1 states, labels per frame.
 
     The frames numbered in ``unreadable`` are written as bytes that decode to no image.
+    Without ``camera`` no frame is written and the camera is 0 x 0, as a recorder writes
+    a segment while it waits for its camera: ``frames`` only set the times of the rest.
     """
     brakes = set(brake_frames)
     bad = set(unreadable)
     frames = list(frames)
-    h, w = frames[0].shape[:2]
+    h, w = frames[0].shape[:2] if camera else (0, 0)
     meta = RecordingMetadata(
         vehicle_id="test-truck", camera_name="blind_spot", width=w, height=h, roi_profile="default"
     )
@@ -53,10 +56,11 @@ def write_recording(
                         ),
                         log_time=st,
                     )
-            ok, jpeg = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
-            assert ok
-            data = b"\xff\xd8" + bytes(98) if i in bad else jpeg.tobytes()
-            rec.write_image(data, log_time=ts, publish_time=ts)
+            if camera:
+                ok, jpeg = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
+                assert ok
+                data = b"\xff\xd8" + bytes(98) if i in bad else jpeg.tobytes()
+                rec.write_image(data, log_time=ts, publish_time=ts)
             if label is not None:
                 rec.write_ground_truth(
                     GroundTruthLabel(timestamp=ts, state=label(i), frame=i), log_time=ts

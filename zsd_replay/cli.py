@@ -617,7 +617,9 @@ def replay(
             on_frame=progress,
             gate_config=gate_config,
         )
-        _frames_in_window(report.summary.frames, start, end)  # before the outputs are kept
+        _frames_in_window(
+            report.summary.frames, start, end, report.camera_topic
+        )  # before the outputs are kept
     for problem in report.input_problems:
         if not problem.startswith(RECOVERED_PROBLEM):  # said before the replay
             click.echo(f"zsd-replay: warning: {recording}: {problem}", err=True)
@@ -1698,13 +1700,14 @@ def _window(
     return ReplayOptions(camera_topic=camera_topic, start=lo, end=hi, rate=rate)
 
 
-def _frames_in_window(frames: int, start: str | None, end: str | None) -> None:
+def _frames_in_window(frames: int, start: str | None, end: str | None, camera: str | None) -> None:
     """Refuse a --start/--end window in which no frame lay, as ``_window`` refuses one.
 
     Raised inside the outputs' block, so that an earlier file under their names stays (a
-    window after the last frame but before the CAN's end wrote empty outputs, exit 0).
+    window after the last frame but before the CAN's end wrote empty outputs, exit 0). A
+    recording with no camera (``camera`` None) has no frame in any window: its CAN is kept.
     """
-    if frames == 0 and (start or end):
+    if frames == 0 and (start or end) and camera is not None:
         span = (
             f"--start {start} --end {end}"
             if start and end
@@ -1785,7 +1788,7 @@ def events(
                 on_frame=progress,
                 gate_config=gate_config,
             )
-        _frames_in_window(review.frames, start, end)
+        _frames_in_window(review.frames, start, end, review.camera_topic)
         cut_paths: list[Path] = []
         if cuts_dir is not None:
             from zsd_replay.report.cuts import write_event_cuts
@@ -2012,7 +2015,9 @@ def view(
                 on_frame=progress,
                 gate_config=gate_config,
             )
-            _frames_in_window(review.frames, start, end)  # before the .rrd is kept
+            _frames_in_window(
+                review.frames, start, end, review.camera_topic
+            )  # before the .rrd is kept
         click.echo(format_events(review, recording))
         if save_path is not None and not web:
             click.echo(f"rerun: {save_path}")

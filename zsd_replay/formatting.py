@@ -59,9 +59,10 @@ def format_summary(summary: ResultSummary, *, profile: str | None = None, origin
     if profile:
         head += f", profile {profile}"
     lines.append(head)
-    counts = ", ".join(f"{k} {v}" for k, v in sorted(summary.states.items()))
-    lines.append(f"states: {counts}")
-    lines.append(f"{'state':<10} {'frames':>13} {'count':>6} {'start':>11} {'end':>11}")
+    if summary.frames:
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(summary.states.items()))
+        lines.append(f"states: {counts}")
+        lines.append(f"{'state':<10} {'frames':>13} {'count':>6} {'start':>11} {'end':>11}")
     for span in summary.spans:
         lines.append(
             f"{span.state.value:<10} {span.first_frame:>6}-{span.last_frame:<6} {span.frames:>6} "
@@ -149,7 +150,8 @@ def format_info(path: Path, result: RecordingInfo) -> str:
 
 def format_replay(report: ReplayReport, source: Path) -> str:
     """The replay summary for a terminal."""
-    lines = [f"{source}: camera {report.camera_topic}"]
+    camera = report.camera_topic or "none (CAN only: every brake message passes)"
+    lines = [f"{source}: camera {camera}"]
     lines.append(
         format_summary(report.summary, profile=report.profile, origin=report.recording_start)
     )

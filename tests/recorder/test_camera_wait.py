@@ -15,6 +15,7 @@ from zsd_replay.recorder import RecorderConfig, RecordOptions, run_recorder
 from zsd_replay.recording import RecordingReader
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording import topics as t
+from zsd_replay.replay import run_replay
 
 CFG = load_profile("default")
 
@@ -78,6 +79,12 @@ def test_a_camera_that_never_comes_stops_the_recorder_after_the_wait_and_keeps_t
     messages = [m for s in segments for m in read_all(s)]
     assert sum(m.topic == t.CAN_RAW for m in messages) > 30
     assert not any(m.topic == t.CAMERA_IMAGE for m in messages)
+    # each segment replays as CAN only (it used to be refused: no camera topic)
+    for segment in segments:
+        with segment.open("rb") as stream:
+            report = run_replay(RecordingReader(stream), CFG)
+        assert report.camera_topic is None and report.summary.frames == 0
+        assert report.gate_suppressions == 0
 
 
 def test_without_a_wait_a_missing_camera_stops_at_once_and_leaves_nothing(tmp_path: Path) -> None:

@@ -19,7 +19,7 @@ from zsd_replay.errors import RecordingError
 from zsd_replay.recording import RecordingMetadata, RecordingReader, RecordingWriter
 from zsd_replay.recording import topics as t
 from zsd_replay.recording.convert import detector_result_to_proto
-from zsd_replay.recording.messages import SpeedSource, VehicleSpeed
+from zsd_replay.recording.messages import CanFrame, SpeedSource, VehicleSpeed
 from zsd_replay.replay import ReplayOptions, replay_steps, run_replay
 
 ROOT = Path(__file__).parents[2]
@@ -176,12 +176,14 @@ def test_live_results_are_compared_and_differences_reported(moving_rec, tmp_path
     assert diff.fields == ("state",)
 
 
-def test_a_recording_without_a_camera_topic_lists_its_topics(tmp_path):
+def test_a_recording_without_a_camera_nor_vehicle_signals_lists_its_topics(tmp_path):
+    # Raw CAN frames alone: nothing a replay reads (a camera-less segment of the recorder
+    # carries the decoded signals too, and replays as CAN only: tests/replay/test_can_only.py)
     path = tmp_path / "nocam.mcap"
     meta = RecordingMetadata(vehicle_id="", camera_name="", width=0, height=0, roi_profile="")
     with path.open("wb") as f, RecordingWriter(f, metadata=meta) as w:
-        w.write_vehicle_speed(VehicleSpeed(timestamp=1, speed_kmh=1.0), log_time=1)
-    with pytest.raises(RecordingError, match=r"no foxglove.CompressedImage.*/vehicle/speed"):
+        w.write_can_frame(CanFrame(timestamp=1, arbitration_id=0x18FEF100), log_time=1)
+    with pytest.raises(RecordingError, match=r"no foxglove.CompressedImage.*/can/raw"):
         _replay(path)
     with path.open("rb") as f, pytest.raises(RecordingError, match="not a foxglove"):
         run_replay(RecordingReader(f), load_profile("default"), ReplayOptions(camera_topic="/cam"))

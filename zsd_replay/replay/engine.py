@@ -34,6 +34,7 @@ __all__ = [
     "FrameStep",
     "ReplayOptions",
     "decode_image",
+    "replay_camera_topic",
     "replay_steps",
     "resolve_camera_topic",
     "signals_of",
@@ -94,6 +95,21 @@ def resolve_camera_topic(reader: RecordingReader, wanted: str | None) -> str:
     return cameras[0]
 
 
+def replay_camera_topic(reader: RecordingReader, wanted: str | None) -> str | None:
+    """The camera topic to replay, or ``None`` for a stretch recorded with no camera.
+
+    A recorder that waits for its camera (or has lost it for longer than a segment) writes
+    segments with the vehicle's topics and no camera topic. Their brake messages are
+    replayed all the same, with no detector result, so every one of them passes; a file
+    with neither is not a recording (``resolve_camera_topic``'s error).
+    """
+    if wanted is None and not reader.camera_topics():
+        present = {ti.topic for ti in reader.summary().topics}
+        if present & set(VEHICLE_TOPICS):
+            return None
+    return resolve_camera_topic(reader, wanted)
+
+
 def decode_image(data: bytes, *, gray: bool = False) -> npt.NDArray[np.uint8] | None:
     """A BGR (or, with ``gray``, grey) image from JPEG/PNG bytes; None when they do not decode.
 
@@ -140,6 +156,7 @@ def replay_steps(
     on_message: Callable[[RecordedMessage], None] | None = None,
     all_topics: bool = False,
     on_undecodable: Callable[[RecordedMessage], None] | None = None,
+    without_camera: bool = False,
 ) -> Iterator[FrameStep]:
     """Step the detector through the recording; yield each frame with its result.
 
@@ -147,11 +164,17 @@ def replay_steps(
     ``all_topics`` everything else) goes to ``on_message`` in log-time order, before the
     frames that follow it. A frame whose image does not decode goes to ``on_undecodable``
     and is yielded with the detector's ``unknown`` for it (``bad_frame``): a camera fault,
-    which the gate must see at once, not a frame that never came.
+    which the gate must see at once, not a frame that never came. With ``without_camera``
+    a recording that has no camera topic (``replay_camera_topic``) yields no frame and its
+    messages still go to ``on_message``; without it, that is an error.
     """
     options = options or ReplayOptions()
-    camera = resolve_camera_topic(reader, options.camera_topic)
-    wanted = None if all_topics else [camera, *VEHICLE_TOPICS]
+    camera = (
+        replay_camera_topic(reader, options.camera_topic)
+        if without_camera
+        else resolve_camera_topic(reader, options.camera_topic)
+    )
+    wanted = None if all_topics else [*([camera] if camera else []), *VEHICLE_TOPICS]
     detector = ZeroSpeedDetector(config, overlay=options.overlay)
     pacer = _Pacer(options.rate) if options.rate else None
     speeds = SpeedJoin(options.speed_stale_ns)

@@ -68,7 +68,7 @@ class Review:
     """The streams of one recording (or of its window) and the events found in them."""
 
     source: ReviewSource
-    camera_topic: str
+    camera_topic: str | None  # None: a recording with no camera (CAN only)
     recording_start: int  # the file's first log time, the origin of "seconds into"
     config: DetectorConfig  # the configuration that produced the results
     start: int | None = None  # the window asked for (log time, ns), None = open

@@ -18,8 +18,8 @@ from zsd_replay.recording.recover import RECOVERED_PROBLEM, recovered_loss
 from zsd_replay.replay.engine import (
     FrameStep,
     ReplayOptions,
+    replay_camera_topic,
     replay_steps,
-    resolve_camera_topic,
 )
 from zsd_replay.replay.sinks import JsonlSink, ResultsMcapSink
 from zsd_replay.results import DIGEST_IGNORED, ResultSummary, SummaryBuilder
@@ -71,9 +71,13 @@ class LiveComparison:
 
 @dataclass(slots=True)
 class ReplayReport:
-    """What a replay did: the summary with its digest and what it noticed on the way."""
+    """What a replay did: the summary with its digest and what it noticed on the way.
 
-    camera_topic: str
+    ``camera_topic`` is ``None`` for a recording with no camera (recorded while it was
+    away): no frame, and every brake message passed.
+    """
+
+    camera_topic: str | None
     recording_start: int
     profile: str
     config_digest: str
@@ -180,7 +184,7 @@ def run_replay(
     the results file has no ``/camera/annotations`` and the detector draws none.
     """
     options = options or ReplayOptions()
-    camera = resolve_camera_topic(reader, options.camera_topic)
+    camera = replay_camera_topic(reader, options.camera_topic)
     live = _live_results(reader, options)
     comparison = LiveComparison(live_results=len(live)) if live else None
     mcap = (
@@ -224,13 +228,14 @@ def run_replay(
         on_message=on_message,
         all_topics=copy_inputs,
         on_undecodable=on_bad,
+        without_camera=True,
     )
     for step in steps:
         builder.add(step.result)
         gate.observe(step.result)
         if keep_results:
             kept.append(replace(step.result, overlay=None))
-        if mcap is not None:
+        if mcap is not None and camera is not None:
             mcap.frame(step, camera)
         if lines is not None:
             lines.frame(step)

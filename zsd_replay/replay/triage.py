@@ -347,7 +347,7 @@ def triage_of(
         i = _result_at(results, times, event.start_ns)
         thumb = (
             thumbnail(reader, report.camera_topic, results[i].log_time)
-            if thumbnails and i is not None
+            if thumbnails and i is not None and report.camera_topic is not None
             else None
         )
         entries.append(_event_entry(event, start, results, times, thumb))
