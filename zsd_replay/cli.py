@@ -1143,10 +1143,19 @@ def record(
         simulate_ecu_kmh=simulate_ecu_kmh,
     )
     result = run_recorder(options)
+    for seg in result.recovered:
+        if seg.outcome is None:  # no room for its copy: it is as it was
+            why = seg.problems[0] if seg.problems else "its copy could not be written"
+            click.echo(
+                f"zsd-replay: warning: {seg.open_path}: crash-left segment not recovered "
+                f"({why}): kept as it was, for the next start",
+                err=True,
+            )
     if as_json:
         payload = {
             "segments": [str(p) for p in result.segments],
-            "recovered": [str(r.path) for r in result.recovered],
+            "recovered": [str(r.path) for r in result.recovered if r.outcome is not None],
+            "not_recovered": [str(r.path) for r in result.recovered if r.outcome is None],
             "deleted": [str(p) for p in result.deleted],
             "stats": jsonable(result.stats),
         }

@@ -245,6 +245,7 @@ def format_record(result: RecordResult, output_dir: Path) -> str:
     lines = [
         f"recovered {seg.open_path} -> {seg.path} ({seg.messages} messages)"
         for seg in result.recovered
+        if seg.outcome is not None  # the others are warned of on stderr
     ]
     s = result.stats
     lines.append(

@@ -2,22 +2,34 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import shutil
 import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from tests.recorder.test_segments import _old_segment, _run, _statuses
-from zsd_replay.recorder import RecorderConfig
-from zsd_replay.recorder.segments import DEFAULT_FLOOR_BYTES, DiskGuard, default_floor_bytes
-from zsd_replay.recording import RecordingReader
+from tests.recorder.test_segments import META, _old_segment, _run, _statuses
+from zsd_replay.recorder import RecorderConfig, segment_name
+from zsd_replay.recorder.segments import (
+    DEFAULT_FLOOR_BYTES,
+    INDEX_BASE_NAME,
+    OPEN_SUFFIX,
+    DiskGuard,
+    default_floor_bytes,
+    ensure_index_base,
+)
+from zsd_replay.recording import RecordingReader, RecordingWriter
 from zsd_replay.recording import messages as pb
 
 Kind = pb.RecorderStatus.Kind
 MIB = 1024 * 1024
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_default_floor_is_300_mib_or_5_percent_of_the_disk(tmp_path: Path) -> None:
@@ -95,5 +107,88 @@ def test_on_a_small_tmpfs_the_default_floor_makes_room(tmpfs: Path) -> None:
     assert result.stats.files_deleted >= 1
     for path in result.segments:
         assert RecordingReader(path.open("rb")).report.complete
+    guard = [s for s in _statuses(result.segments) if s.kind == Kind.KIND_DISK_GUARD_DELETED]
+    assert guard and old[0].name in guard[0].message
+
+
+def _crash_left(directory: Path, index: int, size: int) -> Path:
+    """A segment a kill left open: ``size`` bytes of frames, torn in its last chunk."""
+    rng = np.random.default_rng(index)
+    buf = io.BytesIO()
+    writer = RecordingWriter(buf, metadata=META, chunk_size=64 * 1024)
+    for i in range(size // 20_000):
+        jpeg = rng.integers(0, 256, 20_000, dtype=np.uint8).tobytes()  # not compressible
+        writer.write_image(jpeg, log_time=10**18 + i * 50_000_000, publish_time=i)
+    writer.flush()
+    data = buf.getvalue()
+    path = directory / (segment_name("old", 10**18, index) + OPEN_SUFFIX)
+    path.write_bytes(data[: len(data) - 10_000])  # the writer died in the middle of a chunk
+    return path
+
+
+def _fill(disk: Path) -> Path:
+    """Another program's file, taking every byte left on ``disk``."""
+    filler = disk / "filler"
+    with filler.open("wb", buffering=0) as stream, contextlib.suppress(OSError):
+        while True:
+            stream.write(bytes(4096))
+    assert shutil.disk_usage(disk).free == 0
+    return filler
+
+
+def test_a_restart_on_a_full_disk_leaves_the_crash_left_segment_as_it_was(
+    tmpfs: Path, clip: Path
+) -> None:
+    """Its copy could not be written, and the crash-left segment was taken for a broken one:
+    renamed .open.broken, with a 0-byte .open of the new segment beside it. It is whole:
+    kept as it is, nothing of the copy or of the new segment left, said in one line; the next
+    start with room recovers every message it holds."""
+    out = tmpfs / "out"
+    out.mkdir()
+    ensure_index_base(out)  # as the first start wrote it
+    left = _crash_left(out, 0, 1_000_000)
+    before = left.read_bytes()
+    readable = RecordingReader(io.BytesIO(before), scan=True).report.messages_recovered
+    assert readable > 40
+    filler = _fill(tmpfs)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run(
+        [sys.executable, "-m", "zsd_replay", "record", "--camera", str(clip), "-o", str(out),
+         "--duration", "1"],
+        env=env, capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert done.returncode == 1, done.stderr
+    [line] = done.stderr.strip().splitlines()
+    assert line.startswith("zsd-replay: error: ") and "No space left on device" in line
+    assert f"the crash-left {left.name} is not recovered yet, kept as it was" in line
+    assert left.read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == [INDEX_BASE_NAME, left.name]
+
+    filler.unlink()
+    result = _run(RecorderConfig(out, duration_s=0.3))
+    [seg] = result.recovered
+    closed = left.with_name(left.name.removesuffix(OPEN_SUFFIX))
+    assert seg.path == closed and seg.messages == readable and not left.exists()
+    assert RecordingReader(closed.open("rb")).report.complete
+
+
+def test_a_restart_on_a_full_disk_deletes_old_segments_to_recover_the_crash_left_one(
+    tmpfs: Path,
+) -> None:
+    """The disk guard makes room for the copy as it would for the recording: the oldest
+    non-event segments go, the event segment and the crash-left one's messages stay."""
+    event = _old_segment(tmpfs, 1_000_000_000, 0, int(1.5 * MIB), event=True)
+    old = [_old_segment(tmpfs, 1_000_000_100 + i, 1 + i, int(1.5 * MIB), event=False)
+           for i in range(2)]  # fmt: skip
+    ensure_index_base(tmpfs)
+    left = _crash_left(tmpfs, 3, 1_000_000)
+    readable = RecordingReader(left.open("rb"), scan=True).report.messages_recovered
+    _fill(tmpfs)
+    result = _run(RecorderConfig(tmpfs, duration_s=0.3))
+    [seg] = result.recovered
+    assert seg.outcome is not None and seg.messages == readable
+    assert RecordingReader(seg.path.open("rb")).report.complete and not left.exists()
+    assert old[0] in result.deleted and set(result.deleted) <= set(old)
+    assert event.exists() and not list(tmpfs.glob("*.broken")) and not list(tmpfs.glob("*.tmp"))
     guard = [s for s in _statuses(result.segments) if s.kind == Kind.KIND_DISK_GUARD_DELETED]
     assert guard and old[0].name in guard[0].message

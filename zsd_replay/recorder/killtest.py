@@ -50,7 +50,7 @@ class KillResult:
         A segment opened at a rotation and killed before its first flush holds a header and
         no message: it is kept as ``.broken`` with "nothing read", never called whole.
         """
-        return all(r.outcome.exit_code != 0 for r in self.recovered)
+        return all(r.outcome is not None and r.outcome.exit_code != 0 for r in self.recovered)
 
 
 def _record_command(clip: Path, out: Path, channel: str, segment_seconds: float) -> list[str]:

@@ -31,6 +31,7 @@ from zsd_replay.errors import (
     CanError,
     CanUnavailableError,
     ConfigError,
+    OutputError,
     RecordingError,
     SourceError,
     ZsdError,
@@ -424,10 +425,11 @@ def _folder_lock(folder: Path) -> Iterator[None]:
                 "one folder, one recorder"
             ) from None
         held = True
-        handle.seek(0)
-        handle.truncate()
-        handle.write(str(os.getpid()))
-        handle.flush()
+        # Who holds it, for the refusal's message only: a disk too full to take these few
+        # bytes must not stop the recording (it did, with a traceback), so past the buffer.
+        with contextlib.suppress(OSError):
+            os.ftruncate(handle.fileno(), 0)
+            os.write(handle.fileno(), str(os.getpid()).encode("ascii"))
         yield
     finally:
         if held:  # a clean run leaves only its segments (a kill leaves the file: harmless)
@@ -505,7 +507,7 @@ class Recorder:
         Raises ``SourceError`` when the camera cannot be opened at start (with
         ``camera_wait_s``: within that long, the CAN recorded meanwhile kept), ``CanError``
         the same for the CAN interface (``can_wait_s``), and ``RecordingError`` when segments
-        cannot be written.
+        cannot be written (``OutputError`` when their disk is full or read-only).
         """
         cfg = self.config
         made = _missing_folders(cfg.output_dir)
@@ -570,7 +572,7 @@ class Recorder:
         try:
             # After the lock: a second recorder must not "recover" the first one's open
             # segment.
-            recovered = recover_open_segments(cfg.output_dir)
+            recovered = recover_open_segments(cfg.output_dir, make_room=self._make_room)
             try:
                 ensure_index_base(cfg.output_dir)
             except OSError as err:
@@ -610,6 +612,9 @@ class Recorder:
             )
             self._can_deadline = time.monotonic() + cfg.can_wait_s
         for seg in recovered:
+            if seg.outcome is None:
+                self._status(Kind.KIND_STARTED, _not_recovered(seg))
+                continue
             self._status(
                 Kind.KIND_STARTED,
                 f"recovered crash-left segment {seg.open_path.name!r} -> {seg.path.name!r}: "
@@ -648,6 +653,14 @@ class Recorder:
             writer.join()
         if self._errors:
             failure = self._errors[0]
+            left = [seg for seg in recovered if seg.outcome is None]
+            if isinstance(failure, OutputError) and left:
+                # Said on no status (the disk took none): the crash-left one is still there.
+                names = ", ".join(seg.open_path.name for seg in left)
+                raise OutputError(
+                    f"{failure}; the crash-left {names} is not recovered yet, kept as it was "
+                    "for the next start"
+                ) from failure
             if isinstance(failure, ZsdError):
                 raise failure
             raise RecordingError(f"recorder writer failed: {failure!r}") from failure
@@ -678,6 +691,24 @@ class Recorder:
                 self._stop.set()
 
         return body
+
+    def _make_room(self, needed: int) -> bool:
+        """Let the disk guard delete for ``needed`` bytes (a copy); whether it deleted any."""
+        deleted = self._guard.enforce(room=needed)
+        self._note_deleted(deleted)
+        return bool(deleted)
+
+    def _note_deleted(self, deleted: list[Path]) -> None:
+        """Count and say the segments the disk guard deleted."""
+        if not deleted:
+            return
+        self._deleted.extend(deleted)
+        self._counters.files_deleted += len(deleted)
+        names = ", ".join(p.name for p in deleted)
+        self._status(
+            Kind.KIND_DISK_GUARD_DELETED,
+            f"free space below {self._guard.min_free_bytes} bytes: deleted {names}",
+        )
 
     def _status(self, kind: pb.RecorderStatus.Kind, message: str) -> None:
         with self._status_lock:
@@ -959,6 +990,15 @@ class Recorder:
             self._stop.set()
 
 
+def _not_recovered(seg: RecoveredSegment) -> str:
+    """What a crash-left segment that could not be recovered for want of room says."""
+    why = seg.problems[0] if seg.problems else "its copy could not be written"
+    return (
+        f"crash-left segment {seg.open_path.name!r} not recovered ({why}): kept as it was, "
+        "for the next start"
+    )
+
+
 def _with_frame(result: DetectorResult, index: int) -> DetectorResult:
     return result if result.frame == index else replace(result, frame=index)
 
@@ -1060,15 +1100,7 @@ class _Writer:
     def _guard(self) -> None:
         rec = self.rec
         keep = [self.segment.path] if self.segment is not None else []
-        deleted = rec._guard.enforce(keep)
-        if deleted:
-            rec._deleted.extend(deleted)
-            rec._counters.files_deleted += len(deleted)
-            names = ", ".join(p.name for p in deleted)
-            rec._status(
-                Kind.KIND_DISK_GUARD_DELETED,
-                f"free space below {rec._guard.min_free_bytes} bytes: deleted {names}",
-            )
+        rec._note_deleted(rec._guard.enforce(keep))
 
     def _open(self, start_ns: int, *, event: bool) -> SegmentFile:
         rec = self.rec

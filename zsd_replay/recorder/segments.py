@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
 import re
 import shutil
@@ -11,9 +13,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
-from zsd_replay.atomic import fsync_dir, write_text
-from zsd_replay.errors import RecordingError
-from zsd_replay.recording import RecordingMetadata, RecordingWriter, RecoverOutcome, recover
+from zsd_replay.atomic import WRITE_ERRNOS, fsync_dir, write_text
+from zsd_replay.errors import OutputError, RecordingError, ZsdError
+from zsd_replay.recording import (
+    RecordingMetadata,
+    RecordingWriter,
+    RecoverOutcome,
+    RecoverReport,
+    recover,
+)
 from zsd_replay.recording.messages import ProtoMessage
 
 __all__ = [
@@ -22,6 +30,7 @@ __all__ = [
     "EVENT_TAG",
     "INDEX_BASE_NAME",
     "OPEN_SUFFIX",
+    "ROOM_ERRNOS",
     "DiskGuard",
     "RecoveredSegment",
     "SegmentFile",
@@ -129,6 +138,10 @@ def closed_segments(directory: Path) -> list[Path]:
     return sorted(paths, key=order)
 
 
+ROOM_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT})
+"""The write errors (of ``WRITE_ERRNOS``) that deleting files can mend: a full disk or quota."""
+
+
 def disk_free_bytes(directory: Path) -> int:
     """Free bytes on the file system holding ``directory``."""
     return shutil.disk_usage(directory).free
@@ -136,30 +149,57 @@ def disk_free_bytes(directory: Path) -> int:
 
 @dataclass(frozen=True, slots=True)
 class RecoveredSegment:
-    """A segment a crash had left open, and what became of it."""
+    """A segment a crash had left open, and what became of it.
+
+    ``outcome`` None: not recovered, because its copy could not be written (a full or
+    read-only disk, ``problems`` says which); the file is left as it was, at ``path`` (its
+    ``open_path``), for a later start.
+    """
 
     open_path: Path
     path: Path
-    outcome: RecoverOutcome
+    outcome: RecoverOutcome | None
     messages: int
     problems: tuple[str, ...]
 
 
-def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
+def recover_open_segments(
+    directory: Path, *, make_room: Callable[[int], bool] | None = None
+) -> list[RecoveredSegment]:
     """Rewrite every ``*.mcap.open`` in ``directory`` into its closed ``*.mcap`` name.
 
     What is readable is copied by :func:`zsd_replay.recording.recover`; a file from which
     nothing could be read is renamed ``*.mcap.open.broken`` and kept for a person to look at.
+    A copy that cannot be written (``WRITE_ERRNOS``: the disk is full or read-only) says
+    nothing of the file: on a full disk (``ROOM_ERRNOS``) ``make_room(bytes)`` is asked for
+    room for it (True: some was made, the copy is tried again), and without room the file is
+    left as it was (outcome None), nothing of the copy left behind.
     """
     done = []
     for open_path in sorted(directory.glob(f"*.mcap{OPEN_SUFFIX}")):
         target = open_path.with_name(open_path.name.removesuffix(OPEN_SUFFIX))
         tmp = target.with_name(target.name + ".tmp")
         try:
-            with open_path.open("rb") as src, tmp.open("wb") as dst:
-                report = recover(src, dst)
-                dst.flush()
-                os.fsync(dst.fileno())  # the recovered file, not the torn one, on the disk
+            while True:
+                try:
+                    report = _recover_into(open_path, tmp)
+                    break
+                except OSError as err:
+                    if err.errno not in WRITE_ERRNOS:
+                        raise
+                    with contextlib.suppress(OSError):
+                        tmp.unlink(missing_ok=True)
+                    if (
+                        make_room is None
+                        or err.errno not in ROOM_ERRNOS
+                        or not make_room(open_path.stat().st_size)
+                    ):
+                        raise OutputError(
+                            f"its recovered copy cannot be written: {err.strerror or err}"
+                        ) from err
+        except OutputError as err:
+            done.append(RecoveredSegment(open_path, open_path, None, 0, (str(err),)))
+            continue
         except (RecordingError, OSError) as err:
             tmp.unlink(missing_ok=True)
             broken = open_path.with_name(open_path.name + BROKEN_SUFFIX)
@@ -183,6 +223,15 @@ def recover_open_segments(directory: Path) -> list[RecoveredSegment]:
             )
         )
     return done
+
+
+def _recover_into(open_path: Path, tmp: Path) -> RecoverReport:
+    """:func:`recover` ``open_path`` into ``tmp``, on the disk when it returns."""
+    with open_path.open("rb") as src, tmp.open("wb") as dst:
+        report = recover(src, dst)
+        dst.flush()
+        os.fsync(dst.fileno())  # the recovered file, not the torn one, on the disk
+    return report
 
 
 DEFAULT_FLOOR_BYTES = 300 * 1024 * 1024
@@ -247,15 +296,16 @@ class DiskGuard:
                 continue
         return max(sizes, default=0)
 
-    def enforce(self, keep: Iterable[Path] = ()) -> list[Path]:
+    def enforce(self, keep: Iterable[Path] = (), *, room: int = 0) -> list[Path]:
         """Delete the oldest deletable segments until the floor is kept; return them.
 
-        Kept with room for the open segment to grow (:meth:`reserve_bytes`).
+        Kept with room for the open segment to grow (:meth:`reserve_bytes`), or ``room``
+        bytes if more (a crash-left segment's copy).
         """
         deleted: list[Path] = []
         if self.min_free_bytes <= 0:
             return deleted
-        reserve = self.reserve_bytes()
+        reserve = max(self.reserve_bytes(), room)
         if not self.below_floor(reserve):
             return deleted
         keep_set = {p.resolve() for p in keep}
@@ -267,6 +317,12 @@ class DiskGuard:
             if not self.below_floor(reserve):
                 break
         return deleted
+
+
+def _segment_error(path: Path, what: str, err: OSError) -> ZsdError:
+    """``what`` failing on ``path``, in one line: an ``OutputError`` for a full disk."""
+    kind = OutputError if err.errno in WRITE_ERRNOS else RecordingError
+    return kind(f"{path}: {what}: {err.strerror or err}")
 
 
 class SegmentFile:
@@ -293,7 +349,7 @@ class SegmentFile:
         try:
             self._stream: BinaryIO = self.open_path.open("wb")
         except OSError as err:
-            raise RecordingError(f"{self.open_path}: cannot create segment: {err}") from err
+            raise _segment_error(self.open_path, "cannot create segment", err) from err
         try:
             self.writer = RecordingWriter(
                 self._stream,
@@ -307,8 +363,16 @@ class SegmentFile:
             # Header, metadata and attachments on disk now, not with the first chunk.
             self._sync()
             fsync_dir(directory)
-        except RecordingError:
-            self._stream.close()
+        except ZsdError as err:
+            # A segment that could not be begun holds no message: it is not left behind (a
+            # full disk left a 0-byte or torn .open, for the next start to take for a crash's).
+            with contextlib.suppress(OSError):
+                self._stream.close()  # its buffered header cannot be written either
+            with contextlib.suppress(OSError):
+                self.open_path.unlink()
+            cause = err.__cause__
+            if isinstance(cause, OSError):
+                raise _segment_error(self.open_path, "cannot create segment", cause) from cause
             raise
 
     @property
@@ -329,7 +393,7 @@ class SegmentFile:
             sync = getattr(os, "fdatasync", os.fsync)
             sync(self._stream.fileno())
         except OSError as err:
-            raise RecordingError(f"{self.open_path}: cannot flush: {err}") from err
+            raise _segment_error(self.open_path, "cannot flush", err) from err
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to the disk (a power cut keeps it)."""
