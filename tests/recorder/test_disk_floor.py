@@ -1,4 +1,7 @@
-"""The disk floor is on by default; on a real, small tmpfs it deletes the oldest segments."""
+"""The disk floor is on by default; on a real, small tmpfs it deletes the oldest segments.
+
+A full disk, at a restart or filled by another process while recording, loses nothing.
+"""
 
 from __future__ import annotations
 
@@ -8,23 +11,27 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.recorder.conftest import GeneratedCamera, Running
 from tests.recorder.test_segments import META, _old_segment, _run, _statuses
-from zsd_replay.recorder import RecorderConfig, segment_name
+from zsd_replay.errors import OutputError
+from zsd_replay.recorder import Recorder, RecorderConfig, segment_name
 from zsd_replay.recorder.segments import (
     DEFAULT_FLOOR_BYTES,
     INDEX_BASE_NAME,
     OPEN_SUFFIX,
     DiskGuard,
+    SegmentFile,
     default_floor_bytes,
     ensure_index_base,
 )
-from zsd_replay.recording import RecordingReader, RecordingWriter
+from zsd_replay.recording import RecordingReader, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 
 Kind = pb.RecorderStatus.Kind
@@ -94,7 +101,8 @@ def tmpfs(tmp_path: Path) -> Iterator[Path]:
     try:
         yield point
     finally:
-        subprocess.run(["umount", str(point)], check=False)
+        # Lazy: a failed test's traceback holds its files open, and the mount stayed.
+        subprocess.run(["umount", "--lazy", str(point)], check=False)
 
 
 def test_on_a_small_tmpfs_the_default_floor_makes_room(tmpfs: Path) -> None:
@@ -192,3 +200,118 @@ def test_a_restart_on_a_full_disk_deletes_old_segments_to_recover_the_crash_left
     assert event.exists() and not list(tmpfs.glob("*.broken")) and not list(tmpfs.glob("*.tmp"))
     guard = [s for s in _statuses(result.segments) if s.kind == Kind.KIND_DISK_GUARD_DELETED]
     assert guard and old[0].name in guard[0].message
+
+
+def _dd_fill(disk: Path) -> Path:
+    """Another process filling ``disk`` to its last byte, as a full disk on a truck is filled."""
+    filler = disk / "filler"
+    done = subprocess.run(
+        ["dd", "if=/dev/zero", f"of={filler}", "bs=64k"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert "No space left on device" in done.stderr, done.stderr
+    return filler
+
+
+def test_a_segment_the_disk_refused_is_written_whole_once_there_is_room(tmpfs: Path) -> None:
+    """A full disk used to tear the segment in a chunk that the MCAP writer had already
+    indexed: nothing could be written after it, nor the file finished. What the disk
+    refuses is held and written when there is room, the file read back whole."""
+    segment = SegmentFile(tmpfs, metadata=META, start_ns=10**18, index=0)
+    rng = np.random.default_rng(0)
+    frames = [rng.integers(0, 256, 30_000, dtype=np.uint8).tobytes() for _ in range(120)]
+
+    def write(i: int) -> None:
+        image = pb.CompressedImage(frame_id="camera", data=frames[i], format="jpeg")
+        segment.write(topics.CAMERA_IMAGE, image, log_time=10**18 + i, publish_time=i)
+
+    for i in range(40):
+        write(i)
+    segment.flush()
+    filler = _dd_fill(tmpfs)
+    for i in range(40, 80):  # more than a chunk: the writer writes one while the disk is full
+        write(i)
+    with pytest.raises(OutputError, match="cannot flush: No space left on device"):
+        segment.flush()
+    filler.unlink()
+    for i in range(80, 120):
+        write(i)
+    segment.flush()
+    path = segment.close()
+    reader = RecordingReader(path.open("rb"), verify=True)
+    assert reader.report.complete
+    assert [m.message.data for m in reader.messages()] == frames
+
+
+def test_a_disk_another_process_fills_makes_the_recorder_delete_its_oldest_segments(
+    tmpfs: Path,
+) -> None:
+    """The write of the open segment failed on ENOSPC and record stopped, the old segments
+    kept. The disk guard deletes the oldest non-event ones, never the event segment or the
+    open one, and the recording goes on; every frame recorded is in a whole segment."""
+    event = _old_segment(tmpfs, 1_000_000_000, 0, MIB, event=True)
+    old = [_old_segment(tmpfs, 1_000_000_100 + i, 1 + i, MIB, event=False) for i in range(3)]
+    cfg = RecorderConfig(tmpfs, min_free_bytes=200_000)
+    running = Running(Recorder(cfg, camera=lambda: GeneratedCamera(width=320, height=240)))
+    running.wait_for(lambda: running.recorder.stats().frames_recorded >= 10)
+    assert not running.recorder.stats().files_deleted  # room enough until the disk filled
+    _dd_fill(tmpfs)
+    running.wait_for(lambda: running.recorder.stats().files_deleted)
+    after = running.recorder.stats().frames_recorded
+    running.wait_for(lambda: running.recorder.stats().frames_recorded >= after + 20)
+    result = running.stop()
+    assert result.deleted and list(result.deleted) == old[: len(result.deleted)]  # oldest first
+    assert event.exists()
+    [segment] = result.segments  # the one written when the disk filled, finished
+    reader = RecordingReader(segment.open("rb"), verify=True)
+    assert reader.report.complete
+    frames = [m.log_time for m in reader.messages([topics.CAMERA_IMAGE])]
+    assert len(frames) == result.stats.frames_recorded == result.stats.frames_captured
+    guard = [s for s in _statuses(result.segments) if s.kind == Kind.KIND_DISK_GUARD_DELETED]
+    assert guard and old[0].name in guard[0].message
+
+
+def test_a_full_disk_with_nothing_of_its_own_to_delete_stops_record_in_one_line(
+    tmpfs: Path, clip: Path
+) -> None:
+    """With only an event segment left, record stops in one line (it was "recorder writer
+    failed: OSError(28, ...)"), the event segment kept; the open segment keeps what the disk
+    took, and the next start turns it into a whole segment."""
+    event = _old_segment(tmpfs, 1_000_000_000, 0, MIB, event=True)
+    out = tmpfs
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "zsd_replay", "record", "--camera", str(clip), "-o", str(out),
+         "--min-free-mb", "0.2", "--duration", "30"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30
+        while not any(
+            RecordingReader(io.BytesIO(p.read_bytes()), scan=True).report.messages_recovered
+            for p in out.glob("*.mcap.open")
+        ):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the recorder wrote no chunk"
+            time.sleep(0.05)
+        filler = _dd_fill(tmpfs)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, err
+    [line] = err.strip().splitlines()
+    assert line.startswith("zsd-replay: error: ") and "No space left on device" in line
+    assert "no segment of the recorder's own is left to delete" in line
+    assert "recording stopped; the segment keeps what the disk took, for the next start" in line
+    assert event.exists()
+    [left] = out.glob("*.mcap.open")
+    on_disk = RecordingReader(io.BytesIO(left.read_bytes()), scan=True).report.messages_recovered
+
+    filler.unlink()
+    result = _run(RecorderConfig(out, duration_s=0.3))
+    [seg] = result.recovered
+    assert seg.outcome is not None and seg.messages == on_disk > 0
+    reader = RecordingReader(seg.path.open("rb"), verify=True)
+    assert reader.report.complete
+    sequences = [m.sequence for m in reader.raw_messages() if m.topic == topics.CAMERA_IMAGE]
+    assert sorted(sequences) == list(range(len(sequences)))  # every frame up to the failure

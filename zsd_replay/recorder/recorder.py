@@ -19,7 +19,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 import can
 import cv2
@@ -39,6 +39,7 @@ from zsd_replay.errors import (
 from zsd_replay.recorder.camera import Camera, CameraFrame, CameraOpener, encode_jpeg
 from zsd_replay.recorder.clock import RecorderClock
 from zsd_replay.recorder.segments import (
+    ROOM_ERRNOS,
     DiskGuard,
     RecoveredSegment,
     SegmentFile,
@@ -67,6 +68,7 @@ __all__ = [
 
 Kind = pb.RecorderStatus.Kind
 _NS = 1_000_000_000
+_T = TypeVar("_T")
 _WAIT_STATUS_S = 60.0  # a device still not there is said again this often
 
 
@@ -1074,7 +1076,7 @@ class _Writer:
             elif self.window is not None and now > self.window.end_ns + _NS:
                 self._end_snapshot()
             else:
-                self.segment.flush()
+                self._with_room(self.segment.flush)
                 rec._counters.bytes_open = self.segment.size
         self._guard()
 
@@ -1102,18 +1104,57 @@ class _Writer:
         keep = [self.segment.path] if self.segment is not None else []
         rec._note_deleted(rec._guard.enforce(keep))
 
+    def _with_room(self, action: Callable[[], _T]) -> _T:
+        """``action`` on the segment, done again each time the disk guard makes room for it.
+
+        The disk refusing a write (full, or filled by another program) loses nothing: the
+        segment holds what it did not take, for the next try. The guard deletes the oldest
+        closed non-event segments, never the open one; with none left to delete the
+        recording stops in one line, the open segment kept as ``.open`` with what the disk
+        took, for the next start to recover.
+        """
+        rec = self.rec
+        while True:
+            try:
+                return action()
+            except OutputError as err:
+                cause = err.__cause__
+                if isinstance(cause, OSError) and cause.errno in ROOM_ERRNOS:
+                    keep = [self.segment.path] if self.segment is not None else []
+                    deleted = rec._guard.make_room(keep)
+                    if deleted:
+                        rec._note_deleted(deleted)
+                        continue
+                    why = (
+                        "the disk guard is off"
+                        if rec._guard.min_free_bytes <= 0
+                        else "no segment of the recorder's own is left to delete (event "
+                        "segments are kept)"
+                    )
+                else:
+                    why = "the disk cannot be written"
+                said = f"{err}, and {why}: recording stopped"
+                segment, self.segment = self.segment, None
+                if segment is not None:
+                    segment.abandon()
+                    said += "; the segment keeps what the disk took, for the next start"
+                raise OutputError(said) from err
+
     def _open(self, start_ns: int, *, event: bool) -> SegmentFile:
         rec = self.rec
         assert rec._metadata is not None
-        segment = SegmentFile(
-            self.cfg.output_dir,
-            metadata=replace(rec._metadata, segment_index=self.index),
-            start_ns=start_ns,
-            index=self.index,
-            event=event,
-            config_toml=self.cfg.config_toml,
-            compression=self.cfg.compression,
-            attachments=rec._attachments,
+        metadata = replace(rec._metadata, segment_index=self.index)
+        segment = self._with_room(
+            lambda: SegmentFile(
+                self.cfg.output_dir,
+                metadata=metadata,
+                start_ns=start_ns,
+                index=self.index,
+                event=event,
+                config_toml=self.cfg.config_toml,
+                compression=self.cfg.compression,
+                attachments=rec._attachments,
+            )
         )
         self.index += 1
         rec._counters.segments += 1
@@ -1123,11 +1164,17 @@ class _Writer:
         return segment
 
     def _close(self) -> None:
-        segment, self.segment = self.segment, None
+        segment = self.segment
         if segment is None:
             return
         rec = self.rec
-        path = segment.close()
+        try:
+            path = self._with_room(segment.close)
+        except BaseException:
+            segment.abandon()  # not closed again: its .open keeps what the disk took
+            raise
+        finally:
+            self.segment = None
         rec._closed.append(path)
         rec._counters.bytes_closed += path.stat().st_size
         rec._counters.bytes_open = 0
@@ -1228,7 +1275,7 @@ class _Writer:
         # tick, so that a power cut right after a brake keeps them (an audit lost 2.5 s of
         # them to a kill 30 ms after the trigger, 3 times in 4).
         assert self.segment is not None
-        self.segment.flush()
+        self._with_room(self.segment.flush)
         before, after = self.cfg.snapshot_before_s, self.cfg.snapshot_after_s
         self.rec._status(
             Kind.KIND_SNAPSHOT,

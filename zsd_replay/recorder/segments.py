@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import io
 import os
 import re
 import shutil
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, cast
 
 from zsd_replay.atomic import WRITE_ERRNOS, fsync_dir, write_text
 from zsd_replay.errors import OutputError, RecordingError, ZsdError
@@ -308,15 +309,37 @@ class DiskGuard:
         reserve = max(self.reserve_bytes(), room)
         if not self.below_floor(reserve):
             return deleted
-        keep_set = {p.resolve() for p in keep}
-        for path in closed_segments(self.directory):
-            if is_event_segment(path) or path.resolve() in keep_set:
-                continue
+        for path in self._deletable(keep):
             path.unlink(missing_ok=True)
             deleted.append(path)
             if not self.below_floor(reserve):
                 break
         return deleted
+
+    def make_room(self, keep: Iterable[Path] = ()) -> list[Path]:
+        """After the disk refused a write: :meth:`enforce`, or else the oldest deletable segment.
+
+        The free space the disk says may not be what it gives (a quota, another program
+        filling it): when the floor seems kept, one segment goes all the same. [] when the
+        guard is off or nothing is left to delete.
+        """
+        if self.min_free_bytes <= 0:
+            return []
+        deleted = self.enforce(keep)
+        if deleted:
+            return deleted
+        oldest = next(self._deletable(keep), None)
+        if oldest is None:
+            return []
+        oldest.unlink(missing_ok=True)
+        return [oldest]
+
+    def _deletable(self, keep: Iterable[Path]) -> Iterator[Path]:
+        """The closed segments the guard may delete, oldest first: never an event's."""
+        keep_set = {p.resolve() for p in keep}
+        for path in closed_segments(self.directory):
+            if not is_event_segment(path) and path.resolve() not in keep_set:
+                yield path
 
 
 def _segment_error(path: Path, what: str, err: OSError) -> ZsdError:
@@ -325,8 +348,70 @@ def _segment_error(path: Path, what: str, err: OSError) -> ZsdError:
     return kind(f"{path}: {what}: {err.strerror or err}")
 
 
+class _HeldStream:
+    """A segment's file, into which the MCAP writer writes and a full disk tears nothing.
+
+    What the disk does not take (a full disk, or one another program fills) is held here to
+    be written later, from where the file ends, so that the file stays the writer's bytes in
+    order: ``write`` never fails (the MCAP writer would be left with half a chunk in the file
+    and none in its index), :meth:`sync` writes what is held and raises the disk's error,
+    keeping what it could not write for the next :meth:`sync`.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o666)
+        self._held = bytearray()
+        self._written = 0  # bytes in the file
+        self._refused = False  # the disk refused the last write: wait for a sync to try again
+
+    def write(self, data: bytes) -> int:
+        """Take ``data``; written now if enough is held, else at the next :meth:`sync`."""
+        self._held += data
+        if not self._refused and len(self._held) >= io.DEFAULT_BUFFER_SIZE:
+            with contextlib.suppress(OSError):
+                self._write_held()
+        return len(data)
+
+    def _write_held(self) -> None:
+        try:
+            while self._held:
+                count = os.write(self._fd, self._held)  # a full disk writes part, then fails
+                del self._held[:count]
+                self._written += count
+        except OSError:
+            self._refused = True
+            raise
+        self._refused = False
+
+    def tell(self) -> int:
+        """Where the next byte goes: the file's end once all held is written."""
+        return self._written + len(self._held)
+
+    def flush(self) -> None:
+        """Nothing: what is held is written by :meth:`sync`, which says when it cannot be."""
+
+    def sync(self) -> None:
+        """Write all that is held and push it to the disk (a power cut keeps it)."""
+        self._write_held()
+        # fdatasync: the data (and the size) to the disk, so a power cut, not only a kill,
+        # keeps every closed chunk; the inode's times can wait.
+        getattr(os, "fdatasync", os.fsync)(self._fd)
+
+    def close(self) -> None:
+        """Close the file; what is still held is not written."""
+        if self._fd >= 0:
+            fd, self._fd = self._fd, -1
+            os.close(fd)
+
+
 class SegmentFile:
-    """One segment being written: ``<name>.open`` on disk until ``close()`` renames it."""
+    """One segment being written: ``<name>.open`` on disk until ``close()`` renames it.
+
+    A full disk never tears it: what the disk refused is held and written by the next
+    ``flush()`` or ``close()``, which raise ``OutputError`` while it is refused and can be
+    called again once there is room; ``abandon()`` gives up, keeping the ``.open`` with what
+    the disk took, for the next start to recover.
+    """
 
     def __init__(
         self,
@@ -347,12 +432,12 @@ class SegmentFile:
         self.event = event
         self._pending = 0
         try:
-            self._stream: BinaryIO = self.open_path.open("wb")
+            self._stream = _HeldStream(self.open_path)
         except OSError as err:
             raise _segment_error(self.open_path, "cannot create segment", err) from err
         try:
             self.writer = RecordingWriter(
-                self._stream,
+                cast(BinaryIO, self._stream),
                 metadata=metadata,
                 config_toml=config_toml,
                 compression=compression,
@@ -367,7 +452,7 @@ class SegmentFile:
             # A segment that could not be begun holds no message: it is not left behind (a
             # full disk left a 0-byte or torn .open, for the next start to take for a crash's).
             with contextlib.suppress(OSError):
-                self._stream.close()  # its buffered header cannot be written either
+                self._stream.close()
             with contextlib.suppress(OSError):
                 self.open_path.unlink()
             cause = err.__cause__
@@ -385,15 +470,11 @@ class SegmentFile:
         self.writer.write(topic, message, log_time=log_time, publish_time=publish_time)
         self._pending += message.ByteSize() + _MESSAGE_OVERHEAD
 
-    def _sync(self) -> None:
+    def _sync(self, what: str = "cannot flush") -> None:
         try:
-            self._stream.flush()
-            # fdatasync: the data (and the size) to the disk, so a power cut, not only a kill,
-            # keeps every closed chunk; the inode's times can wait.
-            sync = getattr(os, "fdatasync", os.fsync)
-            sync(self._stream.fileno())
+            self._stream.sync()
         except OSError as err:
-            raise _segment_error(self.open_path, "cannot flush", err) from err
+            raise _segment_error(self.open_path, what, err) from err
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to the disk (a power cut keeps it)."""
@@ -403,14 +484,17 @@ class SegmentFile:
 
     def close(self) -> Path:
         """Finish (summary, footer), fsync, rename to the closed name; return that path."""
+        self.writer.finish()  # into the held bytes: the disk's errors come with the sync
+        self._sync("cannot finish segment")
         try:
-            self.writer.finish()
-            self._stream.flush()
-            os.fsync(self._stream.fileno())
-        except OSError as err:
-            raise RecordingError(f"{self.open_path}: cannot finish segment: {err}") from err
-        finally:
+            os.replace(self.open_path, self.path)
             self._stream.close()
-        os.replace(self.open_path, self.path)
+        except OSError as err:
+            raise _segment_error(self.open_path, "cannot finish segment", err) from err
         fsync_dir(self.path.parent)
         return self.path
+
+    def abandon(self) -> None:
+        """Stop writing: the ``.open`` keeps what the disk took, for the next start."""
+        with contextlib.suppress(OSError):
+            self._stream.close()
