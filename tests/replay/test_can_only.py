@@ -18,9 +18,9 @@ from click.testing import CliRunner
 
 from tests.recgen import write_recording
 from zsd_replay.cli import main
-from zsd_replay.recording import RecordingReader
+from zsd_replay.recording import RecordingMetadata, RecordingReader, RecordingWriter
 from zsd_replay.recording import topics as t
-from zsd_replay.recording.messages import GateDecision
+from zsd_replay.recording.messages import GateDecision, RecorderStatus
 
 BRAKES = range(10, 40)  # an AEBS1 demand on with each of these frames' times, CAN at 0 km/h
 
@@ -112,3 +112,14 @@ def test_calibrate_still_needs_a_camera(can_only: Path, tmp_path: Path) -> None:
     code, _, stderr = _run("calibrate", str(can_only), "-o", str(tmp_path / "v.toml"))
     assert code == 1
     assert "no foxglove.CompressedImage camera topic" in stderr
+
+
+def test_a_segment_holding_only_the_recorders_status_replays_empty(tmp_path: Path) -> None:
+    # the recorder's last segment at a stop, or its first before the bus: status alone
+    path = tmp_path / "status.mcap"
+    meta = RecordingMetadata(vehicle_id="v", camera_name="c", width=0, height=0, roi_profile="")
+    with path.open("wb") as f, RecordingWriter(f, metadata=meta) as w:
+        w.write_status(RecorderStatus(timestamp=1, message="stopped"), log_time=1)
+    code, stdout, stderr = _run("replay", str(path), "--json")
+    assert code == 0, stderr
+    assert json.loads(stdout)["frames"] == 0

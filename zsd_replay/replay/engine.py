@@ -99,13 +99,14 @@ def replay_camera_topic(reader: RecordingReader, wanted: str | None) -> str | No
     """The camera topic to replay, or ``None`` for a stretch recorded with no camera.
 
     A recorder that waits for its camera (or has lost it for longer than a segment) writes
-    segments with the vehicle's topics and no camera topic. Their brake messages are
-    replayed all the same, with no detector result, so every one of them passes; a file
-    with neither is not a recording (``resolve_camera_topic``'s error).
+    segments with the vehicle's topics and no camera topic (or, at a start or a stop, its
+    status alone). Their brake messages are replayed all the same, with no detector result,
+    so every one of them passes; a file with none of these is not a recording
+    (``resolve_camera_topic``'s error).
     """
     if wanted is None and not reader.camera_topics():
         present = {ti.topic for ti in reader.summary().topics}
-        if present & set(VEHICLE_TOPICS):
+        if present & {*VEHICLE_TOPICS, t.RECORDER_STATUS}:
             return None
     return resolve_camera_topic(reader, wanted)
 
