@@ -382,3 +382,18 @@ def test_check_and_eval_take_the_topic_map_of_a_two_camera_bag(tmp_path: Path) -
     evaluated = runner.invoke(main, ["eval", str(bag), "--topic-map", str(topic_map), "--json"])
     assert evaluated.exit_code == 1, evaluated.output
     assert "no labelled recording among the 1 given" in evaluated.output
+
+
+@pytest.mark.parametrize("kind", ["db3", "mcap"])
+def test_a_file_of_a_bag_folder_is_an_input_too(tmp_path: Path, kind: str) -> None:
+    # The folder alone was compared: `import BAG -o BAG/BAG.db3` wrote a recording over the
+    # bag's data, exit 0, and the bag could not be read again (audit)
+    bag = bags.write_bag(tmp_path / f"drive_{kind}", kind, _bag_messages()).parent
+    before = {p.name: p.read_bytes() for p in bag.iterdir()}
+    assert len(before) == 2  # the storage file and metadata.yaml
+    runner = CliRunner()
+    for name in before:
+        out = str(bag / name)
+        result = runner.invoke(main, ["import", str(bag), "-o", out])
+        _one_line(result, out, "writing it would destroy")
+    assert {p.name: p.read_bytes() for p in bag.iterdir()} == before

@@ -196,6 +196,20 @@ def _keep_inputs(inputs: Iterable[Path | None], outputs: Iterable[Path | None]) 
         seen.append(out)
 
 
+def _bag_files(source: Path | None) -> list[Path]:
+    """A rosbag2 folder's own files (its storage and metadata.yaml), inputs all of them.
+
+    An output compared with the folder alone passed: ``import BAG -o BAG/BAG.db3`` wrote a
+    recording over the bag's data (audit). Any other input: none.
+    """
+    if source is None or not source.is_dir():
+        return []
+    try:
+        return [p for p in source.iterdir() if p.is_file()]
+    except OSError:
+        return []
+
+
 def _warn_if_damaged(reader: Any, recording: Path) -> None:
     """Say on stderr that ``recording`` lost data: what follows shows only what is readable.
 
@@ -1221,7 +1235,7 @@ def import_command(
     from zsd_replay.sources.import_file import import_file
     from zsd_replay.sources.video import declared_frame_count
 
-    _keep_inputs([video, can_log, labels, dbc, topic_map], [output])
+    _keep_inputs([video, *_bag_files(video), can_log, labels, dbc, topic_map], [output])
     _seekable_output(output, "-o")
     total = declared_frame_count(str(video)) if video.is_file() else None
     with _frame_progress(total, "importing") as progress:
