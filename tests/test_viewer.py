@@ -189,3 +189,76 @@ def test_a_results_file_is_plotted_against_the_thresholds_it_was_decided_on(
     assert rows[viewer.MEAN_THRESHOLD] == FRAMES
     for entity in viewer.MOTION_ENTITIES:
         assert rows[entity] == 0, entity
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every process under ``pid``, from /proc (children of each of its threads)."""
+    found, todo = [], [pid]
+    while todo:
+        parent = todo.pop()
+        for task in Path(f"/proc/{parent}/task").glob("*"):
+            with contextlib.suppress(OSError):
+                kids = [int(k) for k in (task / "children").read_text().split()]
+                found += kids
+                todo += kids
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs: a zombie (dead, not yet reaped by init) does not."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
+def test_view_web_killed_with_sigkill_leaves_no_rerun_server_listening(
+    tmp_path: Path,
+    rerun_env: dict[str, str],  # noqa: F811
+) -> None:
+    """A SIGKILL'ed ``view --web`` cannot stop its server: the server must notice and go."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tests.test_viewer_browser import _free_port
+
+    web_port, grpc_port = _free_port(), _free_port()
+    sample = Path(__file__).resolve().parents[1] / "recordings" / "static_osd.mcap"
+    log = tmp_path / "view.log"
+    env = {**rerun_env, "TMPDIR": str(tmp_path)}  # the .rrd a killed view leaves is in here
+    with log.open("w") as out:
+        ports = ["--web-port", str(web_port), "--grpc-port", str(grpc_port)]
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "zsd_replay", "view", str(sample), "--web", *ports],
+            stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+        )  # fmt: skip
+    server: list[int] = []
+    try:
+        deadline = time.monotonic() + 120
+        while viewer.port_free(web_port) or viewer.port_free(grpc_port):
+            assert proc.poll() is None, log.read_text()
+            assert time.monotonic() < deadline, f"the web viewer never listened: {log.read_text()}"
+            time.sleep(0.2)
+        assert "web viewer: http://127.0.0.1:" in log.read_text()
+        server = _descendants(proc.pid)
+        assert server, "the web viewer runs in a process of its own"
+        proc.kill()  # SIGKILL: no handler, no finally, no atexit runs in view
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(_alive(p) for p in server):
+            time.sleep(0.1)
+        assert not [p for p in server if _alive(p)], "the rerun server outlived view --web"
+        assert viewer.port_free(web_port) and viewer.port_free(grpc_port)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in server:  # left by a failing run: stop them, by their pid
+            with contextlib.suppress(ProcessLookupError):
+                if _alive(pid):
+                    os.kill(pid, signal.SIGKILL)

@@ -103,7 +103,7 @@ def test_web_viewer_shows_the_camera_with_keypoints_and_roi(
             finally:
                 browser.close()
     finally:
-        stop_web_server(proc)  # the whole group: python -m rerun starts the server as a child
+        stop_web_server(proc)
         log.close()
     assert shot.exists()
     assert drawn, f"no camera view with keypoints and ROI in {shot}; rerun log {log.name}"

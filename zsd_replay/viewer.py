@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import bisect
 import enum
+import importlib.util
 import os
 import signal
 import socket
@@ -50,6 +51,7 @@ __all__ = [
     "MOTION_ENTITIES",
     "ViewMode",
     "blueprint",
+    "rerun_binary",
     "rerun_command",
     "serve_web",
     "start_web_server",
@@ -545,12 +547,28 @@ def web_viewer_url(web_port: int, grpc_port: int) -> str:
     return f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
 
 
+def rerun_binary() -> str:
+    """The rerun viewer program of rerun-sdk, the one ``python -m rerun`` runs.
+
+    ``RERUN_CLI_PATH`` overrides it, as it does for ``python -m rerun``.
+    """
+    override = os.environ.get("RERUN_CLI_PATH")
+    if override:
+        return override
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is None or not spec.submodule_search_locations:
+        raise ZsdError("rerun: rerun-sdk's viewer program (package rerun_cli) is not installed")
+    folder = Path(next(iter(spec.submodule_search_locations)))
+    bundled = folder / "Rerun.app" / "Contents" / "MacOS" / "Rerun"
+    if sys.platform == "darwin" and bundled.exists():
+        return str(bundled)
+    return str(folder / ("rerun.exe" if sys.platform == "win32" else "rerun"))
+
+
 def rerun_command(rrd_path: Path, *, web_port: int, grpc_port: int) -> list[str]:
     """The rerun CLI command that serves ``rrd_path`` to a web viewer on 127.0.0.1 only."""
     return [
-        sys.executable,
-        "-m",
-        "rerun",
+        rerun_binary(),
         str(rrd_path),
         "--web-viewer",
         "--bind",
@@ -562,22 +580,51 @@ def rerun_command(rrd_path: Path, *, web_port: int, grpc_port: int) -> list[str]
     ]
 
 
+# Run by this Python in the new process, then replaced by the server (execv): on Linux it
+# asks the kernel for SIGTERM when the thread that started it ends (PR_SET_PDEATHSIG, which
+# survives the exec), so a parent killed with SIGKILL, which can stop nothing, still stops
+# its server. A program of its own rather than a preexec_fn, which is not safe in a process
+# that runs threads, as one that has used rerun's SDK does. A parent gone before the request
+# was made is seen by the parent pid having changed. Run isolated (-I -S): only the standard
+# library is imported.
+_DIE_WITH_PARENT = """\
+import ctypes, os, signal, sys
+PR_SET_PDEATHSIG = 1
+if sys.platform.startswith("linux"):
+    if ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0):
+        sys.exit("rerun: PR_SET_PDEATHSIG: " + os.strerror(ctypes.get_errno()))
+    if os.getppid() != int(sys.argv[1]):
+        sys.exit(0)
+try:
+    os.execv(sys.argv[2], sys.argv[2:])
+except OSError as err:
+    sys.exit(f"rerun: cannot run {sys.argv[2]!r}: {err.strerror or err}")
+"""
+
+
 def start_web_server(
     rrd_path: Path, *, web_port: int, grpc_port: int, **popen: Any
 ) -> subprocess.Popen[bytes]:
     """Start rerun's web viewer server for ``rrd_path`` on 127.0.0.1, in its own process group.
 
-    ``python -m rerun`` runs the viewer binary as a child of its own; stopping only the
-    wrapper would leave the server running, so :func:`stop_web_server` stops the group.
+    The server is the process started (no ``python -m rerun`` wrapper between them), and on
+    Linux it gets SIGTERM when the thread that called this ends, however it ends: even a
+    ``kill -9`` of this process leaves no server behind on the ports. So call it from a
+    thread that lives as long as the server should (the CLI's main thread).
+    :func:`stop_web_server` stops its process group.
     """
     cmd = rerun_command(rrd_path, web_port=web_port, grpc_port=grpc_port)
+    if not os.access(cmd[0], os.X_OK):
+        fix = "set by RERUN_CLI_PATH" if os.environ.get("RERUN_CLI_PATH") else "reinstall rerun-sdk"
+        raise ZsdError(f"rerun: no viewer program at {cmd[0]!r} ({fix})")
+    launch = [sys.executable, "-I", "-S", "-c", _DIE_WITH_PARENT, str(os.getpid()), *cmd]
     try:
         proc: subprocess.Popen[bytes] = subprocess.Popen(
-            cmd, stdin=subprocess.DEVNULL, start_new_session=True, **popen
+            launch, stdin=subprocess.DEVNULL, start_new_session=True, **popen
         )
         return proc
     except OSError as err:
-        raise ZsdError(f"rerun: cannot start {cmd[0]!r}: {err}") from err
+        raise ZsdError(f"rerun: cannot start {sys.executable!r}: {err}") from err
 
 
 def stop_web_server(proc: subprocess.Popen[bytes], *, timeout: float = 10.0) -> int:
