@@ -227,6 +227,7 @@ def test_another_sigma_threshold_fails_with_the_changed_frames(recs, strict_conf
     changed = [(a, b) for a, b in zip(old, new, strict=True) if a.state is not b.state]
     assert changed, "the stricter threshold must change some state"
     assert diff["passed"] is False and diff["digest_equal"] is False
+    assert diff["edited"] is False and diff["note"] is None  # a real change, not an edit
     assert diff["config_changed"] is True
     assert diff["state_changes"] == len(changed)
     assert [(c["frame"], c["old"], c["new"]) for c in diff["first_state_changes"]] == [
@@ -262,6 +263,33 @@ def test_a_hand_edited_row_is_reported_with_its_frame_and_transition(recs, defau
     assert diff.transitions[("moving", "static")] == 1
     assert sum(diff.transitions[(s, "static")] for s in STATES) == expected.states["static"]
     assert sum(diff.transitions.values()) == FRAMES
+
+
+def test_a_hand_edited_state_is_said_an_edit_not_differs_beside_digest_equal(recs):
+    """One state edited in the file, its digest left: the replay gives that very digest.
+
+    It said "DIFFERS" and "digest: equal" together; the rows still differ, so it fails.
+    """
+    path = expected_path(recs / "stop.mcap", "default")
+    expected = parse_expected(path.read_text(encoding="utf-8"), source=str(path))
+    frame = next(r for r in expected.rows if r.state == "static")
+    _edit_row(path, frame.frame, state="moving")
+    result = _check(str(recs), "--profile", "default")
+    assert result.exit_code == 1
+    out = result.output
+    assert "stop.mcap [default]: DIFFERS" in out
+    assert "note: the expected file's rows do not match its own digest (edited by hand?)" in out
+    assert "digest: equal (" not in out
+    digest = expected.digest[:16]
+    assert (
+        "digest: equal to the expected file's header, which its rows do not match "
+        f"(expected {digest}, actual {digest})"
+    ) in out
+    assert f"frame {frame.frame} at {frame.frame * 0.04:.3f} s: moving -> static" in out
+    (entry,) = json.loads(_check(str(recs), "--profile", "default", "--json").output)["checks"]
+    assert entry["status"] == "differs"
+    assert entry["diff"]["edited"] is True and entry["diff"]["digest_equal"] is True
+    assert "edited by hand" in entry["diff"]["note"]
 
 
 def test_a_digest_change_inside_the_tolerances_passes_with_a_note(recs):

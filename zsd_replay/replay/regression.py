@@ -411,12 +411,27 @@ class RegressionDiff:
         return not (self.state_changes or self.drifts or self.missing_frames or self.extra_frames)
 
     @property
+    def edited(self) -> bool:
+        """Whether the expected file's rows do not match its own digest: changed by hand.
+
+        The replay gave the very results the file's digest was made from, and the same
+        results always give the same rows: rows that differ were changed after writing.
+        """
+        return self.digest_equal and not self.passed
+
+    @property
     def note(self) -> str | None:
-        """Why a passing check has a different digest, or ``None``."""
+        """Why a check's digest and its verdict disagree, or ``None``."""
         if self.passed and not self.digest_equal:
             return (
                 "digest differs but every value is within tolerance "
                 "(float noise, e.g. another platform or library build)"
+            )
+        if self.edited:
+            return (
+                "the expected file's rows do not match its own digest (edited by hand?): "
+                "this replay gives the very results that digest was made from, so what "
+                "differs below is the file; restore it or rewrite it with --update"
             )
         return None
 
@@ -451,6 +466,7 @@ class RegressionDiff:
                 for d in self.drifts
             ],
             "digest_equal": self.digest_equal,
+            "edited": self.edited,
             "expected_digest": self.expected_digest,
             "actual_digest": self.actual_digest,
             "config_changed": self.config_changed,
@@ -545,8 +561,14 @@ def format_diff(diff: RegressionDiff, *, origin: int = 0) -> str:
     if diff.extra_frames:
         frames += f"; extra {_frames(diff.extra_frames, len(diff.extra_frames))}"
     lines.append(frames)
+    if not diff.digest_equal:
+        digest = "differs"
+    elif diff.edited:
+        digest = "equal to the expected file's header, which its rows do not match"
+    else:
+        digest = "equal"
     lines.append(
-        f"  digest: {'equal' if diff.digest_equal else 'differs'} "
+        f"  digest: {digest} "
         f"(expected {diff.expected_digest[:16]}, actual {diff.actual_digest[:16]})"
     )
     if diff.passed:
