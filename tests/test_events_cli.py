@@ -1,11 +1,13 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 import pytest
 
 from tests.desk_data import DeskData, desk_data, invoke, truth
+from zsd_replay.timespec import parse_time
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +79,47 @@ def test_events_are_sorted_and_carry_seconds_and_clock_time(replayed: dict[str, 
         assert e["start_s"] == pytest.approx((e["start_ns"] - origin) / 1e9)
         ms = (e["start_ns"] - origin) // 1_000_000  # clock time shows whole milliseconds
         assert e["start_utc"] == f"10:13:{20 + ms // 1000:02d}.{ms % 1000:03d}"
+
+
+@pytest.fixture(scope="module")
+def ntsc(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An idle clip at 29.97 fps: its frames, and so its events, fall between milliseconds."""
+    path = tmp_path_factory.mktemp("ntsc") / "idle_ntsc.mcap"
+    out = invoke(
+        "synth", "idle", "-o", str(path), "--seconds", "2", "--size", "160x128", "--fps", "29.97"
+    )
+    assert out.exit_code == 0, out.output
+    return path
+
+
+def test_an_events_seconds_and_clock_time_show_the_same_millisecond(ntsc: Path) -> None:
+    """It showed 10:13:20.533 UTC (truncated) beside 0.534 s (rounded) for one instant.
+
+    Both truncate: a start shown is at or before the event, so given back as --start (which
+    keeps start <= log_time) its window begins at the event's first frame, not after it.
+    """
+    payload = _events(str(ntsc))
+    origin, events = payload["recording_start"], payload["events"]
+    late = [e for e in events if (e["start_ns"] - origin) % 1_000_000 >= 500_000]
+    assert late, "no event starts in the second half of a millisecond: nothing to round up"
+    lines = invoke("events", str(ntsc)).output.splitlines()[1:]
+    assert len(lines) == len(events)
+    for e, line in zip(events, lines, strict=True):
+        clocks, _, rest = line.strip().partition(" UTC  ")
+        seconds = rest.split(" s ", 1)[0]
+        shown = zip(clocks.split("-"), seconds.split("-"), ("start", "end"), strict=True)
+        for clock, secs, end in shown:
+            ns = e[f"{end}_ns"]
+            assert parse_time(secs, origin) == parse_time(clock, origin), line
+            assert ns - 1_000_000 < parse_time(secs, origin) <= ns, line
+            assert e[f"{end}_utc"] == clock  # the JSON's clock time is the text's
+            assert f"{e[f'{end}_s']:.6f}".startswith(secs)  # and its seconds, to the µs
+    first = late[0]
+    secs = lines[events.index(first)].split(" UTC  ")[1].split("-")[0]
+    out = invoke("replay", str(ntsc), "--start", secs, "--jsonl", "-")
+    assert out.exit_code == 0, out.output
+    frames = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
+    assert frames[0]["log_time"] <= first["start_ns"]  # the window holds the event's start
 
 
 def test_text_output_names_clock_time_and_kind(data: DeskData) -> None:

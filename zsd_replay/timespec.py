@@ -1,4 +1,7 @@
-"""Times given on the command line: seconds into a recording, or a UTC time of day."""
+"""Times given on the command line: seconds into a recording, or a UTC time of day.
+
+And seconds into a recording as they are shown, so that one shown can be given back.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +11,11 @@ import re
 
 from zsd_replay.errors import ZsdError
 
-__all__ = ["parse_time"]
+__all__ = ["format_seconds", "parse_time"]
 
 _CLOCK = re.compile(r"^(\d{1,2}):(\d{2})(?::(\d{2}(?:\.\d+)?))?$")
 _NS = 1_000_000_000
+_MS = 1_000_000
 _MAX_SECONDS = 1e9  # 31 years into a recording: beyond any, and within a log time's range
 
 
@@ -51,3 +55,16 @@ def parse_time(text: str, recording_start: int) -> int:
     if value < 0:
         raise ZsdError(f"time {text!r}: must not be negative")
     return recording_start + round(value * _NS)
+
+
+def format_seconds(ns: int) -> str:
+    """``ns`` as seconds to the millisecond (``0.533``), truncated as a clock is.
+
+    The rule of the UTC time of day shown beside it (``review.clock_time``), so the two
+    forms of one instant agree. Truncated, not rounded: a shown start given back as
+    ``--start`` (which keeps ``start <= log_time``) is at or before the instant, never
+    after it, where the window would lose the event's first frame.
+    """
+    ms = ns // _MS  # floor: earlier, also before the origin
+    sign = "-" if ms < 0 else ""
+    return f"{sign}{abs(ms) // 1000}.{abs(ms) % 1000:03d}"

@@ -14,6 +14,7 @@ from tests.desk_data import invoke
 from tests.report.pages import Element, parse
 from zsd_replay.replay.triage import read_triage, state_strip, triage_path
 from zsd_replay.report.fleet import INDEX_NAME, write_fleet_report
+from zsd_replay.timespec import format_seconds
 
 STATES = ("static", "vibration", "moving", "unknown")
 
@@ -71,7 +72,8 @@ def test_each_page_lists_the_events_of_events_json(fleet: dict[str, Path]) -> No
     rows = _rows(parse(fleet["report"] / INDEX_NAME))
     total = 0
     for name in ("idle", "slow"):
-        expected = _events_json(fleet["recs"] / f"{name}.mcap")["events"]
+        payload = _events_json(fleet["recs"] / f"{name}.mcap")
+        expected, origin = payload["events"], payload["recording_start"]
         page = parse(fleet["report"] / "rec" / f"{name}.html")
         shown = page.all("tr", class_="event")
         assert [(e["kind"], e["start_ns"], e["end_ns"]) for e in expected] == [
@@ -80,7 +82,7 @@ def test_each_page_lists_the_events_of_events_json(fleet: dict[str, Path]) -> No
         ]
         for e, tr in zip(expected, shown, strict=True):
             text = tr.content()
-            assert e["start_utc"] in text and f"{e['start_s']:.3f}" in text
+            assert e["start_utc"] in text and format_seconds(e["start_ns"] - origin) in text
             assert f"zsd-replay view {fleet['recs'] / name}.mcap --start" in text
             assert tr.all("img", class_="thumb"), "every event has its frame"
             assert tr.all("td", **{"data-key": "mean_displacement_px"})

@@ -35,6 +35,7 @@ from zsd_replay.gate.rule import (
     is_standing,
 )
 from zsd_replay.recording.records import SpeedSample, SpeedSeries
+from zsd_replay.timespec import format_seconds
 
 __all__ = ["Event", "EventConfig", "EventKind", "Evidence", "find_events"]
 
@@ -150,9 +151,9 @@ class Event:
     def summary(self, origin_ns: int = 0) -> str:
         """One line for a person; times in seconds since ``origin_ns`` (e.g. the first frame)."""
         ev = self.evidence
-        start = (self.start_ns - origin_ns) / 1e9
-        end = (self.end_ns - origin_ns) / 1e9
-        parts = [f"{start:.3f}-{end:.3f} s ({self.duration_ns / 1e9:.3f} s) {self.kind.value}"]
+        start = format_seconds(self.start_ns - origin_ns)
+        end = format_seconds(self.end_ns - origin_ns)
+        parts = [f"{start}-{end} s ({self.duration_ns / 1e9:.3f} s) {self.kind.value}"]
         parts.append(f": {_TEXT[self.kind]}")
         facts = [f"{ev.frames} frames"] if ev.frames else []
         if ev.requests:

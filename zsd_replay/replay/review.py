@@ -89,7 +89,10 @@ class Review:
 
 
 def clock_time(log_time: int) -> str:
-    """``HH:MM:SS.mmm`` UTC of a log time, the clock a complaint is given in."""
+    """``HH:MM:SS.mmm`` UTC of a log time, the clock a complaint is given in.
+
+    Truncated to the millisecond, as the seconds beside it are (``format_seconds``).
+    """
     moment = dt.datetime.fromtimestamp(log_time // _NS, tz=dt.timezone.utc)
     return f"{moment:%H:%M:%S}.{(log_time % _NS) // 1_000_000:03d}"
 
@@ -98,8 +101,9 @@ def event_record(event: Event, origin: int) -> dict[str, Any]:
     """An event's JSON with its times as seconds since ``origin`` and as UTC clock time."""
     return {
         **event.to_json(),
-        "start_s": round((event.start_ns - origin) / _NS, 6),
-        "end_s": round((event.end_ns - origin) / _NS, 6),
+        # Truncated to the microsecond, as clock_time truncates: both say the same instant.
+        "start_s": (event.start_ns - origin) // 1000 / 1e6,
+        "end_s": (event.end_ns - origin) // 1000 / 1e6,
         "start_utc": clock_time(event.start_ns),
         "end_utc": clock_time(event.end_ns),
         "summary": event.summary(origin),

@@ -40,6 +40,7 @@ from zsd_replay.report.html import (
     strip_svg,
     table,
 )
+from zsd_replay.timespec import format_seconds
 
 __all__ = [
     "INDEX_NAME",
@@ -158,6 +159,11 @@ def read_batch(batch_dir: Path) -> list[FleetRow]:
 def _utc(log_time: int) -> str:
     moment = dt.datetime.fromtimestamp(log_time // _NS, tz=dt.timezone.utc)
     return f"{moment:%Y-%m-%d %H:%M:%S}"
+
+
+def _shown_s(event: Mapping[str, Any], key: str, triage: Triage) -> str:
+    """An event's time as seconds into its recording, as ``events`` shows it beside UTC."""
+    return format_seconds(int(event[key]) - triage.start_ns)
 
 
 def view_command(
@@ -307,7 +313,7 @@ def _moments(ordered: Sequence[FleetRow], setup: Sequence[str] = ()) -> str:
             f'<td class="l">{esc(t.vehicle or "?")}</td>'
             f'<td class="l">{esc(_SHORT.get(kind, kind))}</td>'
             f'<td class="l">{esc(e["start_utc"])}</td>'
-            f'<td data-sort="{start_s}">{start_s:.3f}</td>'
+            f'<td data-sort="{start_s}">{_shown_s(e, "start_ns", t)}</td>'
             f'<td data-sort="{end_s - start_s}">{end_s - start_s:.2f}</td>'
             f'<td class="l"><code>{esc(cmd)}</code></td></tr>'
         )
@@ -407,13 +413,14 @@ def _recording_page(
             else (f"<br>cut failed: {esc(cut_failures[i])}" if i in cut_failures else "")
         )
         kind = str(e["kind"])
-        start_s, end_s = float(e["start_s"]), float(e["end_s"])
+        start_s = float(e["start_s"])
         rows.append(
             f'<tr class="event" id="e{i}" data-kind="{esc(kind)}" data-start-ns="{e["start_ns"]}" '
             f'data-end-ns="{e["end_ns"]}"><td>{i}</td>'
             f'<td class="l">{esc(_SHORT.get(kind, kind))}</td>'
             f'<td class="l">{esc(e["start_utc"])} - {esc(e["end_utc"])}</td>'
-            f'<td data-sort="{start_s}">{start_s:.3f} - {end_s:.3f}</td>'
+            f'<td data-sort="{start_s}">{_shown_s(e, "start_ns", t)} - {_shown_s(e, "end_ns", t)}'
+            "</td>"
             f"<td>{img}</td><td>{_figure_rows(e)}</td>"
             f'<td class="l"><code>{esc(cmd)}</code>{cut_html}<br>'
             f'<span class="meta">{esc(e.get("summary", ""))}</span></td></tr>'
