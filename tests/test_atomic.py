@@ -17,9 +17,16 @@ from click.testing import CliRunner
 
 from tests.recgen import last_chunk
 from tests.replay.test_batch import full_disk  # noqa: F401  (fixture)
-from zsd_replay.atomic import TMP_SUFFIX, atomic_binary, atomic_text, write_text
+from zsd_replay.atomic import (
+    TMP_SUFFIX,
+    atomic_binary,
+    atomic_path,
+    atomic_text,
+    write_bytes,
+    write_text,
+)
 from zsd_replay.cli import main
-from zsd_replay.errors import ZsdError
+from zsd_replay.errors import OutputError, ZsdError
 from zsd_replay.recording import RecordingReader
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -196,6 +203,65 @@ def test_a_link_to_a_file_not_there_yet_makes_that_file(tmp_path: Path) -> None:
     link.symlink_to(tmp_path / "real" / "new.txt")
     write_text(link, "new\n")
     assert link.is_symlink() and (tmp_path / "real" / "new.txt").read_text() == "new\n"
+
+
+def _through_atomic_path(path: Path) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(b"rrd")
+
+
+@pytest.mark.parametrize(
+    "write",
+    [
+        lambda p: write_text(p, "new\n"),
+        lambda p: write_bytes(p, b"new"),
+        _through_atomic_path,
+    ],
+    ids=["text", "binary", "path"],
+)
+@pytest.mark.parametrize("folder", ["missing", "a file"])
+def test_a_link_whose_target_folder_is_not_there_is_refused_and_left_a_link(
+    tmp_path: Path, write, folder: str
+) -> None:
+    """It was replaced by a regular file: the temporary file renamed over the link."""
+    if folder == "a file":
+        (tmp_path / "notes").write_text("a file, not a folder\n")
+        target, says = tmp_path / "notes" / "new.txt", "is not a folder"
+    else:
+        target, says = tmp_path / "missing" / "new.txt", "does not exist"
+    link = tmp_path / "link.txt"
+    link.symlink_to(target)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    with pytest.raises(OutputError) as caught:
+        write(link)
+    message = str(caught.value)
+    assert "\n" not in message and message.startswith(f"{link}: cannot write: a link to ")
+    assert f"whose folder {str(target.parent)!r} {says}" in message
+    assert link.is_symlink() and os.readlink(link) == str(target)  # the link, as it was
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no temporary, no folder
+    assert not (tmp_path / "missing").exists()
+
+
+def test_a_loop_of_links_is_refused_and_left_as_it_is(tmp_path: Path) -> None:
+    a, b = tmp_path / "a.txt", tmp_path / "b.txt"
+    a.symlink_to(b)
+    b.symlink_to(a)
+    with pytest.raises(OutputError, match="a loop of symbolic links"):
+        write_text(a, "new\n")
+    assert os.readlink(a) == str(b) and os.readlink(b) == str(a)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.txt"]
+
+
+def test_replay_to_a_link_into_a_missing_folder_is_one_line_and_keeps_the_link(
+    tmp_path: Path,
+) -> None:
+    link = tmp_path / "out.mcap"
+    link.symlink_to(tmp_path / "gone" / "out.mcap")
+    result = CliRunner().invoke(main, ["replay", str(SAMPLE), "-o", str(link)])
+    assert result.exit_code == 1
+    assert result.stderr.count("\n") == 1
+    assert f"whose folder {str(tmp_path / 'gone')!r} does not exist" in result.stderr
+    assert link.is_symlink() and not (tmp_path / "gone").exists()
 
 
 def test_a_symlink_is_followed_and_stays_a_link(tmp_path: Path) -> None:

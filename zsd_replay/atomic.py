@@ -11,7 +11,9 @@ with a file broke the device for the whole machine. So is this process's own std
 stderr (``--jsonl /dev/stdout``) whatever it is redirected to, through its descriptor: a
 log appended to (``>>``) is appended to, never truncated or replaced. A symbolic link is
 followed: the file it points to is written (atomically), and the link stays; one that
-points at a file not there yet makes that file, when its folder exists.
+points at a file not there yet makes that file, when its folder exists. A link whose
+target's folder is not there, or a loop of links, is refused (``OutputError``) and left as
+it is: no folder is made through a link, and a link is never replaced by a file.
 """
 
 from __future__ import annotations
@@ -107,14 +109,24 @@ def _target(path: Path) -> tuple[Path, bool]:
     """Where to write for the final name ``path``, and whether it is a device or FIFO.
 
     A symlink is followed to the file it names (the link is kept); a device, FIFO or socket
-    (through a link too) is written into directly.
+    (through a link too) is written into directly. A link that names no place for a file
+    raises ``OutputError``: writing beside it would replace the link.
     """
     if stream_mode(path):
         return path, True
     if path.is_symlink():
         target = Path(os.path.realpath(path))
-        if target.exists() or target.parent.is_dir():
-            return target, False
+        if target.is_symlink():  # realpath stops at the link where it found a loop
+            raise OutputError(f"{path}: cannot write: a loop of symbolic links (left as it is)")
+        folder = target.parent
+        if not (target.exists() or folder.is_dir()):
+            what = "is not a folder" if folder.exists() else "does not exist"
+            raise OutputError(
+                f"{path}: cannot write: a link to {str(target)!r}, whose folder "
+                f"{str(folder)!r} {what} (the link is left as it is: make the folder, or "
+                "give another name)"
+            )
+        return target, False
     return path, False
 
 

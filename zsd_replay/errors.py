@@ -38,7 +38,10 @@ class CanUnavailableError(CanError):
 
 
 class OutputError(ZsdError):
-    """An output cannot be written: its disk is full or read-only (nothing of the input's)."""
+    """An output cannot be written: its disk is full or read-only (nothing of the input's).
+
+    Or its name is a symbolic link that leads to no place for a file.
+    """
 
 
 class SourceError(ZsdError):
