@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import subprocess
 from pathlib import Path
 
@@ -96,6 +97,8 @@ def test_import_video_can_log_and_labels(tmp_path: Path, video: Path, suffix: st
         (11, pb.MotionState.MOTION_STATE_VIBRATION),
     ]
     assert gt[1].log_time == images[3].log_time and gt[1].message.speed_kmh == 12.5
+    # an empty speed is not known, never 0 km/h (eval counts such a moving frame at speed)
+    assert gt[0].message.speed_kmh == 0.0 and math.isnan(gt[2].message.speed_kmh)
 
 
 def test_negative_offset_puts_can_before_the_video(tmp_path: Path, video: Path) -> None:

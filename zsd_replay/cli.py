@@ -1186,7 +1186,13 @@ def record(
     type=click.Path(path_type=Path, dir_okay=False),
     help="A CAN log (ASC, BLF, candump .log, TRC, CSV, MF4), read by its suffix.",
 )
-@click.option("--labels", type=click.Path(path_type=Path, dir_okay=False), help="frame,state CSV")
+@click.option(
+    "--labels",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Ground truth: a CSV of frame,state[,speed_kmh] (state: static, vibration, moving, "
+    "unknown). A frame without speed_kmh has no known speed: eval counts it, moving, with "
+    "the frames at speed.",
+)
 @click.option(
     "--can-offset",
     type=_FiniteRange(-86_400.0, 86_400.0),

@@ -63,3 +63,14 @@ def test_the_benefit_without_faults_leaves_out_messages_a_fault_acted_on() -> No
     assert scores.standing_no_fault.to_json() == {"messages": 1, "held": 1}
     assert scores.to_json()["standing_no_fault"] == {"messages": 1, "held": 1}
     assert scores.by_group["!frozen"][1].to_json() == {"messages": 2, "held": 0}
+
+
+def test_a_message_held_back_while_moving_at_a_speed_not_labelled_counts_as_at_speed() -> None:
+    nan = float("nan")
+    labels = {0: Truth("moving", nan, ()), 40 * MS: Truth("moving", 0.1, ())}
+    decisions = [decision(10 * MS, True), decision(20 * MS, False), decision(45 * MS, True)]
+    scores = score_gate(gate_items(decisions, labels, scenario="x"))
+    assert scores.moving_by_band["speed not labelled"].held == 1
+    assert scores.moving_by_band["speed not labelled"].messages == 2
+    assert scores.moving_by_band["0-0.3"].held == 1
+    assert scores.held_moving_from_0_3 == 1  # the one at 0.1 km/h is below it

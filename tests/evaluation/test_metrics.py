@@ -104,3 +104,21 @@ def test_unknown_counts_as_a_miss_in_the_strict_scores(scored):
     assert scored.three_class_strict["moving"] == scored.three_class["moving"]
     assert scored.two_class["unmoving"].support == 19
     assert scored.to_json()["two_class_unknown_as_miss"]["unmoving"]["support"] == 20
+
+
+def test_a_moving_frame_labelled_without_a_speed_is_never_taken_for_a_creep() -> None:
+    # A labels CSV without speed_kmh stored 0 km/h: a real drive read standing throughout
+    # scored 0 % unsafe at 0.3 km/h or more, every frame in the 0-0.3 band (audit)
+    nan = float("nan")
+    s = score(items(M, V, speed=nan, n=3) + items(M, M, speed=nan, n=1) + items(M, S, speed=0.1))
+    assert s.unsafe_by_band["speed not labelled"] == (3, 4)
+    assert s.unsafe_by_band["0-0.3"] == (1, 1)
+    assert s.unsafe_rate(0.3) == pytest.approx(3 / 4)
+    assert s.unsafe_rate() == pytest.approx(4 / 5)
+    from zsd_replay.evaluation.run import EvalRun
+
+    text = format_tables(EvalRun(recordings=["x"], scores={"stub": s}))
+    assert "unsafe at speed not labelled km/h | 3/4 (75.00 %)" in text
+    assert "| unsafe (moving called unmoving), >= 0.3 km/h | 75.000 % |" in text
+    # labelled with their speeds, the band is not shown
+    assert "speed not labelled" not in score(items(M, V, speed=5.0)).unsafe_by_band

@@ -9,11 +9,12 @@ false braking it exists to prevent.
 from __future__ import annotations
 
 import bisect
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from zsd_replay.evaluation.metrics import SPEED_BANDS, band_name
+from zsd_replay.evaluation.metrics import SPEED_BANDS, UNLABELLED_BAND, band_floor, band_name
 from zsd_replay.gate import GateDecision
 from zsd_replay.recording.records import Truth
 
@@ -66,9 +67,15 @@ class GateScores:
 
     @property
     def held_moving_from_0_3(self) -> int:
-        """Brake messages held back while the truck truly moved at 0.3 km/h or more."""
-        bands = zip(SPEED_BANDS, self.moving_by_band.values(), strict=True)
-        return sum(c.held for (lo, _), c in bands if lo > 0.0)
+        """Brake messages held back while the truck truly moved at 0.3 km/h or more.
+
+        With those whose label gives no speed (``UNLABELLED_BAND``): never taken for a creep.
+        """
+        return sum(
+            c.held
+            for band, c in self.moving_by_band.items()
+            if band == UNLABELLED_BAND or band_floor(band) > 0.0
+        )
 
     @property
     def benefit(self) -> float | None:
@@ -122,7 +129,9 @@ def score_gate(items: Sequence[GateItem]) -> GateScores:
         if moving:
             scores.moving.add(item.suppressed)
             speed = item.truth.speed_kmh
-            for (lo, hi), counts in zip(SPEED_BANDS, scores.moving_by_band.values(), strict=True):
+            if math.isnan(speed):
+                scores.moving_by_band.setdefault(UNLABELLED_BAND, GateCounts()).add(item.suppressed)
+            for (lo, hi), counts in zip(SPEED_BANDS, scores.moving_by_band.values(), strict=False):
                 if lo <= speed < hi:
                     counts.add(item.suppressed)
         elif item.truth.state in ("static", "vibration"):

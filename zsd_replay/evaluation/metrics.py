@@ -24,6 +24,7 @@ __all__ = [
     "CLASSES",
     "PREDICTIONS",
     "SPEED_BANDS",
+    "UNLABELLED_BAND",
     "ClassScores",
     "Confusion",
     "EvalScores",
@@ -42,6 +43,14 @@ SPEED_BANDS: tuple[tuple[float, float], ...] = (
     (15.0, math.inf),
 )
 """True speed bands (km/h, lower bound inclusive) for the unsafe rate of moving frames."""
+UNLABELLED_BAND = "speed not labelled"
+"""The band of moving frames whose label gives no speed (a labels CSV without ``speed_kmh``).
+
+Counted with the moving frames at speed, in every unsafe rate from a speed up: a frame
+labelled moving at an unknown speed is never taken for a creep below 0.3 km/h (it was
+stored as 0 km/h, so a real drive at 50-100 km/h read standing throughout scored an unsafe
+rate of 0 % at 0.3 km/h or more). Present only when some frame lacks its speed.
+"""
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,10 +138,13 @@ class EvalScores:
     two_class_strict: dict[str, ClassScores] = field(default_factory=dict)
 
     def unsafe_rate(self, min_kmh: float = 0.0) -> float:
-        """Share of truly moving frames at or above ``min_kmh`` called static or vibration."""
+        """Share of truly moving frames at or above ``min_kmh`` called static or vibration.
+
+        Moving frames labelled without a speed (``UNLABELLED_BAND``) count at any ``min_kmh``.
+        """
         bad = total = 0
-        for (lo, _hi), (b, n) in zip(SPEED_BANDS, self.unsafe_by_band.values(), strict=True):
-            if lo >= min_kmh:
+        for band, (b, n) in self.unsafe_by_band.items():
+            if band == UNLABELLED_BAND or band_floor(band) >= min_kmh:
                 bad, total = bad + b, total + n
         return bad / total if total else 0.0
 
@@ -167,6 +179,11 @@ class EvalScores:
 def band_name(lo: float, hi: float) -> str:
     """``0.3-1`` style name of a speed band."""
     return f"{lo:g}+" if math.isinf(hi) else f"{lo:g}-{hi:g}"
+
+
+def band_floor(name: str) -> float:
+    """The lower bound of the band ``band_name`` named (km/h)."""
+    return float(name.rstrip("+").split("-")[0])
 
 
 def _unmoving(state: MotionState) -> str:
@@ -228,6 +245,10 @@ def score(items: Iterable[LabelledResult], *, fps: float = 25.0, cores: int = 1)
         moving = [i for i in kept if i.truth is MotionState.MOVING and lo <= i.speed_kmh < hi]
         bad = sum(1 for i in moving if i.result.state.standing)
         bands[band_name(lo, hi)] = (bad, len(moving))
+    unlabelled = [i for i in kept if i.truth is MotionState.MOVING and math.isnan(i.speed_kmh)]
+    if unlabelled:
+        bad = sum(1 for i in unlabelled if i.result.state.standing)
+        bands[UNLABELLED_BAND] = (bad, len(unlabelled))
     cols3 = (*names3, "unknown")
     cols2 = (*names2, "unknown")
     return EvalScores(

@@ -150,7 +150,8 @@ def label_envelope(label: CsvLabel, *, log_time: int, publish_time: int) -> Enve
     message = pb.GroundTruthLabel(
         timestamp=publish_time,
         state=motion_state_to_proto(label.state),
-        speed_kmh=label.speed_kmh if label.speed_kmh is not None else 0.0,
+        # no speed in the CSV: not known, never 0 km/h (eval counts it with the frames at speed)
+        speed_kmh=label.speed_kmh if label.speed_kmh is not None else math.nan,
         frame=label.frame,
     )
     return Envelope(topics.GROUND_TRUTH_LABEL, message, log_time, publish_time)
