@@ -857,14 +857,25 @@ def synth_set(
 
 
 def _recording_paths(items: tuple[Path, ...]) -> list[Path]:
+    """The recordings given and in the folders given, each once however often it is named.
+
+    A file named twice (``a.mcap ./a.mcap``, or a folder and a file in it) was scored twice,
+    its frames counted twice in every figure (audit).
+    """
     paths: list[Path] = []
+    seen: set[tuple[int, int]] = set()
     for item in items:
         if item.is_dir():
-            paths += sorted(item.glob("*.mcap"))
+            found = sorted(item.glob("*.mcap"))
         elif item.exists():
-            paths.append(item)
+            found = [item]
         else:
             raise ZsdError(f"{item}: no such file or directory")
+        for path in found:
+            st = path.stat()
+            if (st.st_dev, st.st_ino) not in seen:
+                seen.add((st.st_dev, st.st_ino))
+                paths.append(path)
     if not paths:
         raise ZsdError("no .mcap recordings found in " + ", ".join(map(str, items)))
     return paths
@@ -960,6 +971,17 @@ def eval_command(
         raise ZsdError(
             f"no labelled recording among the {len(paths)} given (labels are on "
             "/ground_truth/label: `synth`, or `import --labels`)"
+        )
+    if run.unlabelled:
+        # The tables score the others only; the JSON and the report list these, the text
+        # said nothing of them (audit).
+        shown = ", ".join(map(str, run.unlabelled[:3])) + (
+            ", ..." if len(run.unlabelled) > 3 else ""
+        )
+        click.echo(
+            f"zsd-replay: warning: {len(run.unlabelled)} of {len(run.recordings)} recordings "
+            f"have no labels and are left out of the scores: {shown}",
+            err=True,
         )
     if report_dir is not None:
         written = write_report(run, report_dir)

@@ -78,3 +78,43 @@ def test_report_has_tables_and_pictures(scores):
     assert pngs == [
         f"confusion_{p}_{k}.png" for p in ("default", "paper") for k in ("2class", "3class")
     ]
+
+
+def test_a_recording_named_twice_is_scored_once(tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from zsd_replay.cli import main
+
+    folder = tmp_path / "recs"
+    folder.mkdir()
+    rec = folder / "idle_false_brake.mcap"
+    rec.write_bytes((RECORDINGS / "idle_false_brake.mcap").read_bytes())
+    runner = CliRunner()
+
+    def frames(*args: Path) -> int:
+        out = runner.invoke(main, ["eval", *map(str, args), "--profile", "default", "--json"])
+        assert out.exit_code == 0, out.output
+        return int(json.loads(out.stdout)["profiles"]["default"]["frames"])
+
+    once = frames(rec)
+    assert once > 0
+    # a folder and a file in it, and the file again by another path: counted three times
+    assert frames(folder, rec, folder / ".." / "recs" / rec.name) == once
+
+
+def test_recordings_without_labels_are_said_to_be_left_out(tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from tests.framegen import clip
+    from tests.recgen import write_recording
+    from zsd_replay.cli import main
+
+    bare = write_recording(tmp_path / "bare.mcap", clip(lambda i: (0.0, 0.0), frames=8))
+    out = CliRunner().invoke(
+        main, ["eval", str(RECORDINGS / "idle_false_brake.mcap"), str(bare), "--profile", "paper"]
+    )
+    assert out.exit_code == 0, out.output
+    assert (
+        f"zsd-replay: warning: 1 of 2 recordings have no labels and are left out of the "
+        f"scores: {bare}" in out.stderr
+    )
