@@ -270,11 +270,15 @@ def _setup(
 
 
 def _setup_args(config: Path | None, vehicle: Path | None) -> tuple[str, ...]:
-    """The options that give another command the setup of ``_setup`` (a profile is not one)."""
+    """The options that give another command the setup of ``_setup`` (a profile is not one).
+
+    Absolute, as the recordings' paths are: the report's view commands are run from
+    anywhere (a relative vehicle file worked only from the folder the batch ran in; audit).
+    """
     if vehicle is not None:
-        return ("--vehicle", str(vehicle))
+        return ("--vehicle", str(vehicle.absolute()))
     if config is not None:
-        return ("--config", str(config))
+        return ("--config", str(config.absolute()))
     return ()
 
 

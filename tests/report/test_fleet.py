@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shlex
 import shutil
 from pathlib import Path
 from typing import Any
@@ -209,6 +210,21 @@ def test_the_view_commands_carry_the_vehicle_file_the_report_is_given(
     # without it, the commands are as the batch's own report wrote them
     plain = [c.content() for c in parse(fleet["report"] / INDEX_NAME).all("code")]
     assert plain and not any("--vehicle" in c for c in plain)
+
+
+def test_a_vehicle_file_given_relative_is_written_absolute_in_the_view_commands(
+    fleet: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the commands are run from anywhere; "--vehicle example.toml" worked only from its folder
+    folder = Path(__file__).parents[2] / "configs" / "vehicles"
+    monkeypatch.chdir(folder)
+    out = invoke(
+        "report", str(fleet["out"]), "-o", str(tmp_path / "r"), "--vehicle", "example.toml"
+    )
+    assert out.exit_code == 0, out.output
+    commands = [c.content() for c in parse(tmp_path / "r" / INDEX_NAME).all("code")]
+    assert commands
+    assert all(shlex.split(c)[-1] == str(folder / "example.toml") for c in commands)
 
 
 def test_the_moments_worth_a_look_link_every_event_held_back_first(
