@@ -91,6 +91,10 @@ def test_a_time_out_of_range_is_one_line(sample: Path, value: str) -> None:
         ["bench", "--frames", "99999999999999999999"],  # was a traceback
         ["synth-set", "-o", "s", "--seeds", "0,0"],  # said 43 recordings, wrote 34
         ["synth-set", "-o", "s", "--mount", ""],  # exit 0, "0 recordings"
+        ["synth", "idle", "-o", "x.mcap", "--mount", "moon"],  # these four exited 1 (audit)
+        ["synth-set", "-o", "s", "--mount", "side,moon"],
+        ["synth-set", "-o", "s", "--seeds", "-1"],
+        ["eval", "recordings", "--vehicle-for", "roof=x.toml"],
         ["bench-recorder", "--fps", "nan"],
         ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "1e12"],
         ["no-such-command"],

@@ -657,10 +657,26 @@ def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError as err:
-        raise click.BadParameter(f"{text!r}: expected WIDTHxHEIGHT, e.g. 704x576") from err
+        raise click.BadParameter(
+            f"{text!r}: expected WIDTHxHEIGHT, e.g. 704x576", param_hint="--size"
+        ) from err
     if not (32 <= w <= 4096 and 32 <= h <= 4096):
-        raise click.BadParameter(f"{text!r}: width and height must be 32..4096")
+        raise click.BadParameter(
+            f"{text!r}: width and height must be 32..4096", param_hint="--size"
+        )
     return w, h
+
+
+def _mount_names() -> list[str]:
+    from zsd_replay.synth.mounts import Mount
+
+    return [m.value for m in Mount]
+
+
+def _bad_value(err: ZsdError, option: str) -> click.BadParameter:
+    """A value refused by the library as a bad option value: exit 2, pointing at --help."""
+    text = str(err).removeprefix(f"{option} ").removeprefix(f"{option}: ")
+    return click.BadParameter(text, param_hint=option)
 
 
 def _scenarios() -> list[str]:
@@ -730,6 +746,7 @@ _size_option = click.option(
     "--mount",
     default="blind_spot",
     show_default=True,
+    type=_LazyChoice(_mount_names),
     help="Camera mount: blind_spot (down at the ground), side, forward (hood, visor), rear.",
 )
 @handle_errors
@@ -840,13 +857,22 @@ def synth_set(
     if len(set(seed_list)) != len(seed_list):
         # A seed twice wrote its clips twice over under the same names, and counted them.
         raise click.BadParameter(f"{seeds!r}: a seed is given twice", param_hint="--seeds")
-    chosen = select_seeds(seed_list, held_out=held_out)
+    try:
+        chosen = select_seeds(seed_list, held_out=held_out)
+    except ConfigError as err:
+        raise _bad_value(err, "--seeds") from err
     if mounts:
         if faults:
             raise click.UsageError("--faults and --mount are different sets: choose one")
         names = [m for name in mounts for m in name.split(",") if m.strip()]
         if not names:
             raise click.BadParameter(f"{mounts!r}: no mount named", param_hint="--mount")
+        unknown = [n.strip() for n in names if n.strip() not in ("all", *_mount_names())]
+        if unknown:
+            raise click.BadParameter(
+                f"{unknown[0]!r}: not a mount (known: all, {', '.join(_mount_names())})",
+                param_hint="--mount",
+            )
         everything = any(n.strip() == "all" for n in names)
         from zsd_replay.synth.mounts import Mount
 
@@ -947,7 +973,10 @@ def eval_command(
     ]
     configs += [load_config(p) for p in config_paths]
     if vehicle_for:
-        files = parse_vehicle_for(vehicle_for)
+        try:
+            files = parse_vehicle_for(vehicle_for)
+        except ConfigError as err:
+            raise _bad_value(err, "--vehicle-for") from err
         vehicles = {m: load_vehicle(f) for m, f in files.items()}
         configs.append(
             PerMount(
@@ -1615,12 +1644,27 @@ def batch(
             gate_config=gate_config,
             setup=_setup_args(config_path, vehicle_path),
         )
-        for problem in fleet.cut_errors:
-            click.echo(f"zsd-replay: cut failed: {problem}", err=True)
+        _warn_fleet(fleet, outdir)
         click.echo(f"report: {fleet.index}", err=as_json)
         if fleet.cut_errors:
             sys.exit(3)
     sys.exit(3 if report.failed or report.damaged else 0)
+
+
+def _warn_fleet(fleet: Any, batch_dir: Path) -> None:
+    """Say on stderr the cuts that failed and the triage files the report left out."""
+    for problem in fleet.cut_errors:
+        click.echo(f"zsd-replay: cut failed: {problem}", err=True)
+    if fleet.unlisted:
+        names = ", ".join(p.name for p in fleet.unlisted[:3]) + (
+            ", ..." if len(fleet.unlisted) > 3 else ""
+        )
+        click.echo(
+            f"zsd-replay: warning: {batch_dir}: {len(fleet.unlisted)} triage files that "
+            f"batch.csv does not name are left out of the report (from an earlier batch into "
+            f"the folder, or rows edited out of the table): {names}",
+            err=True,
+        )
 
 
 @main.command(name="report")
@@ -1663,8 +1707,7 @@ def report_command(
         gate_config=gate_config,
         setup=_setup_args(config_path, vehicle_path),
     )
-    for problem in fleet.cut_errors:
-        click.echo(f"zsd-replay: cut failed: {problem}", err=True)
+    _warn_fleet(fleet, batch_dir)
     click.echo(
         f"{len(fleet.rows)} recordings ({fleet.damaged} damaged), {len(fleet.cuts)} cuts: "
         f"{fleet.index}"

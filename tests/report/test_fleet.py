@@ -173,6 +173,31 @@ def test_a_triage_file_whose_events_are_not_events_is_a_damaged_row(
     assert "damaged triage file" in rows[name].content()
 
 
+def test_a_row_edited_out_of_the_table_is_said_and_a_row_cut_short_is_damaged(
+    fleet: dict[str, Path], tmp_path: Path
+) -> None:
+    # before: both recordings vanished from the report, "2 recordings (0 damaged)" (audit)
+    batch = tmp_path / "batch"
+    shutil.copytree(fleet["out"], batch)
+    table = batch / "batch.csv"
+    lines = table.read_text().splitlines(keepends=True)
+    header, rows = lines[0], {line.split(",")[0]: line for line in lines[1:]}
+    assert {"idle", "slow", "torn"} <= set(rows)
+    cut = rows["idle"][: rows["idle"].index(",", rows["idle"].index(",") + 1)] + "\n"
+    table.write_text(header + rows["torn"] + cut)  # slow edited out; idle's row cut short
+    out = invoke("report", str(batch), "-o", str(tmp_path / "r"))
+    assert out.exit_code == 0, out.output
+    assert (
+        f"zsd-replay: warning: {batch}: 1 triage files that batch.csv does not name are left "
+        "out of the report" in out.stderr
+    )
+    assert out.stderr.rstrip().endswith(": slow.triage.json")
+    shown = _rows(parse(tmp_path / "r" / INDEX_NAME))
+    assert set(shown) == {"idle", "torn"}
+    assert shown["idle"].attrs["data-damaged"] == "1"
+    assert "cut short" in shown["idle"].content()
+
+
 def test_a_folder_without_a_batch_table_is_one_error(tmp_path: Path) -> None:
     from zsd_replay.errors import ZsdError
 

@@ -27,7 +27,13 @@ from zsd_replay.errors import RecordingError, ZsdError
 from zsd_replay.gate.events import EventKind
 from zsd_replay.gate.rule import GateConfig
 from zsd_replay.replay.batch import CSV_NAME
-from zsd_replay.replay.triage import HISTOGRAMS, Triage, read_triage, triage_path
+from zsd_replay.replay.triage import (
+    HISTOGRAMS,
+    TRIAGE_SUFFIX,
+    Triage,
+    read_triage,
+    triage_path,
+)
 from zsd_replay.report.cuts import CUT_PAD_S, cut_name, cut_window
 from zsd_replay.report.html import (
     bar_chart,
@@ -112,6 +118,8 @@ class FleetReport:
     rows: tuple[FleetRow, ...]
     cuts: tuple[Path, ...] = ()
     cut_errors: tuple[str, ...] = ()
+    unlisted: tuple[Path, ...] = ()
+    """Triage files in the batch folder that no row of the table names (left out)."""
 
     @property
     def damaged(self) -> int:
@@ -139,7 +147,9 @@ def read_batch(batch_dir: Path) -> list[FleetRow]:
         raise ZsdError(f"{table}: the batch table has no recordings")
     rows = []
     for rec in records:
-        name, path, error = rec.get("name", ""), rec.get("path", ""), rec.get("error", "")
+        name, path, error = rec.get("name") or "", rec.get("path") or "", rec.get("error") or ""
+        if None in rec.values():  # fewer cells than the header: a table cut in this row
+            error = error or "its row of the batch table is cut short (the table is torn)"
         if error:
             rows.append(FleetRow(name, path, None, damage=error))
             continue
@@ -154,6 +164,21 @@ def read_batch(batch_dir: Path) -> list[FleetRow]:
             damage = "no camera frame in the recording"
         rows.append(FleetRow(name, path, triage, damage=damage))
     return rows
+
+
+def unlisted_triage(batch_dir: Path, rows: Sequence[FleetRow]) -> list[Path]:
+    """The triage files in ``batch_dir`` whose recording is not among ``rows``.
+
+    Left out of the report: from an earlier batch into the same folder, or a recording of
+    this one whose row was edited out or cut off the table; a caller says so (they vanished
+    from the report without a word; audit).
+    """
+    named = {r.name for r in rows}
+    return [
+        f
+        for f in sorted(batch_dir.glob(f"*{TRIAGE_SUFFIX}"))
+        if f.name.removesuffix(TRIAGE_SUFFIX) not in named
+    ]
 
 
 def _utc(log_time: int) -> str:
@@ -523,7 +548,14 @@ def write_fleet_report(
         write_text(index, page("Fleet triage", body))
     except OSError as err:
         raise ZsdError(f"{index}: cannot write: {err.strerror or err}") from err
-    return FleetReport(index, tuple(pages), tuple(ordered), tuple(written_cuts), tuple(cut_errors))
+    return FleetReport(
+        index,
+        tuple(pages),
+        tuple(ordered),
+        tuple(written_cuts),
+        tuple(cut_errors),
+        tuple(unlisted_triage(batch_dir, rows)),
+    )
 
 
 def _write_thumbnails(row: FleetRow, report_dir: Path) -> dict[int, str]:
