@@ -122,3 +122,15 @@ def test_a_moving_frame_labelled_without_a_speed_is_never_taken_for_a_creep() ->
     assert "| unsafe (moving called unmoving), >= 0.3 km/h | 75.000 % |" in text
     # labelled with their speeds, the band is not shown
     assert "speed not labelled" not in score(items(M, V, speed=5.0)).unsafe_by_band
+
+
+def test_a_class_with_no_frame_and_no_prediction_has_no_score_not_zero() -> None:
+    from zsd_replay.evaluation.run import EvalRun
+
+    s = score(items(S, S, n=3) + items(S, V, n=1))  # no moving frame, none called moving
+    text = format_tables(EvalRun(recordings=["x"], scores={"stub": s}))
+    [row] = [line for line in text.splitlines() if line.startswith("| moving ")][:1]
+    assert [c.strip() for c in row.split("|")[2:5]] == ["-", "-", "-"]
+    # vibration: called once, never true: precision 0, recall undefined, F1 0
+    [vib] = [line for line in text.splitlines() if line.startswith("| vibration ")][:1]
+    assert [c.strip() for c in vib.split("|")[2:5]] == ["0.000", "-", "0.000"]

@@ -73,6 +73,7 @@ class ClassScores:
     recall: float
     f1: float
     support: int
+    predicted: int = 0  # frames called this class; 0 with no support: all three undefined
 
     @classmethod
     def of(cls, tp: int, predicted: int, actual: int) -> ClassScores:
@@ -80,7 +81,7 @@ class ClassScores:
         p = tp / predicted if predicted else 0.0
         r = tp / actual if actual else 0.0
         f = 2 * p * r / (p + r) if p + r else 0.0
-        return cls(p, r, f, actual)
+        return cls(p, r, f, actual, predicted)
 
 
 @dataclass(frozen=True, slots=True)

@@ -43,7 +43,13 @@ def _class_table(title: str, key: str, run: EvalRun) -> list[str]:
         cells = []
         for n in names:
             s = getattr(run.scores[n], key)[c]
-            cells += [_f(s.precision), _f(s.recall), _f(s.f1)]
+            # 0/0 is no score: "-", as the group tables print it, not a 0.000 that reads as
+            # the detector failing a class the set does not hold (audit)
+            cells += [
+                _f(s.precision if s.predicted else None),
+                _f(s.recall if s.support else None),
+                _f(s.f1 if s.support or s.predicted else None),
+            ]
         paper = PAPER.get(key, {}).get(c, (None, None, None))  # type: ignore[attr-defined]
         cells += [_f(v) for v in paper]
         lines.append(f"| {c:<10} | " + " | ".join(cells) + " |")
