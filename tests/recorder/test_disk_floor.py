@@ -202,6 +202,24 @@ def test_a_restart_on_a_full_disk_deletes_old_segments_to_recover_the_crash_left
     assert guard and old[0].name in guard[0].message
 
 
+def test_a_recovery_never_deletes_a_copy_it_recovered_before_to_make_room(tmpfs: Path) -> None:
+    """Two crash-left segments and room for one copy: the first is recovered and stays, the
+    second is kept as it was (review: the first was deleted to make room for the second,
+    and still reported as recovered)."""
+    ensure_index_base(tmpfs)
+    first = _crash_left(tmpfs, 0, 1_000_000)
+    second = _crash_left(tmpfs, 1, 1_500_000)
+    kept = second.read_bytes()
+    with (tmpfs / "filler").open("wb") as f:
+        f.write(bytes(shutil.disk_usage(tmpfs).free - 1_150_000))  # room for the first copy
+    result = _run(RecorderConfig(tmpfs, duration_s=0.3, min_free_bytes=50_000))
+    done, left = result.recovered
+    assert done.open_path == first and done.outcome is not None and done.path.exists()
+    assert left.open_path == second and left.outcome is None
+    assert second.read_bytes() == kept
+    assert done.path not in result.deleted
+
+
 def _dd_fill(disk: Path) -> Path:
     """Another process filling ``disk`` to its last byte, as a full disk on a truck is filled."""
     filler = disk / "filler"

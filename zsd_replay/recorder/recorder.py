@@ -16,7 +16,7 @@ import queue
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
@@ -694,23 +694,25 @@ class Recorder:
 
         return body
 
-    def _make_room(self, needed: int) -> bool:
-        """Let the disk guard delete for ``needed`` bytes (a copy); whether it deleted any."""
-        deleted = self._guard.enforce(room=needed)
-        self._note_deleted(deleted)
+    def _make_room(self, needed: int, keep: Sequence[Path]) -> bool:
+        """Let the disk guard delete for ``needed`` bytes (a copy); whether it deleted any.
+
+        Never ``keep``, the copies recovered before it: deleting one to make room for the
+        next lost what a kept ``.open`` would not.
+        """
+        deleted = self._guard.enforce(keep, room=needed)
+        self._note_deleted(deleted, why=f"no room for a {needed}-byte recovered copy")
         return bool(deleted)
 
-    def _note_deleted(self, deleted: list[Path]) -> None:
+    def _note_deleted(self, deleted: list[Path], *, why: str = "") -> None:
         """Count and say the segments the disk guard deleted."""
         if not deleted:
             return
         self._deleted.extend(deleted)
         self._counters.files_deleted += len(deleted)
         names = ", ".join(p.name for p in deleted)
-        self._status(
-            Kind.KIND_DISK_GUARD_DELETED,
-            f"free space below {self._guard.min_free_bytes} bytes: deleted {names}",
-        )
+        why = why or f"free space below {self._guard.min_free_bytes} bytes"
+        self._status(Kind.KIND_DISK_GUARD_DELETED, f"{why}: deleted {names}")
 
     def _status(self, kind: pb.RecorderStatus.Kind, message: str) -> None:
         with self._status_lock:

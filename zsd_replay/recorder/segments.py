@@ -9,7 +9,7 @@ import os
 import re
 import shutil
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO, cast
@@ -165,18 +165,19 @@ class RecoveredSegment:
 
 
 def recover_open_segments(
-    directory: Path, *, make_room: Callable[[int], bool] | None = None
+    directory: Path, *, make_room: Callable[[int, Sequence[Path]], bool] | None = None
 ) -> list[RecoveredSegment]:
     """Rewrite every ``*.mcap.open`` in ``directory`` into its closed ``*.mcap`` name.
 
     What is readable is copied by :func:`zsd_replay.recording.recover`; a file from which
     nothing could be read is renamed ``*.mcap.open.broken`` and kept for a person to look at.
     A copy that cannot be written (``WRITE_ERRNOS``: the disk is full or read-only) says
-    nothing of the file: on a full disk (``ROOM_ERRNOS``) ``make_room(bytes)`` is asked for
-    room for it (True: some was made, the copy is tried again), and without room the file is
-    left as it was (outcome None), nothing of the copy left behind.
+    nothing of the file: on a full disk (``ROOM_ERRNOS``) ``make_room(bytes, keep)`` is asked
+    for room for it (True: some was made, the copy is tried again), never by deleting
+    ``keep``, the segments this pass recovered already; without room the file is left as it
+    was (outcome None), nothing of the copy left behind.
     """
-    done = []
+    done: list[RecoveredSegment] = []
     for open_path in sorted(directory.glob(f"*.mcap{OPEN_SUFFIX}")):
         target = open_path.with_name(open_path.name.removesuffix(OPEN_SUFFIX))
         tmp = target.with_name(target.name + ".tmp")
@@ -193,7 +194,7 @@ def recover_open_segments(
                     if (
                         make_room is None
                         or err.errno not in ROOM_ERRNOS
-                        or not make_room(open_path.stat().st_size)
+                        or not make_room(open_path.stat().st_size, [d.path for d in done])
                     ):
                         raise OutputError(
                             f"its recovered copy cannot be written: {err.strerror or err}"
