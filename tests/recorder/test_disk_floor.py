@@ -333,3 +333,38 @@ def test_a_full_disk_with_nothing_of_its_own_to_delete_stops_record_in_one_line(
     assert reader.report.complete
     sequences = [m.sequence for m in reader.raw_messages() if m.topic == topics.CAMERA_IMAGE]
     assert sorted(sequences) == list(range(len(sequences)))  # every frame up to the failure
+
+
+def test_a_failed_push_to_the_disk_is_never_taken_back_for_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """fdatasync failing once (writeback ENOSPC on NFS, XFS, a thin volume; not producible on
+    tmpfs, so injected): Linux reports it once, so a second sync returned 0 and the segment
+    was closed as whole over pages that never reached the disk (review). Every later flush
+    and the close fail now, in one line, and the .open is kept for the next start."""
+    import errno
+
+    from zsd_replay.errors import RecordingError
+    from zsd_replay.recorder.segments import SegmentFile
+
+    seg = SegmentFile(tmp_path, metadata=META, start_ns=10**18, index=0)
+    for i in range(200):
+        frame = pb.CanFrame(timestamp=i, arbitration_id=1, data=bytes(8))
+        seg.write(topics.CAN_RAW, frame, log_time=10**18 + i, publish_time=i)
+    real, calls = os.fdatasync, []
+
+    def once(fd: int) -> None:
+        calls.append(fd)
+        if len(calls) == 1:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(fd)
+
+    monkeypatch.setattr(os, "fdatasync", once)
+    for _ in range(2):
+        with pytest.raises(RecordingError, match="could not be pushed to the disk") as info:
+            seg.flush()
+        assert not isinstance(info.value, OutputError)  # no deleting mends it: not retried
+    with pytest.raises(RecordingError, match="could not be pushed"):
+        seg.close()
+    seg.abandon()
+    assert seg.open_path.exists() and not seg.path.exists()

@@ -364,6 +364,7 @@ class _HeldStream:
         self._held = bytearray()
         self._written = 0  # bytes in the file
         self._refused = False  # the disk refused the last write: wait for a sync to try again
+        self._lost: OSError | None = None  # a push to the disk failed: data may be lost
 
     def write(self, data: bytes) -> int:
         """Take ``data``; written now if enough is held, else at the next :meth:`sync`."""
@@ -392,11 +393,25 @@ class _HeldStream:
         """Nothing: what is held is written by :meth:`sync`, which says when it cannot be."""
 
     def sync(self) -> None:
-        """Write all that is held and push it to the disk (a power cut keeps it)."""
+        """Write all that is held and push it to the disk (a power cut keeps it).
+
+        A failed push is no refusal to be tried again: the bytes left the buffer for the
+        kernel's pages, Linux says their writeback failed once only, and a second call would
+        take them for written (review). It fails this and every later sync (``EIO``, which
+        no deleting mends), so the segment is never closed as whole over lost data.
+        """
+        if self._lost is not None:
+            raise self._lost
         self._write_held()
-        # fdatasync: the data (and the size) to the disk, so a power cut, not only a kill,
-        # keeps every closed chunk; the inode's times can wait.
-        getattr(os, "fdatasync", os.fsync)(self._fd)
+        try:
+            # fdatasync: the data (and the size) to the disk, so a power cut, not only a
+            # kill, keeps every closed chunk; the inode's times can wait.
+            getattr(os, "fdatasync", os.fsync)(self._fd)
+        except OSError as err:
+            self._lost = OSError(
+                errno.EIO, f"written data could not be pushed to the disk ({err.strerror or err})"
+            )
+            raise self._lost from err
 
     def close(self) -> None:
         """Close the file; what is still held is not written."""
