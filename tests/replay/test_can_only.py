@@ -123,3 +123,35 @@ def test_a_segment_holding_only_the_recorders_status_replays_empty(tmp_path: Pat
     code, stdout, stderr = _run("replay", str(path), "--json")
     assert code == 0, stderr
     assert json.loads(stdout)["frames"] == 0
+
+
+@pytest.mark.parametrize("topic", ["/vehicle/speed", "/recorder/status"])
+def test_another_tools_file_on_our_topic_names_is_still_refused(tmp_path: Path, topic: str) -> None:
+    from google.protobuf import descriptor_pb2, timestamp_pb2
+    from mcap.writer import Writer
+
+    path = tmp_path / "foreign.mcap"
+    fds = descriptor_pb2.FileDescriptorSet()
+    timestamp_pb2.DESCRIPTOR.CopyToProto(fds.file.add())
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="other-tool")
+        schema = w.register_schema(
+            name="google.protobuf.Timestamp", encoding="protobuf", data=fds.SerializeToString()
+        )
+        channel = w.register_channel(topic=topic, message_encoding="protobuf", schema_id=schema)
+        for i in range(5):
+            data = timestamp_pb2.Timestamp(seconds=i).SerializeToString()
+            w.add_message(channel_id=channel, log_time=10**18 + i, publish_time=0, data=data)
+        w.finish()
+    code, _, stderr = _run("replay", str(path))
+    assert code == 1 and "no foxglove.CompressedImage camera topic" in stderr
+
+
+def test_rate_paces_a_can_only_replay_by_its_messages(can_only: Path) -> None:
+    import time
+
+    start = time.monotonic()
+    code, _, stderr = _run("replay", str(can_only), "--rate", "4")
+    assert code == 0, stderr
+    assert time.monotonic() - start >= 1.98 / 4 * 0.9  # it took 0.03 s whatever the rate

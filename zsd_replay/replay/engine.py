@@ -105,8 +105,12 @@ def replay_camera_topic(reader: RecordingReader, wanted: str | None) -> str | No
     (``resolve_camera_topic``'s error).
     """
     if wanted is None and not reader.camera_topics():
-        present = {ti.topic for ti in reader.summary().topics}
-        if present & {*VEHICLE_TOPICS, t.RECORDER_STATUS}:
+        ours = {*VEHICLE_TOPICS, t.RECORDER_STATUS}
+        # By topic and schema: another tool's /vehicle/speed is not our recorder's (review)
+        if any(
+            ti.topic in ours and ti.schema_name == t.SCHEMA_BY_TOPIC[ti.topic]
+            for ti in reader.summary().topics
+        ):
             return None
     return resolve_camera_topic(reader, wanted)
 
@@ -182,6 +186,8 @@ def replay_steps(
     index = 0
     for msg in reader.messages(wanted, options.start, options.end):
         if msg.topic != camera:
+            if camera is None and pacer is not None:
+                pacer.wait(msg.log_time)  # no frame to pace by: the CAN keeps the --rate
             record = decode(msg)
             if isinstance(record, SpeedSample):
                 speeds.update(record)
