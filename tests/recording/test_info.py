@@ -72,6 +72,17 @@ def test_info_counts_gaps_longer_than_three_periods() -> None:
     assert can.largest_gap_ns == 11 * CAN
 
 
+def test_two_sources_sharing_stamps_on_one_topic_are_no_gaps() -> None:
+    # CCVS1 and a bag's twist both on /vehicle/speed at 10 Hz with the same stamps: the
+    # median step was 0 and every 100 ms step counted as a gap ("gaps>3x 19"; audit)
+    speed = pb.VehicleSpeed(speed_kmh=1.0, valid=True)
+    items = [Written(topics.VEHICLE_SPEED, speed, T0 + i * 10 * CAN, T0) for i in range(20)]
+    info = recording_info(RecordingReader(io.BytesIO(write_recording(items + items))))
+    (stats,) = info.topics
+    assert stats.message_count == 40
+    assert stats.median_period_ns == 10 * CAN and stats.gaps == 0
+
+
 def test_info_cli_prints_text_and_json(tmp_path: Path) -> None:
     path = tmp_path / "rec.mcap"
     path.write_bytes(write_recording(_timed_recording()))

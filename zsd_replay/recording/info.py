@@ -81,7 +81,10 @@ def _stats(topic: str, schema: str, encoding: str, times: npt.NDArray[np.int64])
     if count < 2:
         return TopicStats(topic, schema, encoding, 1, first, last, None, None, None, None, 0)
     diffs = np.diff(times)
-    median = int(np.median(diffs))
+    # The period between distinct times: two sources on one topic (CCVS1 and a bag's twist
+    # on /vehicle/speed) share stamps, a median of 0 made every step a gap (audit).
+    steps = diffs[diffs > 0]
+    median = int(np.median(steps)) if len(steps) else 0
     worst = int(np.argmax(diffs))
     span = last - first
     return TopicStats(
@@ -95,7 +98,7 @@ def _stats(topic: str, schema: str, encoding: str, times: npt.NDArray[np.int64])
         median_period_ns=median,
         largest_gap_ns=int(diffs[worst]),
         largest_gap_at=int(times[worst + 1]),
-        gaps=int(np.count_nonzero(diffs > GAP_FACTOR * median)),
+        gaps=int(np.count_nonzero(steps > GAP_FACTOR * median)) if median else 0,
     )
 
 
