@@ -99,6 +99,22 @@ def test_speed_from_odometry_or_a_vendor_message(
     assert speed.speed_kmh == pytest.approx(kmh) and speed.log_time == T0 + MS
 
 
+def test_a_speed_beyond_what_ccvs1_can_carry_is_not_available(tmp_path: Path) -> None:
+    # a wrong field or scale (a stamp's seconds as km/h) read 1.7e9 km/h, valid (audit)
+    msgs = [bags.compressed(CAMERA, T0, _jpeg(9)), bags.odometry("/odom", T0 + MS, 70.0)]
+    path = bags.write_bag(tmp_path / "b", "db3", msgs)
+    topic_map = parse_topic_map('[speed]\ntopic = "/odom"\nfield = "twist.twist.linear.x"\n')
+    with RosBag(path, topic_map) as bag:  # 70 m/s read as km/h: 70, real
+        [speed] = [r for r in bag.records() if isinstance(r, BagSpeed)]
+    assert speed.speed_kmh == pytest.approx(70.0)
+    topic_map = parse_topic_map(
+        '[speed]\ntopic = "/odom"\nfield = "twist.twist.linear.x"\nscale = 3.6\n'
+    )
+    with RosBag(path, topic_map) as bag:  # 252 km/h: beyond CCVS1's 250.996
+        [speed] = [r for r in bag.records() if isinstance(r, BagSpeed)]
+    assert speed.speed_kmh is None
+
+
 @pytest.mark.parametrize("encoding", ["mono8", "bgr8", "rgb8", "bayer_rggb8"])
 def test_a_raw_image_topic_becomes_jpeg_frames(tmp_path: Path, encoding: str) -> None:
     channels = 3 if encoding in ("bgr8", "rgb8") else 1

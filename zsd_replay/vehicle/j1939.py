@@ -13,6 +13,7 @@ __all__ = [
     "AEBS1_PGN",
     "CCVS1_PGN",
     "GLOBAL_ADDRESS",
+    "SPEED_MAX_KMH",
     "SPEED_SCALE",
     "XBR_ACCEL_MAX_MPS2",
     "XBR_ACCEL_MIN_MPS2",
@@ -53,6 +54,8 @@ XBR_SCALE = 2048.0  # SPN 2920: 1/2048 m/s^2 per bit
 XBR_OFFSET = -15.687  # SPN 2920 offset, m/s^2
 XBR_ACCEL_MIN_MPS2 = XBR_OFFSET
 XBR_ACCEL_MAX_MPS2 = _U16_MAX_VALID / XBR_SCALE + XBR_OFFSET
+SPEED_MAX_KMH = _U16_MAX_VALID / SPEED_SCALE
+"""The highest wheel-based speed CCVS1 can carry (250.996 km/h): above it no speed is real."""
 _URGENCY_SCALE = 0.4  # SPN 4099: 0.4 % per bit, 0..100 %
 _URGENCY_MAX_RAW = 250
 

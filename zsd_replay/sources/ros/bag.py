@@ -42,6 +42,7 @@ from zsd_replay.sources.ros.kind import (
 )
 from zsd_replay.sources.ros.topic_map import SpeedField, TimeSource, TopicMap
 from zsd_replay.sources.video import encode_jpeg
+from zsd_replay.vehicle.j1939 import SPEED_MAX_KMH
 
 __all__ = [
     "BAG_FORMATS",
@@ -355,7 +356,10 @@ class RosBag:
             )
         kmh = abs(float(value) * speed.scale)
         # abs: a reversing truck's negative speed must not read as standing to the gate.
-        return BagSpeed(log, publish, speed.topic, kmh if math.isfinite(kmh) else None)
+        # Above what CCVS1 can carry it is no speed but a wrong field or scale (a stamp's
+        # seconds read as 1.7e9 km/h, valid; audit): not available, which the gate passes.
+        plausible = math.isfinite(kmh) and kmh <= SPEED_MAX_KMH
+        return BagSpeed(log, publish, speed.topic, kmh if plausible else None)
 
     def records(self) -> Iterator[BagRecord]:
         """The camera frames, CAN frames and speeds, in the bag's log-time order."""
