@@ -303,4 +303,6 @@ def test_a_batch_run_on_relative_paths_is_reported_from_anywhere_and_a_lost_cut_
     (tmp_path / "day" / "fleet" / "idle.mcap").unlink()
     lost = invoke("report", str(tmp_path / "day" / "out"), "-o", "rep2", "--cuts")
     assert lost.exit_code == 3 and "cut failed" in lost.output
+    recording = str(tmp_path / "day" / "fleet" / "idle.mcap")
+    assert lost.output.count(recording) == lost.output.count("cut failed")  # named once each
     assert (elsewhere / "rep2" / INDEX_NAME).exists()  # the report itself is written

@@ -606,6 +606,8 @@ def _write_cuts(
                 except ZsdError as err:
                     failed[i] = str(err)
     except (ZsdError, OSError) as err:
+        # The reader's errors name the file already ("P: P: no such file" before)
+        said = str(err) if str(err).startswith(triage.path) else f"{triage.path}: {err}"
         for i in range(1, len(triage.events) + 1):
-            failed.setdefault(i, f"{triage.path}: {err}")
+            failed.setdefault(i, said)
     return made, failed
