@@ -511,6 +511,20 @@ def _frame_progress(
     if not _progress_enabled() or (lines_on_stdout and sys.stdout.isatty()):
         yield lambda _step: None
         return
+    if not total:  # not known ahead (a bag): a count, not a bar stuck at 0/0
+        done = 0
+
+        def count(_step: Any) -> None:
+            nonlocal done
+            done += 1
+            if done % 25 == 0:
+                click.echo(f"\r{label}: {done} frames", err=True, nl=False)
+
+        try:
+            yield count
+        finally:
+            click.echo(f"\r{label}: {done} frames", err=True)
+        return
     with click.progressbar(
         length=total or 0, label=label, file=sys.stderr, show_pos=True, show_eta=True
     ) as bar:

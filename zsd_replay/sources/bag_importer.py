@@ -14,7 +14,7 @@ import heapq
 import itertools
 import os
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import BinaryIO
 
@@ -125,11 +125,13 @@ def import_bag(
     config_toml: str | None = None,
     jpeg_quality: int = 90,
     compression: str = "zstd",
+    on_frame: Callable[[int], None] | None = None,
 ) -> ImportReport:
     """Write the bag at ``path`` to ``out`` as one recording.
 
     ``topic_map_toml`` (the topic map's text) is attached as ``topic_map.toml``. Labels
-    name camera frames by their index in the bag. Every failure is a ``ZsdError``.
+    name camera frames by their index in the bag. ``on_frame`` sees each frame's index as
+    it is written (progress). Every failure is a ``ZsdError``.
     """
     labels = labels or {}
     with RosBag(path, topic_map, camera_topic=camera_topic, jpeg_quality=jpeg_quality) as bag:
@@ -162,6 +164,8 @@ def import_bag(
             for envelope in _envelopes(stream, CanDecoder(dbc), labels, counts):
                 if envelope.topic == topics.CAMERA_IMAGE:
                     frame_times.append(envelope.log_time)
+                    if on_frame is not None:
+                        on_frame(len(frame_times) - 1)
                 yield envelope
 
         start_time = min([r.log_time for r in before] + [first.log_time])

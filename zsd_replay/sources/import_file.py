@@ -72,6 +72,7 @@ def import_file(
             topic_map=topic_map,
             camera_topic=camera_topic,
             vehicle_id=vehicle_id,
+            on_frame=on_frame,
         )
     with atomic_binary(output) as out:
         return import_recording(
@@ -96,6 +97,7 @@ def _import_bag_file(
     topic_map: Path | None,
     camera_topic: str | None,
     vehicle_id: str,
+    on_frame: Callable[[int], None] | None = None,
 ) -> ImportReport:
     # rosbags and its storage readers are loaded only when a bag is imported.
     from zsd_replay.sources.bag_importer import import_bag
@@ -114,4 +116,5 @@ def _import_bag_file(
             labels=labels,
             dbc=dbc,
             vehicle_id=vehicle_id,
+            on_frame=on_frame,
         )
