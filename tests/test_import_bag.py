@@ -3,7 +3,6 @@ same topics, schemas and metadata as a video import; a bad bag is one line."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 from pathlib import Path
 
@@ -402,25 +401,12 @@ def test_a_file_of_a_bag_folder_is_an_input_too(tmp_path: Path, kind: str) -> No
 
 def test_a_bag_import_on_a_terminal_counts_its_frames(tmp_path: Path) -> None:
     # its frame count is not known ahead: the bar read "importing [---] 0/0" and never moved
-    import os
-    import subprocess
-    import sys
+    from tests.terminal import on_terminal
 
     bag = bags.write_bag(tmp_path / "drive", "db3", _bag_messages()).parent
     topic_map = tmp_path / "truck17.toml"
     topic_map.write_text(TOPIC_MAP)
-    main_fd, term = os.openpty()
-    env = {k: v for k, v in os.environ.items() if k != "CI"}  # CI turns progress off
-    proc = subprocess.run(
-        [sys.executable, "-m", "zsd_replay", "import", str(bag), "-o", str(tmp_path / "x.mcap"),
-         "--topic-map", str(topic_map)],
-        stderr=term, stdout=subprocess.PIPE, env=env, timeout=120, check=False,
-    )  # fmt: skip
-    os.close(term)
-    said = b""
-    with contextlib.suppress(OSError):
-        while chunk := os.read(main_fd, 4096):
-            said += chunk
-    os.close(main_fd)
-    assert proc.returncode == 0, said
+    out = str(tmp_path / "x.mcap")
+    code, said = on_terminal("import", str(bag), "-o", out, "--topic-map", str(topic_map))
+    assert code == 0, said
     assert b"importing: 5 frames" in said and b"0/0" not in said

@@ -1657,12 +1657,19 @@ def batch(
             config=cfg,
             gate_config=gate_config,
             setup=_setup_args(config_path, vehicle_path),
+            on_cut=_cut_progress,
         )
         _warn_fleet(fleet, outdir)
         click.echo(f"report: {fleet.index}", err=as_json)
         if fleet.cut_errors:
             sys.exit(3)
     sys.exit(3 if report.failed or report.damaged else 0)
+
+
+def _cut_progress(name: str) -> None:
+    """Each recording whose events are being cut, on a terminal (each cut is a replay)."""
+    if _progress_enabled():
+        click.echo(f"cutting the events of {name}...", err=True)
 
 
 def _warn_fleet(fleet: Any, batch_dir: Path) -> None:
@@ -1720,6 +1727,7 @@ def report_command(
         config=cfg,
         gate_config=gate_config,
         setup=_setup_args(config_path, vehicle_path),
+        on_cut=_cut_progress,
     )
     _warn_fleet(fleet, batch_dir)
     click.echo(

@@ -306,3 +306,14 @@ def test_a_batch_run_on_relative_paths_is_reported_from_anywhere_and_a_lost_cut_
     recording = str(tmp_path / "day" / "fleet" / "idle.mcap")
     assert lost.output.count(recording) == lost.output.count("cut failed")  # named once each
     assert (elsewhere / "rep2" / INDEX_NAME).exists()  # the report itself is written
+
+
+def test_report_cuts_say_whose_events_they_cut_on_a_terminal(
+    fleet: dict[str, Path], tmp_path: Path
+) -> None:
+    # each cut is a replay of its window: minutes on a fleet, and nothing was shown
+    from tests.terminal import on_terminal
+
+    code, said = on_terminal("report", str(fleet["out"]), "-o", str(tmp_path / "r"), "--cuts")
+    assert code == 0, said
+    assert b"cutting the events of idle..." in said
