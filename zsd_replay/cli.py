@@ -29,6 +29,7 @@ import click
 from zsd_replay import __version__
 from zsd_replay.errors import ConfigError, ZsdError
 from zsd_replay.formatting import (
+    counted,
     format_batch,
     format_bench,
     format_check,
@@ -897,7 +898,7 @@ def synth_set(
         specs = make(seconds=seconds, size=_size(size), seeds=chosen)
     with _frame_progress(len(specs), "simulating") as progress:
         write_benchmark_set(specs, outdir, jpeg_quality=jpeg_quality, on_clip=progress)
-    click.echo(f"{outdir}: {len(specs)} recordings")
+    click.echo(f"{outdir}: {counted(len(specs), 'recording')}")
 
 
 def _recording_paths(items: tuple[Path, ...]) -> list[Path]:
@@ -1731,7 +1732,8 @@ def report_command(
     )
     _warn_fleet(fleet, batch_dir)
     click.echo(
-        f"{len(fleet.rows)} recordings ({fleet.damaged} damaged), {len(fleet.cuts)} cuts: "
+        f"{counted(len(fleet.rows), 'recording')} ({fleet.damaged} damaged), "
+        f"{counted(len(fleet.cuts), 'cut')}: "
         f"{fleet.index}"
     )
     if fleet.cut_errors:

@@ -52,6 +52,11 @@ def format_duration(ns: int) -> str:
     return f"{ns / 1e9:.3f} s"
 
 
+def counted(n: int, word: str) -> str:
+    """``1 recording``, ``2 recordings``: ``n`` and ``word``, plural unless one."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
 def format_summary(summary: ResultSummary, *, profile: str | None = None, origin: int = 0) -> str:
     """Frames, state counts and the span table of a run; span times are after ``origin``."""
     lines = []
@@ -211,9 +216,10 @@ def format_batch(report: BatchReport) -> str:
     j = report.to_json()
     part = f" ({j['damaged']} of them in part: input damaged)" if j["damaged"] else ""
     lines.append(
-        f"{j['recordings']} recordings, {j['succeeded']} replayed{part}, {j['failed']} failed; "
-        f"{j['frames']} frames in {report.seconds:.2f} s ({report.frames_per_second:.1f} "
-        f"frames/s) on {report.workers} {report.engine.value} workers, profile {j['profile']}"
+        f"{counted(j['recordings'], 'recording')}, {j['succeeded']} replayed{part}, "
+        f"{j['failed']} failed; {j['frames']} frames in {report.seconds:.2f} s "
+        f"({report.frames_per_second:.1f} frames/s) on "
+        f"{counted(report.workers, report.engine.value + ' worker')}, profile {j['profile']}"
     )
     tables = [report.csv_path] + ([report.parquet_path] if report.parquet_path else [])
     lines.append("table: " + ", ".join(tables))

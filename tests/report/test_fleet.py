@@ -292,7 +292,9 @@ def test_a_batch_run_on_relative_paths_is_reported_from_anywhere_and_a_lost_cut_
     (tmp_path / "day" / "fleet").mkdir(parents=True)
     shutil.copy(fleet["recs"] / "idle.mcap", tmp_path / "day" / "fleet" / "idle.mcap")
     monkeypatch.chdir(tmp_path / "day")
-    assert invoke("batch", "fleet/idle.mcap", "-o", "out").exit_code == 0
+    one = invoke("batch", "fleet/idle.mcap", "-o", "out")
+    assert one.exit_code == 0
+    assert "1 recording, 1 replayed, 0 failed" in one.output and " on 1 pool worker," in one.output
     assert Path(_table(Path("out") / "batch.csv")["idle"]["path"]).is_absolute()
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
