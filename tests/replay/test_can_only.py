@@ -83,7 +83,9 @@ def test_batch_replays_it_beside_a_recording_with_a_camera(can_only: Path, tmp_p
         rows = {r["name"]: r for r in csv.DictReader(f)}
     assert rows["canonly"]["error"] == "" and rows["canonly"]["frames"] == "0"
     assert int(rows["idle_false_brake"]["frames"]) > 0
-    assert (tmp_path / "report" / "index.html").is_file()
+    index = (tmp_path / "report" / "index.html").read_text()
+    # first in the report: a stretch the camera was away is the worst case, said as such
+    assert "no camera frame in the recording (CAN only: every brake message passed)" in index
 
 
 def test_events_and_view_show_its_brakes(can_only: Path, tmp_path: Path) -> None:

@@ -161,7 +161,7 @@ def read_batch(batch_dir: Path) -> list[FleetRow]:
         damage = "" if triage.input_complete else "; ".join(triage.input_problems) or "damaged"
         if not damage and triage.frames == 0:
             # Nothing seen reads as nothing wrong (and sorts last): it is the worst case.
-            damage = "no camera frame in the recording"
+            damage = "no camera frame in the recording (CAN only: every brake message passed)"
         rows.append(FleetRow(name, path, triage, damage=damage))
     return rows
 
