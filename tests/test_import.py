@@ -12,8 +12,11 @@ from click.testing import CliRunner
 
 from tests.recording.test_recover import _rerun, rerun_env  # noqa: F401  (fixture)
 from zsd_replay.cli import main
+from zsd_replay.errors import CanError
 from zsd_replay.recording import RecordingReader, topics
 from zsd_replay.recording import messages as pb
+from zsd_replay.sources.importer import _can_envelopes
+from zsd_replay.vehicle.decode import CanDecoder
 from zsd_replay.vehicle.j1939 import (
     AEBS1_PGN,
     CCVS1_PGN,
@@ -22,6 +25,7 @@ from zsd_replay.vehicle.j1939 import (
     encode_aebs1,
     encode_ccvs1,
 )
+from zsd_replay.vehicle.sources import SkippedFrames, read_log
 
 FFMPEG = "/usr/bin/ffmpeg"
 FPS, FRAMES = 10, 12
@@ -110,6 +114,49 @@ def test_negative_offset_puts_can_before_the_video(tmp_path: Path, video: Path) 
     msgs = list(RecordingReader(out.open("rb")).messages())
     assert next(m for m in msgs if m.topic == topics.CAN_RAW).log_time == 0
     assert next(m for m in msgs if m.topic == topics.CAMERA_IMAGE).log_time == 500_000_000
+
+
+def test_a_log_out_of_time_order_keeps_every_frame_placed_from_its_earliest(
+    tmp_path: Path, video: Path
+) -> None:
+    log = tmp_path / "bus.log"
+    speeds = _write_log(log)
+    # A first line later than the rest: its frames before it were dropped (1 CAN frame).
+    late = f"({LOG_T0 + 5:.6f}) can0 {build_id(CCVS1_PGN, 0, priority=6):08X}#FF0005FFFFFFFFFF"
+    log.write_text(late + "\n" + log.read_text())
+    out = tmp_path / "rec.mcap"
+    for strict in ([], ["--strict"]):
+        args = ["import", str(video), "--can", str(log), "--can-offset", "0.25", "-o", str(out)]
+        result = CliRunner().invoke(main, [*args, *strict])
+        assert result.exit_code == 0, result.output
+        assert "22 CAN frames" in result.stdout and not result.stderr, result.output
+        msgs = list(RecordingReader(out.open("rb")).messages())
+        can_times = [m.log_time for m in msgs if m.topic == topics.CAN_RAW]
+        # The earliest frame is at --can-offset, as the first one of a log in order is.
+        assert can_times[:2] == [250_000_000, 300_000_000] and can_times[-1] == 5_250_000_000
+        got = [m.message.speed_kmh for m in msgs if m.topic == topics.VEHICLE_SPEED]
+        assert got == [*speeds, 5.0]
+
+
+def test_a_frame_before_the_earliest_one_found_is_counted_or_fails_strict(tmp_path: Path) -> None:
+    # What a log that changed between the two readings of an import gives.
+    log = tmp_path / "bus.log"
+    _write_log(log)
+    frames = read_log(log)
+    decoder = CanDecoder()
+    skipped = SkippedFrames()
+    envelopes = _can_envelopes(
+        frames, decoder, 0, [0, 0], earliest=LOG_T0 + 0.1, skipped=skipped, source=str(log)
+    )
+    raw = [e.log_time for e in envelopes if e.topic == topics.CAN_RAW]
+    assert raw[:2] == [0, 50_000_000] and len(raw) == 21 - 2
+    assert skipped.count == 2 and "frame 1: '18FEF100#" in skipped.examples[0]
+    assert "before the log's earliest frame" in skipped.examples[0]
+    strict = _can_envelopes(
+        read_log(log), decoder, 0, [0, 0], earliest=LOG_T0 + 0.1, skipped=None, source=str(log)
+    )
+    with pytest.raises(CanError, match=r"bus\.log' frame 1: .*before the log's earliest frame"):
+        list(strict)
 
 
 def test_rerun_converts_an_imported_recording_to_images(

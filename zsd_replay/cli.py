@@ -1304,7 +1304,7 @@ def import_command(
     """Turn VIDEO, a CAN log (ASC, BLF, .log, TRC, CSV, MF4) and labels into one recording.
 
     Frame times come from the video's frame rate, CAN times from the log's timestamps
-    relative to its first frame, shifted by --can-offset seconds. A ROS bag (ROS 1 .bag,
+    relative to its earliest frame, shifted by --can-offset seconds. A ROS bag (ROS 1 .bag,
     rosbag2 .mcap, .db3 or folder) is imported with its own times, its camera, its
     can_msgs/msg/Frame topics and the --topic-map's speed field.
     """

@@ -13,7 +13,7 @@ import can
 import cantools.database
 
 from zsd_replay.detector.result import MotionState
-from zsd_replay.errors import SourceError
+from zsd_replay.errors import CanError, SourceError
 from zsd_replay.recording import RecordingMetadata, RecordingWriter, topics
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording.convert import motion_state_to_proto
@@ -126,17 +126,43 @@ def can_frame_envelopes(
     return out
 
 
+def _earliest_time(path: str, *, strict: bool) -> float | None:
+    """The time (s) of the log's earliest frame, None without one: the origin of its times.
+
+    A log is not always in time order (``candump -L any`` merges interfaces, a tool
+    appends a line), so its first frame is not always its earliest. This reads the log
+    once more (a fraction of what the import costs: no decoding, no writing); its malformed
+    lines are counted by the import's own reading, and fail it here already when strict.
+    """
+    earliest: float | None = None
+    for msg in read_log(path, skipped=None if strict else SkippedFrames()):
+        stamp = float(msg.timestamp)
+        if earliest is None or stamp < earliest:
+            earliest = stamp
+    return earliest
+
+
 def _can_envelopes(
-    messages: Iterator[can.Message], decoder: CanDecoder, origin_ns: int, counts: list[int]
+    messages: Iterator[can.Message],
+    decoder: CanDecoder,
+    origin_ns: int,
+    counts: list[int],
+    *,
+    earliest: float,
+    skipped: SkippedFrames | None,
+    source: str,
 ) -> Iterator[Envelope]:
-    first: float | None = None
-    for msg in messages:
-        if first is None:
-            first = float(msg.timestamp)
+    for index, msg in enumerate(messages, start=1):
         # Logs keep microseconds at best; a float of epoch seconds holds ~0.2 us, so the
         # difference is rounded to whole microseconds rather than carrying float noise.
-        log_time = origin_ns + round((float(msg.timestamp) - first) * 1e6) * 1000
+        log_time = origin_ns + round((float(msg.timestamp) - earliest) * 1e6) * 1000
         if log_time < 0:
+            # Earlier than the earliest frame: the log changed since that was found.
+            why = f"its time {float(msg.timestamp)!r} s is before the log's earliest frame"
+            text = f"{msg.arbitration_id:X}#{bytes(msg.data).hex().upper()}"
+            if skipped is None:
+                raise CanError(f"{source!r} frame {index}: {text!r}: {why} ({earliest!r} s)")
+            skipped.add(f"frame {index}", text, f"{why} ({earliest!r} s)")
             continue
         device = device_time_ns(msg, log_time)
         envelopes = can_frame_envelopes(msg, decoder, log_time=log_time, device_time=device)
@@ -235,12 +261,12 @@ def import_recording(
     """Write ``video_path`` (and ``can_log``, ``labels``) to ``out`` as one recording.
 
     Frame ``i`` is at ``i / fps`` after the video start; a CAN frame at its log timestamp
-    minus the log's first one, plus ``can_offset_s``. The timeline starts at 0 at the
-    earlier of the two (a negative offset puts CAN before the video). Labels naming a
-    frame the video does not have are an error (``SourceError``). A malformed line or an
-    impossible frame of the CAN log is skipped and counted in ``can_skipped``; with
-    ``strict`` it is an error (``CanError``) instead. ``on_frame`` sees each frame's index
-    as it is read (a progress bar).
+    minus the log's earliest one (its first, in a log in time order), plus
+    ``can_offset_s``. The timeline starts at 0 at the earlier of the two (a negative offset
+    puts CAN before the video). Labels naming a frame the video does not have are an error
+    (``SourceError``). A malformed line or an impossible frame of the CAN log is skipped
+    and counted in ``can_skipped``; with ``strict`` it is an error (``CanError``) instead.
+    ``on_frame`` sees each frame's index as it is read (a progress bar).
     """
     if not math.isfinite(can_offset_s):
         raise SourceError(f"CAN offset {can_offset_s!r} s is not a finite number")
@@ -253,9 +279,18 @@ def import_recording(
     skipped = None
     if can_log is not None:
         skipped = None if strict else SkippedFrames()
-        # Opened here, not lazily, so a missing or unknown log fails before anything is written.
+        # Read here, not lazily, so a missing or unknown log fails before anything is written.
+        earliest = _earliest_time(can_log, strict=strict)
         log_frames = read_log(can_log, skipped=skipped)
-        can_stream = _can_envelopes(log_frames, CanDecoder(dbc), can_start, can_counts)
+        can_stream = _can_envelopes(
+            log_frames,
+            CanDecoder(dbc),
+            can_start,
+            can_counts,
+            earliest=0.0 if earliest is None else earliest,  # None: there is nothing to place
+            skipped=skipped,
+            source=can_log,
+        )
     video = VideoSource(video_path, start_time=video_start)
     metadata = RecordingMetadata(
         vehicle_id=vehicle_id,
