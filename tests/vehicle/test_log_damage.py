@@ -99,6 +99,23 @@ def test_an_impossible_frame_is_never_decoded_into_a_speed() -> None:
         assert decoder.decode(msg) == ()
 
 
+def test_a_frame_after_2261_is_skipped_not_a_traceback(tmp_path: Path, video: Path) -> None:
+    # 9.3e9 s is past what the messages' int64 nanoseconds hold (9.22e9 s): import
+    # stopped with protobuf's "ValueError: Value out of range" and a traceback.
+    log = tmp_path / "late.log"
+    _candump(log, 30, [f"(9300000000.000000) can0 {CCVS1_ID:08X}#{encode_ccvs1(5.0).hex()}"])
+    out = tmp_path / "out.mcap"
+    result = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "30 CAN frames" in result.stdout
+    assert "1 malformed lines or frames skipped; first: line 31" in result.stderr
+    assert "out of range" in result.stderr
+    args = ["import", str(video), "--can", str(log), "-o", str(out), "--strict"]
+    strict = CliRunner().invoke(main, args)
+    assert strict.exit_code == 1 and strict.output.count("\n") == 1, strict.output
+    assert strict.output.startswith("zsd-replay: error:") and "line 31" in strict.output
+
+
 @pytest.fixture(scope="module")
 def video(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("import") / "clip.mp4"

@@ -8,8 +8,8 @@ import can
 
 __all__ = ["MAX_TIMESTAMP_S", "frame_problem"]
 
-MAX_TIMESTAMP_S = 1e10
-"""Latest plausible timestamp (year 2286); uint64 nanoseconds end at 1.8e10 s."""
+MAX_TIMESTAMP_S = 9.2e9
+"""Latest plausible timestamp (year 2261): the messages' int64 nanoseconds end at 9.22e9 s."""
 
 _MAX_EXTENDED_ID = 0x1FFF_FFFF  # 29 bits
 _MAX_STANDARD_ID = 0x7FF  # 11 bits
