@@ -159,6 +159,30 @@ def test_a_frame_before_the_earliest_one_found_is_counted_or_fails_strict(tmp_pa
         list(strict)
 
 
+def test_a_cut_blf_is_warned_about_and_fails_strict(tmp_path: Path, video: Path) -> None:
+    whole = tmp_path / "whole.blf"
+    _write_log(whole)
+    log = tmp_path / "cut.blf"
+    log.write_bytes(whole.read_bytes()[:-40])  # inside its one container's data
+    out = tmp_path / "rec.mcap"
+    result = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    # Before: 'N CAN frames', exit 0 and not a word, also under --strict.
+    assert result.exit_code == 0, result.output
+    [warning] = result.stderr.splitlines()
+    assert warning.startswith(f"zsd-replay: warning: {log}: the rest is unreadable: after frame")
+    assert "breaks off inside the container" in warning
+    assert "of the 21 objects its header counts" in warning
+    strict = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o",
+                                       str(tmp_path / "strict.mcap"), "--strict"])  # fmt: skip
+    assert strict.exit_code == 1 and strict.output.count("\n") == 1, strict.output
+    assert "breaks off inside the container" in strict.output
+    assert not (tmp_path / "strict.mcap").exists()
+    log.write_bytes(b"")
+    empty = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    assert empty.exit_code == 1 and empty.output.count("\n") == 1, empty.output
+    assert empty.output.endswith("(Vector BLF): the file is empty\n")
+
+
 def test_rerun_converts_an_imported_recording_to_images(
     tmp_path: Path,
     video: Path,

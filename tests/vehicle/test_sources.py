@@ -6,7 +6,13 @@ import pytest
 from zsd_replay.errors import CanError
 from zsd_replay.vehicle.j1939 import CCVS1_PGN, build_id, encode_ccvs1
 from zsd_replay.vehicle.obd2 import build_speed_request
-from zsd_replay.vehicle.sources import LOG_FORMATS, CanFrameSource, open_bus, read_log
+from zsd_replay.vehicle.sources import (
+    LOG_FORMATS,
+    CanFrameSource,
+    SkippedFrames,
+    open_bus,
+    read_log,
+)
 
 T0 = 1_700_000_000.0
 
@@ -88,19 +94,70 @@ def test_file_that_is_not_blf_is_a_can_error(tmp_path: Path) -> None:
         read_log(path)
 
 
-def test_truncated_blf_is_a_can_error_or_a_prefix(tmp_path: Path) -> None:
-    good = tmp_path / "good.blf"
-    with can.Logger(good) as writer:
-        for msg in sample_frames():
-            writer.on_message_received(msg)
-    truncated = tmp_path / "truncated.blf"
-    truncated.write_bytes(good.read_bytes()[:-40])
-    try:
-        frames = list(read_log(truncated))
-    except CanError as err:
-        assert "truncated.blf" in str(err)
-    else:
-        assert len(frames) < len(sample_frames())
+def _blf(path: Path, frames: int, **options: int) -> list[int]:
+    """Write ``frames`` CCVS1 frames to a BLF; the byte offsets where its containers end."""
+    with can.BLFWriter(path, **options) as writer:
+        for k in range(frames):
+            writer.on_message_received(
+                can.Message(
+                    timestamp=T0 + k * 0.1,
+                    arbitration_id=build_id(CCVS1_PGN, 0x00),
+                    data=encode_ccvs1(k * 0.5),
+                )
+            )
+    data, ends, offset = path.read_bytes(), [], 144
+    while offset < len(data):
+        size = int.from_bytes(data[offset + 8 : offset + 12], "little")
+        offset += size + size % 4
+        ends.append(offset)
+    return ends
+
+
+# Where a cut BLF ends: inside its one container's compressed data (python-can reads what
+# decompresses and stops in silence), inside a container's headers, and between containers
+# of a file whose header says how long it is.
+@pytest.mark.parametrize(
+    ("cut", "needle"),
+    [
+        (300, "inside the container at byte 144 (156 of its"),
+        (150, "inside the header of the object at byte 144"),
+        (168, "inside the container at byte 144 (24 of its"),
+        ("boundary", "at byte"),
+    ],
+)
+def test_a_cut_blf_is_said_and_an_error_when_strict(
+    tmp_path: Path, cut: int | str, needle: str
+) -> None:
+    whole = tmp_path / "whole.blf"
+    ends = _blf(whole, 40, max_container_size=256) if cut == "boundary" else _blf(whole, 40)
+    assert len(list(read_log(whole))) == 40
+    size = ends[1] if isinstance(cut, str) else cut
+    torn = tmp_path / "torn.blf"
+    torn.write_bytes(whole.read_bytes()[:size])
+    skipped = SkippedFrames()
+    frames = list(read_log(torn, skipped=skipped))
+    assert len(frames) < 40 and skipped.count == 0
+    assert skipped.rest_unreadable.startswith(f"after frame {len(frames)}: ")
+    assert needle in skipped.rest_unreadable
+    assert f"{len(frames)} frames read of the 40 objects its header counts" in (
+        skipped.rest_unreadable
+    )
+    assert skipped.summary().startswith("the rest is unreadable: after frame")
+    with pytest.raises(CanError, match=r"torn\.blf.*after frame") as info:
+        list(read_log(torn))
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("size", [0, 5, 100])
+def test_an_empty_or_headless_blf_is_one_clear_can_error(tmp_path: Path, size: int) -> None:
+    whole = tmp_path / "whole.blf"
+    _blf(whole, 3)
+    path = tmp_path / "short.blf"
+    path.write_bytes(whole.read_bytes()[:size])
+    why = "the file is empty" if size == 0 else rf"its header is cut short \({size} of its 144"
+    with pytest.raises(CanError, match=rf"'.*short\.blf' \(Vector BLF\): {why}") as info:
+        read_log(path)  # at once, as for a missing file
+    assert "\n" not in str(info.value)
 
 
 def test_open_virtual_bus_is_a_frame_source() -> None:

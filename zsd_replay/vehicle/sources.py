@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, TextIO, runtime_checkable
 
 import can
-from can.io.blf import BLFParseError
+from can.io.blf import FILE_HEADER_STRUCT, BLFParseError
 
 from zsd_replay.errors import CanError, CanUnavailableError
 from zsd_replay.vehicle.frame_check import frame_problem
@@ -60,6 +60,7 @@ _READ_ERRORS = (
     TypeError,
     OverflowError,
 )
+_BINARY = frozenset({".blf", ".mf4"})
 _TEXT_READERS: dict[str, Any] = {
     ".asc": can.ASCReader,
     ".log": can.CanutilsLogReader,
@@ -143,6 +144,8 @@ class SkippedFrames:
     def summary(self) -> str:
         """One line: how many were skipped, and the first ones."""
         parts = [f"{self.count} malformed lines or frames skipped"]
+        if self.rest_unreadable and not self.count:
+            parts = []
         if self.examples:
             parts.append("first: " + "; ".join(self.examples))
         if self.rest_unreadable:
@@ -190,24 +193,90 @@ def read_log(
     """Open a CAN log (ASC, BLF, candump .log, TRC, CSV, MDF4) and iterate over its frames.
 
     A malformed line, a frame that cannot be real (NaN or huge timestamp, an id over 29 bits,
-    a classic frame of more than 8 bytes) or a BLF that breaks off raises ``CanError`` naming
-    the path and the line, unless ``skipped`` is given: then it is counted there and the
-    reading goes on with the next line. The file is opened before this returns, so a missing
-    file fails here.
+    a classic frame of more than 8 bytes) or a binary log that breaks off (a BLF cut inside
+    a container, or shorter than its header says) raises ``CanError`` naming the path and
+    the line, unless ``skipped`` is given: then it is counted there and the reading goes on
+    with the next line (``rest_unreadable`` for a binary log that breaks off). The file is
+    opened before this returns, so a missing file, or an empty or unreadable header of a
+    binary log, fails here.
     """
     name = os.fspath(path)
     suffix = pathlib.PurePath(name).suffix.lower()
     if suffix not in LOG_FORMATS:
         raise CanError(f"unsupported CAN log format {name!r}; accepted: {_formats()}")
+    if suffix in _BINARY and os.path.isfile(name) and os.path.getsize(name) == 0:
+        # What a logger that stopped before its header leaves: no log of this format at all.
+        raise CanError(f"cannot read CAN log {name!r} ({LOG_FORMATS[suffix]}): the file is empty")
     if suffix == ".mf4":
         return _iterate_binary(_open_mdf(name), name, suffix, skipped)
     try:
         if suffix == ".blf":
-            return _iterate_binary(can.LogReader(name), name, suffix, skipped)
+            return _iterate_binary(_open_blf(name), name, suffix, skipped)
         stream = open(name, encoding="utf-8", errors="replace", newline=None)  # noqa: SIM115
     except _READ_ERRORS as err:
         raise CanError(f"cannot read CAN log {name!r} ({LOG_FORMATS[suffix]}): {err}") from err
     return _iterate_text(stream, name, suffix, skipped)
+
+
+_BLF_HEADER = struct.Struct("<4sL")  # signature "LOGG", header size
+_BLF_HEADER_SIZE = 144  # what Vector and python-can write
+_BLF_OBJECT = struct.Struct("<4sHHLL")  # signature "LOBJ", header size, version, size, type
+
+
+def _open_blf(name: str) -> Any:
+    with open(name, "rb") as stream:
+        head = stream.read(_BLF_HEADER.size)
+        size = os.fstat(stream.fileno()).st_size
+    if not b"LOGG".startswith(head[:4]):
+        raise CanError(
+            f"cannot read CAN log {name!r} (Vector BLF): not a BLF (it does not begin with 'LOGG')"
+        )
+    declared = _BLF_HEADER.unpack(head)[1] if len(head) == _BLF_HEADER.size else _BLF_HEADER_SIZE
+    if size < max(declared, FILE_HEADER_STRUCT.size):
+        raise CanError(
+            f"cannot read CAN log {name!r} (Vector BLF): its header is cut short "
+            f"({size} of its {declared} bytes)"
+        )
+    return can.LogReader(name)
+
+
+def _blf_tear(name: str, reader: Any, frames: int) -> str:
+    """How the BLF at ``name`` breaks off, "" if it does not; python-can reads it in silence.
+
+    Its reader decompresses what there is of a cut container and stops at the end of the
+    file, so the container objects are walked here (their headers only): the last one must
+    end within the file, and the file must be as long as its header says, if it says.
+    """
+    with open(name, "rb") as stream:
+        _, header_size = _BLF_HEADER.unpack(stream.read(_BLF_HEADER.size))
+        size = os.fstat(stream.fileno()).st_size
+        offset = header_size
+        while offset < size:
+            stream.seek(offset)
+            head = stream.read(_BLF_OBJECT.size)
+            if len(head) < _BLF_OBJECT.size:
+                where = f"inside the header of the object at byte {offset}"
+                break
+            signature, _, _, obj_size, _ = _BLF_OBJECT.unpack(head)
+            if signature != b"LOBJ" or obj_size < _BLF_OBJECT.size:
+                return ""  # not a tear: python-can raises on it, or has read past it
+            if offset + obj_size > size:
+                where = (
+                    f"inside the container at byte {offset} ({size - offset} of its "
+                    f"{obj_size} bytes)"
+                )
+                break
+            offset += obj_size + obj_size % 4  # the padding python-can reads, as written
+        else:
+            declared = int(getattr(reader, "file_size", 0) or 0)
+            if declared <= size:
+                return ""
+            where = f"at byte {size}, where its header says {declared}"
+    counted = int(getattr(reader, "object_count", 0) or 0)
+    read = f"{frames} frames read" + (
+        f" of the {counted} objects its header counts" if counted else ""
+    )
+    return f"the file breaks off {where}: {read}"
 
 
 def _quiet_asammdf(unraisable: Any) -> None:
@@ -402,6 +471,8 @@ def _iterate_binary(
     reader: Any, name: str, suffix: str, skipped: SkippedFrames | None
 ) -> Iterator[can.Message]:
     index = 0
+    cause: Exception | None = None
+    broken = ""
     with reader, _ReaderWarnings(("can.io.blf",)) as warned:
         try:
             for msg in reader:
@@ -418,10 +489,16 @@ def _iterate_binary(
                 _reject(skipped, name, suffix, f"after frame {index}", "", why)
         except _READ_ERRORS as err:
             # Anything else is a bug and should keep its traceback.
-            detail = f"{type(err).__name__}: {err}"
-            if skipped is None:
-                raise CanError(
-                    f"corrupt CAN log {name!r} ({LOG_FORMATS[suffix]}) after frame {index}: "
-                    f"{detail}"
-                ) from err
-            skipped.rest_unreadable = f"after frame {index}: {detail}"
+            cause = err
+            broken = f"{type(err).__name__}: {err}"
+        # A cut in an object's headers fails in python-can ("error: unpack requires..."),
+        # one in a container's data does not: both are said as the cut they are.
+        if suffix == ".blf" and (cause is None or isinstance(cause, struct.error)):
+            broken = _blf_tear(name, reader, index) or broken
+    if not broken:
+        return
+    if skipped is None:
+        raise CanError(
+            f"corrupt CAN log {name!r} ({LOG_FORMATS[suffix]}) after frame {index}: {broken}"
+        ) from cause
+    skipped.rest_unreadable = f"after frame {index}: {broken}"
