@@ -150,7 +150,7 @@ def test_a_frame_before_the_earliest_one_found_is_counted_or_fails_strict(tmp_pa
     )
     raw = [e.log_time for e in envelopes if e.topic == topics.CAN_RAW]
     assert raw[:2] == [0, 50_000_000] and len(raw) == 21 - 2
-    assert skipped.count == 2 and "frame 1: '18FEF100#" in skipped.examples[0]
+    assert skipped.count == 2 and "frame 1: '(1700000000.000000) 18FEF100#" in skipped.examples[0]
     assert "before the log's earliest frame" in skipped.examples[0]
     strict = _can_envelopes(
         read_log(log), decoder, 0, [0, 0], earliest=LOG_T0 + 0.1, skipped=None, source=str(log)

@@ -78,6 +78,55 @@ def test_decodes_obd_answer_and_ignores_the_rest() -> None:
     assert decoder.decode(error_frame) == ()
 
 
+J1939_IDS = {
+    "CCVS1": build_id(CCVS1_PGN, 0x00),
+    "AEBS1": build_id(AEBS1_PGN, 0x2A, priority=3),
+    "XBR": build_id(XBR_PGN, 0x2A, priority=3, destination_address=0x0B),
+}
+J1939_PAYLOADS = {
+    "CCVS1": encode_ccvs1(4.5),
+    "AEBS1": encode_aebs1(AebsState(7, 3)),
+    "XBR": encode_xbr(-5.0, can_id=J1939_IDS["XBR"]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(J1939_IDS))
+@pytest.mark.parametrize("length", [0, 1, 3, 6, 7, 12, 64])
+def test_a_j1939_frame_not_of_its_pgns_length_is_not_decoded(name: str, length: int) -> None:
+    # A torn candump line (18FEF100#FF8004FFFFFF, 6 bytes) was decoded into 4.5 km/h.
+    can_id, whole = J1939_IDS[name], J1939_PAYLOADS[name]
+    decoder = CanDecoder()
+    assert len(decoder.decode(ext(can_id, whole))) == 1  # the whole frame decodes
+    assert decoder.length_problem(ext(can_id, whole)) is None
+    data = (whole * 8)[:length]
+    msg = can.Message(arbitration_id=can_id, data=data, is_fd=length > 8)
+    assert decoder.decode(msg) == ()
+    assert decoder.length_problem(msg) == (
+        f"J1939 {name} frame {can_id:#x} has {length} data bytes, not 8"
+    )
+
+
+def test_an_obd_answer_cut_short_is_not_decoded_a_whole_unpadded_one_is() -> None:
+    decoder = CanDecoder()
+    cases = {
+        b"\x03\x41\x0d\x2a\x55\x55\x55\x55": 42.0,  # padded to 8, as ISO 15765-4 says
+        b"\x03\x41\x0d\x2a": 42.0,  # unpadded: all its ISO-TP length holds
+        b"\x06\x41\x0d\x2a\x0c\x1a\xf8": 42.0,  # two PIDs in one answer
+        b"\x06\x41\x0d\x2a": None,  # says 6 bytes follow, holds 3: torn
+        b"\x03\x41\x0d": None,  # no speed byte
+    }
+    for data, speed in cases.items():
+        msg = can.Message(arbitration_id=0x7E8, is_extended_id=False, data=data)
+        if speed is None:
+            assert decoder.decode(msg) == (), data
+            assert "fewer than the" in (decoder.length_problem(msg) or ""), data
+        else:
+            assert decoder.decode(msg) == (ObdSpeed(speed, 0x7E8),), data
+            assert decoder.length_problem(msg) is None, data
+    # Other frames on an answer id are not speed answers, whatever their length.
+    assert decoder.length_problem(can.Message(arbitration_id=0x7E8, data=b"\x03\x41")) is None
+
+
 def test_dbc_signals_beside_builtin_decoding(dbc_path: Path) -> None:
     decoder = CanDecoder(load_dbc(dbc_path))
     records = decoder.decode(ext(0x18FEF100, encode_ccvs1(26.5)))

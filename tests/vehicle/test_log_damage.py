@@ -116,6 +116,29 @@ def test_a_frame_after_2261_is_skipped_not_a_traceback(tmp_path: Path, video: Pa
     assert strict.output.startswith("zsd-replay: error:") and "line 31" in strict.output
 
 
+def test_a_torn_j1939_line_is_kept_raw_counted_and_never_a_speed(
+    tmp_path: Path, video: Path
+) -> None:
+    log = tmp_path / "torn.log"
+    # The last line of a candump cut mid-write: a CCVS1 of 6 bytes, bytes 2-3 reading 4.5 km/h.
+    _candump(log, 30, [f"(1700000001.000000) can0 {CCVS1_ID:08X}#FF8004FFFFFF"])
+    out = tmp_path / "out.mcap"
+    result = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "31 CAN frames, 30 vehicle messages" in result.stdout
+    assert "1 malformed lines or frames skipped; first: frame 31:" in result.stderr
+    assert "J1939 CCVS1 frame 0x18fef100 has 6 data bytes, not 8: recorded raw" in result.stderr
+    reader = RecordingReader(out.open("rb"))
+    raw = [m.message for m in reader.messages([topics.CAN_RAW])]
+    assert len(raw) == 31 and bytes(raw[-1].data) == bytes.fromhex("FF8004FFFFFF")
+    speeds = {m.message.speed_kmh for m in reader.messages([topics.VEHICLE_SPEED])}
+    assert speeds == {10.0}  # before: 4.5 km/h too
+    args = ["import", str(video), "--can", str(log), "-o", str(out), "--strict"]
+    strict = CliRunner().invoke(main, args)
+    assert strict.exit_code == 1 and strict.output.count("\n") == 1, strict.output
+    assert "frame 31" in strict.output and "has 6 data bytes, not 8" in strict.output
+
+
 @pytest.fixture(scope="module")
 def video(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("import") / "clip.mp4"

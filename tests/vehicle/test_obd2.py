@@ -80,6 +80,7 @@ def test_response_id_11_bit() -> None:
         frame(0x7E8, b"\x03\x7f\x01\x12\x55\x55\x55\x55"),  # negative response
         frame(0x7E8, b"\x03\x41\x0d"),  # truncated: no speed byte
         frame(0x7E8, b"\x02\x41\x0d\x1a"),  # length says the speed byte is not there
+        frame(0x7E8, b"\x07\x41\x0d\x1a"),  # length says 7 bytes follow, 3 do: torn
         frame(0x7E8, b"\x10\x14\x41\x0d\x1a\x00\x00\x00"),  # ISO-TP first frame
         frame(0x7F0, b"\x03\x41\x0d\x1a\x55\x55\x55\x55"),  # not a response id
         frame(0x7DF, b"\x03\x41\x0d\x1a\x55\x55\x55\x55"),  # the request id

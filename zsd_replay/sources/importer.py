@@ -152,18 +152,26 @@ def _can_envelopes(
     skipped: SkippedFrames | None,
     source: str,
 ) -> Iterator[Envelope]:
+    def refuse(index: int, msg: can.Message, why: str, *, kept: str = "") -> None:
+        data = bytes(msg.data).hex().upper()
+        text = f"({float(msg.timestamp):.6f}) {msg.arbitration_id:X}#{data}"
+        if skipped is None:
+            raise CanError(f"{source!r} frame {index}: {text!r}: {why}")
+        skipped.add(f"frame {index}", text, why + kept)
+
     for index, msg in enumerate(messages, start=1):
         # Logs keep microseconds at best; a float of epoch seconds holds ~0.2 us, so the
         # difference is rounded to whole microseconds rather than carrying float noise.
         log_time = origin_ns + round((float(msg.timestamp) - earliest) * 1e6) * 1000
         if log_time < 0:
             # Earlier than the earliest frame: the log changed since that was found.
-            why = f"its time {float(msg.timestamp)!r} s is before the log's earliest frame"
-            text = f"{msg.arbitration_id:X}#{bytes(msg.data).hex().upper()}"
-            if skipped is None:
-                raise CanError(f"{source!r} frame {index}: {text!r}: {why} ({earliest!r} s)")
-            skipped.add(f"frame {index}", text, f"{why} ({earliest!r} s)")
+            refuse(index, msg, f"it is before the log's earliest frame ({earliest!r} s)")
             continue
+        problem = decoder.length_problem(msg)
+        if problem is not None:
+            # A torn line of a known message, most often: kept raw as it came, and counted,
+            # for the decoder made no signal of it.
+            refuse(index, msg, problem, kept=": recorded raw, not decoded")
         device = device_time_ns(msg, log_time)
         envelopes = can_frame_envelopes(msg, decoder, log_time=log_time, device_time=device)
         counts[0] += 1

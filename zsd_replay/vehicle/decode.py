@@ -19,6 +19,7 @@ from zsd_replay.vehicle.frame_check import frame_problem
 from zsd_replay.vehicle.j1939 import (
     AEBS1_PGN,
     CCVS1_PGN,
+    PGN_LENGTHS,
     XBR_PGN,
     AebsState,
     WheelSpeed,
@@ -28,7 +29,11 @@ from zsd_replay.vehicle.j1939 import (
     decode_xbr,
     parse_id,
 )
-from zsd_replay.vehicle.obd2 import ObdSpeed, parse_speed_response
+from zsd_replay.vehicle.obd2 import (
+    ObdSpeed,
+    parse_speed_response,
+    speed_response_length_problem,
+)
 
 __all__ = ["CanDecoder", "DbcSignals", "VehicleRecord", "load_dbc"]
 
@@ -148,6 +153,25 @@ class CanDecoder:
         return tuple(records)
 
     __call__ = decode
+
+    def length_problem(self, msg: can.Message) -> str | None:
+        """Why ``msg``, a frame of a layout decoded here, has a length it cannot have, or None.
+
+        A CCVS1, AEBS1 or XBR frame that is not 8 bytes, an OBD-II speed answer shorter than
+        its ISO-TP length: such a frame is not decoded (the raw frame is still a frame).
+        """
+        if msg.is_error_frame or msg.is_remote_frame:
+            return None
+        if msg.is_extended_id and 0 <= msg.arbitration_id < 1 << 29:
+            pgn = parse_id(msg.arbitration_id).pgn
+            if pgn in PGN_LENGTHS:
+                name, length = PGN_LENGTHS[pgn]
+                if len(msg.data) != length:
+                    return (
+                        f"J1939 {name} frame {msg.arbitration_id:#x} has {len(msg.data)} "
+                        f"data bytes, not {length}"
+                    )
+        return speed_response_length_problem(msg)
 
     def _decode_dbc(self, msg: can.Message, data: bytes) -> DbcSignals | None:
         if self._dbc is None:

@@ -13,6 +13,7 @@ __all__ = [
     "AEBS1_PGN",
     "CCVS1_PGN",
     "GLOBAL_ADDRESS",
+    "PGN_LENGTHS",
     "SPEED_MAX_KMH",
     "SPEED_SCALE",
     "XBR_ACCEL_MAX_MPS2",
@@ -42,6 +43,17 @@ AEBS1_PGN = 0xF02F  # 61487, Advanced Emergency Braking System 1
 XBR_PGN = 0x0400  # 1024, External Brake Request (PDU1: addressed to the brake controller)
 
 GLOBAL_ADDRESS = 0xFF
+
+PGN_LENGTHS: dict[int, tuple[str, int]] = {
+    CCVS1_PGN: ("CCVS1", 8),
+    AEBS1_PGN: ("AEBS1", 8),
+    XBR_PGN: ("XBR", 8),
+}
+"""Name and data length (J1939-71) of each parameter group decoded here.
+
+A frame of another length is no such message (a torn log line, another network's use of
+the identifier): it is not decoded, whatever its first bytes say.
+"""
 
 _PDU2_MIN_PF = 240
 # J1939-71 ranges of a 2-byte parameter: 0x0000-0xFAFF data, 0xFB00-0xFDFF reserved,
@@ -130,8 +142,8 @@ class WheelSpeed:
 
 
 def decode_ccvs1(data: bytes | bytearray, source_address: int) -> WheelSpeed | None:
-    """Decode SPN 84 from a CCVS1 payload; None if the payload is too short to hold it."""
-    if len(data) < 3:
+    """Decode SPN 84 from a CCVS1 payload; None unless it is CCVS1's 8 bytes."""
+    if len(data) != PGN_LENGTHS[CCVS1_PGN][1]:
         return None
     raw = int.from_bytes(data[1:3], "little")
     if raw > _U16_MAX_VALID:
@@ -201,8 +213,8 @@ class AebsState:
 
 
 def decode_aebs1(data: bytes | bytearray) -> AebsState | None:
-    """Decode byte 1 of an AEBS1 payload; None if the payload is empty."""
-    if len(data) < 1:
+    """Decode byte 1 of an AEBS1 payload; None unless it is AEBS1's 8 bytes."""
+    if len(data) != PGN_LENGTHS[AEBS1_PGN][1]:
         return None
     return AebsState(system_state=data[0] & 0x0F, warning_level=data[0] >> 4)
 
@@ -247,8 +259,8 @@ def xbr_checksum(data: bytes | bytearray, counter: int, can_id: int) -> int:
 
 
 def decode_xbr(data: bytes | bytearray, can_id: int) -> XbrRequest | None:
-    """Decode an XBR payload sent with identifier ``can_id``; None if shorter than 8 bytes."""
-    if len(data) < 8:
+    """Decode an XBR payload sent with identifier ``can_id``; None unless it is XBR's 8 bytes."""
+    if len(data) != PGN_LENGTHS[XBR_PGN][1]:
         return None
     raw_accel = int.from_bytes(data[0:2], "little")
     accel = raw_accel / XBR_SCALE + XBR_OFFSET if raw_accel <= _U16_MAX_VALID else None

@@ -20,6 +20,7 @@ __all__ = [
     "is_speed_request",
     "parse_speed_response",
     "response_id_for",
+    "speed_response_length_problem",
 ]
 
 FUNCTIONAL_REQUEST_ID = 0x7DF  # 11-bit functional (broadcast) request
@@ -102,14 +103,45 @@ def _is_response_id(msg: can.Message) -> bool:
     return msg.arbitration_id in _RESPONSE_IDS
 
 
-def parse_speed_response(msg: can.Message) -> ObdSpeed | None:
-    """Decode a PID 0x0D answer; None for any other frame (other PID, mode, id, negative)."""
+def _is_speed_answer(msg: can.Message) -> bool:
+    """A single frame on an answer id that begins as a PID 0x0D answer, whatever its length."""
     if msg.is_error_frame or msg.is_remote_frame or not _is_response_id(msg):
+        return False
+    data = msg.data
+    return (
+        len(data) >= 3
+        and data[0] >> 4 == 0
+        and data[1] == _POSITIVE_RESPONSE
+        and data[2] == PID_VEHICLE_SPEED
+    )
+
+
+def speed_response_length_problem(msg: can.Message) -> str | None:
+    """Why a PID 0x0D answer is cut short (fewer bytes than its ISO-TP length), else None.
+
+    An answer holds at least the length its first byte declares; padding to 8 is usual but
+    not required, so a shorter frame that holds it all is whole.
+    """
+    if not _is_speed_answer(msg):
+        return None
+    declared = 1 + (msg.data[0] & 0x0F)
+    if len(msg.data) < max(declared, 4):
+        return (
+            f"OBD-II speed answer {msg.arbitration_id:#x} has {len(msg.data)} data bytes, "
+            f"fewer than the {max(declared, 4)} of its ISO-TP length"
+        )
+    return None
+
+
+def parse_speed_response(msg: can.Message) -> ObdSpeed | None:
+    """Decode a PID 0x0D answer; None for any other frame (other PID, mode, id, negative).
+
+    None too for an answer cut short (:func:`speed_response_length_problem`).
+    """
+    if not _is_speed_answer(msg) or speed_response_length_problem(msg) is not None:
         return None
     data = msg.data
-    if len(data) < 4 or data[0] >> 4 != 0 or (data[0] & 0x0F) < 3:
-        return None
-    if data[1] != _POSITIVE_RESPONSE or data[2] != PID_VEHICLE_SPEED:
+    if (data[0] & 0x0F) < 3:  # the length says the speed byte is not there
         return None
     return ObdSpeed(speed_kmh=float(data[3]), ecu_id=msg.arbitration_id)
 
