@@ -207,6 +207,11 @@ BAD_LABELS = {
     "missing_column": ("frame,speed_kmh\n0,3\n", "'state'"),
     "bad_frame": ("frame,state\nx,static\n", "'x'"),
     "beyond_the_video": ("frame,state\n99,static\n", "frame 99"),
+    # Accepted in silence before: the later 'frame' won, 0 labels, the extra cell ignored.
+    "column_twice": ("frame,state,frame\n0,static,5\n", ":1: labels CSV has column 'frame' twice"),
+    "no_row": ("frame,state,speed_kmh\n\n", "a header but no label"),
+    "extra_cell": ("frame,state\n0,moving\n1,moving,extra\n", ":3: 3 cells, but the header"),
+    "empty": ("", "labels CSV is empty"),
 }
 
 
@@ -223,6 +228,25 @@ def test_bad_labels_fail_in_one_line(tmp_path: Path, video: Path, case: str) -> 
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], result.output
     assert not out.exists()
+
+
+def test_labels_of_excel_csv_utf8_with_a_byte_order_mark_are_read(
+    tmp_path: Path, video: Path
+) -> None:
+    labels = tmp_path / "labels.csv"
+    # Excel's "CSV UTF-8"; a trailing comma is an empty cell, no extra one.
+    labels.write_bytes(b"\xef\xbb\xbfframe,state\r\n0,moving\r\n4,static,\r\n")
+    out = tmp_path / "rec.mcap"
+    args = ["import", str(video), "--labels", str(labels), "-o", str(out)]
+    result = CliRunner().invoke(main, args)
+    # Before: "lacks column(s) ['frame'] (has ['\ufeffframe', 'state'])".
+    assert result.exit_code == 0, result.output
+    assert "2 labels" in result.stdout
+    gt = list(RecordingReader(out.open("rb")).messages([topics.GROUND_TRUTH_LABEL]))
+    assert [(m.message.frame, m.message.state) for m in gt] == [
+        (0, pb.MotionState.MOTION_STATE_MOVING),
+        (4, pb.MotionState.MOTION_STATE_STATIC),
+    ]
 
 
 def test_bad_inputs_fail_in_one_line(tmp_path: Path, video: Path) -> None:

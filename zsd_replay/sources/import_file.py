@@ -58,7 +58,8 @@ def import_file(
     parsed = None
     if labels is not None:
         try:
-            with labels.open(encoding="utf-8", newline="") as stream:
+            # utf-8-sig: Excel's "CSV UTF-8" begins with a byte-order mark.
+            with labels.open(encoding="utf-8-sig", newline="") as stream:
                 parsed = read_label_csv(stream, source=str(labels))
         except (OSError, UnicodeDecodeError) as err:
             raise SourceError(f"{labels}: cannot read labels: {err}") from err

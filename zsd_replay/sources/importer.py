@@ -68,20 +68,34 @@ def read_label_csv(stream: TextIO, *, source: str = "<labels>") -> dict[int, Csv
     """Parse a labels CSV with columns ``frame,state`` and optionally ``speed_kmh``.
 
     ``state`` is one of static, vibration, moving, unknown. Raises ``SourceError`` naming
-    ``source``, the line and the value on a missing column or a bad value.
+    ``source``, the line and the value on a missing or twice-named column, a row with more
+    cells than the header, a bad value, or a file with no label at all.
     """
     reader = csv.DictReader(stream)
-    columns = [c.strip() for c in reader.fieldnames or []]
+    if reader.fieldnames is None:
+        raise SourceError(f"{source}: labels CSV is empty (needs a header frame,state)")
+    columns = [c.strip() for c in reader.fieldnames]
     missing = [c for c in ("frame", "state") if c not in columns]
     if missing:
         raise SourceError(
             f"{source}: labels CSV lacks column(s) {missing!r} (has {columns!r}; "
             f"needs frame,state and optionally speed_kmh)"
         )
+    twice = next((c for i, c in enumerate(columns) if c and c in columns[:i]), None)
+    if twice is not None:
+        # csv.DictReader keeps the last of the two: which one was meant is unknowable.
+        raise SourceError(f"{source}:1: labels CSV has column {twice!r} twice")
     allowed = [s.value for s in MotionState]
     labels: dict[int, CsvLabel] = {}
     for row in reader:
         line = reader.line_num
+        rest = row.get(None) or []  # the cells beyond the header's columns
+        extra = [cell for cell in rest if cell.strip()]
+        if extra:  # an empty one is a trailing comma, no value that could be meant
+            raise SourceError(
+                f"{source}:{line}: {len(columns) + len(rest)} cells, but the header names "
+                f"{len(columns)} columns (the first beyond them: {extra[0]!r})"
+            )
         cells = {k.strip(): (v or "").strip() for k, v in row.items() if k is not None}
         try:
             frame = int(cells["frame"])
@@ -109,6 +123,8 @@ def read_label_csv(stream: TextIO, *, source: str = "<labels>") -> dict[int, Csv
         if frame in labels:
             raise SourceError(f"{source}:{line}: frame {frame} is labelled twice")
         labels[frame] = CsvLabel(frame, state, speed)
+    if not labels:
+        raise SourceError(f"{source}: labels CSV has a header but no label (no row after it)")
     return labels
 
 
