@@ -88,6 +88,51 @@ def test_a_malformed_asc_line_keeps_the_header_and_every_other_frame(tmp_path: P
     assert set(spacing) == {0.01}
 
 
+@pytest.mark.parametrize("suffix", [".asc", ".log", ".trc", ".csv"])
+def test_an_empty_text_log_has_no_frame_and_no_malformed_line(tmp_path: Path, suffix: str) -> None:
+    # An empty TRC was "1 malformed lines ...: line 0: ''", an empty .log or .asc nothing.
+    path = tmp_path / f"empty{suffix}"
+    path.write_text("")
+    skipped = SkippedFrames()
+    assert list(read_log(path, skipped=skipped)) == []
+    assert (skipped.count, skipped.examples, skipped.rest_unreadable) == (0, [], "")
+    assert list(read_log(path)) == []  # and no CanError when strict
+
+
+def test_a_blank_line_after_a_trc_header_is_no_malformed_line(tmp_path: Path) -> None:
+    path = tmp_path / "bus.trc"
+    with can.Logger(str(path)) as log:
+        for k in range(5):
+            log.on_message_received(
+                can.Message(timestamp=T0 + k * 0.01, arbitration_id=CCVS1_ID, data=bytes(8))
+            )
+    lines = path.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if not line.startswith(";"))
+    path.write_text("\n".join([*lines[:first], "", *lines[first:], "", ""]) + "\n")
+    skipped = SkippedFrames()
+    assert len(list(read_log(path, skipped=skipped))) == 5
+    assert skipped.count == 0, skipped.summary()
+    assert len(list(read_log(path))) == 5
+    # A line that is not a frame is still one.
+    path.write_text("\n".join([*lines[:first], "garbage", *lines[first:]]) + "\n")
+    skipped = SkippedFrames()
+    assert len(list(read_log(path, skipped=skipped))) == 5 and skipped.count == 1
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".log", ".trc", ".csv"])
+def test_import_of_an_empty_text_log_only_says_it_has_no_frame(
+    tmp_path: Path, video: Path, suffix: str
+) -> None:
+    log = tmp_path / f"empty{suffix}"
+    log.write_text("")
+    for strict in ([], ["--strict"]):
+        args = ["import", str(video), "--can", str(log), "-o", str(tmp_path / "o.mcap")]
+        result = CliRunner().invoke(main, [*args, *strict])
+        assert result.exit_code == 0, result.output
+        [warning] = result.stderr.splitlines()
+        assert "not one CAN frame could be read" in warning, result.stderr
+
+
 def test_an_impossible_frame_is_never_decoded_into_a_speed() -> None:
     decoder = CanDecoder()
     good = can.Message(arbitration_id=CCVS1_ID, data=encode_ccvs1(25.0))

@@ -424,6 +424,11 @@ class _ReaderWarnings(logging.Handler):
         """Keep the warning with the line the reader was on."""
         lines = self.lines
         text = lines.last if lines is not None else ""
+        if record.name == "can.io.trc" and not text.strip():
+            # TRC parses the line that ended its header as a frame, even when it is blank
+            # (a blank line after the header; "" for an empty file) and says it failed;
+            # blank lines anywhere else it skips. Neither is a malformed line.
+            return
         # TRC drops the line it warns about; ASC warns about the frame it is building.
         this_frame = record.name == "can.io.asc"
         self._pending.append((str(lines.from_file if lines else 0), text, record.getMessage(),
