@@ -97,6 +97,8 @@ def test_a_time_out_of_range_is_one_line(sample: Path, value: str) -> None:
         ["eval", "recordings", "--vehicle-for", "roof=x.toml"],
         ["bench-recorder", "--fps", "nan"],
         ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "1e12"],
+        ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "0.5"],  # no --can: taken, unused
+        ["import", "v.mp4", "-o", "x.mcap", "--can-offset", "0"],
         ["no-such-command"],
         ["synth"],  # a missing choice: Click lists the choices over several lines
     ],

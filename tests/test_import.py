@@ -183,6 +183,17 @@ def test_a_cut_blf_is_warned_about_and_fails_strict(tmp_path: Path, video: Path)
     assert empty.output.endswith("(Vector BLF): the file is empty\n")
 
 
+def test_can_offset_without_a_can_log_is_a_usage_error(tmp_path: Path, video: Path) -> None:
+    out = tmp_path / "rec.mcap"
+    args = ["import", str(video), "--can-offset", "-0.5", "-o", str(out)]
+    result = CliRunner().invoke(main, args)
+    # Before: exit 0, and the offset, meant for a log, started the video 0.5 s in.
+    assert result.exit_code == 2, result.output
+    assert result.stderr.count("\n") == 1 and "no --can is given" in result.stderr
+    assert "import --help')" in result.stderr  # the command's own help
+    assert not out.exists()
+
+
 def test_rerun_converts_an_imported_recording_to_images(
     tmp_path: Path,
     video: Path,

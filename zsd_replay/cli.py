@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO, TypeVar
 
 import click
+from click.core import ParameterSource
 
 # Only what every command needs is imported here: `--help` and `info` start in a fraction
 # of a second. Each command imports the rest (cv2, rerun, ray, python-can, cantools, synth,
@@ -1268,7 +1269,7 @@ def record(
     type=_FiniteRange(-86_400.0, 86_400.0),
     default=0.0,
     show_default=True,
-    help="Seconds added to the CAN log's times (a day either way at most).",
+    help="Seconds added to the --can log's times (a day either way at most).",
 )
 @click.option("--dbc", type=click.Path(path_type=Path, dir_okay=False), help="Fleet DBC.")
 @click.option(
@@ -1311,6 +1312,12 @@ def import_command(
     from zsd_replay.sources.import_file import import_file
     from zsd_replay.sources.video import declared_frame_count
 
+    ctx = click.get_current_context()
+    if can_log is None and ctx.get_parameter_source("can_offset") != ParameterSource.DEFAULT:
+        # It shifts the times of a CAN log: with none, what it was meant for is not done.
+        raise click.UsageError(
+            "--can-offset shifts the --can log's times, and no --can is given", ctx
+        )
     _keep_inputs([video, *_bag_files(video), can_log, labels, dbc, topic_map], [output])
     _seekable_output(output, "-o")
     total = declared_frame_count(str(video)) if video.is_file() else None
