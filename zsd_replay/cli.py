@@ -351,6 +351,13 @@ _profile_option = click.option(
 @_profile_option
 @_vehicle_option
 @click.option("--max-frames", type=click.IntRange(min=1), help="Stop after this many frames.")
+@click.option(
+    "--open-timeout",
+    type=_FiniteRange(0.1, 600.0),
+    default=3.0,
+    show_default=True,
+    help="A stream URL: give up opening it after this many seconds.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @handle_errors
 def detect(
@@ -360,6 +367,7 @@ def detect(
     profile: str,
     vehicle_path: Path | None,
     max_frames: int | None,
+    open_timeout: float,
     as_json: bool,
 ) -> None:
     """Run the detector over SOURCE: a video file, a camera index or a stream URL.
@@ -373,7 +381,7 @@ def detect(
 
     _keep_inputs([Path(source), config_path, vehicle_path], [jsonl_path])
     cfg, _ = _setup(config_path, profile, vehicle_path)
-    video = VideoSource(source, max_frames=max_frames)
+    video = VideoSource(source, max_frames=max_frames, open_timeout_s=open_timeout)
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
     summary_stream = sys.stderr if to_stdout else sys.stdout
     with contextlib.ExitStack() as stack:

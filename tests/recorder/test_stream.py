@@ -7,6 +7,7 @@ import subprocess
 from pathlib import Path
 
 from tests.recorder.conftest import FFMPEG, Running, raw_in_write_order, read_all
+from tests.streams import free_udp_port
 from zsd_replay.recorder import CvCamera, Recorder, RecorderConfig
 from zsd_replay.recording import messages as pb
 from zsd_replay.recording import topics
@@ -15,19 +16,13 @@ from zsd_replay.vehicle import SimulatedTruckEcu
 SECONDS, FPS = 3, 25
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def _speed(t: float) -> float:
     return 20.0 + 10.0 * t
 
 
 def test_udp_stream_and_simulated_ecu_on_one_clock(tmp_path: Path, buses) -> None:
     rec_bus, ecu_bus = buses
-    port = _free_udp_port()
+    port = free_udp_port()
     url = f"udp://127.0.0.1:{port}?overrun_nonfatal=1&fifo_size=5000000"
     cfg = RecorderConfig(tmp_path / "out", vehicle_id="truck-1", obd_poll_hz=10)
     opened: list[CvCamera] = []

@@ -16,6 +16,7 @@ import numpy.typing as npt
 from zsd_replay.errors import SourceError
 
 __all__ = [
+    "OPEN_TIMEOUT_S",
     "Frame",
     "FrameSource",
     "VideoSource",
@@ -26,6 +27,13 @@ __all__ = [
 ]
 
 _URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
+
+OPEN_TIMEOUT_S = 3.0
+"""How long opening a stream URL may take, s (the recorder's camera waits as long).
+
+OpenCV's own default is 30 s, and a program blocked in the open does not see Ctrl-C or
+SIGTERM until it returns: a UDP stream that never started held ``detect`` for 30.5 s.
+"""
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -55,14 +63,24 @@ def is_stream_url(source: str) -> bool:
     return bool(_URL.match(source))
 
 
-def open_capture(source: str) -> cv2.VideoCapture:
-    """Open a camera index (``"0"``), a stream URL or a video file; SourceError if it fails."""
+def open_capture(source: str, *, open_timeout_s: float = OPEN_TIMEOUT_S) -> cv2.VideoCapture:
+    """Open a camera index (``"0"``), a stream URL or a video file; SourceError if it fails.
+
+    A stream URL that gives nothing to open within ``open_timeout_s`` is given up.
+    """
     if source.isdigit():
         cap = cv2.VideoCapture(int(source))
         what = f"camera {source}"
     elif is_stream_url(source):
-        cap = cv2.VideoCapture(source, cv2.CAP_FFMPEG)
-        what = f"stream {source}"
+        params = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, max(1, round(open_timeout_s * 1000))]
+        cap = cv2.VideoCapture(source, cv2.CAP_FFMPEG, params)
+        if not cap.isOpened():
+            cap.release()
+            raise SourceError(
+                f"stream {source}: cannot be opened as video within {open_timeout_s:g} s "
+                "(nothing served there, or not video)"
+            )
+        return cap
     else:
         path = Path(source)
         if not path.exists():
@@ -85,10 +103,17 @@ class VideoSource:
     clock at reception.
     """
 
-    def __init__(self, source: str, *, start_time: int = 0, max_frames: int | None = None) -> None:
+    def __init__(
+        self,
+        source: str,
+        *,
+        start_time: int = 0,
+        max_frames: int | None = None,
+        open_timeout_s: float = OPEN_TIMEOUT_S,
+    ) -> None:
         self.source = source
         self.live = source.isdigit() or is_stream_url(source)
-        self._cap = open_capture(source)
+        self._cap = open_capture(source, open_timeout_s=open_timeout_s)
         fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.fps = fps if 0.0 < fps < 1000.0 else 25.0
         self.width = int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH))

@@ -1,0 +1,65 @@
+"""``detect`` on live sources: real ffmpeg streams on 127.0.0.1, run as a user would."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import pytest
+
+from tests.streams import free_udp_port, udp_bound, wait_for
+
+# Generous for a loaded 2-core machine: the run itself is a few seconds, OpenCV's own
+# default (30 s without an answer) is what these bounds tell apart.
+RUN_TIMEOUT = 20.0
+
+
+@contextmanager
+def detect(*args: str) -> Iterator[subprocess.Popen[str]]:
+    """``zsd-replay detect ARGS`` running; killed on the way out whatever happened."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "zsd_replay", "detect", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # Ctrl-C as on a terminal, also when the tests run in the background (a shell's
+        # background job inherits SIGINT ignored, and Python then never sees it).
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        yield proc
+    finally:
+        proc.kill()
+        proc.communicate()
+
+
+def _one_error_line(stderr: str, *needles: str) -> None:
+    assert stderr.count("\n") == 1 and "Traceback" not in stderr, stderr
+    for needle in needles:
+        assert needle in stderr, stderr
+
+
+def test_a_stream_that_never_starts_fails_in_one_line_within_the_open_timeout() -> None:
+    url = f"udp://127.0.0.1:{free_udp_port()}"
+    with detect(url) as proc:
+        _out, err = proc.communicate(timeout=RUN_TIMEOUT)  # OpenCV alone waited 30.5 s
+    assert proc.returncode == 1
+    _one_error_line(err, url, "cannot be opened as video within 3 s")
+
+
+@pytest.mark.parametrize(
+    ("sig", "code", "said"),
+    [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")],
+    ids=["ctrl-c", "sigterm"],
+)
+def test_a_signal_stops_a_detect_waiting_for_a_stream(sig: int, code: int, said: str) -> None:
+    port = free_udp_port()
+    with detect(f"udp://127.0.0.1:{port}") as proc:
+        wait_for(lambda: udp_bound(port), RUN_TIMEOUT, "detect listening")  # in the open
+        proc.send_signal(sig)
+        _out, err = proc.communicate(timeout=RUN_TIMEOUT)  # it took effect 28 s later
+    assert proc.returncode == code
+    assert err == f"zsd-replay: {said}\n"
