@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import socket
+import subprocess
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 FFMPEG = "/usr/bin/ffmpeg"
 
@@ -37,3 +39,27 @@ def wait_for(condition: Callable[[], bool], timeout: float, what: str) -> None:
     while not condition():
         assert time.monotonic() < deadline, f"{what}: not within {timeout} s"
         time.sleep(0.02)
+
+
+def make_ts_clip(path: Path, *, seconds: float, size: str = "352x288", fps: int = 25) -> Path:
+    """An H.264 MPEG-TS clip of ffmpeg's test pattern (B-frames, a key frame a second)."""
+    subprocess.run(
+        [FFMPEG, "-loglevel", "error", "-y", "-f", "lavfi", "-i",
+         f"testsrc=size={size}:rate={fps}", "-t", str(seconds), "-c:v", "libx264",
+         "-pix_fmt", "yuv420p", "-g", str(fps), "-f", "mpegts", str(path)],
+        check=True, timeout=60,
+    )  # fmt: skip
+    return path
+
+
+def send_udp(clip: Path, port: int) -> None:
+    """Stream ``clip`` as it is to udp://127.0.0.1:``port`` in real time, and return at its end."""
+    sender = subprocess.Popen(
+        [FFMPEG, "-loglevel", "error", "-re", "-i", str(clip), "-c", "copy",
+         "-f", "mpegts", f"udp://127.0.0.1:{port}?pkt_size=1316"],
+    )  # fmt: skip
+    try:
+        assert sender.wait(60) == 0
+    finally:
+        sender.kill()
+        sender.wait()

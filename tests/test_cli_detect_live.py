@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 
-from tests.streams import free_udp_port, udp_bound, wait_for
+from tests.streams import free_udp_port, make_ts_clip, send_udp, udp_bound, wait_for
 
 # Generous for a loaded 2-core machine: the run itself is a few seconds, OpenCV's own
 # default (30 s without an answer) is what these bounds tell apart.
@@ -63,3 +65,23 @@ def test_a_signal_stops_a_detect_waiting_for_a_stream(sig: int, code: int, said:
         _out, err = proc.communicate(timeout=RUN_TIMEOUT)  # it took effect 28 s later
     assert proc.returncode == code
     assert err == f"zsd-replay: {said}\n"
+
+
+@pytest.fixture(scope="module")
+def ts_clip(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """2 s of ffmpeg's test pattern, 50 frames, as H.264 in MPEG-TS."""
+    return make_ts_clip(tmp_path_factory.mktemp("clips") / "clip.ts", seconds=2)
+
+
+def test_a_udp_stream_that_ends_ends_detect_within_the_read_timeout(ts_clip: Path) -> None:
+    port = free_udp_port()
+    with detect(f"udp://127.0.0.1:{port}", "--open-timeout", "10", "--json") as proc:
+        wait_for(lambda: udp_bound(port), RUN_TIMEOUT, "detect listening")
+        send_udp(ts_clip, port)
+        # A UDP stream just stops; with OpenCV's default, detect ran on 30 s after it.
+        out, err = proc.communicate(timeout=RUN_TIMEOUT)
+    assert proc.returncode == 0, err
+    lines = out.splitlines()
+    # The result is the frames received: all of them, the last ones out of the decoder too.
+    assert len(lines) == 50 and [json.loads(x)["frame"] for x in lines] == list(range(50))
+    assert json.loads(err)["frames"] == 50

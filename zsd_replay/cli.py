@@ -358,6 +358,13 @@ _profile_option = click.option(
     show_default=True,
     help="A stream URL: give up opening it after this many seconds.",
 )
+@click.option(
+    "--read-timeout",
+    type=_FiniteRange(0.1, 600.0),
+    default=2.0,
+    show_default=True,
+    help="A stream URL: take it as ended after this many seconds without a frame.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @handle_errors
 def detect(
@@ -368,6 +375,7 @@ def detect(
     vehicle_path: Path | None,
     max_frames: int | None,
     open_timeout: float,
+    read_timeout: float,
     as_json: bool,
 ) -> None:
     """Run the detector over SOURCE: a video file, a camera index or a stream URL.
@@ -381,7 +389,9 @@ def detect(
 
     _keep_inputs([Path(source), config_path, vehicle_path], [jsonl_path])
     cfg, _ = _setup(config_path, profile, vehicle_path)
-    video = VideoSource(source, max_frames=max_frames, open_timeout_s=open_timeout)
+    video = VideoSource(
+        source, max_frames=max_frames, open_timeout_s=open_timeout, read_timeout_s=read_timeout
+    )
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
     summary_stream = sys.stderr if to_stdout else sys.stdout
     with contextlib.ExitStack() as stack:

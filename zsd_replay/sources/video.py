@@ -17,6 +17,7 @@ from zsd_replay.errors import SourceError
 
 __all__ = [
     "OPEN_TIMEOUT_S",
+    "READ_TIMEOUT_S",
     "Frame",
     "FrameSource",
     "VideoSource",
@@ -33,6 +34,13 @@ OPEN_TIMEOUT_S = 3.0
 
 OpenCV's own default is 30 s, and a program blocked in the open does not see Ctrl-C or
 SIGTERM until it returns: a UDP stream that never started held ``detect`` for 30.5 s.
+"""
+
+READ_TIMEOUT_S = 2.0
+"""How long a stream URL may give no frame before it is taken as ended, s (as the recorder).
+
+A UDP stream has no end of its own: the sender just stops. With OpenCV's default (30 s)
+``detect`` ran on 30 s after it, and the frames still in the decoder came out 30 s late.
 """
 
 
@@ -63,16 +71,27 @@ def is_stream_url(source: str) -> bool:
     return bool(_URL.match(source))
 
 
-def open_capture(source: str, *, open_timeout_s: float = OPEN_TIMEOUT_S) -> cv2.VideoCapture:
+def open_capture(
+    source: str,
+    *,
+    open_timeout_s: float = OPEN_TIMEOUT_S,
+    read_timeout_s: float = READ_TIMEOUT_S,
+) -> cv2.VideoCapture:
     """Open a camera index (``"0"``), a stream URL or a video file; SourceError if it fails.
 
-    A stream URL that gives nothing to open within ``open_timeout_s`` is given up.
+    A stream URL that gives nothing to open within ``open_timeout_s`` is given up, and one
+    that gives no frame for ``read_timeout_s`` ends (its read fails).
     """
     if source.isdigit():
         cap = cv2.VideoCapture(int(source))
         what = f"camera {source}"
     elif is_stream_url(source):
-        params = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, max(1, round(open_timeout_s * 1000))]
+        params = [
+            cv2.CAP_PROP_OPEN_TIMEOUT_MSEC,
+            max(1, round(open_timeout_s * 1000)),
+            cv2.CAP_PROP_READ_TIMEOUT_MSEC,
+            max(1, round(read_timeout_s * 1000)),
+        ]
         cap = cv2.VideoCapture(source, cv2.CAP_FFMPEG, params)
         if not cap.isOpened():
             cap.release()
@@ -110,10 +129,13 @@ class VideoSource:
         start_time: int = 0,
         max_frames: int | None = None,
         open_timeout_s: float = OPEN_TIMEOUT_S,
+        read_timeout_s: float = READ_TIMEOUT_S,
     ) -> None:
         self.source = source
         self.live = source.isdigit() or is_stream_url(source)
-        self._cap = open_capture(source, open_timeout_s=open_timeout_s)
+        self._cap = open_capture(
+            source, open_timeout_s=open_timeout_s, read_timeout_s=read_timeout_s
+        )
         fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.fps = fps if 0.0 < fps < 1000.0 else 25.0
         self.width = int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH))
