@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import functools
+import http.server
 import socket
 import subprocess
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 FFMPEG = "/usr/bin/ffmpeg"
@@ -63,3 +67,38 @@ def send_udp(clip: Path, port: int) -> None:
     finally:
         sender.kill()
         sender.wait()
+
+
+def make_mp4_clip(path: Path, *, seconds: float, faststart: bool = True) -> Path:
+    """An H.264 MP4 of ffmpeg's test pattern, 352x288 at 25 fps; ``faststart``: index first.
+
+    Without faststart the index (``moov``) is at the end, where a reader that cannot seek
+    (a stream over HTTP) never gets to.
+    """
+    subprocess.run(
+        [FFMPEG, "-loglevel", "error", "-y", "-f", "lavfi", "-i",
+         "testsrc=size=352x288:rate=25", "-t", str(seconds), "-pix_fmt", "yuv420p",
+         *(["-movflags", "+faststart"] if faststart else []), str(path)],
+        check=True, timeout=60,
+    )  # fmt: skip
+    return path
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, format: str, *args: object) -> None:
+        pass
+
+
+@contextmanager
+def http_folder(folder: Path) -> Iterator[str]:
+    """Serve ``folder`` over HTTP on 127.0.0.1 (a free port); yields its base URL."""
+    handler = functools.partial(_QuietHandler, directory=str(folder))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}"
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(10)

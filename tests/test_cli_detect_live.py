@@ -12,7 +12,15 @@ from pathlib import Path
 
 import pytest
 
-from tests.streams import free_udp_port, make_ts_clip, send_udp, udp_bound, wait_for
+from tests.streams import (
+    free_udp_port,
+    http_folder,
+    make_mp4_clip,
+    make_ts_clip,
+    send_udp,
+    udp_bound,
+    wait_for,
+)
 
 # Generous for a loaded 2-core machine: the run itself is a few seconds, OpenCV's own
 # default (30 s without an answer) is what these bounds tell apart.
@@ -85,3 +93,55 @@ def test_a_udp_stream_that_ends_ends_detect_within_the_read_timeout(ts_clip: Pat
     # The result is the frames received: all of them, the last ones out of the decoder too.
     assert len(lines) == 50 and [json.loads(x)["frame"] for x in lines] == list(range(50))
     assert json.loads(err)["frames"] == 50
+
+
+def _lines(path: Path) -> list[dict[str, object]]:
+    return [json.loads(x) for x in path.read_text().splitlines()]
+
+
+def _run_detect(source: str, out: Path) -> dict[str, object]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "zsd_replay", "detect", source, "--jsonl", str(out), "--json"],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    summary: dict[str, object] = json.loads(proc.stdout)
+    return summary
+
+
+def _same_results(a: Path, b: Path) -> None:
+    """The same thresholds and states, frame by frame, at the same times."""
+    first, second = _lines(a), _lines(b)
+    assert [r["thresholds"] for r in first] == [r["thresholds"] for r in second]
+    assert [(r["state"], r["reason"]) for r in first] == [(r["state"], r["reason"]) for r in second]
+    assert [r["log_time"] for r in first] == [r["log_time"] for r in second]
+
+
+def test_a_file_over_http_gives_the_results_of_the_file(tmp_path: Path) -> None:
+    # Its frames came 3-14 ms apart (read as fast as HTTP gave them), 40 ms in the file:
+    # the mean threshold fell from 1.025 px to 0.09 px and 36 of 100 frames read moving.
+    clip = make_mp4_clip(tmp_path / "clip.mp4", seconds=2)
+    from_file = _run_detect(str(clip), tmp_path / "file.jsonl")
+    with http_folder(tmp_path) as base:
+        over_http = _run_detect(f"{base}/clip.mp4", tmp_path / "http.jsonl")
+    assert over_http["frames"] == from_file["frames"] == 50
+    _same_results(tmp_path / "file.jsonl", tmp_path / "http.jsonl")
+    assert over_http["digest"] == from_file["digest"]
+
+
+def test_a_udp_stream_gives_the_results_of_the_file_it_streams(
+    tmp_path: Path, ts_clip: Path
+) -> None:
+    # Read times 9-80 ms apart made the mean threshold 0.22-1.58 px, and a frame_gap.
+    from_file = _run_detect(str(ts_clip), tmp_path / "file.jsonl")
+    port = free_udp_port()
+    out = tmp_path / "udp.jsonl"
+    url = f"udp://127.0.0.1:{port}"
+    with detect(url, "--open-timeout", "10", "--jsonl", str(out), "--json") as proc:
+        wait_for(lambda: udp_bound(port), RUN_TIMEOUT, "detect listening")
+        send_udp(ts_clip, port)  # as it is: the same coded frames and presentation times
+        summary, err = proc.communicate(timeout=RUN_TIMEOUT)
+    assert proc.returncode == 0, err
+    assert len(_lines(out)) == from_file["frames"] == 50
+    _same_results(tmp_path / "file.jsonl", out)
+    assert json.loads(summary)["digest"] == from_file["digest"]

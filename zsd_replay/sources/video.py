@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import time
 from collections.abc import Iterator
@@ -20,6 +21,7 @@ __all__ = [
     "READ_TIMEOUT_S",
     "Frame",
     "FrameSource",
+    "StreamClock",
     "VideoSource",
     "declared_frame_count",
     "encode_jpeg",
@@ -48,8 +50,8 @@ A UDP stream has no end of its own: the sender just stops. With OpenCV's default
 class Frame:
     """One decoded frame (BGR) with its index and times in integer nanoseconds.
 
-    ``log_time`` is when it was received; ``publish_time`` the device's own time for it
-    (the file's presentation time, or the receive time where the device gives none).
+    ``log_time`` is its time on the source's timeline, the one the detector runs on (see
+    ``VideoSource``); ``publish_time`` the device's own time for it, the same here.
     """
 
     index: int
@@ -114,12 +116,62 @@ def open_capture(
     return cap
 
 
-class VideoSource:
-    """Frames of a video file, camera or stream.
+class StreamClock:
+    """A stream's frames on its own timeline: its presentation times, from ``start`` ns on.
 
-    For a file, times come from the frame rate (frame i at i / fps), so that the same file
-    always gives the same times; for a live source, ``log_time`` is the host's monotonic
-    clock at reception.
+    The detector's motion thresholds scale with the time between frames, so a frame's time
+    must be when it was captured, as the sender's presentation time says, not when it was
+    read: reads follow the network and the buffers (frames of an HTTP-served file came
+    3-14 ms apart, 40 ms apart in the file; a UDP stream's in bursts). A presentation time
+    that is not after the frame before's (none, a stream restarted, a timestamp that
+    wrapped) is bridged by one nominal frame period (``period_ns``), and the times after it
+    follow the stream's own again from there; so the timeline never goes back, and a gap
+    in the presentation times (frames lost) stays a gap.
+    """
+
+    def __init__(self, start: int, period_ns: float) -> None:
+        self._start = start
+        self._period = max(1, round(period_ns))
+        self._last: int | None = None
+        self._offset: int | None = None  # timeline time minus presentation time, ns
+        self.bridged = 0
+        """Frames whose presentation time was missing or not after the frame before's."""
+
+    def time(self, pts_ms: float) -> int:
+        """The timeline time (ns) of the next frame, from its presentation time in ms.
+
+        ``pts_ms`` is OpenCV's ``CAP_PROP_POS_MSEC`` after the frame's read: negative, NaN
+        or infinite means none.
+        """
+        pts = round(pts_ms * 1e6) if math.isfinite(pts_ms) and pts_ms >= 0.0 else None
+        if self._last is None:
+            t = self._start
+        elif pts is not None and self._offset is not None and pts + self._offset > self._last:
+            t = pts + self._offset
+        else:
+            t = self._last + self._period
+            self.bridged += 1
+        if pts is not None:
+            self._offset = t - pts
+        self._last = t
+        return t
+
+
+class VideoSource:
+    """Frames of a video file, camera or stream, with times the detector can run on.
+
+    - A file: frame i at ``start_time`` + i / fps, so that the same file always gives the
+      same times.
+    - A stream URL: the stream's own presentation times (``StreamClock``), its first frame
+      at ``start_time``; so a file's content gives the same results over HTTP or UDP as
+      from the file. A stream that carries none (ffmpeg invents them at the nominal rate
+      where it can: an MJPEG stream over HTTP is stamped at 25 fps whatever the camera's
+      rate) is spaced at its nominal frame rate.
+    - A camera device (an index): the host's monotonic clock when the frame is read. A
+      device hands over a frame as it captures it, so that is its capture time up to the
+      driver's latency, and it follows what the camera really does: a rate lowered for
+      exposure in the dark, frames dropped. A nominal period would hide both, and OpenCV
+      gives a device's own timestamps on some backends only, each on a clock of its own.
     """
 
     def __init__(
@@ -151,16 +203,19 @@ class VideoSource:
         """Decode frames until the source ends; a file that yields none is an error."""
         index = 0
         period = 1e9 / self.fps
+        clock = StreamClock(self._start, period) if is_stream_url(self.source) else None
         try:
             while self._max is None or index < self._max:
                 ok, image = self._cap.read()
                 if not ok or image is None:
                     break
-                if self.live:
-                    now = time.monotonic_ns()
-                    log_time = publish_time = now
+                if clock is not None:
+                    log_time = clock.time(float(self._cap.get(cv2.CAP_PROP_POS_MSEC)))
+                elif self.live:
+                    log_time = time.monotonic_ns()
                 else:
-                    log_time = publish_time = self._start + round(index * period)
+                    log_time = self._start + round(index * period)
+                publish_time = log_time
                 yield Frame(index, log_time, publish_time, np.asarray(image, np.uint8))
                 index += 1
         finally:
