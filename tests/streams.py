@@ -69,15 +69,18 @@ def send_udp(clip: Path, port: int) -> None:
         sender.wait()
 
 
-def make_mp4_clip(path: Path, *, seconds: float, faststart: bool = True) -> Path:
-    """An H.264 MP4 of ffmpeg's test pattern, 352x288 at 25 fps; ``faststart``: index first.
+def make_mp4_clip(
+    path: Path, *, seconds: float, faststart: bool = True, pattern: str = "testsrc"
+) -> Path:
+    """An H.264 MP4 of ffmpeg's test ``pattern``, 352x288 at 25 fps; ``faststart``: index first.
 
-    Without faststart the index (``moov``) is at the end, where a reader that cannot seek
-    (a stream over HTTP) never gets to.
+    Without faststart the index (``moov``) is at the end, which a reader that cannot seek
+    (a stream over HTTP) reaches only when the file is small enough to be held whole
+    (``testsrc2``'s 2 s, 90 KB, is not).
     """
     subprocess.run(
         [FFMPEG, "-loglevel", "error", "-y", "-f", "lavfi", "-i",
-         "testsrc=size=352x288:rate=25", "-t", str(seconds), "-pix_fmt", "yuv420p",
+         f"{pattern}=size=352x288:rate=25", "-t", str(seconds), "-pix_fmt", "yuv420p",
          *(["-movflags", "+faststart"] if faststart else []), str(path)],
         check=True, timeout=60,
     )  # fmt: skip

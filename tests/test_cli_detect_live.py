@@ -145,3 +145,17 @@ def test_a_udp_stream_gives_the_results_of_the_file_it_streams(
     assert len(_lines(out)) == from_file["frames"] == 50
     _same_results(tmp_path / "file.jsonl", out)
     assert json.loads(summary)["digest"] == from_file["digest"]
+
+
+def test_a_stream_that_gives_no_frame_is_an_error_in_one_line(tmp_path: Path) -> None:
+    # An MP4 with its index at the end, over HTTP: it opens, and no frame can be decoded.
+    # It gave "frames": 0 and exit 0, said nowhere.
+    make_mp4_clip(tmp_path / "moov-last.mp4", seconds=2, faststart=False, pattern="testsrc2")
+    with http_folder(tmp_path) as base:
+        url = f"{base}/moov-last.mp4"
+        proc = subprocess.run(
+            [sys.executable, "-m", "zsd_replay", "detect", url, "--jsonl", "-", "--json"],
+            capture_output=True, text=True, timeout=RUN_TIMEOUT,
+        )  # fmt: skip
+    assert proc.returncode == 1 and proc.stdout == ""
+    _one_error_line(proc.stderr, url, "no frame could be decoded", "-movflags +faststart")

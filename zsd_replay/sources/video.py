@@ -198,9 +198,10 @@ class VideoSource:
         self.decoded_frames = 0
         self._start = start_time
         self._max = max_frames
+        self._read_timeout = read_timeout_s
 
     def frames(self) -> Iterator[Frame]:
-        """Decode frames until the source ends; a file that yields none is an error."""
+        """Decode frames until the source ends; a source that yields none is an error."""
         index = 0
         period = 1e9 / self.fps
         clock = StreamClock(self._start, period) if is_stream_url(self.source) else None
@@ -221,8 +222,25 @@ class VideoSource:
         finally:
             self._cap.release()
             self.decoded_frames = index
-        if index == 0 and not self.live:
-            raise SourceError(f"{self.source}: no frame could be decoded (corrupt or not video)")
+        if index == 0:
+            raise SourceError(self._no_frame())
+
+    def _no_frame(self) -> str:
+        """What to say of a source that opened but gave no frame at all.
+
+        Not an empty result: a detector that saw nothing has nothing to say of the truck.
+        """
+        if is_stream_url(self.source):
+            # Seen: an MP4 with its index at the end, over HTTP (the reader cannot seek).
+            return (
+                f"stream {self.source}: opened, but no frame could be decoded from it (none "
+                f"came within {self._read_timeout:g} s, or it is a file that cannot be "
+                "streamed, such as an MP4 with its index at the end: ffmpeg -movflags "
+                "+faststart puts it first)"
+            )
+        if self.live:
+            return f"camera {self.source}: opened, but gave no frame"
+        return f"{self.source}: no frame could be decoded (corrupt or not video)"
 
     @property
     def cut_short(self) -> str:
