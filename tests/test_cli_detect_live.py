@@ -159,3 +159,16 @@ def test_a_stream_that_gives_no_frame_is_an_error_in_one_line(tmp_path: Path) ->
         )  # fmt: skip
     assert proc.returncode == 1 and proc.stdout == ""
     _one_error_line(proc.stderr, url, "no frame could be decoded", "-movflags +faststart")
+
+
+def test_an_output_that_cannot_be_written_is_said_before_the_stream_is_waited_for(
+    tmp_path: Path,
+) -> None:
+    # It was never said: the stream's open timed out first, and its error was the one line.
+    url = f"udp://127.0.0.1:{free_udp_port()}"
+    jsonl = tmp_path / "nodir" / "x.jsonl"
+    with detect(url, "--jsonl", str(jsonl), "--open-timeout", "60") as proc:
+        _out, err = proc.communicate(timeout=RUN_TIMEOUT)  # well before the open's 60 s
+    assert proc.returncode == 1
+    _one_error_line(err, str(jsonl), "cannot write: no such folder")
+    assert not (tmp_path / "nodir").exists()

@@ -389,13 +389,18 @@ def detect(
 
     _keep_inputs([Path(source), config_path, vehicle_path], [jsonl_path])
     cfg, _ = _setup(config_path, profile, vehicle_path)
-    video = VideoSource(
-        source, max_frames=max_frames, open_timeout_s=open_timeout, read_timeout_s=read_timeout
-    )
     to_stdout = jsonl_path is None or str(jsonl_path) == "-"
     summary_stream = sys.stderr if to_stdout else sys.stdout
     with contextlib.ExitStack() as stack:
+        # The output before the source: a path it cannot write is said at once, not after
+        # a stream's open timeout (it was never said: the stream's error came first).
         out = sys.stdout if to_stdout else stack.enter_context(_open_text(jsonl_path))  # type: ignore[arg-type]
+        video = VideoSource(
+            source,
+            max_frames=max_frames,
+            open_timeout_s=open_timeout,
+            read_timeout_s=read_timeout,
+        )
         total = video.declared_frames or None
         if max_frames is not None and total is not None:
             total = min(total, max_frames)
