@@ -59,9 +59,9 @@ def test_bad_mount_is_a_config_error_and_one_cli_line(tmp_path: object) -> None:
     with pytest.raises(ConfigError, match="mount 'roof' is unknown"):
         ClipSpec("idle", mount="roof")  # type: ignore[arg-type]
     out = CliRunner().invoke(main, ["synth", "idle", "-o", "x.mcap", "--mount", "roof"])
-    assert out.exit_code != 0
+    assert out.exit_code == 2  # a bad option value, pointing at --help
     lines = [line for line in out.output.splitlines() if line.strip()]
-    assert len(lines) == 1 and "mount 'roof' is unknown" in lines[0]
+    assert len(lines) == 1 and "'roof' is not one of 'blind_spot', 'side'" in lines[0]
     assert "Traceback" not in out.output
 
 
