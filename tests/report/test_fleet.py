@@ -319,3 +319,11 @@ def test_report_cuts_say_whose_events_they_cut_on_a_terminal(
     code, said = on_terminal("report", str(fleet["out"]), "-o", str(tmp_path / "r"), "--cuts")
     assert code == 0, said
     assert b"cutting the events of idle..." in said
+
+
+def test_a_start_counted_from_0_is_shown_as_no_clock_not_1970() -> None:
+    # an import's log times count from its first frame: it showed 1970-01-01 00:00:00
+    from zsd_replay.report.fleet import _utc
+
+    assert _utc(0) == "-" and _utc(400_000_000) == "-"
+    assert _utc(1_781_000_000_000_000_000) == "2026-06-09 10:13:20"

@@ -181,7 +181,14 @@ def unlisted_triage(batch_dir: Path, rows: Sequence[FleetRow]) -> list[Path]:
     ]
 
 
+_NO_CLOCK_NS = 366 * 86_400 * _NS
+"""Log times before this are counted from 0, not from a clock (an import's video frames)."""
+
+
 def _utc(log_time: int) -> str:
+    """The UTC date and time of a log time; ``-`` for one counted from 0 (no clock)."""
+    if 0 <= log_time < _NO_CLOCK_NS:
+        return "-"  # it read 1970-01-01 00:00:00, a date the recording never had (audit)
     moment = dt.datetime.fromtimestamp(log_time // _NS, tz=dt.timezone.utc)
     return f"{moment:%Y-%m-%d %H:%M:%S}"
 
@@ -414,9 +421,11 @@ def _recording_page(
             f"<p>{esc(row.path)}</p>"
         )
         return page(row.name, body)
+    start = _utc(t.start_ns)
+    when = f"starts {start} UTC" if start != "-" else "log times from 0 (no clock)"
     facts = (
         f"<p>{esc(t.path)}: vehicle {esc(t.vehicle or '?')}, camera {esc(t.camera or '?')}, "
-        f"starts {_utc(t.start_ns)} UTC, {t.duration_s:.1f} s, {t.frames} frames, profile "
+        f"{when}, {t.duration_s:.1f} s, {t.frames} frames, profile "
         f"{esc(t.profile)}; {t.held_back} of {t.brake_messages} brake messages held back; "
         f"results digest <code>{esc(t.digest[:16])}</code></p>"
     )
