@@ -134,3 +134,17 @@ def test_a_class_with_no_frame_and_no_prediction_has_no_score_not_zero() -> None
     # vibration: called once, never true: precision 0, recall undefined, F1 0
     [vib] = [line for line in text.splitlines() if line.startswith("| vibration ")][:1]
     assert [c.strip() for c in vib.split("|")[2:5]] == ["0.000", "-", "0.000"]
+
+
+def test_profiles_whose_warm_up_differs_share_every_band_row() -> None:
+    # the band is there only where a frame after the warm-up lacks its speed (review)
+    from zsd_replay.evaluation.run import EvalRun
+
+    nan = float("nan")
+    a = score(items(M, V, speed=nan, n=2))
+    b = score(items(M, V, speed=5.0, n=2))
+    for order in ({"a": a, "b": b}, {"b": b, "a": a}):
+        text = format_tables(EvalRun(recordings=["x"], scores=order))  # was a KeyError
+        [row] = [line for line in text.splitlines() if "unsafe at speed not labelled" in line]
+        cells = dict(zip(order, [c.strip() for c in row.split("|")[2:4]], strict=True))
+        assert cells == {"a": "2/2 (100.00 %)", "b": "0/0"}

@@ -9,6 +9,7 @@ import numpy as np
 
 from zsd_replay.atomic import write_bytes, write_text
 from zsd_replay.errors import ZsdError
+from zsd_replay.evaluation.gate import GateCounts
 from zsd_replay.evaluation.metrics import ClassScores, Confusion, EvalScores
 from zsd_replay.evaluation.run import EvalRun
 
@@ -88,14 +89,16 @@ def _other_table(run: EvalRun) -> list[str]:
         "unsafe (moving called unmoving), >= 0.3 km/h",
         lambda s: f"{100 * s.unsafe_rate(0.3):.3f} %",
     )
-    bands = list(next(iter(run.scores.values())).unsafe_by_band) if run.scores else []
+    # Every profile's bands: "speed not labelled" is there only where a frame after the
+    # warm-up lacks its speed, and warm-up is the profile's own (a KeyError; review)
+    bands = list(dict.fromkeys(b for s in run.scores.values() for b in s.unsafe_by_band))
     for band in bands:
         row(f"unsafe at {band} km/h", lambda s, b=band: _band(s, b))
     return lines
 
 
 def _band(s: EvalScores, band: str) -> str:
-    bad, total = s.unsafe_by_band[band]
+    bad, total = s.unsafe_by_band.get(band, (0, 0))
     return f"{bad}/{total}" + (f" ({100 * bad / total:.2f} %)" if total else "")
 
 
@@ -132,10 +135,11 @@ def _gate_table(run: EvalRun) -> list[str]:
     def cell(held: int, messages: int) -> str:
         return f"{held} / {messages}"
 
-    first = run.gate[names[0]]
-    for band in first.moving_by_band:
+    gate_bands = dict.fromkeys(b for g in run.gate.values() for b in g.moving_by_band)
+    for band in gate_bands:
+        none = GateCounts()
         cells = [
-            cell(g.moving_by_band[band].held, g.moving_by_band[band].messages)
+            cell(g.moving_by_band.get(band, none).held, g.moving_by_band.get(band, none).messages)
             for g in run.gate.values()
         ]
         lines.append(f"| moving {band} km/h | " + " | ".join(cells) + " |")
