@@ -73,7 +73,9 @@ def test_decodes_obd_answer_and_ignores_the_rest() -> None:
     assert decoder.decode(build_speed_request()) == ()
     assert decoder.decode(ext(0x18FEEE00, b"\x00" * 8)) == ()  # engine temperature: not ours
     assert decoder.decode(can.Message(arbitration_id=0x123, data=b"\x01")) == ()
-    assert decoder.decode(ext(build_id(CCVS1_PGN, 0), b"\xff")) == ()  # too short for SPN 84
+    # too short for SPN 84: its sender spoke, with no speed to trust ("not available")
+    [short] = decoder.decode(ext(build_id(CCVS1_PGN, 0), b"\xff"))
+    assert isinstance(short, WheelSpeed) and not short.valid and short.speed_kmh is None
     error_frame = can.Message(arbitration_id=0, is_error_frame=True)
     assert decoder.decode(error_frame) == ()
 
@@ -100,7 +102,11 @@ def test_a_j1939_frame_not_of_its_pgns_length_is_not_decoded(name: str, length: 
     assert decoder.length_problem(ext(can_id, whole)) is None
     data = (whole * 8)[:length]
     msg = can.Message(arbitration_id=can_id, data=data, is_fd=length > 8)
-    assert decoder.decode(msg) == ()
+    if name == "CCVS1":  # a speed's sender heard with no speed to trust: doubt, not silence
+        [doubt] = decoder.decode(msg)
+        assert isinstance(doubt, WheelSpeed) and not doubt.valid and doubt.speed_kmh is None
+    else:
+        assert decoder.decode(msg) == ()
     assert decoder.length_problem(msg) == (
         f"J1939 {name} frame {can_id:#x} has {length} data bytes, not 8"
     )
@@ -285,3 +291,21 @@ def test_which_dbc_signals_are_the_trucks_speed(name: str, unit: str, factor) ->
     from zsd_replay.vehicle.decode import vehicle_speed_kmh
 
     assert vehicle_speed_kmh(SimpleNamespace(name=name, unit=unit)) == factor
+
+
+def test_a_torn_ccvs1_beside_a_low_obd_answer_is_doubt_not_the_low_speed() -> None:
+    # A 7-byte CCVS1 reading 50 km/h gave no sample, so OBD-II's 0 km/h decided alone and
+    # the gate could hold a brake (review); now its "not available" is doubt: no known speed
+    from zsd_replay.gate.rule import CanSpeedGuard
+    from zsd_replay.recording.records import SpeedSample
+
+    decoder, guard = CanDecoder(), CanSpeedGuard()
+    frames = [
+        ext(build_id(CCVS1_PGN, 0), bytes.fromhex("FF0032FFFFFFFF")),
+        build_speed_response(0, arbitration_id=0x7E8),
+    ]
+    for k, frame in enumerate(frames):
+        for record in decoder.decode(frame):
+            source = "ccvs1" if isinstance(record, WheelSpeed) else "obd2"
+            guard.update(SpeedSample(k * 10_000_000, record.speed_kmh, source))
+    assert guard.known(30_000_000) is None

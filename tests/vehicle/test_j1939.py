@@ -118,9 +118,12 @@ def test_ccvs1_reserved_range_is_not_a_speed() -> None:
     assert speed is not None and not speed.valid and speed.speed_kmh is None
 
 
-def test_ccvs1_none_encodes_not_available_and_short_frame_decodes_none() -> None:
+def test_ccvs1_none_encodes_not_available_and_a_short_frame_is_not_available() -> None:
     assert encode_ccvs1(None)[1:3] == b"\xff\xff"
-    assert decode_ccvs1(b"\xff\x00", 0) is None
+    # its sender spoke, with no speed to trust: doubt, not silence (review)
+    for torn in (b"\xff\x00", bytes.fromhex("FF8004FFFFFF"), bytes(9)):
+        short = decode_ccvs1(torn, 0x17)
+        assert not short.valid and short.speed_kmh is None and short.source_address == 0x17
     with pytest.raises(ValueError, match="speed_kmh"):
         encode_ccvs1(-1.0)
     with pytest.raises(ValueError, match="speed_kmh"):

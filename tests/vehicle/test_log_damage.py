@@ -170,14 +170,15 @@ def test_a_torn_j1939_line_is_kept_raw_counted_and_never_a_speed(
     out = tmp_path / "out.mcap"
     result = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
     assert result.exit_code == 0, result.output
-    assert "31 CAN frames, 30 vehicle messages" in result.stdout
+    assert "31 CAN frames, 31 vehicle messages" in result.stdout
     assert "1 malformed lines or frames skipped; first: frame 31:" in result.stderr
     assert "J1939 CCVS1 frame 0x18fef100 has 6 data bytes, not 8: recorded raw" in result.stderr
     reader = RecordingReader(out.open("rb"))
     raw = [m.message for m in reader.messages([topics.CAN_RAW])]
     assert len(raw) == 31 and bytes(raw[-1].data) == bytes.fromhex("FF8004FFFFFF")
-    speeds = {m.message.speed_kmh for m in reader.messages([topics.VEHICLE_SPEED])}
-    assert speeds == {10.0}  # before: 4.5 km/h too
+    speeds = [m.message for m in reader.messages([topics.VEHICLE_SPEED])]
+    assert {s.speed_kmh for s in speeds[:-1]} == {10.0} and all(s.valid for s in speeds[:-1])
+    assert not speeds[-1].valid  # "not available", a doubt the gate passes at: never 4.5 km/h
     args = ["import", str(video), "--can", str(log), "-o", str(out), "--strict"]
     strict = CliRunner().invoke(main, args)
     assert strict.exit_code == 1 and strict.output.count("\n") == 1, strict.output

@@ -186,7 +186,7 @@ def _can_envelopes(
         problem = decoder.length_problem(msg)
         if problem is not None:
             # A torn line of a known message, most often: kept raw as it came, and counted,
-            # for the decoder made no signal of it.
+            # for the decoder made no signal of it (a CCVS1's speed is "not available").
             refuse(index, msg, problem, kept=": recorded raw, not decoded")
         device = device_time_ns(msg, log_time)
         envelopes = can_frame_envelopes(msg, decoder, log_time=log_time, device_time=device)

@@ -141,10 +141,16 @@ class WheelSpeed:
     source_address: int
 
 
-def decode_ccvs1(data: bytes | bytearray, source_address: int) -> WheelSpeed | None:
-    """Decode SPN 84 from a CCVS1 payload; None unless it is CCVS1's 8 bytes."""
+def decode_ccvs1(data: bytes | bytearray, source_address: int) -> WheelSpeed:
+    """Decode SPN 84 from a CCVS1 payload; "not available" unless it is CCVS1's 8 bytes.
+
+    A frame of another length (a torn line of a log) carries no speed to trust, but it is
+    the speed's sender speaking: a fresh "not available", which the gate takes for doubt and
+    passes at, where no sample at all let another source's low reading decide alone (a 7-byte
+    CCVS1 at 50 km/h beside an OBD-II 0 km/h lost the veto; review).
+    """
     if len(data) != PGN_LENGTHS[CCVS1_PGN][1]:
-        return None
+        return WheelSpeed(None, _U16_NOT_AVAILABLE, False, source_address)
     raw = int.from_bytes(data[1:3], "little")
     if raw > _U16_MAX_VALID:
         return WheelSpeed(None, raw, False, source_address)
