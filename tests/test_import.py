@@ -125,17 +125,39 @@ def test_a_log_out_of_time_order_keeps_every_frame_placed_from_its_earliest(
     late = f"({LOG_T0 + 5:.6f}) can0 {build_id(CCVS1_PGN, 0, priority=6):08X}#FF0005FFFFFFFFFF"
     log.write_text(late + "\n" + log.read_text())
     out = tmp_path / "rec.mcap"
-    for strict in ([], ["--strict"]):
-        args = ["import", str(video), "--can", str(log), "--can-offset", "0.25", "-o", str(out)]
-        result = CliRunner().invoke(main, [*args, *strict])
-        assert result.exit_code == 0, result.output
-        assert "22 CAN frames" in result.stdout and not result.stderr, result.output
-        msgs = list(RecordingReader(out.open("rb")).messages())
-        can_times = [m.log_time for m in msgs if m.topic == topics.CAN_RAW]
-        # The earliest frame is at --can-offset, as the first one of a log in order is.
-        assert can_times[:2] == [250_000_000, 300_000_000] and can_times[-1] == 5_250_000_000
-        got = [m.message.speed_kmh for m in msgs if m.topic == topics.VEHICLE_SPEED]
-        assert got == [*speeds, 5.0]
+    args = ["import", str(video), "--can", str(log), "--can-offset", "0.25", "-o", str(out)]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    assert "22 CAN frames" in result.stdout, result.output
+    # Said: its earliest frame is 5 s before its first line, which a wrong stamp would be too
+    assert result.stderr.count("\n") == 1
+    assert "its times count from its earliest frame, frame 2 at" in result.stderr
+    msgs = list(RecordingReader(out.open("rb")).messages())
+    can_times = [m.log_time for m in msgs if m.topic == topics.CAN_RAW]
+    # The earliest frame is at --can-offset, as the first one of a log in order is.
+    assert can_times[:2] == [250_000_000, 300_000_000] and can_times[-1] == 5_250_000_000
+    got = [m.message.speed_kmh for m in msgs if m.topic == topics.VEHICLE_SPEED]
+    assert got == [*speeds, 5.0]
+    strict = CliRunner().invoke(main, [*args, "--strict"])
+    assert strict.exit_code == 1 and strict.output.count("\n") == 1, strict.output
+    assert "5.000 s before its first" in strict.output
+
+
+def test_one_stamp_far_before_the_rest_is_said_for_it_moves_every_frame(
+    tmp_path: Path, video: Path
+) -> None:
+    # An RTC not yet set, a converter's 0.0: the whole log moved 54 years from the video,
+    # exit 0 and nothing said (review)
+    log = tmp_path / "bus.log"
+    _write_log(log)
+    lines = log.read_text().splitlines(keepends=True)
+    bad = f"(0.000000) can0 {build_id(CCVS1_PGN, 0, priority=6):08X}#FF0005FFFFFFFFFF\n"
+    log.write_text("".join([*lines[:3], bad, *lines[3:]]))
+    result = CliRunner().invoke(
+        main, ["import", str(video), "--can", str(log), "-o", str(tmp_path / "r.mcap")]
+    )
+    assert result.exit_code == 0, result.output
+    assert "frame 4 at 0.000000 s" in result.stderr and "away from the video" in result.stderr
 
 
 def test_a_frame_before_the_earliest_one_found_is_counted_or_fails_strict(tmp_path: Path) -> None:

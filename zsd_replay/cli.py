@@ -1364,6 +1364,8 @@ def import_command(
         click.echo(f"zsd-replay: warning: {can_log}: {report.can_skipped.summary()}", err=True)
     if report.video_cut_short:
         click.echo(f"zsd-replay: warning: {video}: {report.video_cut_short}", err=True)
+    if report.can_origin:
+        click.echo(f"zsd-replay: warning: {can_log}: {report.can_origin}", err=True)
     if can_log is not None and report.can_frames == 0:
         click.echo(
             f"zsd-replay: warning: {can_log}: not one CAN frame could be read, so the "

@@ -61,6 +61,8 @@ class ImportReport:
     can_skipped: SkippedFrames | None = None
     """Malformed lines and impossible frames of the CAN log left out (``None``: no log)."""
     video_cut_short: str = ""
+    can_origin: str = ""
+    """Why the CAN log's times may be off (its earliest frame far before its first); "" if not."""
     """Why the video seems cut short (``VideoSource.cut_short``); "" when it does not."""
 
 
@@ -142,20 +144,42 @@ def can_frame_envelopes(
     return out
 
 
-def _earliest_time(path: str, *, strict: bool) -> float | None:
+ORIGIN_BEFORE_FIRST_S = 1.0
+"""An earliest frame this far before the log's first line is said (an error when strict)."""
+
+
+def _earliest_time(path: str, *, strict: bool) -> tuple[float | None, str]:
     """The time (s) of the log's earliest frame, None without one: the origin of its times.
 
     A log is not always in time order (``candump -L any`` merges interfaces, a tool
     appends a line), so its first frame is not always its earliest. This reads the log
     once more (a fraction of what the import costs: no decoding, no writing); its malformed
     lines are counted by the import's own reading, and fail it here already when strict.
+
+    Also what to say of it: one bad early stamp (an RTC not yet set, a converter's 0.0)
+    moves every frame of the log by its error, away from the video (review); an earliest
+    frame more than ``ORIGIN_BEFORE_FIRST_S`` before the first line is said, and is an
+    error when strict. "" when there is nothing to say.
     """
     earliest: float | None = None
-    for msg in read_log(path, skipped=None if strict else SkippedFrames()):
+    first: float | None = None
+    line = 0
+    for index, msg in enumerate(read_log(path, skipped=None if strict else SkippedFrames())):
         stamp = float(msg.timestamp)
+        if first is None:
+            first = stamp
         if earliest is None or stamp < earliest:
-            earliest = stamp
-    return earliest
+            earliest, line = stamp, index + 1
+    if earliest is None or first is None or first - earliest <= ORIGIN_BEFORE_FIRST_S:
+        return earliest, ""
+    said = (
+        f"its times count from its earliest frame, frame {line} at {earliest:.6f} s, "
+        f"{first - earliest:.3f} s before its first ({first:.6f} s): one wrong stamp there "
+        "moves every frame of the log away from the video"
+    )
+    if strict:
+        raise CanError(f"{path!r}: {said}")
+    return earliest, said
 
 
 def _can_envelopes(
@@ -301,10 +325,11 @@ def import_recording(
     can_stream: Iterator[Envelope] = iter(())
     can_counts = [0, 0]
     skipped = None
+    can_origin = ""
     if can_log is not None:
         skipped = None if strict else SkippedFrames()
         # Read here, not lazily, so a missing or unknown log fails before anything is written.
-        earliest = _earliest_time(can_log, strict=strict)
+        earliest, can_origin = _earliest_time(can_log, strict=strict)
         log_frames = read_log(can_log, skipped=skipped)
         can_stream = _can_envelopes(
             log_frames,
@@ -360,4 +385,5 @@ def import_recording(
         end_time=end,
         can_skipped=skipped,
         video_cut_short=video.cut_short,
+        can_origin=can_origin,
     )
