@@ -37,3 +37,18 @@ def test_frames_without_a_time_of_their_own_are_spaced_at_the_nominal_period() -
 def test_one_frame_without_a_time_does_not_shift_the_frames_after_it() -> None:
     times, bridged = _times([0.0, 40.0, math.nan, 120.0, 160.0])
     assert times == [7 * MS, 47 * MS, 87 * MS, 127 * MS, 167 * MS] and bridged == 1
+
+
+def test_a_sender_restarted_after_an_outage_leaves_the_outage_as_a_gap() -> None:
+    # Down 10 s, back at 0: bridged by one period, frames 10 s apart were neighbours (review)
+    clock = StreamClock(7 * MS, 40 * MS)
+    reads = [0, 40 * MS, 10_040 * MS, 10_080 * MS]
+    times = [clock.time(p, r) for p, r in zip([5000.0, 5040.0, 0.0, 40.0], reads, strict=True)]
+    assert times == [7 * MS, 47 * MS, 10_047 * MS, 10_087 * MS] and clock.bridged == 1
+    # read in a burst (a buffer emptied): never less than one period
+    clock = StreamClock(0, 40 * MS)
+    assert [clock.time(p, r) for p, r in [(0.0, 0), (0.0, MS), (0.0, 2 * MS)]] == [
+        0,
+        40 * MS,
+        80 * MS,
+    ]

@@ -124,9 +124,11 @@ class StreamClock:
     read: reads follow the network and the buffers (frames of an HTTP-served file came
     3-14 ms apart, 40 ms apart in the file; a UDP stream's in bursts). A presentation time
     that is not after the frame before's (none, a stream restarted, a timestamp that
-    wrapped) is bridged by one nominal frame period (``period_ns``), and the times after it
-    follow the stream's own again from there; so the timeline never goes back, and a gap
-    in the presentation times (frames lost) stays a gap.
+    wrapped) is bridged by one nominal frame period (``period_ns``), or by the time between
+    the two reads when that is longer (a sender down 10 s that restarts at 0 is a 10 s gap,
+    not 40 ms: the detector must not compare frames 10 s apart as neighbours; review), and
+    the times after it follow the stream's own again from there; so the timeline never goes
+    back, and a gap in the presentation times (frames lost) stays a gap.
     """
 
     def __init__(self, start: int, period_ns: float) -> None:
@@ -134,14 +136,16 @@ class StreamClock:
         self._period = max(1, round(period_ns))
         self._last: int | None = None
         self._offset: int | None = None  # timeline time minus presentation time, ns
+        self._read: int | None = None  # when the frame before was read (monotonic ns)
         self.bridged = 0
         """Frames whose presentation time was missing or not after the frame before's."""
 
-    def time(self, pts_ms: float) -> int:
+    def time(self, pts_ms: float, read_ns: int | None = None) -> int:
         """The timeline time (ns) of the next frame, from its presentation time in ms.
 
         ``pts_ms`` is OpenCV's ``CAP_PROP_POS_MSEC`` after the frame's read: negative, NaN
-        or infinite means none.
+        or infinite means none. ``read_ns``: when it was read (a monotonic clock), for a
+        bridge to be as long as the wait for the frame was.
         """
         pts = round(pts_ms * 1e6) if math.isfinite(pts_ms) and pts_ms >= 0.0 else None
         if self._last is None:
@@ -149,8 +153,10 @@ class StreamClock:
         elif pts is not None and self._offset is not None and pts + self._offset > self._last:
             t = pts + self._offset
         else:
-            t = self._last + self._period
+            waited = read_ns - self._read if read_ns is not None and self._read is not None else 0
+            t = self._last + max(self._period, waited)
             self.bridged += 1
+        self._read = read_ns
         if pts is not None:
             self._offset = t - pts
         self._last = t
@@ -211,7 +217,8 @@ class VideoSource:
                 if not ok or image is None:
                     break
                 if clock is not None:
-                    log_time = clock.time(float(self._cap.get(cv2.CAP_PROP_POS_MSEC)))
+                    pts_ms = float(self._cap.get(cv2.CAP_PROP_POS_MSEC))
+                    log_time = clock.time(pts_ms, time.monotonic_ns())
                 elif self.live:
                     log_time = time.monotonic_ns()
                 else:
