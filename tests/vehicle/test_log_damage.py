@@ -225,3 +225,23 @@ def test_a_config_that_is_not_utf8_is_one_config_error(tmp_path: Path) -> None:
     result = CliRunner().invoke(main, ["detect", "x.mp4", "--config", str(path)])
     assert result.exit_code == 1
     assert result.output.startswith("zsd-replay: error:") and "not UTF-8" in result.output
+
+
+def test_a_log_spanning_more_than_a_recording_can_hold_skips_the_frames_beyond(
+    tmp_path: Path, video: Path
+) -> None:
+    # Frames at -5e9 s and +5e9 s: each within what a message holds, 1e10 s apart, past the
+    # int64 nanoseconds of a recording's readers; it imported, and `info` raised (review)
+    log = tmp_path / "span.csv"
+    with can.CSVWriter(str(log)) as writer:
+        for t in (-5e9, -5e9 + 0.05, 5e9):
+            writer.on_message_received(
+                can.Message(timestamp=t, arbitration_id=CCVS1_ID, data=encode_ccvs1(5.0))
+            )
+    out = tmp_path / "out.mcap"
+    result = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "2 CAN frames" in result.stdout
+    assert "more than 292 years after the log's earliest frame" in result.stderr
+    info = CliRunner().invoke(main, ["info", str(out)])
+    assert info.exit_code == 0, info.output

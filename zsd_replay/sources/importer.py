@@ -144,6 +144,8 @@ def can_frame_envelopes(
     return out
 
 
+_LOG_TIME_END = 1 << 63
+"""The first log time a recording's readers cannot hold (int64 nanoseconds)."""
 ORIGIN_BEFORE_FIRST_S = 1.0
 """An earliest frame this far before the log's first line is said (an error when strict)."""
 
@@ -206,6 +208,11 @@ def _can_envelopes(
         if log_time < 0:
             # Earlier than the earliest frame: the log changed since that was found.
             refuse(index, msg, f"it is before the log's earliest frame ({earliest!r} s)")
+            continue
+        if log_time >= _LOG_TIME_END:
+            # A recording's times are int64 nanoseconds to its readers: frames at -5e9 s and
+            # +5e9 s imported, and `info` on the file raised OverflowError (review).
+            refuse(index, msg, "it is more than 292 years after the log's earliest frame")
             continue
         problem = decoder.length_problem(msg)
         if problem is not None:
