@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import can
 import pytest
@@ -30,6 +31,13 @@ BAD_LINES = {
     "12-byte classic frame": f"(1700000000.600000) can0 {CCVS1_ID:08X}#000020000000000000000000",
     "garbage": "this is not a candump line",
 }
+
+
+def _import(video: Path, log: Path, out: Path, *extra: str) -> Any:
+    """``zsd-replay import VIDEO --can LOG -o OUT [EXTRA...]``, in process."""
+    return CliRunner().invoke(
+        main, ["import", str(video), "--can", str(log), "-o", str(out), *extra]
+    )
 
 
 def _candump(path: Path, good: int, bad: list[str], *, every: int = 40) -> None:
@@ -126,8 +134,7 @@ def test_import_of_an_empty_text_log_only_says_it_has_no_frame(
     log = tmp_path / f"empty{suffix}"
     log.write_text("")
     for strict in ([], ["--strict"]):
-        args = ["import", str(video), "--can", str(log), "-o", str(tmp_path / "o.mcap")]
-        result = CliRunner().invoke(main, [*args, *strict])
+        result = _import(video, log, tmp_path / "o.mcap", *strict)
         assert result.exit_code == 0, result.output
         [warning] = result.stderr.splitlines()
         assert "not one CAN frame could be read" in warning, result.stderr
@@ -150,13 +157,12 @@ def test_a_frame_after_2261_is_skipped_not_a_traceback(tmp_path: Path, video: Pa
     log = tmp_path / "late.log"
     _candump(log, 30, [f"(9300000000.000000) can0 {CCVS1_ID:08X}#{encode_ccvs1(5.0).hex()}"])
     out = tmp_path / "out.mcap"
-    result = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    result = _import(video, log, out)
     assert result.exit_code == 0, result.output
     assert "30 CAN frames" in result.stdout
     assert "1 malformed lines or frames skipped; first: line 31" in result.stderr
     assert "out of range" in result.stderr
-    args = ["import", str(video), "--can", str(log), "-o", str(out), "--strict"]
-    strict = CliRunner().invoke(main, args)
+    strict = _import(video, log, out, "--strict")
     assert strict.exit_code == 1 and strict.output.count("\n") == 1, strict.output
     assert strict.output.startswith("zsd-replay: error:") and "line 31" in strict.output
 
@@ -168,7 +174,7 @@ def test_a_torn_j1939_line_is_kept_raw_counted_and_never_a_speed(
     # The last line of a candump cut mid-write: a CCVS1 of 6 bytes, bytes 2-3 reading 4.5 km/h.
     _candump(log, 30, [f"(1700000001.000000) can0 {CCVS1_ID:08X}#FF8004FFFFFF"])
     out = tmp_path / "out.mcap"
-    result = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    result = _import(video, log, out)
     assert result.exit_code == 0, result.output
     assert "31 CAN frames, 31 vehicle messages" in result.stdout
     assert "1 malformed lines or frames skipped; first: frame 31:" in result.stderr
@@ -179,8 +185,7 @@ def test_a_torn_j1939_line_is_kept_raw_counted_and_never_a_speed(
     speeds = [m.message for m in reader.messages([topics.VEHICLE_SPEED])]
     assert {s.speed_kmh for s in speeds[:-1]} == {10.0} and all(s.valid for s in speeds[:-1])
     assert not speeds[-1].valid  # "not available", a doubt the gate passes at: never 4.5 km/h
-    args = ["import", str(video), "--can", str(log), "-o", str(out), "--strict"]
-    strict = CliRunner().invoke(main, args)
+    strict = _import(video, log, out, "--strict")
     assert strict.exit_code == 1 and strict.output.count("\n") == 1, strict.output
     assert "frame 31" in strict.output and "has 6 data bytes, not 8" in strict.output
 
@@ -200,17 +205,14 @@ def test_import_keeps_the_good_frames_and_warns_unless_strict(tmp_path: Path, vi
     log = tmp_path / "bad.log"
     _candump(log, 200, list(BAD_LINES.values()))
     out = tmp_path / "out.mcap"
-    runner = CliRunner()
-    result = runner.invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    result = _import(video, log, out)
     assert result.exit_code == 0, result.output
     assert "200 CAN frames" in result.stdout
     assert "warning" in result.stderr and "5 malformed lines or frames skipped" in result.stderr
     counts = {t.topic: t.message_count for t in RecordingReader(out.open("rb")).summary().topics}
     assert counts[topics.CAN_RAW] == 200 and counts[topics.VEHICLE_SPEED] == 200
     strict_out = tmp_path / "strict.mcap"
-    strict = runner.invoke(
-        main, ["import", str(video), "--can", str(log), "-o", str(strict_out), "--strict"]
-    )
+    strict = _import(video, log, strict_out, "--strict")
     assert strict.exit_code == 1
     assert strict.output.count("\n") == 1 and "line 41" in strict.output
     assert not strict_out.exists()
@@ -239,7 +241,7 @@ def test_a_log_spanning_more_than_a_recording_can_hold_skips_the_frames_beyond(
                 can.Message(timestamp=t, arbitration_id=CCVS1_ID, data=encode_ccvs1(5.0))
             )
     out = tmp_path / "out.mcap"
-    result = CliRunner().invoke(main, ["import", str(video), "--can", str(log), "-o", str(out)])
+    result = _import(video, log, out)
     assert result.exit_code == 0, result.output
     assert "2 CAN frames" in result.stdout
     assert "more than 292 years after the log's earliest frame" in result.stderr
