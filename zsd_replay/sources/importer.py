@@ -61,9 +61,9 @@ class ImportReport:
     can_skipped: SkippedFrames | None = None
     """Malformed lines and impossible frames of the CAN log left out (``None``: no log)."""
     video_cut_short: str = ""
+    """Why the video seems cut short (``VideoSource.cut_short``); "" when it does not."""
     can_origin: str = ""
     """Why the CAN log's times may be off (its earliest frame far before its first); "" if not."""
-    """Why the video seems cut short (``VideoSource.cut_short``); "" when it does not."""
 
 
 def read_label_csv(stream: TextIO, *, source: str = "<labels>") -> dict[int, CsvLabel]:
