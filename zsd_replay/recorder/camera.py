@@ -13,7 +13,13 @@ import numpy as np
 import numpy.typing as npt
 
 from zsd_replay.errors import SourceError
-from zsd_replay.sources.video import encode_jpeg, is_stream_url
+from zsd_replay.sources.video import (
+    OPEN_TIMEOUT_S,
+    READ_TIMEOUT_S,
+    capture_timeouts,
+    encode_jpeg,
+    is_stream_url,
+)
 
 __all__ = ["Camera", "CameraFrame", "CameraOpener", "CvCamera", "encode_jpeg"]
 
@@ -67,17 +73,12 @@ class CvCamera:
         self,
         source: str,
         *,
-        open_timeout_s: float = 3.0,
-        read_timeout_s: float = 2.0,
+        open_timeout_s: float = OPEN_TIMEOUT_S,
+        read_timeout_s: float = READ_TIMEOUT_S,
         passthrough: bool = True,
     ) -> None:
         self.name = source
-        params = [
-            cv2.CAP_PROP_OPEN_TIMEOUT_MSEC,
-            round(open_timeout_s * 1000),
-            cv2.CAP_PROP_READ_TIMEOUT_MSEC,
-            round(read_timeout_s * 1000),
-        ]
+        params = capture_timeouts(open_timeout_s, read_timeout_s)
         self._file = False
         if source.isdigit():
             cap = cv2.VideoCapture(int(source))

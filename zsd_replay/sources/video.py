@@ -23,6 +23,7 @@ __all__ = [
     "FrameSource",
     "StreamClock",
     "VideoSource",
+    "capture_timeouts",
     "declared_frame_count",
     "encode_jpeg",
     "is_stream_url",
@@ -73,6 +74,16 @@ def is_stream_url(source: str) -> bool:
     return bool(_URL.match(source))
 
 
+def capture_timeouts(open_timeout_s: float, read_timeout_s: float) -> list[int]:
+    """OpenCV's ``VideoCapture`` parameters that bound a stream's open and each read (ms)."""
+    return [
+        cv2.CAP_PROP_OPEN_TIMEOUT_MSEC,
+        max(1, round(open_timeout_s * 1000)),
+        cv2.CAP_PROP_READ_TIMEOUT_MSEC,
+        max(1, round(read_timeout_s * 1000)),
+    ]
+
+
 def open_capture(
     source: str,
     *,
@@ -88,12 +99,7 @@ def open_capture(
         cap = cv2.VideoCapture(int(source))
         what = f"camera {source}"
     elif is_stream_url(source):
-        params = [
-            cv2.CAP_PROP_OPEN_TIMEOUT_MSEC,
-            max(1, round(open_timeout_s * 1000)),
-            cv2.CAP_PROP_READ_TIMEOUT_MSEC,
-            max(1, round(read_timeout_s * 1000)),
-        ]
+        params = capture_timeouts(open_timeout_s, read_timeout_s)
         cap = cv2.VideoCapture(source, cv2.CAP_FFMPEG, params)
         if not cap.isOpened():
             cap.release()
