@@ -131,9 +131,9 @@ def score_gate(items: Sequence[GateItem]) -> GateScores:
             speed = item.truth.speed_kmh
             if math.isnan(speed):
                 scores.moving_by_band.setdefault(UNLABELLED_BAND, GateCounts()).add(item.suppressed)
-            for (lo, hi), counts in zip(SPEED_BANDS, scores.moving_by_band.values(), strict=False):
+            for lo, hi in SPEED_BANDS:
                 if lo <= speed < hi:
-                    counts.add(item.suppressed)
+                    scores.moving_by_band[band_name(lo, hi)].add(item.suppressed)
         elif item.truth.state in ("static", "vibration"):
             scores.standing.add(item.suppressed)
             if not item.truth.faults:

@@ -137,11 +137,8 @@ def _gate_table(run: EvalRun) -> list[str]:
 
     gate_bands = dict.fromkeys(b for g in run.gate.values() for b in g.moving_by_band)
     for band in gate_bands:
-        none = GateCounts()
-        cells = [
-            cell(g.moving_by_band.get(band, none).held, g.moving_by_band.get(band, none).messages)
-            for g in run.gate.values()
-        ]
+        counts = [g.moving_by_band.get(band, GateCounts()) for g in run.gate.values()]
+        cells = [cell(c.held, c.messages) for c in counts]
         lines.append(f"| moving {band} km/h | " + " | ".join(cells) + " |")
     cells = [cell(g.standing.held, g.standing.messages) for g in run.gate.values()]
     lines.append("| standing (benefit) | " + " | ".join(cells) + " |")
