@@ -1101,10 +1101,12 @@ class _Writer:
             )
             r.detector_skipped = c.detector_skipped
 
+    def _open_paths(self) -> list[Path]:
+        """What the disk guard must never delete: the segment being written."""
+        return [self.segment.path] if self.segment is not None else []
+
     def _guard(self) -> None:
-        rec = self.rec
-        keep = [self.segment.path] if self.segment is not None else []
-        rec._note_deleted(rec._guard.enforce(keep))
+        self.rec._note_deleted(self.rec._guard.enforce(self._open_paths()))
 
     def _with_room(self, action: Callable[[], _T]) -> _T:
         """``action`` on the segment, done again each time the disk guard makes room for it.
@@ -1122,8 +1124,7 @@ class _Writer:
             except OutputError as err:
                 cause = err.__cause__
                 if isinstance(cause, OSError) and cause.errno in ROOM_ERRNOS:
-                    keep = [self.segment.path] if self.segment is not None else []
-                    deleted = rec._guard.make_room(keep)
+                    deleted = rec._guard.make_room(self._open_paths())
                     if deleted:
                         rec._note_deleted(deleted)
                         continue
