@@ -31,6 +31,7 @@ from zsd_replay import __version__
 from zsd_replay.errors import ConfigError, ZsdError
 from zsd_replay.formatting import (
     counted,
+    first_few,
     format_batch,
     format_bench,
     format_check,
@@ -1047,12 +1048,9 @@ def eval_command(
     if run.unlabelled:
         # The tables score the others only; the JSON and the report list these, the text
         # said nothing of them (audit).
-        shown = ", ".join(map(str, run.unlabelled[:3])) + (
-            ", ..." if len(run.unlabelled) > 3 else ""
-        )
         click.echo(
             f"zsd-replay: warning: {len(run.unlabelled)} of {len(run.recordings)} recordings "
-            f"have no labels and are left out of the scores: {shown}",
+            f"have no labels and are left out of the scores: {first_few(run.unlabelled)}",
             err=True,
         )
     if report_dir is not None:
@@ -1710,9 +1708,7 @@ def _warn_fleet(fleet: Any, batch_dir: Path) -> None:
     for problem in fleet.cut_errors:
         click.echo(f"zsd-replay: cut failed: {problem}", err=True)
     if fleet.unlisted:
-        names = ", ".join(p.name for p in fleet.unlisted[:3]) + (
-            ", ..." if len(fleet.unlisted) > 3 else ""
-        )
+        names = first_few([p.name for p in fleet.unlisted])
         click.echo(
             f"zsd-replay: warning: {batch_dir}: {len(fleet.unlisted)} triage files that "
             f"batch.csv does not name are left out of the report (from an earlier batch into "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -50,6 +50,12 @@ def jsonable(value: Any) -> Any:
 def format_duration(ns: int) -> str:
     """Nanoseconds as seconds with millisecond precision."""
     return f"{ns / 1e9:.3f} s"
+
+
+def first_few(items: Sequence[object], shown: int = 3) -> str:
+    """The first ``shown`` of ``items``, comma-separated, with ``...`` when there are more."""
+    head = ", ".join(map(str, items[:shown]))
+    return head + (", ..." if len(items) > shown else "")
 
 
 def counted(n: int, word: str) -> str:
