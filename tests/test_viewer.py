@@ -253,6 +253,12 @@ def test_view_web_killed_with_sigkill_leaves_no_rerun_server_listening(
         while time.monotonic() < deadline and any(_alive(p) for p in server):
             time.sleep(0.1)
         assert not [p for p in server if _alive(p)], "the rerun server outlived view --web"
+        # A leader whose threads still exit reads as a zombie while they hold its sockets
+        # a moment longer (CI, a loaded machine): the ports must come free within the wait.
+        while time.monotonic() < deadline and not (
+            viewer.port_free(web_port) and viewer.port_free(grpc_port)
+        ):
+            time.sleep(0.1)
         assert viewer.port_free(web_port) and viewer.port_free(grpc_port)
     finally:
         if proc.poll() is None:

@@ -306,7 +306,9 @@ def test_a_full_disk_with_nothing_of_its_own_to_delete_stops_record_in_one_line(
     try:
         deadline = time.monotonic() + 30
         while not any(
-            RecordingReader(io.BytesIO(p.read_bytes()), scan=True).report.messages_recovered
+            # a segment just created is empty a moment, before its header (CI, loaded)
+            (data := p.read_bytes())
+            and RecordingReader(io.BytesIO(data), scan=True).report.messages_recovered
             for p in out.glob("*.mcap.open")
         ):
             assert proc.poll() is None, proc.communicate()
